@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages fusemap builds and tests with. Idempotent: packages already
 # present are left alone, and apt is only asked when something is missing.
 #
-#   scripts/install-deps.sh            core set (build + tests + ROS bag input + plots)
+#   scripts/install-deps.sh            core set (build + tests + ROS bag input + plots + headless
+#                                      chromium for the HTML report test)
 #   FUSEMAP_WITH_PCL=1 scripts/...     also PCL (optional baseline / reference PCD reader, ~1.3 GB)
 set -euo pipefail
 
@@ -15,6 +16,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
   python3-matplotlib python3-numpy
+  chromium
 )
 if [[ "${FUSEMAP_WITH_PCL:-0}" == "1" ]]; then
   packages+=(libpcl-dev)
