@@ -19,6 +19,25 @@ LoopCloser::LoopCloser(const LoopClosureOptions& options) : options_(options) {
   }
 }
 
+void LoopCloser::SetCloudSource(CloudSource source) {
+  if (!frames_.empty()) {
+    throw Error("LoopCloser::SetCloudSource: must be set before the first key frame");
+  }
+  cloud_source_ = std::move(source);
+}
+
+std::vector<Eigen::Vector3d> LoopCloser::SubmapPoints(int i) const {
+  const Frame& f = frames_[static_cast<size_t>(i)];
+  if (!cloud_source_ || !f.points.empty()) return f.points;
+  return VoxelDownsample(cloud_source_(i), options_.submap_voxel * 0.2);
+}
+
+std::vector<Eigen::Vector3d> LoopCloser::SourcePoints(int i) const {
+  const Frame& f = frames_[static_cast<size_t>(i)];
+  if (!cloud_source_ || !f.source.empty()) return f.source;
+  return VoxelDownsample(cloud_source_(i), options_.source_voxel);
+}
+
 void LoopCloser::AddKeyFrame(int id, const std::vector<Eigen::Vector3d>& points_l,
                              double path_length) {
   if (id != static_cast<int>(frames_.size())) {
@@ -31,6 +50,11 @@ void LoopCloser::AddKeyFrame(int id, const std::vector<Eigen::Vector3d>& points_
   f.source = VoxelDownsample(points_l, options_.source_voxel);
   f.descriptor = MakeScanContext(points_l, options_.scan_context);
   f.path = path_length;
+  if (cloud_source_ && !frames_.empty()) {
+    // Only the newest key frame keeps its points; the source has the older ones.
+    std::vector<Eigen::Vector3d>().swap(frames_.back().points);
+    std::vector<Eigen::Vector3d>().swap(frames_.back().source);
+  }
   frames_.push_back(std::move(f));
 }
 
@@ -50,18 +74,18 @@ bool LoopCloser::Verify(int from, int to, const SE3& T_guess, const std::vector<
       continue;
     }
     const SE3 T_from_i = T_from_w * T_w_l[static_cast<size_t>(i)];
-    std::vector<Eigen::Vector3d> pts;
-    pts.reserve(frames_[static_cast<size_t>(i)].points.size());
-    for (const auto& p : frames_[static_cast<size_t>(i)].points) pts.push_back(T_from_i * p);
+    std::vector<Eigen::Vector3d> pts = SubmapPoints(i);
+    for (auto& p : pts) p = T_from_i * p;
     submap.Add(submap.Accumulate(pts));
   }
   submap.Update();
   RegistrationOptions ro = options_.registration;
   SE3 T = T_guess;
   RegistrationResult res;
+  const std::vector<Eigen::Vector3d> source = SourcePoints(to);
   for (double gate : {3.0, 1.5, 0.75, 0.4}) {
     ro.max_correspondence_distance = gate;
-    res = RegisterPointToPlane(frames_[static_cast<size_t>(to)].source, submap, T, ro);
+    res = RegisterPointToPlane(source, submap, T, ro);
     if (!res.usable) break;
     T = res.T_target_source;
   }
@@ -139,10 +163,14 @@ std::vector<LoopClosure> LoopCloser::Detect(int id, const std::vector<SE3>& T_w_
     if (options_.drift_rate * path <= 0.0) continue;
     ranked.emplace_back((f.descriptor.ring_key - cur.descriptor.ring_key).norm(), j);
   }
-  std::sort(ranked.begin(), ranked.end());
+  // Only the best few are examined: a partial sort keeps the cost near linear.
+  const size_t examined =
+      std::min(ranked.size(), static_cast<size_t>(std::max(0, options_.scan_context_candidates)));
+  std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(examined),
+                    ranked.end());
   int sc_best = -1;
   ScanContextMatch sc_match;
-  for (size_t k = 0; k < ranked.size() && static_cast<int>(k) < options_.scan_context_candidates; ++k) {
+  for (size_t k = 0; k < examined; ++k) {
     const int j = ranked[k].second;
     const ScanContextMatch m = CompareScanContexts(cur.descriptor, frames_[static_cast<size_t>(j)].descriptor);
     if (m.distance < sc_match.distance) {

@@ -207,6 +207,9 @@ void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
   kf.T_w_l = T_w_l;
   kf.information = information;
   kf.T_prev_this = keyframes_.empty() ? SE3() : keyframes_.back().T_w_l.Inverse() * T_w_l;
+  if (!options_.keep_keyframe_points && !keyframes_.empty()) {
+    std::vector<LidarPoint>().swap(keyframes_.back().points);
+  }
   const std::vector<uint32_t> keep = VoxelDownsampleIndices(points_l, options_.keyframe_voxel);
   kf.points.reserve(keep.size());
   for (uint32_t i : keep) {

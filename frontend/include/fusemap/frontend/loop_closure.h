@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <vector>
 
 #include "fusemap/core/se3.h"
@@ -59,6 +60,14 @@ class LoopCloser {
  public:
   explicit LoopCloser(const LoopClosureOptions& options = {});
 
+  /// Where the points of key frame `id` come from when the closer does not keep them: the same
+  /// points (lidar frame) that AddKeyFrame was given, e.g. a KeyFrameCloudStore's GetXyz.
+  using CloudSource = std::function<std::vector<Eigen::Vector3d>(int id)>;
+  /// With a source (set before the first AddKeyFrame, Error otherwise) the closer keeps only the
+  /// descriptor and path length of each key frame, plus the points of the newest; verification
+  /// asks the source for the submap's key frames. Results are the same as without it.
+  void SetCloudSource(CloudSource source);
+
   /// Adds key frame `id` (ids consecutive from 0): its points (lidar frame, deskewed) and the
   /// path length driven up to it.
   void AddKeyFrame(int id, const std::vector<Eigen::Vector3d>& points_l, double path_length);
@@ -80,8 +89,11 @@ class LoopCloser {
   };
   bool Verify(int from, int to, const SE3& T_guess, const std::vector<SE3>& T_w_l,
               LoopClosure* out);
+  std::vector<Eigen::Vector3d> SubmapPoints(int i) const;
+  std::vector<Eigen::Vector3d> SourcePoints(int i) const;
 
   LoopClosureOptions options_;
+  CloudSource cloud_source_;
   std::vector<Frame> frames_;
   LoopStats stats_;
 };

@@ -32,6 +32,10 @@ struct OdometryOptions {
   double keyframe_distance = 2.0;   ///< [m]
   double keyframe_angle_deg = 10.0; ///< [deg]
   int local_map_keyframes = 20;     ///< key frames in the local map
+  /// false: only the newest key frame keeps its points (hand them on, e.g. to a
+  /// KeyFrameCloudStore, right after the step that made it); older key frames keep pose,
+  /// information and stamp, so memory no longer grows with the clouds of the drive.
+  bool keep_keyframe_points = true;
   int map_min_points = 5;           ///< points a map voxel needs to become a plane
   /// Adaptive correspondence gate: 3 sigma of the model deviation (prediction vs result, as a
   /// point displacement at max_range), `initial_threshold` until a few scans have moved.
