@@ -89,4 +89,10 @@ struct RunOptions {
 };
 int RunRun(const RunOptions& options);
 
+/// `fusemap report DIR`: (re)makes DIR/report.html and DIR/plots/ from a finished run.
+struct ReportOptions {
+  std::string out_dir;
+};
+int RunReport(const ReportOptions& options);
+
 }  // namespace fusemap::app

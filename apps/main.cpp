@@ -97,6 +97,12 @@ int main(int argc, char** argv) {
   run_cmd->add_flag("--json", run.json, "Print the summary as JSON");
   run_cmd->callback([&] { action = [&] { return RunRun(run); }; });
 
+  ReportOptions report;
+  auto* report_cmd =
+      app.add_subcommand("report", "Make report.html and plots/ from the outputs of fusemap run");
+  report_cmd->add_option("dir", report.out_dir, "Output folder of a finished run")->required();
+  report_cmd->callback([&] { action = [&] { return RunReport(report); }; });
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -301,8 +301,7 @@ def plot_ape_time(plots, errors):
 def subsample(xyz, limit):
     if len(xyz) <= limit:
         return xyz
-    step = int(math.ceil(len(xyz) / float(limit)))
-    return xyz[::step]
+    return xyz[np.linspace(0, len(xyz) - 1, limit).astype(np.int64)]  # evenly, deterministic
 
 
 def height_limits(z):
@@ -457,11 +456,12 @@ def plot_timing(plots, timing):
     ax1.set_title("Front-end time per scan (median %.1f ms)" % (1e3 * np.median(timing[:, 2])))
     ax1.grid(True, color="0.9", linewidth=0.5)
     busy = timing[:, 3] > 0
-    ax2.scatter(timing[busy, 1], timing[busy, 3], s=10, color="tab:red")
+    ax2.scatter(timing[busy, 1], timing[busy, 3], s=8, color="tab:red", linewidths=0)
     ax2.set_xlabel("key frames so far")
     ax2.set_ylabel("back end after the scan [s]")
-    ax2.set_ylim(bottom=0)
-    ax2.set_title("Back-end time vs key frames (%d scans with a solve)" % int(busy.sum()))
+    if busy.any():
+        ax2.set_yscale("log")
+    ax2.set_title("Back-end time after each scan (total %.2f s)" % float(timing[:, 3].sum()))
     ax2.grid(True, color="0.9", linewidth=0.5)
     fig.tight_layout()
     return plots.save(fig, "timing")
@@ -593,7 +593,10 @@ def build(out_dir):
     vertices, edges = read_g2o(os.path.join(out_dir, "graph.g2o"))
     xyz = read_pcd(os.path.join(out_dir, "map.pcd"))
 
-    errors_path = os.path.join(out_dir, "errors", "keyframes.csv")
+    errors_name = report.get("errors_csv")
+    if not isinstance(errors_name, str) or not errors_name:
+        errors_name = os.path.join("errors", "keyframes.csv")
+    errors_path = os.path.join(out_dir, errors_name)
     errors = read_csv(errors_path, ERRORS_HEADER) if os.path.exists(errors_path) else None
     timing = None
     timing_name = report.get("timing_per_scan_csv")
@@ -633,11 +636,11 @@ def build(out_dir):
     body.append(figure(plot_trajectory(plots, kf, odom, errors),
                        "Trajectory from above" + (", coloured by APE" if errors is not None else "")))
     if errors is None:
-        body.append(missing("No per-pose errors (errors/keyframes.csv is absent: the run had no "
-                            "ground truth or predates it), so the trajectory is not coloured by "
-                            "error and there is no APE-over-time plot."))
+        body.append(missing("No per-pose errors (%s is absent: the run had no ground truth or "
+                            "predates it), so the trajectory is not coloured by error and there "
+                            "is no APE-over-time plot." % errors_name))
     elif len(errors) == 0:
-        body.append(missing("errors/keyframes.csv holds no poses: no APE-over-time plot."))
+        body.append(missing("%s holds no poses: no APE-over-time plot." % errors_name))
     else:
         body.append(figure(plot_ape_time(plots, errors), "APE over time"))
 
