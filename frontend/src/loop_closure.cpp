@@ -55,6 +55,10 @@ void LoopCloser::AddKeyFrame(int id, const std::vector<Eigen::Vector3d>& points_
     std::vector<Eigen::Vector3d>().swap(frames_.back().points);
     std::vector<Eigen::Vector3d>().swap(frames_.back().source);
   }
+  if (frames_.empty()) ring_len_ = static_cast<size_t>(f.descriptor.ring_key.size());
+  paths_.push_back(f.path);
+  ring_keys_.insert(ring_keys_.end(), f.descriptor.ring_key.data(),
+                    f.descriptor.ring_key.data() + ring_len_);
   frames_.push_back(std::move(f));
 }
 
@@ -134,7 +138,7 @@ std::vector<LoopClosure> LoopCloser::Detect(int id, const std::vector<SE3>& T_w_
   int best = -1;
   double best_d = options_.search_radius;
   for (int j = 0; j < id; ++j) {
-    if (cur.path - frames_[static_cast<size_t>(j)].path < options_.min_path_separation) continue;
+    if (cur.path - paths_[static_cast<size_t>(j)] < options_.min_path_separation) continue;
     const double d = (T_w_l[static_cast<size_t>(j)].p - p_cur).norm();
     if (d < best_d) {
       best_d = d;
@@ -155,13 +159,14 @@ std::vector<LoopClosure> LoopCloser::Detect(int id, const std::vector<SE3>& T_w_
   // (within radius + drift_rate * path of the estimate), ranked by ring key.
   std::vector<std::pair<double, int>> ranked;
   for (int j = 0; j < id; ++j) {
-    const Frame& f = frames_[static_cast<size_t>(j)];
-    const double path = cur.path - f.path;
+    const double path = cur.path - paths_[static_cast<size_t>(j)];
     if (path < options_.min_path_separation) continue;
     const double bound = options_.search_radius + options_.drift_rate * path;
     if ((T_w_l[static_cast<size_t>(j)].p - p_cur).norm() > bound) continue;
     if (options_.drift_rate * path <= 0.0) continue;
-    ranked.emplace_back((f.descriptor.ring_key - cur.descriptor.ring_key).norm(), j);
+    const Eigen::Map<const Eigen::VectorXf> key(&ring_keys_[static_cast<size_t>(j) * ring_len_],
+                                                static_cast<Eigen::Index>(ring_len_));
+    ranked.emplace_back((key - cur.descriptor.ring_key).norm(), j);
   }
   // Only the best few are examined: a partial sort keeps the cost near linear.
   const size_t examined =

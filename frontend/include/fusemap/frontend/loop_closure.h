@@ -95,6 +95,10 @@ class LoopCloser {
   LoopClosureOptions options_;
   CloudSource cloud_source_;
   std::vector<Frame> frames_;
+  // Contiguous copies of what every query scans over all key frames.
+  std::vector<double> paths_;
+  std::vector<float> ring_keys_;  ///< ring_len_ per key frame
+  size_t ring_len_ = 0;
   LoopStats stats_;
 };
 
