@@ -1,0 +1,77 @@
+// The KITTI odometry 00 route simulated with bench/kitti00/sim.yaml and mapped with the three
+// configurations of bench/kitti00/ (as bench/kitti00/run.sh does): the APE targets of the
+// optimized key frames against the simulator's ground truth. One test case, so that the 3.7 km
+// drive is simulated once; it is written to a folder unique to the process and removed after.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "fusemap/pipeline/config.h"
+#include "fusemap/pipeline/run.h"
+#include "fusemap/sim/kitti_writer.h"
+#include "fusemap/sim/sim_config.h"
+#include "fusemap/sim/simulate.h"
+#include "test_support.h"
+
+namespace fusemap::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ScratchDir {
+  fs::path path =
+      fs::temp_directory_path() / ("fusemap_kitti00_route_test_" + std::to_string(::getpid()));
+  ScratchDir() {
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+};
+
+TEST(Kitti00Route, AccuracyTargets) {
+  FUSEMAP_REQUIRE_DATA("kitti/odometry/poses/00.txt");
+  FUSEMAP_REQUIRE_DATA("kitti/odometry/sequences/00/times.txt");
+  const fs::path bench = fs::path(FUSEMAP_SOURCE_DIR) / "bench" / "kitti00";
+  const ScratchDir scratch;
+
+  sim::SimConfig sc = sim::LoadSimConfig((bench / "sim.yaml").string());
+  sc.trajectory.from_file.file = (test::DataDir() / "kitti/odometry/poses/00.txt").string();
+  sc.trajectory.from_file.format = "kitti-poses";
+  std::string drive;
+  {
+    const sim::SimResult sim_result = sim::SimulateDrive(sc);
+    drive = sim::WriteKittiRaw(sim_result, (scratch.path / "drive").string()).drive_dir;
+  }
+
+  auto run = [&](const std::string& name) {
+    const PipelineConfig c = LoadPipelineConfig((bench / (name + ".yaml")).string());
+    const RunResult r = RunPipeline(c, drive, (scratch.path / name).string());
+    EXPECT_GT(r.keyframes, 1000) << name;
+    EXPECT_GT(r.loops, 20) << name;
+    EXPECT_TRUE(r.keyframes_error.available) << name;
+    std::printf("%s: key frames %d, loops %d, APE %.3f m (SE3-aligned), RPE %.3f m, %.1f s\n",
+                name.c_str(), r.keyframes, r.loops, r.keyframes_error.ape_rmse_se3,
+                r.keyframes_error.rpe_rmse, r.time_s);
+    return r;
+  };
+  const RunResult imu = run("lidar_imu_loops");
+  const RunResult all = run("all");
+  const RunResult lidar = run("lidar_loops");
+  EXPECT_GT(imu.imu_factors, 1000);
+  EXPECT_GT(all.gnss_factors, 300);
+  EXPECT_EQ(lidar.imu_factors, 0);
+
+  EXPECT_LE(imu.keyframes_error.ape_rmse_se3, 1.0);  // lidar + IMU + loops, no GNSS
+  EXPECT_LE(all.keyframes_error.ape_rmse_se3, 0.3);  // with GNSS (1 Hz, 1 m / 2 m)
+  // The IMU must not make it worse than lidar and loops alone.
+  EXPECT_LE(imu.keyframes_error.ape_rmse_se3, lidar.keyframes_error.ape_rmse_se3);
+}
+
+}  // namespace
+}  // namespace fusemap::pipeline
