@@ -5,7 +5,9 @@
 // included), its process CPU time (all threads; the steadier figure on a shared machine),
 // iterations and final chi^2.
 //
-//   posegraph_bench [--repeats N] [--threads T] [--ceres-threads T] [file.g2o ...]   (default: the three benchmarks)
+//   posegraph_bench [--repeats N] [--threads T] [--ceres-threads T] [--sparse suite_sparse|eigen_sparse]
+//                   [--via-ceres] [file.g2o ...]   (default: the three benchmarks)
+// --via-ceres adds fusemap's factors solved by ceres::Solve (SolverSettings::solver = "ceres").
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/manifold.h>
 #include <ceres/product_manifold.h>
@@ -58,6 +60,7 @@ struct Run {
   int iterations;
   double chi2;
   double cpu_s = 0.0;
+  double linear_s = 0.0, eval_s = 0.0;
 };
 
 double CpuSeconds() {
@@ -101,15 +104,18 @@ Run SolveAutodiff(const PoseGraph& graph, int threads) {
   return {t, static_cast<int>(summary.iterations.size()) - 1, 2.0 * summary.final_cost, CpuSeconds() - c0};
 }
 
-Run SolveFusemap(const PoseGraph& graph, int threads) {
+Run SolveFusemap(const PoseGraph& graph, int threads, const std::string& solver = "fusemap",
+                 const std::string& sparse = "suite_sparse") {
   PoseGraph g = graph;
   fusemap::SolverSettings settings = fusemap::PoseGraphSolverSettings();
   settings.num_threads = threads;
+  settings.solver = solver;
+  settings.sparse_library = sparse;
   const double c0 = CpuSeconds();
   const auto t0 = std::chrono::steady_clock::now();
   const fusemap::PoseGraphResult r = fusemap::SolvePoseGraph(g, settings);
   const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return {t, r.iterations, r.final_chi2, CpuSeconds() - c0};
+  return {t, r.iterations, r.final_chi2, CpuSeconds() - c0, r.linear_solver_time_s, r.evaluation_time_s};
 }
 
 double Median(std::vector<double> v) {
@@ -121,12 +127,18 @@ double Median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   int repeats = 5, threads = 2, ceres_threads = 1;
+  bool via_ceres = false;
+  std::string sparse = "suite_sparse";
   std::vector<std::string> files;
   for (int a = 1; a < argc; ++a) {
     if (!std::strcmp(argv[a], "--repeats") && a + 1 < argc) {
       repeats = std::max(1, std::atoi(argv[++a]));
     } else if (!std::strcmp(argv[a], "--threads") && a + 1 < argc) {
       threads = std::max(1, std::atoi(argv[++a]));
+    } else if (!std::strcmp(argv[a], "--via-ceres")) {
+      via_ceres = true;
+    } else if (!std::strcmp(argv[a], "--sparse") && a + 1 < argc) {
+      sparse = argv[++a];
     } else if (!std::strcmp(argv[a], "--ceres-threads") && a + 1 < argc) {
       ceres_threads = std::max(1, std::atoi(argv[++a]));
     } else {
@@ -142,10 +154,15 @@ int main(int argc, char** argv) {
               "fusemap analytic: wall  cpu  it  chi2", "ceres autodiff: wall  cpu  it  chi2", "speed-up wall / cpu");
   for (const std::string& file : files) {
     const PoseGraph graph = fusemap::ReadG2o(file);
-    std::vector<double> tf, ta, cf, ca;
-    Run rf{}, ra{};
+    std::vector<double> tf, ta, cf, ca, tv, cv;
+    Run rf{}, ra{}, rv{};
     for (int k = 0; k < repeats; ++k) {  // interleaved, so load changes hit both alike
-      rf = SolveFusemap(graph, threads);
+      if (via_ceres) {
+        rv = SolveFusemap(graph, threads, "ceres", sparse);
+        tv.push_back(rv.time_s);
+        cv.push_back(rv.cpu_s);
+      }
+      rf = SolveFusemap(graph, threads, "fusemap", sparse);
       tf.push_back(rf.time_s);
       cf.push_back(rf.cpu_s);
       ra = SolveAutodiff(graph, ceres_threads);
@@ -156,6 +173,11 @@ int main(int argc, char** argv) {
     std::printf("%-20s %8zu %6zu | %7.3fs %7.3fs %4d %14.4f | %7.3fs %7.3fs %4d %14.4f | %.2fx / %.2fx\n",
                 name.c_str(), graph.vertices.size(), graph.edges.size(), Median(tf), Median(cf), rf.iterations, rf.chi2,
                 Median(ta), Median(ca), ra.iterations, ra.chi2, Median(ta) / Median(tf), Median(ca) / Median(cf));
+    std::printf("%-20s %15s | of which linear solver %.3fs, evaluation %.3fs (last run)\n", "", "", rf.linear_s, rf.eval_s);
+    if (via_ceres) {
+      std::printf("%-20s %15s | fusemap factors through ceres::Solve: %7.3fs %7.3fs %4d %14.4f, linear %.3fs, eval %.3fs\n",
+                  "", "", Median(tv), Median(cv), rv.iterations, rv.chi2, rv.linear_s, rv.eval_s);
+    }
     std::fflush(stdout);
   }
   return 0;

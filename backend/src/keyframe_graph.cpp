@@ -5,7 +5,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <unordered_map>
 
+#include "fusemap/backend/sparse_lm.h"
 #include "fusemap/core/error.h"
 #include "fusemap/factors/gnss_factor.h"
 
@@ -13,37 +15,58 @@ namespace fusemap {
 
 const char* FactorTypeName(FactorType type) {
   switch (type) {
-    case FactorType::kPrior: return "prior";
-    case FactorType::kLidar: return "lidar";
-    case FactorType::kGnss: return "gnss";
-    case FactorType::kImu: return "imu";
-    case FactorType::kLoop: return "loop";
-    case FactorType::kWheel: return "wheel";
+    case FactorType::kPrior:
+      return "prior";
+    case FactorType::kLidar:
+      return "lidar";
+    case FactorType::kGnss:
+      return "gnss";
+    case FactorType::kImu:
+      return "imu";
+    case FactorType::kLoop:
+      return "loop";
+    case FactorType::kWheel:
+      return "wheel";
   }
   return "unknown";
 }
 
+SolverSettings KeyFrameGraphSolverSettings() {
+  SolverSettings s;
+  s.sparse_library = "eigen_sparse";
+  return s;
+}
+
 bool FactorSwitches::Enabled(FactorType type) const {
   switch (type) {
-    case FactorType::kPrior: return prior;
-    case FactorType::kLidar: return lidar;
-    case FactorType::kGnss: return gnss;
-    case FactorType::kImu: return imu;
-    case FactorType::kLoop: return loop;
-    case FactorType::kWheel: return wheel;
+    case FactorType::kPrior:
+      return prior;
+    case FactorType::kLidar:
+      return lidar;
+    case FactorType::kGnss:
+      return gnss;
+    case FactorType::kImu:
+      return imu;
+    case FactorType::kLoop:
+      return loop;
+    case FactorType::kWheel:
+      return wheel;
   }
   return false;
 }
 
 void KeyFrameGraphConfig::Validate() const {
   if (optimize_every < 1) {
-    throw ConfigError("backend.optimize_every", "must be >= 1, got " + std::to_string(optimize_every));
+    throw ConfigError("backend.optimize_every",
+                      "must be >= 1, got " + std::to_string(optimize_every));
   }
   if (!(loop_loss_scale > 0.0) || !std::isfinite(loop_loss_scale)) {
-    throw ConfigError("backend.loop_loss_scale", "must be finite and > 0, got " + std::to_string(loop_loss_scale));
+    throw ConfigError("backend.loop_loss_scale",
+                      "must be finite and > 0, got " + std::to_string(loop_loss_scale));
   }
   if (!p_b_a.allFinite()) throw ConfigError("extrinsics.p_b_a", "must be finite");
-  if (!T_b_l.p.allFinite() || !T_b_l.q.coeffs().allFinite()) throw ConfigError("extrinsics.T_b_l", "must be finite");
+  if (!T_b_l.p.allFinite() || !T_b_l.q.coeffs().allFinite())
+    throw ConfigError("extrinsics.T_b_l", "must be finite");
   solver.Validate("backend.solver");
 }
 
@@ -60,12 +83,13 @@ KeyFrameGraph::~KeyFrameGraph() = default;
 
 int KeyFrameGraph::AddKeyFrame(const NavState& s) {
   if (!states_.empty() && s.t_ns <= states_.back().t_ns) {
-    throw Error("KeyFrameGraph: key-frame stamp " + std::to_string(s.t_ns) + " ns is not after the previous " +
-                std::to_string(states_.back().t_ns) + " ns");
+    throw Error("KeyFrameGraph: key-frame stamp " + std::to_string(s.t_ns) +
+                " ns is not after the previous " + std::to_string(states_.back().t_ns) + " ns");
   }
-  if (!s.p.allFinite() || !s.q.coeffs().allFinite() || !s.v.allFinite() || !s.ba.allFinite() || !s.bg.allFinite()) {
-    throw NumericError("KeyFrameGraph: initial state of key frame " + std::to_string(states_.size()) +
-                       " is not finite");
+  if (!s.p.allFinite() || !s.q.coeffs().allFinite() || !s.v.allFinite() || !s.ba.allFinite() ||
+      !s.bg.allFinite()) {
+    throw NumericError("KeyFrameGraph: initial state of key frame " +
+                       std::to_string(states_.size()) + " is not finite");
   }
   StateBlocks& b = states_.emplace_back();
   b.t_ns = s.t_ns;
@@ -76,18 +100,20 @@ int KeyFrameGraph::AddKeyFrame(const NavState& s) {
 
 void KeyFrameGraph::CheckIndex(int k, const char* what) const {
   if (k < 0 || k >= NumKeyFrames()) {
-    throw Error(std::string("KeyFrameGraph: ") + what + " refers to key frame " + std::to_string(k) + " of " +
-                std::to_string(NumKeyFrames()));
+    throw Error(std::string("KeyFrameGraph: ") + what + " refers to key frame " +
+                std::to_string(k) + " of " + std::to_string(NumKeyFrames()));
   }
 }
 
-KeyFrameGraph::Factor& KeyFrameGraph::AddFactor(FactorType type, const std::vector<BlockRef>& blocks,
+KeyFrameGraph::Factor& KeyFrameGraph::AddFactor(FactorType type,
+                                                const std::vector<BlockRef>& blocks,
                                                 std::unique_ptr<ceres::CostFunction> cost,
                                                 std::unique_ptr<ceres::LossFunction> loss) {
   const std::vector<int32_t>& sizes = cost->parameter_block_sizes();
   if (sizes.size() != blocks.size()) {
     throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) + " factor has " +
-                std::to_string(sizes.size()) + " parameter blocks, expected " + std::to_string(blocks.size()));
+                std::to_string(sizes.size()) + " parameter blocks, expected " +
+                std::to_string(blocks.size()));
   }
   Factor f;
   f.type = type;
@@ -96,11 +122,14 @@ KeyFrameGraph::Factor& KeyFrameGraph::AddFactor(FactorType type, const std::vect
     CheckIndex(b.keyframe, FactorTypeName(type));
     const int expected = b.kind == Block::kPose ? 7 : b.kind == Block::kSpeedBias ? 9 : 1;
     if (sizes[n] != expected) {
-      throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) + " factor block " + std::to_string(n) +
-                  " has size " + std::to_string(sizes[n]) + ", expected " + std::to_string(expected));
+      throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) + " factor block " +
+                  std::to_string(n) + " has size " + std::to_string(sizes[n]) + ", expected " +
+                  std::to_string(expected));
     }
     StateBlocks& s = states_[b.keyframe];
-    f.blocks.push_back(b.kind == Block::kPose ? s.pose : b.kind == Block::kSpeedBias ? s.speed_bias : &wheel_scale_);
+    f.blocks.push_back(b.kind == Block::kPose        ? s.pose
+                       : b.kind == Block::kSpeedBias ? s.speed_bias
+                                                     : &wheel_scale_);
     f.is_speed_bias.push_back(b.kind == Block::kSpeedBias);
     if (b.kind != Block::kScale && (f.keyframes.empty() || f.keyframes.back() != b.keyframe)) {
       f.keyframes.push_back(b.keyframe);
@@ -125,34 +154,48 @@ int KeyFrameGraph::AddPrior(int k, const NavState& prior, const Matrix6d& pose_c
   return index;
 }
 
-int KeyFrameGraph::AddLidarOdometry(int i, int j, const SE3& T_li_lj, const Matrix6d& covariance_l) {
-  const RelativePoseMeasurement m = RelativePoseMeasurement::FromLidar(T_li_lj, covariance_l, config_.T_b_l);
-  AddFactor(FactorType::kLidar, {{i, Block::kPose}, {j, Block::kPose}}, std::make_unique<RelativePoseFactor>(m));
+int KeyFrameGraph::AddLidarOdometry(int i, int j, const SE3& T_li_lj,
+                                    const Matrix6d& covariance_l) {
+  const RelativePoseMeasurement m =
+      RelativePoseMeasurement::FromLidar(T_li_lj, covariance_l, config_.T_b_l);
+  AddFactor(FactorType::kLidar, {{i, Block::kPose}, {j, Block::kPose}},
+            std::make_unique<RelativePoseFactor>(m));
   return NumFactors() - 1;
 }
 
 int KeyFrameGraph::AddGnss(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu) {
-  if (!p_n.allFinite()) throw NumericError("KeyFrameGraph: GNSS position at key frame " + std::to_string(k) + " is not finite");
-  AddFactor(FactorType::kGnss, {{k, Block::kPose}}, std::make_unique<GnssPositionFactor>(p_n, cov_enu, config_.p_b_a));
+  if (!p_n.allFinite())
+    throw NumericError("KeyFrameGraph: GNSS position at key frame " + std::to_string(k) +
+                       " is not finite");
+  AddFactor(FactorType::kGnss, {{k, Block::kPose}},
+            std::make_unique<GnssPositionFactor>(p_n, cov_enu, config_.p_b_a));
   return NumFactors() - 1;
 }
 
 int KeyFrameGraph::AddImu(int i, int j, std::shared_ptr<ImuPreintegration> preintegration) {
   auto factor = std::make_unique<ImuFactor>(std::move(preintegration));
   ImuFactor* raw = factor.get();
-  AddFactor(FactorType::kImu, {{i, Block::kPose}, {i, Block::kSpeedBias}, {j, Block::kPose}, {j, Block::kSpeedBias}}, std::move(factor)).imu = raw;
+  AddFactor(FactorType::kImu,
+            {{i, Block::kPose}, {i, Block::kSpeedBias}, {j, Block::kPose}, {j, Block::kSpeedBias}},
+            std::move(factor))
+      .imu = raw;
   return NumFactors() - 1;
 }
 
 int KeyFrameGraph::AddLoopClosure(int i, int j, const RelativePoseMeasurement& measurement) {
   std::unique_ptr<ceres::LossFunction> loss;
   switch (config_.loop_loss) {
-    case RobustLoss::kNone: break;
-    case RobustLoss::kHuber: loss = std::make_unique<ceres::HuberLoss>(config_.loop_loss_scale); break;
-    case RobustLoss::kCauchy: loss = std::make_unique<ceres::CauchyLoss>(config_.loop_loss_scale); break;
+    case RobustLoss::kNone:
+      break;
+    case RobustLoss::kHuber:
+      loss = std::make_unique<ceres::HuberLoss>(config_.loop_loss_scale);
+      break;
+    case RobustLoss::kCauchy:
+      loss = std::make_unique<ceres::CauchyLoss>(config_.loop_loss_scale);
+      break;
   }
-  AddFactor(FactorType::kLoop, {{i, Block::kPose}, {j, Block::kPose}}, std::make_unique<RelativePoseFactor>(measurement),
-            std::move(loss));
+  AddFactor(FactorType::kLoop, {{i, Block::kPose}, {j, Block::kPose}},
+            std::make_unique<RelativePoseFactor>(measurement), std::move(loss));
   return NumFactors() - 1;
 }
 
@@ -229,7 +272,8 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind) {
     return report;
   }
 
-  // Gauge: a prior, or GNSS fixes at three or more key frames, fix it; otherwise hold the first pose.
+  // Gauge: a prior, or GNSS fixes at three or more key frames, fix it; otherwise hold the first
+  // pose.
   double* first_pose = states_.front().pose;
   const bool need_gauge = active_priors == 0 && active_gnss < 3;
   if (problem_->HasParameterBlock(first_pose)) {
@@ -241,33 +285,84 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind) {
       gauge_held_ = false;
     }
   }
-  if (gauge_held_) report.notes.push_back("no prior and no GNSS: gauge fixed by holding key frame 0 constant");
+  if (gauge_held_)
+    report.notes.push_back("no prior and no GNSS: gauge fixed by holding key frame 0 constant");
 
   for (const Factor& f : factors_) {
-    if (f.in_problem && f.imu && f.imu->RelinearizeIfNeeded(f.blocks[1])) ++report.relinearized_imu_factors;
+    if (f.in_problem && f.imu && f.imu->RelinearizeIfNeeded(f.blocks[1]))
+      ++report.relinearized_imu_factors;
     if (f.in_problem && f.relinearize) {
-      if (f.relinearize(f.blocks[1], f.blocks.size() == 4 ? f.blocks[3] : nullptr)) ++report.relinearized_wheel_factors;
+      if (f.relinearize(f.blocks[1], f.blocks.size() == 4 ? f.blocks[3] : nullptr))
+        ++report.relinearized_wheel_factors;
     }
   }
   for (const Factor& f : factors_) {
     if (f.in_problem) CheckFinite(f);
   }
 
-  ceres::Solver::Summary summary;
-  ceres::Solve(MakeSolverOptions(config_.solver), problem_.get(), &summary);
-  if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost)) {
-    for (const Factor& f : factors_) {
-      if (f.in_problem) CheckFinite(f);
+  if (config_.solver.solver == "ceres") {
+    ceres::Solver::Summary summary;
+    ceres::Solve(MakeSolverOptions(config_.solver), problem_.get(), &summary);
+    if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost)) {
+      for (const Factor& f : factors_) {
+        if (f.in_problem) CheckFinite(f);
+      }
+      throw NumericError("key-frame graph solve failed: " + summary.message);
     }
-    throw NumericError("key-frame graph solve failed: " + summary.message);
+    report.iterations = static_cast<int>(summary.iterations.size()) - 1;
+    report.cost_before = summary.initial_cost;
+    report.cost_after = summary.final_cost;
+    report.converged = summary.termination_type == ceres::CONVERGENCE;
+    report.termination = summary.message;
+    report.linear_solver_time_s = summary.linear_solver_time_in_seconds;
+    report.evaluation_time_s =
+        summary.residual_evaluation_time_in_seconds + summary.jacobian_evaluation_time_in_seconds;
+  } else {
+    // The same problem for fusemap's own solver: the same blocks, manifolds, constant blocks,
+    // cost functions and losses.
+    SparseLm lm;
+    std::unordered_map<const double*, int> block_index;
+    std::vector<const Factor*> in_solver;
+    std::vector<int> ids;
+    for (const Factor& f : factors_) {
+      if (!f.in_problem) continue;
+      ids.clear();
+      for (size_t n = 0; n < f.blocks.size(); ++n) {
+        double* b = f.blocks[n];
+        auto [it, inserted] = block_index.emplace(b, 0);
+        if (inserted) {
+          if (b == &wheel_scale_) {
+            it->second = lm.AddParameterBlock(b, 1);
+          } else if (f.is_speed_bias[n]) {
+            it->second = lm.AddParameterBlock(b, 9);
+            if (!config_.use.imu) lm.SetParameterBlockConstant(it->second);
+          } else {
+            it->second = lm.AddParameterBlock(b, 7, &manifold_);
+            if (gauge_held_ && b == first_pose) lm.SetParameterBlockConstant(it->second);
+          }
+        }
+        ids.push_back(it->second);
+      }
+      lm.AddResidualBlock(f.cost.get(), f.loss.get(), ids);
+      in_solver.push_back(&f);
+    }
+    const SparseLmSummary summary = lm.Solve(MakeSparseLmOptions(config_.solver));
+    if (summary.failed_residual >= 0) {
+      throw NumericError(FactorName(*in_solver[static_cast<size_t>(summary.failed_residual)]) +
+                         ": residual is not finite");
+    }
+    if (summary.termination == SparseLmSummary::Termination::kFailure ||
+        !std::isfinite(summary.final_cost)) {
+      throw NumericError("key-frame graph solve failed: " + summary.message);
+    }
+    report.iterations = summary.iterations;
+    report.cost_before = summary.initial_cost;
+    report.cost_after = summary.final_cost;
+    report.converged = summary.termination == SparseLmSummary::Termination::kConvergence;
+    report.termination = summary.message;
+    report.linear_solver_time_s = summary.linear_solver_time_s;
+    report.evaluation_time_s = summary.evaluation_time_s;
   }
-  report.iterations = static_cast<int>(summary.iterations.size()) - 1;
-  report.cost_before = summary.initial_cost;
-  report.cost_after = summary.final_cost;
-  report.converged = summary.termination_type == ceres::CONVERGENCE;
-  report.termination = summary.message;
-  report.linear_solver_time_s = summary.linear_solver_time_in_seconds;
-  report.evaluation_time_s = summary.residual_evaluation_time_in_seconds + summary.jacobian_evaluation_time_in_seconds;
   report.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   keyframes_at_last_solve_ = NumKeyFrames();
   reports_.push_back(report);
@@ -284,12 +379,14 @@ std::vector<Matrix6d> KeyFrameGraph::PoseCovariances(const std::vector<int>& key
     CheckIndex(k, "covariance request");
     const double* b = states_[k].pose;
     if (!problem_->HasParameterBlock(b)) {
-      throw Error("KeyFrameGraph: key frame " + std::to_string(k) + " is not in the optimized problem");
+      throw Error("KeyFrameGraph: key frame " + std::to_string(k) +
+                  " is not in the optimized problem");
     }
     pairs.emplace_back(b, b);
   }
   if (!covariance.Compute(pairs, problem_.get())) {
-    throw NumericError("KeyFrameGraph: marginal covariances could not be computed (rank-deficient problem)");
+    throw NumericError(
+        "KeyFrameGraph: marginal covariances could not be computed (rank-deficient problem)");
   }
   std::vector<Matrix6d> out;
   out.reserve(keyframes.size());

@@ -8,13 +8,19 @@ namespace fusemap {
 
 void SolverSettings::Validate(const char* prefix) const {
   const std::string p(prefix);
-  if (max_iterations < 1) throw ConfigError(p + ".max_iterations", "must be >= 1, got " + std::to_string(max_iterations));
-  if (num_threads < 1) throw ConfigError(p + ".num_threads", "must be >= 1, got " + std::to_string(num_threads));
+  if (max_iterations < 1)
+    throw ConfigError(p + ".max_iterations", "must be >= 1, got " + std::to_string(max_iterations));
+  if (num_threads < 1)
+    throw ConfigError(p + ".num_threads", "must be >= 1, got " + std::to_string(num_threads));
   if (!(function_tolerance > 0.0)) throw ConfigError(p + ".function_tolerance", "must be > 0");
   if (!(gradient_tolerance > 0.0)) throw ConfigError(p + ".gradient_tolerance", "must be > 0");
   if (!(parameter_tolerance > 0.0)) throw ConfigError(p + ".parameter_tolerance", "must be > 0");
   if (sparse_library != "suite_sparse" && sparse_library != "eigen_sparse") {
-    throw ConfigError(p + ".sparse_library", "must be suite_sparse or eigen_sparse, got '" + sparse_library + "'");
+    throw ConfigError(p + ".sparse_library",
+                      "must be suite_sparse or eigen_sparse, got '" + sparse_library + "'");
+  }
+  if (solver != "fusemap" && solver != "ceres") {
+    throw ConfigError(p + ".solver", "must be fusemap or ceres, got '" + solver + "'");
   }
 }
 
@@ -32,6 +38,19 @@ ceres::Solver::Options MakeSolverOptions(const SolverSettings& settings) {
   options.parameter_tolerance = settings.parameter_tolerance;
   options.minimizer_progress_to_stdout = false;
   options.logging_type = ceres::SILENT;
+  return options;
+}
+
+SparseLmOptions MakeSparseLmOptions(const SolverSettings& settings) {
+  SparseLmOptions options;
+  options.max_iterations = settings.max_iterations;
+  options.num_threads = settings.num_threads;
+  options.function_tolerance = settings.function_tolerance;
+  options.gradient_tolerance = settings.gradient_tolerance;
+  options.parameter_tolerance = settings.parameter_tolerance;
+  options.factorization = settings.sparse_library == "eigen_sparse"
+                              ? SparseFactorization::kEigenSimplicial
+                              : SparseFactorization::kCholmodAuto;
   return options;
 }
 

@@ -12,6 +12,10 @@
 // Gauge: the prior fixes it. When the prior is off and no GNSS factor is active, the first pose is
 // held constant, and the report says so.
 //
+// The solve runs fusemap's SparseLm on the problem's blocks, manifolds, losses and constant blocks
+// (config.solver.solver "fusemap", the default) or ceres::Solve ("ceres"); the ceres::Problem is
+// kept in both cases for the marginal covariances.
+//
 // Optimization is incremental (Optimize() warm-starts from the current states and adds the
 // factors that arrived since the last call; OptimizationDue() says when N new key frames have
 // arrived) or one-shot (add everything, call Optimize(SolveKind::kBatch) once). Before every solve
@@ -55,13 +59,18 @@ struct FactorSwitches {
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
 
+/// The settings the key-frame graph solves with by default: SolverSettings' defaults with Eigen's
+/// simplicial factorization, which is faster than CHOLMOD's supernodal one on these band-like
+/// graphs (keyframe_graph_bench).
+SolverSettings KeyFrameGraphSolverSettings();
+
 struct KeyFrameGraphConfig {
   FactorSwitches use;
-  int optimize_every = 10;               ///< incremental: optimize after this many new key frames
-  SolverSettings solver;
+  int optimize_every = 10;  ///< incremental: optimize after this many new key frames
+  SolverSettings solver = KeyFrameGraphSolverSettings();
   RobustLoss loop_loss = RobustLoss::kCauchy;
-  double loop_loss_scale = 1.0;          ///< in units of the whitened residual
-  SE3 T_b_l;                             ///< lidar in body
+  double loop_loss_scale = 1.0;                     ///< in units of the whitened residual
+  SE3 T_b_l;                                        ///< lidar in body
   Eigen::Vector3d p_b_a = Eigen::Vector3d::Zero();  ///< GNSS antenna in body [m]
   /// Throws ConfigError naming the field when a value is out of range.
   void Validate() const;
@@ -99,7 +108,8 @@ class KeyFrameGraph {
   /// Wheel-encoder factor: a cost function with parameter blocks (pose_i 7, speed_bias_i 9,
   /// pose_j 7) and optionally a 4th block of size 1, the encoder scale, shared by every wheel
   /// factor of the graph (starts at 1). Throws Error on other block sizes.
-  int AddWheelFactor(int i, int j, std::unique_ptr<ceres::CostFunction> factor, Relinearize relinearize = {});
+  int AddWheelFactor(int i, int j, std::unique_ptr<ceres::CostFunction> factor,
+                     Relinearize relinearize = {});
   /// The estimated wheel-encoder scale (1 until a wheel factor with a scale block is solved).
   double wheel_scale() const { return wheel_scale_; }
 
@@ -110,7 +120,8 @@ class KeyFrameGraph {
   SolveReport Optimize(SolveKind kind = SolveKind::kIncremental);
 
   /// Marginal covariances of the poses of `keyframes` in [dp, dtheta] (dp in the world frame,
-  /// dtheta on the right), after an optimization. Throws NumericError when Ceres cannot compute them.
+  /// dtheta on the right), after an optimization. Throws NumericError when Ceres cannot compute
+  /// them.
   std::vector<Matrix6d> PoseCovariances(const std::vector<int>& keyframes);
 
   int NumKeyFrames() const { return static_cast<int>(states_.size()); }

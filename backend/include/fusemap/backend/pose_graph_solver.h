@@ -1,4 +1,5 @@
-// Optimizes a g2o pose graph with Ceres, minimizing g2o's own EDGE_SE3:QUAT chi^2.
+// Optimizes a g2o pose graph, minimizing g2o's own EDGE_SE3:QUAT chi^2 with fusemap's SparseLm
+// (SolverSettings::solver "fusemap", the default) or ceres::Solve ("ceres").
 #pragma once
 
 #include <string>
@@ -20,7 +21,7 @@ struct PoseGraphResult {
   double linear_solver_time_s = 0.0;
   double evaluation_time_s = 0.0;  ///< residuals and Jacobians
   bool converged = false;
-  std::string termination;       ///< Ceres' message
+  std::string termination;         ///< the solver's message
   std::vector<std::string> notes;  ///< e.g. the automatic gauge fix
 };
 
@@ -32,6 +33,7 @@ SolverSettings PoseGraphSolverSettings();
 /// Optimizes `graph` in place (its vertices get the solution). FIX vertices are held constant;
 /// when there is none, the vertex with the smallest id is held constant and a note says so.
 /// Throws NumericError naming the edge (ids and line) when a residual is not finite.
-PoseGraphResult SolvePoseGraph(PoseGraph& graph, const SolverSettings& settings = PoseGraphSolverSettings());
+PoseGraphResult SolvePoseGraph(PoseGraph& graph,
+                               const SolverSettings& settings = PoseGraphSolverSettings());
 
 }  // namespace fusemap

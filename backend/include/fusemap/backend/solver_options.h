@@ -1,10 +1,12 @@
-// The Ceres settings fusemap solves with, in one place, so the pose-graph solver, the key-frame
+// The solver settings fusemap solves with, in one place, so the pose-graph solver, the key-frame
 // graph and the benchmarks share them.
 #pragma once
 
 #include <ceres/solver.h>
 
 #include <string>
+
+#include "fusemap/backend/sparse_lm.h"
 
 namespace fusemap {
 
@@ -14,7 +16,10 @@ struct SolverSettings {
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
-  /// "suite_sparse" (CHOLMOD) or "eigen_sparse" for the sparse normal Cholesky factorization.
+  /// "fusemap": fusemap's own sparse Levenberg-Marquardt (SparseLm, Ceres' trust-region rules);
+  /// "ceres": ceres::Solve with sparse normal Cholesky.
+  std::string solver = "fusemap";
+  /// "suite_sparse" (CHOLMOD) or "eigen_sparse" for the sparse Cholesky factorization.
   std::string sparse_library = "suite_sparse";
   /// Throws ConfigError naming the field when a value is out of range.
   void Validate(const char* prefix) const;
@@ -22,5 +27,7 @@ struct SolverSettings {
 
 /// Levenberg-Marquardt with sparse normal Cholesky (SuiteSparse), silent.
 ceres::Solver::Options MakeSolverOptions(const SolverSettings& settings);
+/// The same settings for SparseLm.
+SparseLmOptions MakeSparseLmOptions(const SolverSettings& settings);
 
 }  // namespace fusemap
