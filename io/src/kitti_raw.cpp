@@ -220,6 +220,7 @@ SensorLog ReadKittiRaw(const std::string& drive_dir, const KittiReadOptions& opt
   const fs::path gnss_dir = drive / "gnss";
   if (fs::exists(gnss_dir)) {
     log.gnss = ReadGnssFolder(gnss_dir, options);
+    log.gnss_independent = true;
     if (fs::exists(gnss_dir / "antenna.txt")) {
       const std::vector<double> p =
           ReadKittiCalibValues((gnss_dir / "antenna.txt").string(), "p_b_a", 3);
@@ -244,6 +245,8 @@ SensorLog ReadKittiRaw(const std::string& drive_dir, const KittiReadOptions& opt
   } else {
     log.ground_truth = OxtsPosesEnu(oxts);
   }
+  // Both ground truths (OXTS in ENU, the simulator's file) are anchored at the first packet.
+  if (!oxts.empty()) log.world_origin = Geodetic{oxts[0].lat, oxts[0].lon, oxts[0].alt};
   return log;
 }
 

@@ -296,6 +296,7 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
     log.scans = std::move(scans);
     log.loader = std::make_shared<RosbagScanLoader>(path, t.lidar, options.stamp, std::move(refs));
   }
+  log.gnss_independent = !log.gnss.empty();
   return log;
 }
 

@@ -6,11 +6,13 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
+#include "fusemap/io/geodetic.h"
 
 namespace fusemap {
 
@@ -53,6 +55,12 @@ struct SensorLog {
   std::vector<WheelSpeed> wheel;
   std::vector<ScanInfo> scans;
   std::vector<StampedPose> ground_truth;  ///< T_w_b in the body frame; empty when unknown
+  /// The geodetic origin of the world frame w of `ground_truth` when w is local ENU there.
+  std::optional<Geodetic> world_origin;
+  /// True when `gnss` comes from a receiver independent of the ground truth (a simulator's
+  /// gnss/ folder, a bag's NavSatFix); false when the fixes are the solution the ground truth
+  /// itself is (KITTI's OXTS packets), so evaluating against them would be circular.
+  bool gnss_independent = false;
   Extrinsics extrinsics;
   std::shared_ptr<const ScanLoader> loader;  ///< null when the log has no scans
 
