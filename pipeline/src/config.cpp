@@ -63,6 +63,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("loop.search_radius_m", c.loop.search_radius_m, kTiny, 1000.0);
   v("loop.min_path_separation_m", c.loop.min_path_separation_m, 0.0, 1e6);
   v("loop.use_scan_context", c.loop.use_scan_context);
+  v("gnss.source", c.gnss.source);
   v("gnss.rate_hz", c.gnss.rate_hz, kTiny, 1000.0);
   v("gnss.sigma_h_m", c.gnss.sigma_h_m, kTiny, 1000.0);
   v("gnss.sigma_v_m", c.gnss.sigma_v_m, kTiny, 1000.0);
@@ -187,6 +188,9 @@ struct Writer {
 void PipelineConfig::Validate() const {
   Checker c;
   VisitFields(*this, c);
+  if (gnss.source != "auto" && gnss.source != "log" && gnss.source != "truth") {
+    throw ConfigError("gnss.source", "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");
+  }
   if (odometry.max_range_m <= odometry.min_range_m) {
     throw ConfigError("odometry.max_range_m",
                       "must exceed odometry.min_range_m (" + Str(odometry.min_range_m) + ")");

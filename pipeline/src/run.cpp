@@ -1,32 +1,27 @@
 #include "fusemap/pipeline/run.h"
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <random>
+#include <sstream>
 
-#include "fusemap/backend/keyframe_graph.h"
-#include "fusemap/backend/pose_graph.h"
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
-#include "fusemap/core/so3.h"
 #include "fusemap/eval/evaluate.h"
-#include "fusemap/factors/odometer_factor.h"
-#include "fusemap/frontend/loop_closure.h"
 #include "fusemap/frontend/map_builder.h"
 #include "fusemap/frontend/odometry.h"
+#include "fusemap/io/geodetic.h"
 #include "fusemap/io/kitti_raw.h"
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/rosbag_reader.h"
 #include "fusemap/io/trajectory_io.h"
-#include "fusemap/preintegration/imu_samples.h"
-#include "fusemap/preintegration/odometer_preintegration.h"
+#include "graph_session.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -37,22 +32,6 @@ constexpr double kDegToRad = M_PI / 180.0;
 
 double Seconds(Clock::time_point a) {
   return std::chrono::duration<double>(Clock::now() - a).count();
-}
-
-// Ground truth T_w_b at t (linear / slerp between the samples); false outside the span.
-bool PoseAt(const std::vector<StampedPose>& gt, int64_t t_ns, SE3* out) {
-  if (gt.empty() || t_ns < gt.front().t_ns || t_ns > gt.back().t_ns) return false;
-  auto it = std::lower_bound(gt.begin(), gt.end(), t_ns,
-                             [](const StampedPose& s, int64_t t) { return s.t_ns < t; });
-  if (it == gt.begin() || it->t_ns == t_ns) {
-    *out = SE3(it->q, it->p);
-    return true;
-  }
-  const StampedPose& b = *it;
-  const StampedPose& a = *(it - 1);
-  const double u = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-  *out = SE3(a.q.slerp(u, b.q), (1.0 - u) * a.p + u * b.p);
-  return true;
 }
 
 // Roll and pitch from the mean specific force of the first second (yaw 0): the start pose when
@@ -71,30 +50,17 @@ SE3 LevelledStart(const std::vector<ImuSample>& imu) {
              Eigen::Vector3d::Zero());
 }
 
-Matrix6d CovarianceFromInformation(const Matrix6d& information, double scale) {
-  const Matrix6d sym = 0.5 * (information + information.transpose());
-  Eigen::LDLT<Matrix6d> ldlt(sym + 1e-9 * Matrix6d::Identity());
-  Matrix6d cov = Matrix6d::Identity();
-  cov.diagonal() << 0.01, 0.01, 0.01, 3e-4, 3e-4, 3e-4;  // fallback: 0.1 m, 1 deg
-  if (ldlt.info() == Eigen::Success && ldlt.isPositive() && sym.allFinite() && sym.norm() > 0) {
-    Matrix6d c = ldlt.solve(Matrix6d::Identity()) * scale;
-    c = 0.5 * (c + c.transpose());
-    if (c.allFinite() && Eigen::LLT<Matrix6d>(c).info() == Eigen::Success) cov = c;
-  }
-  return cov;
-}
+// One trajectory evaluated against the ground truth: the figures, and the per-pose table
+// (SE(3)-aligned estimate, reference, error) for errors/*.csv.
+struct Evaluated {
+  TrajectoryErrors errors;
+  std::string table;  ///< CSV text, empty when not evaluated
+};
 
-// Information over [dp, dtheta] -> g2o's [dp, vec(dq)] (dtheta = 2 vec(dq)).
-Matrix6d ToG2oInformation(const Matrix6d& info) {
-  Matrix6d J = Matrix6d::Identity();
-  J.bottomRightCorner<3, 3>() *= 2.0;
-  return J.transpose() * info * J;
-}
-
-TrajectoryErrors Errors(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
-                        std::vector<std::string>* notes, const std::string& what) {
-  TrajectoryErrors e;
-  if (gt.empty()) return e;
+Evaluated Evaluate(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
+                   std::vector<std::string>* notes, const std::string& what) {
+  Evaluated out;
+  if (gt.empty()) return out;
   std::vector<StampedPose> ref, kept;
   for (const StampedPose& s : est) {
     SE3 T;
@@ -107,7 +73,7 @@ TrajectoryErrors Errors(const std::vector<StampedPose>& gt, const std::vector<St
   }
   if (kept.size() < 3) {
     notes->push_back(what + ": fewer than 3 poses within the ground truth, not evaluated");
-    return e;
+    return out;
   }
   const Trajectory tr = TrajectoryFromStampedPoses(ref, "ground truth");
   const Trajectory te = TrajectoryFromStampedPoses(kept, what);
@@ -118,16 +84,27 @@ TrajectoryErrors Errors(const std::vector<StampedPose>& gt, const std::vector<St
     const eval::EvalResult aligned = eval::Evaluate(tr, te, opt);
     opt.align = eval::AlignMode::kNone;
     const eval::EvalResult raw = eval::Evaluate(tr, te, opt);
+    TrajectoryErrors& e = out.errors;
     e.available = true;
     e.poses = kept.size();
     e.ape_rmse_se3 = aligned.ape.stats.rmse;
     e.ape_max_se3 = aligned.ape.stats.max;
     e.rpe_rmse = aligned.rpe.stats.rmse;
     e.ape_rmse_none = raw.ape.stats.rmse;
+    std::ostringstream csv;
+    csv << "t_s,x,y,z,gt_x,gt_y,gt_z,ape_m\n" << std::fixed;
+    for (size_t n = 0; n < aligned.ape.errors.size(); ++n) {
+      const size_t i = aligned.ape.index[n];
+      const Eigen::Vector3d p = aligned.est_aligned.Position(i), g = aligned.ref.Position(i);
+      csv << std::setprecision(6) << NsToSec(aligned.ref.t_ns[i]) << std::setprecision(4) << ','
+          << p.x() << ',' << p.y() << ',' << p.z() << ',' << g.x() << ',' << g.y() << ','
+          << g.z() << ',' << aligned.ape.errors[n] << '\n';
+    }
+    out.table = csv.str();
   } catch (const Error& ex) {
     notes->push_back(what + ": not evaluated (" + std::string(ex.what()) + ")");
   }
-  return e;
+  return out;
 }
 
 nlohmann::json ToJson(const TrajectoryErrors& e) {
@@ -143,7 +120,14 @@ nlohmann::json ToJson(const TrajectoryErrors& e) {
   return j;
 }
 
+nlohmann::json ToJson(const FactorSwitches& u) {
+  return {{"prior", u.prior}, {"lidar", u.lidar}, {"gnss", u.gnss},
+          {"imu", u.imu},     {"loop", u.loop},   {"wheel", u.wheel}};
+}
+
 void WriteText(const fs::path& path, const std::string& text) {
+  std::error_code ec;
+  fs::create_directories(path.parent_path(), ec);
   std::ofstream out(path);
   out << text;
   out.close();
@@ -171,6 +155,26 @@ fs::path PrepareOutput(const std::string& out_dir) {
   return partial;
 }
 
+// Moves every entry of the staging folder into out_dir, replacing what a previous run left, and
+// report.json last, so that its presence means a complete run.
+void Commit(const fs::path& partial, const fs::path& out_dir) {
+  std::vector<fs::path> entries;
+  for (const auto& e : fs::directory_iterator(partial)) {
+    if (e.path().filename() != "report.json") entries.push_back(e.path());
+  }
+  std::sort(entries.begin(), entries.end());
+  entries.push_back(partial / "report.json");
+  for (const fs::path& from : entries) {
+    const fs::path to = out_dir / from.filename();
+    std::error_code ec;
+    if (fs::is_directory(to)) fs::remove_all(to, ec);
+    fs::rename(from, to, ec);
+    if (ec) throw InputError(to.string(), 0, "cannot move into place: " + ec.message());
+  }
+  std::error_code ec;
+  fs::remove_all(partial, ec);
+}
+
 SensorLog ReadDataset(const PipelineConfig& config, const std::string& path, std::string* kind) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) {
@@ -193,10 +197,99 @@ SensorLog ReadDataset(const PipelineConfig& config, const std::string& path, std
   throw InputError(path, 0, "not a KITTI raw drive folder nor a ROS bag (.bag)");
 }
 
+// Where the GNSS factors come from, and the log's fixes in the world frame when they are used.
+void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
+               std::vector<std::string>* notes) {
+  ctx->gnss_source = GnssSource::kNone;
+  if (!config.factors.gnss) return;
+  const bool log_usable = log.gnss_independent && !log.gnss.empty() && log.world_origin;
+  const std::string& want = config.gnss.source;
+  if (want == "log" || (want == "auto" && log_usable)) {
+    if (!log.gnss_independent || log.gnss.empty()) {
+      throw ConfigError("gnss.source",
+                        "\"log\" but the log has no GNSS fixes independent of its ground truth");
+    }
+    if (!log.world_origin) {
+      notes->push_back(
+          "gnss factors off: the log's world frame has no geodetic origin (it starts at a "
+          "levelled first pose with unknown heading), so its fixes cannot be placed in it");
+      return;
+    }
+    for (size_t i = 0; i < log.gnss.size(); ++i) {
+      const GnssFix& f = log.gnss[i];
+      if (f.status <= 0) continue;
+      ctx->gnss_world.push_back(
+          GeodeticToEnu(*log.world_origin, Geodetic{f.lat_deg, f.lon_deg, f.alt_m}));
+      ctx->gnss_index.push_back(i);
+    }
+    ctx->gnss_source = GnssSource::kLog;
+    notes->push_back("GNSS from the log's own receiver: " + std::to_string(ctx->gnss_world.size()) +
+                     " fixes with their stated covariance, the latest since each key frame's "
+                     "predecessor at most " +
+                     std::to_string(config.gnss.rate_hz) + " times a second");
+    return;
+  }
+  if (!ctx->has_gt) {
+    notes->push_back("gnss factors off: the log has no independent fixes and no ground truth");
+    return;
+  }
+  ctx->gnss_source = GnssSource::kTruth;
+  char text[256];
+  std::snprintf(text, sizeof(text),
+                "GNSS is the ground-truth position degraded (at most %g Hz on key frames, sigma "
+                "%g m horizontal / %g m vertical, seed %llu): the reference is also its source",
+                config.gnss.rate_hz, config.gnss.sigma_h_m, config.gnss.sigma_v_m,
+                static_cast<unsigned long long>(config.gnss.seed));
+  notes->push_back(text);
+}
+
+FactorSwitches Requested(const FactorsConfig& f) {
+  FactorSwitches u;
+  u.prior = f.prior;
+  u.lidar = f.lidar;
+  u.gnss = f.gnss;
+  u.imu = f.imu;
+  u.loop = f.loop;
+  u.wheel = f.wheel;
+  return u;
+}
+
+std::string TimingCsv(const std::vector<double>& frontend_s, const std::vector<double>& backend_s,
+                      const std::vector<int>& keyframes) {
+  std::ostringstream csv;
+  csv << "scan,keyframes,frontend_s,backend_s\n" << std::setprecision(6);
+  for (size_t i = 0; i < frontend_s.size(); ++i) {
+    csv << i << ',' << keyframes[i] << ',' << frontend_s[i] << ',' << backend_s[i] << '\n';
+  }
+  return csv.str();
+}
+
 }  // namespace
 
+std::vector<AblationRow> AblationVariants() {
+  auto row = [](const char* name, const char* slug, bool loop, bool imu, bool wheel, bool gnss) {
+    AblationRow r;
+    r.name = name;
+    r.slug = slug;
+    r.requested.prior = true;
+    r.requested.lidar = true;
+    r.requested.loop = loop;
+    r.requested.imu = imu;
+    r.requested.wheel = wheel;
+    r.requested.gnss = gnss;
+    return r;
+  };
+  return {row("lidar odometry", "lidar", false, false, false, false),
+          row("+ loops", "loops", true, false, false, false),
+          row("+ IMU", "imu", true, true, false, false),
+          row("+ IMU + encoder", "imu_encoder", true, true, true, false),
+          row("+ GNSS", "gnss", true, false, false, true),
+          row("all", "all", true, true, true, true)};
+}
+
 RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_path,
-                      const std::string& out_dir, const ProgressCallback& progress) {
+                      const std::string& out_dir, const ProgressCallback& progress,
+                      const RunOptions& options) {
   config.Validate();
   const auto t_start = Clock::now();
   RunResult result;
@@ -216,16 +309,34 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     T_b_l = SE3(q, config.extrinsics.t_b_l);
   }
   const SE3 T_l_b = T_b_l.Inverse();
-  const bool has_gt = !log.ground_truth.empty();
-  const bool has_imu = log.imu.size() >= 2;
+  std::vector<StampedPose> odom_traj;
+
+  SessionContext ctx;
+  ctx.config = &config;
+  ctx.log = &log;
+  ctx.T_b_l = T_b_l;
+  ctx.has_gt = !log.ground_truth.empty();
+  ctx.has_imu = log.imu.size() >= 2;
+  ctx.has_wheel = log.wheel.size() >= 2;
+  ctx.odometry = &odom_traj;
+  SetUpGnss(config, log, &ctx, &result.notes);
+  result.gnss_source = ctx.gnss_source == GnssSource::kLog     ? "log"
+                       : ctx.gnss_source == GnssSource::kTruth ? "truth"
+                                                               : "none";
+  const FactorSwitches requested = Requested(config.factors);
+  if (config.factors.imu && !ctx.has_imu)
+    result.notes.push_back("imu factors off: the log has no IMU samples");
+  if (config.factors.wheel && !ctx.Available(requested).wheel) {
+    result.notes.push_back("wheel factors off: the log has no wheel speeds or no gyro");
+  }
+
   const size_t n_scans =
       config.input.max_scans > 0
           ? std::min(log.scans.size(), static_cast<size_t>(config.input.max_scans))
           : log.scans.size();
-
   SE3 T_w_b0;
-  if (!(has_gt && PoseAt(log.ground_truth, log.scans.front().t_ns, &T_w_b0))) {
-    T_w_b0 = has_imu ? LevelledStart(log.imu) : SE3();
+  if (!(ctx.has_gt && PoseAt(log.ground_truth, log.scans.front().t_ns, &T_w_b0))) {
+    T_w_b0 = ctx.has_imu ? LevelledStart(log.imu) : SE3();
     result.notes.push_back(
         "start pose levelled from the accelerometer (no ground truth at the first scan)");
   } else {
@@ -242,88 +353,18 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   oo.keyframe_distance = config.odometry.keyframe_distance_m;
   oo.keyframe_angle_deg = config.odometry.keyframe_angle_deg;
   oo.local_map_keyframes = config.odometry.local_map_keyframes;
-  oo.use_imu = config.odometry.use_imu_rotation && has_imu;
+  oo.use_imu = config.odometry.use_imu_rotation && ctx.has_imu;
   oo.T_b_l = T_b_l;
   frontend::LidarOdometry odometry(oo, T_w_b0 * T_b_l);
+  GraphSession main(ctx, requested);
 
-  frontend::LoopClosureOptions lo;
-  lo.search_radius = config.loop.search_radius_m;
-  lo.min_path_separation = config.loop.min_path_separation_m;
-  lo.use_scan_context = config.loop.use_scan_context;
-  frontend::LoopCloser closer(lo);
-
-  KeyFrameGraphConfig gc;
-  gc.use.prior = config.factors.prior;
-  gc.use.lidar = config.factors.lidar;
-  gc.use.gnss = config.factors.gnss && has_gt;
-  gc.use.imu = config.factors.imu && has_imu;
-  gc.use.loop = config.factors.loop;
-  gc.use.wheel = config.factors.wheel && has_imu && log.wheel.size() >= 2;
-  gc.optimize_every = config.backend.optimize_every;
-  gc.solver.max_iterations = config.backend.max_iterations;
-  gc.T_b_l = T_b_l;
-  gc.p_b_a = log.extrinsics.p_b_a;
-  KeyFrameGraph graph(gc);
-  if (config.factors.gnss && !has_gt) {
-    result.notes.push_back("gnss factors off: the log has no ground truth to degrade");
-  }
-  if (config.factors.imu && !has_imu)
-    result.notes.push_back("imu factors off: the log has no IMU samples");
-  if (config.factors.wheel && !gc.use.wheel) {
-    result.notes.push_back("wheel factors off: the log has no wheel speeds or no gyro");
-  }
-  OdometerNoise odo_noise;
-  odo_noise.speed = config.noise.wheel_speed;
-  odo_noise.lateral = config.noise.wheel_lateral;
-  odo_noise.vertical = config.noise.wheel_vertical;
-  odo_noise.gyro_white = config.noise.imu.gyro_white;
-  odo_noise.gyro_bias_rw = config.noise.imu.gyro_bias_rw;
-  if (has_gt && gc.use.gnss) {
-    char text[256];
-    std::snprintf(text, sizeof(text),
-                  "GNSS is the ground-truth position degraded (at most %g Hz on key frames, sigma "
-                  "%g m horizontal / "
-                  "%g m vertical, seed %llu): the reference is also its source",
-                  config.gnss.rate_hz, config.gnss.sigma_h_m, config.gnss.sigma_v_m,
-                  static_cast<unsigned long long>(config.gnss.seed));
-    result.notes.push_back(text);
-  }
-
-  std::mt19937 rng(static_cast<std::mt19937::result_type>(config.gnss.seed));
-  std::normal_distribution<double> normal(0.0, 1.0);
-  const int64_t gnss_period_ns = SecToNs(1.0 / config.gnss.rate_hz);
-  int64_t last_fix_ns = 0;
-  bool any_fix = false;
-
-  std::vector<StampedPose> odom_traj;
-  std::vector<SE3> odo_body;  // odometry body pose of each key frame
-  std::vector<SE3> est_body;  // current estimate of each key frame
-  SE3 correction;             // optimized minus odometry, at the last optimization
-  double path_length = 0.0;
-  PoseGraph g2o;
-  double backend_time = 0.0;
-
-  const double rot_sigma = config.noise.prior_rotation_sigma_deg * kDegToRad;
-  Matrix6d prior_pose_cov = Matrix6d::Zero();
-  prior_pose_cov.diagonal() << Eigen::Vector3d::Constant(
-      std::pow(config.noise.prior_position_sigma_m, 2)),
-      Eigen::Vector3d::Constant(rot_sigma * rot_sigma);
-  Matrix9d prior_sb_cov = Matrix9d::Zero();
-  prior_sb_cov.diagonal() << Eigen::Vector3d::Constant(
-      std::pow(config.noise.prior_speed_sigma_mps, 2)),
-      Eigen::Vector3d::Constant(std::pow(config.noise.prior_acc_bias_sigma, 2)),
-      Eigen::Vector3d::Constant(std::pow(config.noise.prior_gyro_bias_sigma, 2));
-
-  auto optimize = [&](SolveKind kind) {
-    const auto t0 = Clock::now();
-    result.solves.push_back(graph.Optimize(kind));
-    backend_time += Seconds(t0);
-    for (int k = 0; k < graph.NumKeyFrames(); ++k) est_body[static_cast<size_t>(k)] = graph.Pose(k);
-    correction = est_body.back() * odo_body.back().Inverse();
-  };
-
+  // The front end, feeding the main back end key frame by key frame.
+  std::vector<KeyFrameInput> kf_inputs;
+  std::vector<double> scan_frontend_s, scan_backend_s;
+  std::vector<int> scan_keyframes;
   int64_t prev_scan_ns = log.scans.front().t_ns;
   for (size_t i = 0; i < n_scans; ++i) {
+    const auto t_scan = Clock::now();
     const LidarScan scan = log.LoadScan(i);
     std::vector<ImuSample> imu;
     if (oo.use_imu) {
@@ -341,137 +382,57 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
       const SE3 T = step.T_w_l * T_l_b;
       odom_traj.push_back({step.t_ns, T.q, T.p});
     }
+    scan_frontend_s.push_back(Seconds(t_scan));
+    const auto t_back = Clock::now();
     if (step.keyframe) {
       const frontend::KeyFrame& kf = odometry.keyframes().back();
-      const SE3 body = kf.T_w_l * T_l_b;
-      NavState init;
-      init.t_ns = kf.t_ns;
-      const SE3 guess = correction * body;
-      init.p = guess.p;
-      init.q = guess.q;
-      SE3 before, after;
-      if (est_body.empty() && has_gt && PoseAt(log.ground_truth, kf.t_ns - SecToNs(0.05), &before) &&
-          PoseAt(log.ground_truth, kf.t_ns + SecToNs(0.05), &after)) {
-        init.v = (after.p - before.p) / 0.1;  // the start velocity, with the start pose
-      }
-      if (!est_body.empty()) {
-        const double dt = NsToSec(kf.t_ns - graph.State(graph.NumKeyFrames() - 1).t_ns);
-        if (dt > 0) init.v = (guess.p - est_body.back().p) / dt;
-        path_length += (body.p - odo_body.back().p).norm();
-      }
-      const int k = graph.AddKeyFrame(init);
-      odo_body.push_back(body);
-      est_body.push_back(guess);
-      g2o.vertices[k] = guess;
-      if (k == 0) {
-        g2o.fixed.insert(0);
-        if (config.factors.prior) graph.AddPrior(0, init, prior_pose_cov, prior_sb_cov);
-      } else {
-        const Matrix6d cov =
-            CovarianceFromInformation(kf.information, config.noise.lidar_covariance_scale);
-        graph.AddLidarOdometry(k - 1, k, kf.T_prev_this, cov);
-        const RelativePoseMeasurement m =
-            RelativePoseMeasurement::FromLidar(kf.T_prev_this, cov, T_b_l);
-        g2o.edges.push_back({k - 1, k, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});
-        if (gc.use.wheel) {
-          try {
-            const int64_t ti = graph.State(k - 1).t_ns, tj = kf.t_ns;
-            auto pre = std::make_shared<OdometerPreintegration>(OdometerPreintegration::FromSamples(
-                SliceOdometer(log.imu, log.wheel, ti, tj), odo_noise, log.extrinsics.T_b_o,
-                Eigen::Vector3d::Zero(), 1.0));
-            auto factor = std::make_unique<OdometerFactor>(
-                pre, gc.use.imu ? OdometerFactor::Mode::kPositionOnly : OdometerFactor::Mode::kFull,
-                config.noise.wheel_estimate_scale);
-            OdometerFactor* raw = factor.get();
-            graph.AddWheelFactor(k - 1, k, std::move(factor),
-                                 [raw](const double* sb, const double* sc) {
-                                   return raw->RelinearizeIfNeeded(sb, sc);
-                                 });
-            ++result.wheel_factors;
-          } catch (const Error& e) {
-            result.notes.push_back("key frame " + std::to_string(k) + ": no wheel factor (" +
-                                   e.what() + ")");
-          }
-        }
-        if (gc.use.imu) {
-          try {
-            const int64_t ti = graph.State(k - 1).t_ns, tj = kf.t_ns;
-            auto pre = std::make_shared<ImuPreintegration>(
-                ImuPreintegration::FromSamples(SliceImu(log.imu, ti, tj), config.noise.imu,
-                                               Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()));
-            graph.AddImu(k - 1, k, pre);
-            ++result.imu_factors;
-          } catch (const Error& e) {
-            result.notes.push_back("key frame " + std::to_string(k) + ": no IMU factor (" +
-                                   e.what() + ")");
-          }
-        }
-      }
-      SE3 truth;
-      if (gc.use.gnss && (!any_fix || kf.t_ns - last_fix_ns >= gnss_period_ns) &&
-          PoseAt(log.ground_truth, kf.t_ns, &truth)) {
-        const Eigen::Vector3d noise(config.gnss.sigma_h_m * normal(rng),
-                                    config.gnss.sigma_h_m * normal(rng),
-                                    config.gnss.sigma_v_m * normal(rng));
-        const Eigen::Vector3d p_w_a = truth * log.extrinsics.p_b_a + noise;
-        const Eigen::Vector3d sig(config.gnss.sigma_h_m, config.gnss.sigma_h_m,
-                                  config.gnss.sigma_v_m);
-        graph.AddGnss(k, p_w_a, sig.cwiseAbs2().asDiagonal());
-        ++result.gnss_factors;
-        last_fix_ns = kf.t_ns;
-        any_fix = true;
-      }
-      // Loops against the current estimates.
-      std::vector<Eigen::Vector3d> pts;
-      pts.reserve(kf.points.size());
-      for (const LidarPoint& p : kf.points) pts.emplace_back(p.x, p.y, p.z);
-      closer.AddKeyFrame(k, pts, path_length);
-      if (config.factors.loop) {
-        std::vector<SE3> T_w_l;
-        T_w_l.reserve(est_body.size());
-        for (const SE3& b : est_body) T_w_l.push_back(b * T_b_l);
-        for (const frontend::LoopClosure& lc : closer.Detect(k, T_w_l)) {
-          const Matrix6d cov =
-              CovarianceFromInformation(lc.information, config.noise.lidar_covariance_scale);
-          const RelativePoseMeasurement m =
-              RelativePoseMeasurement::FromLidar(lc.T_from_to, cov, T_b_l);
-          graph.AddLoopClosure(lc.from, lc.to, m);
-          g2o.edges.push_back(
-              {lc.from, lc.to, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});
-          ++result.loops;
-        }
-      }
-      if (graph.OptimizationDue()) optimize(SolveKind::kIncremental);
+      KeyFrameInput in;
+      in.t_ns = kf.t_ns;
+      in.odo_body = kf.T_w_l * T_l_b;
+      in.T_prev_this = kf.T_prev_this;
+      in.information = kf.information;
+      in.points = &kf.points;
+      main.AddKeyFrame(in);
+      in.points = nullptr;  // the odometry's key-frame vector may grow: re-fetched on replay
+      kf_inputs.push_back(in);
     }
+    scan_backend_s.push_back(Seconds(t_back));
+    scan_keyframes.push_back(main.graph().NumKeyFrames());
     if (progress) {
       Progress p;
       p.scans_done = i + 1;
       p.scans_total = n_scans;
-      p.keyframes = graph.NumKeyFrames();
-      p.loops = result.loops;
+      p.keyframes = main.graph().NumKeyFrames();
+      p.loops = main.loops();
       p.elapsed_s = Seconds(t_start);
       progress(p);
     }
   }
-  if (graph.NumKeyFrames() < 2) {
-    throw Error("fusemap run: " + std::to_string(graph.NumKeyFrames()) + " key frame(s) from " +
+  const int n_kf = main.graph().NumKeyFrames();
+  if (n_kf < 2) {
+    throw Error("fusemap run: " + std::to_string(n_kf) + " key frame(s) from " +
                 std::to_string(n_scans) + " scans; nothing to map");
   }
-  optimize(SolveKind::kIncremental);
+  main.Finish();
+  for (const std::string& n : main.notes()) result.notes.push_back(n);
   result.scans = n_scans;
-  result.keyframes = graph.NumKeyFrames();
-  result.backend_time_s = backend_time;
+  result.keyframes = n_kf;
+  result.loops = main.loops();
+  result.gnss_factors = main.gnss_factors();
+  result.imu_factors = main.imu_factors();
+  result.wheel_factors = main.wheel_factors();
+  result.solves = main.solves();
+  result.backend_time_s = main.time_s();
+  for (size_t k = 0; k < kf_inputs.size(); ++k) kf_inputs[k].points = &odometry.keyframes()[k].points;
 
   // Outputs.
-  std::vector<StampedPose> kf_traj;
+  const std::vector<StampedPose> kf_traj = main.Trajectory();
   std::vector<SE3> kf_lidar;
   std::vector<const std::vector<LidarPoint>*> clouds;
-  for (int k = 0; k < graph.NumKeyFrames(); ++k) {
-    const SE3 T = graph.Pose(k);
-    kf_traj.push_back({graph.State(k).t_ns, T.q, T.p});
-    kf_lidar.push_back(T * T_b_l);
+  for (int k = 0; k < n_kf; ++k) {
+    kf_lidar.push_back(SE3(kf_traj[static_cast<size_t>(k)].q, kf_traj[static_cast<size_t>(k)].p) *
+                       T_b_l);
     clouds.push_back(&odometry.keyframes()[static_cast<size_t>(k)].points);
-    g2o.vertices[k] = T;
   }
   const Trajectory kf_trajectory = TrajectoryFromStampedPoses(kf_traj, "keyframes");
   WriteTumTrajectory((partial / "keyframes.tum").string(), kf_trajectory);
@@ -481,12 +442,57 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   const std::vector<LidarPoint> map = frontend::BuildMap(clouds, kf_lidar, config.map.voxel_m);
   result.map_points = map.size();
   WritePcdBinary((partial / "map.pcd").string(), map);
-  WriteG2o((partial / "graph.g2o").string(), g2o);
+  WriteG2o((partial / "graph.g2o").string(), main.g2o());
+  WriteText(partial / "timing.csv", TimingCsv(scan_frontend_s, scan_backend_s, scan_keyframes));
 
-  result.keyframes_error = Errors(log.ground_truth, kf_traj, &result.notes, "keyframes");
-  result.odometry_error = Errors(log.ground_truth, odom_traj, &result.notes, "odometry");
+  const Evaluated kf_eval = Evaluate(log.ground_truth, kf_traj, &result.notes, "keyframes");
+  result.keyframes_error = kf_eval.errors;
+  result.odometry_error = Evaluate(log.ground_truth, odom_traj, &result.notes, "odometry").errors;
+  if (ctx.has_gt) {
+    std::vector<StampedPose> gt_at_kf;
+    for (const StampedPose& s : kf_traj) {
+      SE3 T;
+      if (PoseAt(log.ground_truth, s.t_ns, &T)) gt_at_kf.push_back({s.t_ns, T.q, T.p});
+    }
+    WriteTumTrajectory((partial / "ground_truth.tum").string(),
+                       TrajectoryFromStampedPoses(gt_at_kf, "ground truth"));
+  }
+  if (!kf_eval.table.empty()) WriteText(partial / "errors" / "keyframes.csv", kf_eval.table);
+
+  // The ablation: the same key frames replayed into one back end per factor subset.
+  if (options.ablation) {
+    const FactorSwitches main_used = main.use();
+    fs::create_directories(partial / "ablation");
+    for (AblationRow row : AblationVariants()) {
+      row.used = ctx.Available(row.requested);
+      std::vector<StampedPose> traj;
+      std::vector<std::string> notes;
+      if (SameFactors(row.used, main_used)) {
+        traj = kf_traj;
+        row.loops = main.loops();
+        row.solves = static_cast<int>(main.solves().size());
+        row.time_s = main.time_s();
+      } else {
+        GraphSession s(ctx, row.requested);
+        for (const KeyFrameInput& in : kf_inputs) s.AddKeyFrame(in);
+        s.Finish();
+        traj = s.Trajectory();
+        row.loops = s.loops();
+        row.solves = static_cast<int>(s.solves().size());
+        row.time_s = s.time_s();
+      }
+      WriteTumTrajectory((partial / "ablation" / (row.slug + ".tum")).string(),
+                         TrajectoryFromStampedPoses(traj, row.slug));
+      const Evaluated ev = Evaluate(log.ground_truth, traj, &notes, "ablation " + row.name);
+      row.keyframes_error = ev.errors;
+      if (!ev.table.empty()) {
+        WriteText(partial / "ablation" / (row.slug + "_errors.csv"), ev.table);
+      }
+      result.ablation.push_back(row);
+    }
+  }
   result.time_s = Seconds(t_start);
-  result.frontend_time_s = result.time_s - backend_time;
+  result.frontend_time_s = result.time_s - result.backend_time_s;
 
   nlohmann::json j;
   j["complete"] = true;
@@ -500,44 +506,49 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
                  {"imu_factors", result.imu_factors},
                  {"wheel_factors", result.wheel_factors},
                  {"map_points", result.map_points}};
-  j["factors"] = {{"prior", gc.use.prior}, {"lidar", gc.use.lidar}, {"gnss", gc.use.gnss},
-                  {"imu", gc.use.imu},     {"loop", gc.use.loop},   {"wheel", gc.use.wheel}};
-  if (gc.use.wheel) j["wheel_scale"] = graph.wheel_scale();
+  j["factors"] = ToJson(main.use());
+  j["gnss_source"] = result.gnss_source;
+  if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
   j["timings_s"] = {{"total", result.time_s},
                     {"frontend_and_io", result.frontend_time_s},
                     {"backend", result.backend_time_s}};
+  j["timing_per_scan_csv"] = "timing.csv";
   j["ground_truth"] =
-      has_gt ? (result.dataset_kind == "kitti_raw" ? "the log's ground truth (OXTS or simulator)"
-                                                   : "the log's ground truth")
-             : "none";
+      ctx.has_gt ? (result.dataset_kind == "kitti_raw" ? "the log's ground truth (OXTS or simulator)"
+                                                       : "the log's ground truth")
+                 : "none";
   j["evaluation"] = {{"keyframes_optimized", ToJson(result.keyframes_error)},
                      {"odometry", ToJson(result.odometry_error)}};
+  if (!kf_eval.table.empty()) j["errors_csv"] = "errors/keyframes.csv";
   nlohmann::json solves = nlohmann::json::array();
   for (const SolveReport& r : result.solves) solves.push_back(fusemap::ToJson(r));
   j["solves"] = solves;
-  const frontend::LoopStats& ls = closer.stats();
+  const frontend::LoopStats& ls = main.loop_stats();
   j["loop_candidates"] = {{"candidates", ls.candidates},
                           {"accepted", ls.accepted},
                           {"rejected_registration", ls.rejected_registration},
                           {"rejected_fitness", ls.rejected_fitness},
                           {"rejected_overlap", ls.rejected_overlap},
                           {"rejected_drift", ls.rejected_drift}};
-  j["notes"] = result.notes;
-
-  // Move everything into place; report.json last, so that its presence means a complete run.
-  for (const char* name : {"config.yaml", "keyframes.tum", "keyframes.kitti", "odometry.tum",
-                           "map.pcd", "graph.g2o"}) {
-    std::error_code ec;
-    fs::rename(partial / name, fs::path(out_dir) / name, ec);
-    if (ec)
-      throw InputError((fs::path(out_dir) / name).string(), 0,
-                       "cannot move into place: " + ec.message());
+  if (options.ablation) {
+    nlohmann::json rows = nlohmann::json::array();
+    for (const AblationRow& r : result.ablation) {
+      nlohmann::json row = {{"name", r.name},
+                            {"factors", ToJson(r.used)},
+                            {"loops", r.loops},
+                            {"solves", r.solves},
+                            {"time_s", r.time_s},
+                            {"keyframes_error", ToJson(r.keyframes_error)},
+                            {"trajectory", "ablation/" + r.slug + ".tum"}};
+      if (r.keyframes_error.available) row["errors_csv"] = "ablation/" + r.slug + "_errors.csv";
+      rows.push_back(row);
+    }
+    j["ablation"] = rows;
   }
+  j["notes"] = result.notes;
   WriteText(partial / "report.json", j.dump(2) + "\n");
-  std::error_code ec;
-  fs::rename(partial / "report.json", fs::path(out_dir) / "report.json", ec);
-  if (ec) throw InputError(out_dir, 0, "cannot move report.json into place: " + ec.message());
-  fs::remove_all(partial, ec);
+  if (options.before_commit) options.before_commit(partial.string());
+  Commit(partial, fs::path(out_dir));
   return result;
 }
 

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -111,6 +112,90 @@ TEST(PipelineRun, SimulatedDriveLidarOnly) {
   EXPECT_LT(r.keyframes_error.ape_rmse_se3, 0.05);  // measured 0.006 m
   std::printf("sim drive, lidar only: key frames APE %.3f m (SE3)\n",
               r.keyframes_error.ape_rmse_se3);
+}
+
+TEST(PipelineRun, SimulatedDriveUsesItsOwnGnssReceiver) {
+  // The simulator writes an independent receiver (gnss/): the run uses its fixes, not the truth.
+  PipelineConfig c;
+  c.factors.imu = c.factors.wheel = c.factors.loop = false;
+  const RunResult r = RunPipeline(c, SimDrive(), TempDir("sim_gnss_log").string());
+  EXPECT_EQ(r.gnss_source, "log");
+  EXPECT_GT(r.gnss_factors, 5);
+  ASSERT_TRUE(r.keyframes_error.available);
+  EXPECT_LT(r.keyframes_error.ape_rmse_none, 0.5);  // the fixes put the map into ENU
+  c.gnss.source = "truth";
+  const RunResult t = RunPipeline(c, SimDrive(), TempDir("sim_gnss_truth").string());
+  EXPECT_EQ(t.gnss_source, "truth");
+  EXPECT_GT(t.gnss_factors, 5);
+  c.gnss.source = "receiver";
+  try {
+    RunPipeline(c, SimDrive(), TempDir("sim_gnss_bad").string());
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field(), "gnss.source");
+  }
+}
+
+TEST(PipelineRun, AblationRunsEveryFactorSubsetOnOneFrontEnd) {
+  const fs::path out = TempDir("ablation");
+  RunOptions o;
+  o.ablation = true;
+  std::string staged;
+  o.before_commit = [&](const std::string& dir) {
+    staged = dir;
+    EXPECT_TRUE(fs::exists(fs::path(dir) / "report.json"));  // complete before the commit
+    EXPECT_FALSE(fs::exists(out / "report.json"));
+  };
+  const RunResult r = RunPipeline(PipelineConfig{}, SimDrive(), out.string(), {}, o);
+  ExpectOutputs(out, r);
+  EXPECT_FALSE(staged.empty());
+  ASSERT_EQ(r.ablation.size(), 6u);
+  const std::vector<AblationRow> want = AblationVariants();
+  const nlohmann::json j = ReadJson(out / "report.json");
+  ASSERT_EQ(j.at("ablation").size(), 6u);
+  for (size_t i = 0; i < want.size(); ++i) {
+    const AblationRow& a = r.ablation[i];
+    EXPECT_EQ(a.name, want[i].name);
+    ASSERT_TRUE(a.keyframes_error.available) << a.name;
+    EXPECT_EQ(a.keyframes_error.poses, static_cast<size_t>(r.keyframes)) << a.name;
+    EXPECT_TRUE(fs::is_regular_file(out / "ablation" / (a.slug + ".tum"))) << a.name;
+    EXPECT_TRUE(fs::is_regular_file(out / "ablation" / (a.slug + "_errors.csv"))) << a.name;
+    EXPECT_EQ(j.at("ablation")[i].at("name").get<std::string>(), a.name);
+    std::printf("ablation %-16s APE %.3f m  RPE %.3f m  loops %d\n", a.name.c_str(),
+                a.keyframes_error.ape_rmse_se3, a.keyframes_error.rpe_rmse, a.loops);
+  }
+  // "all" is the main run itself: the same numbers.
+  EXPECT_DOUBLE_EQ(r.ablation.back().keyframes_error.ape_rmse_se3,
+                   r.keyframes_error.ape_rmse_se3);
+  EXPECT_FALSE(r.ablation[0].used.loop || r.ablation[0].used.imu || r.ablation[0].used.gnss);
+  EXPECT_EQ(r.ablation[0].loops, 0);
+  // The per-pose table: aligned estimate, truth, error; its RMSE is the reported APE.
+  std::ifstream csv(out / "errors" / "keyframes.csv");
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "t_s,x,y,z,gt_x,gt_y,gt_z,ape_m");
+  double sum = 0.0;
+  int n = 0;
+  while (std::getline(csv, line)) {
+    const double e = std::stod(line.substr(line.rfind(',') + 1));
+    sum += e * e;
+    ++n;
+  }
+  EXPECT_EQ(n, r.keyframes);
+  EXPECT_NEAR(std::sqrt(sum / n), r.keyframes_error.ape_rmse_se3, 1e-3);
+  EXPECT_TRUE(fs::is_regular_file(out / "ground_truth.tum"));
+  EXPECT_TRUE(fs::is_regular_file(out / "timing.csv"));
+}
+
+TEST(PipelineRun, FailingReportStepLeavesNoCompleteReport) {
+  const fs::path out = TempDir("hook_fails");
+  RunOptions o;
+  o.before_commit = [](const std::string&) { throw Error("report step failed"); };
+  PipelineConfig c;
+  c.input.max_scans = 40;
+  EXPECT_THROW(RunPipeline(c, SimDrive(), out.string(), {}, o), Error);
+  EXPECT_FALSE(fs::exists(out / "report.json"));
+  EXPECT_FALSE(fs::exists(out / "keyframes.tum"));
 }
 
 TEST(PipelineRun, ProgressReachesEveryScan) {

@@ -72,9 +72,12 @@ struct LoopConfig {
   bool use_scan_context = true;
 };
 
-/// GNSS for evaluation: the ground-truth (OXTS) position degraded to these figures, because the
-/// raw OXTS solution is also the reference the run is evaluated against.
+/// Where GNSS factors come from. "log": the log's own fixes (a simulator's gnss/ folder, a bag's
+/// NavSatFix), which must be independent of its ground truth; "truth": the ground-truth position
+/// degraded to the figures below, for logs whose only GNSS is the reference itself (KITTI raw's
+/// OXTS solution); "auto": "log" when the log has independent fixes, else "truth".
 struct GnssDegradationConfig {
+  std::string source = "auto";
   double rate_hz = 1.0;    ///< at most this many fixes per second, on key frames
   double sigma_h_m = 1.0;  ///< horizontal noise per axis
   double sigma_v_m = 2.0;  ///< vertical noise

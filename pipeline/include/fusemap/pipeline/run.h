@@ -4,8 +4,10 @@
 // prints: progress goes through a callback.
 //
 // Outputs (in out_dir): config.yaml, keyframes.tum, keyframes.kitti (optimized key-frame body
-// poses), odometry.tum (lidar odometry, body frame, every scan), map.pcd, graph.g2o and, last,
-// report.json with "complete": true. Everything is first written to out_dir/.partial and moved
+// poses), odometry.tum (lidar odometry, body frame, every scan), map.pcd, graph.g2o, timing.csv
+// (time per scan), with ground truth ground_truth.tum and errors/keyframes.csv, with the
+// ablation ablation/<variant>.tum and ablation/<variant>_errors.csv, and, last, report.json with
+// "complete": true. Everything is first written to out_dir/.partial and moved
 // into place at the end, so a failed run never leaves output that looks complete.
 #pragma once
 #include <cstdint>
@@ -13,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/backend/solve_report.h"
 #include "fusemap/pipeline/config.h"
 
@@ -37,6 +40,29 @@ struct TrajectoryErrors {
   double rpe_rmse = 0.0;  ///< consecutive poses, SE(3)-aligned
 };
 
+/// One row of the ablation: the same front end (lidar odometry, key frames, clouds) with the back
+/// end run again on a subset of the factors.
+struct AblationRow {
+  std::string name;  ///< "lidar odometry", "+ loops", "+ IMU", "+ IMU + encoder", "+ GNSS", "all"
+  std::string slug;  ///< file stem in DIR/ablation/
+  FactorSwitches requested;
+  FactorSwitches used;  ///< after the log's availability (no IMU samples -> no IMU factors ...)
+  int loops = 0;
+  int solves = 0;
+  double time_s = 0.0;  ///< back end incl. loop detection
+  TrajectoryErrors keyframes_error;
+};
+
+/// The six ablation variants, in the report's order.
+std::vector<AblationRow> AblationVariants();
+
+struct RunOptions {
+  bool ablation = false;  ///< also run the back end on each AblationVariants() subset
+  /// Called with the staging folder once every output but report.json is in it and report.json
+  /// has been written there (e.g. to render report.html from it); an exception aborts the run.
+  std::function<void(const std::string& staging_dir)> before_commit;
+};
+
 struct RunResult {
   std::string dataset;
   std::string dataset_kind;  ///< "kitti_raw" or "rosbag"
@@ -55,12 +81,15 @@ struct RunResult {
   std::vector<SolveReport> solves;
   TrajectoryErrors keyframes_error;  ///< optimized key frames
   TrajectoryErrors odometry_error;   ///< lidar odometry, every scan
+  std::string gnss_source;           ///< "log", "truth" or "none"
+  std::vector<AblationRow> ablation;  ///< empty unless RunOptions::ablation
   std::vector<std::string> notes;
 };
 
 /// Runs the pipeline. Throws InputError (dataset of the wrong kind or unreadable, output folder
 /// not writable), ConfigError (configuration) or Error / NumericError (nothing could be mapped).
 RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_path,
-                      const std::string& out_dir, const ProgressCallback& progress = {});
+                      const std::string& out_dir, const ProgressCallback& progress = {},
+                      const RunOptions& options = {});
 
 }  // namespace fusemap::pipeline

@@ -1,0 +1,285 @@
+#include "graph_session.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "fusemap/core/conventions.h"
+#include "fusemap/core/error.h"
+#include "fusemap/factors/odometer_factor.h"
+#include "fusemap/preintegration/imu_samples.h"
+
+namespace fusemap::pipeline {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kDegToRad = M_PI / 180.0;
+
+double Seconds(Clock::time_point a) {
+  return std::chrono::duration<double>(Clock::now() - a).count();
+}
+
+Matrix6d CovarianceFromInformation(const Matrix6d& information, double scale) {
+  const Matrix6d sym = 0.5 * (information + information.transpose());
+  Eigen::LDLT<Matrix6d> ldlt(sym + 1e-9 * Matrix6d::Identity());
+  Matrix6d cov = Matrix6d::Identity();
+  cov.diagonal() << 0.01, 0.01, 0.01, 3e-4, 3e-4, 3e-4;  // fallback: 0.1 m, 1 deg
+  if (ldlt.info() == Eigen::Success && ldlt.isPositive() && sym.allFinite() && sym.norm() > 0) {
+    Matrix6d c = ldlt.solve(Matrix6d::Identity()) * scale;
+    c = 0.5 * (c + c.transpose());
+    if (c.allFinite() && Eigen::LLT<Matrix6d>(c).info() == Eigen::Success) cov = c;
+  }
+  return cov;
+}
+
+// Information over [dp, dtheta] -> g2o's [dp, vec(dq)] (dtheta = 2 vec(dq)).
+Matrix6d ToG2oInformation(const Matrix6d& info) {
+  Matrix6d J = Matrix6d::Identity();
+  J.bottomRightCorner<3, 3>() *= 2.0;
+  return J.transpose() * info * J;
+}
+
+}  // namespace
+
+bool PoseAt(const std::vector<StampedPose>& poses, int64_t t_ns, SE3* out) {
+  if (poses.empty() || t_ns < poses.front().t_ns || t_ns > poses.back().t_ns) return false;
+  auto it = std::lower_bound(poses.begin(), poses.end(), t_ns,
+                             [](const StampedPose& s, int64_t t) { return s.t_ns < t; });
+  if (it == poses.begin() || it->t_ns == t_ns) {
+    *out = SE3(it->q, it->p);
+    return true;
+  }
+  const StampedPose& b = *it;
+  const StampedPose& a = *(it - 1);
+  const double u = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+  *out = SE3(a.q.slerp(u, b.q), (1.0 - u) * a.p + u * b.p);
+  return true;
+}
+
+bool SameFactors(const FactorSwitches& a, const FactorSwitches& b) {
+  return a.prior == b.prior && a.lidar == b.lidar && a.gnss == b.gnss && a.imu == b.imu &&
+         a.loop == b.loop && a.wheel == b.wheel;
+}
+
+FactorSwitches SessionContext::Available(const FactorSwitches& requested) const {
+  FactorSwitches u = requested;
+  u.gnss = u.gnss && gnss_source != GnssSource::kNone;
+  u.imu = u.imu && has_imu;
+  u.wheel = u.wheel && has_imu && has_wheel;
+  return u;
+}
+
+GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& use)
+    : ctx_(context),
+      use_(context.Available(use)),
+      graph_([&] {
+        const PipelineConfig& c = *context.config;
+        KeyFrameGraphConfig gc;
+        gc.use = context.Available(use);
+        gc.optimize_every = c.backend.optimize_every;
+        gc.solver.max_iterations = c.backend.max_iterations;
+        gc.T_b_l = context.T_b_l;
+        gc.p_b_a = context.log->extrinsics.p_b_a;
+        return gc;
+      }()),
+      closer_([&] {
+        const PipelineConfig& c = *context.config;
+        frontend::LoopClosureOptions lo;
+        lo.search_radius = c.loop.search_radius_m;
+        lo.min_path_separation = c.loop.min_path_separation_m;
+        lo.use_scan_context = c.loop.use_scan_context;
+        return lo;
+      }()),
+      rng_(static_cast<std::mt19937::result_type>(context.config->gnss.seed)) {
+  const PipelineConfig& c = *ctx_.config;
+  odo_noise_.speed = c.noise.wheel_speed;
+  odo_noise_.lateral = c.noise.wheel_lateral;
+  odo_noise_.vertical = c.noise.wheel_vertical;
+  odo_noise_.gyro_white = c.noise.imu.gyro_white;
+  odo_noise_.gyro_bias_rw = c.noise.imu.gyro_bias_rw;
+  const double rot_sigma = c.noise.prior_rotation_sigma_deg * kDegToRad;
+  prior_pose_cov_.diagonal() << Eigen::Vector3d::Constant(
+      std::pow(c.noise.prior_position_sigma_m, 2)),
+      Eigen::Vector3d::Constant(rot_sigma * rot_sigma);
+  prior_sb_cov_.diagonal() << Eigen::Vector3d::Constant(std::pow(c.noise.prior_speed_sigma_mps, 2)),
+      Eigen::Vector3d::Constant(std::pow(c.noise.prior_acc_bias_sigma, 2)),
+      Eigen::Vector3d::Constant(std::pow(c.noise.prior_gyro_bias_sigma, 2));
+}
+
+void GraphSession::Optimize() {
+  solves_.push_back(graph_.Optimize(SolveKind::kIncremental));
+  for (int k = 0; k < graph_.NumKeyFrames(); ++k) est_body_[static_cast<size_t>(k)] = graph_.Pose(k);
+  correction_ = est_body_.back() * odo_body_.back().Inverse();
+}
+
+void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
+  const auto t0 = Clock::now();
+  const PipelineConfig& c = *ctx_.config;
+  const int k = graph_.NumKeyFrames();
+  NavState init;
+  init.t_ns = kf.t_ns;
+  const SE3 guess = correction_ * kf.odo_body;
+  init.p = guess.p;
+  init.q = guess.q;
+  std::shared_ptr<ImuPreintegration> imu;
+  if (k == 0) {
+    SE3 before, after;
+    if (ctx_.has_gt && PoseAt(ctx_.log->ground_truth, kf.t_ns - SecToNs(0.05), &before) &&
+        PoseAt(ctx_.log->ground_truth, kf.t_ns + SecToNs(0.05), &after)) {
+      init.v = (after.p - before.p) / 0.1;  // the start velocity, with the start pose
+    }
+  } else {
+    // Velocity and biases continue the previous key frame's estimate: through the IMU when it is
+    // on (so the new IMU factor starts near zero), else the mean velocity of the lidar guess.
+    const NavState prev = graph_.State(k - 1);
+    init.ba = prev.ba;
+    init.bg = prev.bg;
+    const double dt = NsToSec(kf.t_ns - prev.t_ns);
+    if (dt > 0) init.v = (guess.p - est_body_.back().p) / dt;
+    if (use_.imu) {
+      imu = MakeImu(k, prev, kf.t_ns);
+      if (imu) init.v = imu->Predict(prev).v;
+    }
+    path_length_ += (kf.odo_body.p - odo_body_.back().p).norm();
+  }
+  graph_.AddKeyFrame(init);
+  odo_body_.push_back(kf.odo_body);
+  est_body_.push_back(guess);
+  g2o_.vertices[k] = guess;
+  if (k == 0) {
+    g2o_.fixed.insert(0);
+    if (use_.prior) graph_.AddPrior(0, init, prior_pose_cov_, prior_sb_cov_);
+  } else {
+    const Matrix6d cov = CovarianceFromInformation(kf.information, c.noise.lidar_covariance_scale);
+    graph_.AddLidarOdometry(k - 1, k, kf.T_prev_this, cov);
+    const RelativePoseMeasurement m =
+        RelativePoseMeasurement::FromLidar(kf.T_prev_this, cov, ctx_.T_b_l);
+    g2o_.edges.push_back({k - 1, k, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});
+    if (use_.wheel) AddWheel(k, graph_.State(k - 1), kf.t_ns);
+    if (imu) {
+      graph_.AddImu(k - 1, k, imu);
+      ++imu_factors_;
+    }
+  }
+  if (use_.gnss) AddGnss(k, kf);
+  if (use_.loop) DetectLoops(k, kf);
+  if (graph_.OptimizationDue()) Optimize();
+  time_s_ += Seconds(t0);
+}
+
+void GraphSession::AddWheel(int k, const NavState& prev, int64_t tj) {
+  const PipelineConfig& c = *ctx_.config;
+  try {
+    auto pre = std::make_shared<OdometerPreintegration>(OdometerPreintegration::FromSamples(
+        SliceOdometer(ctx_.log->imu, ctx_.log->wheel, prev.t_ns, tj), odo_noise_,
+        ctx_.log->extrinsics.T_b_o, prev.bg, 1.0));
+    auto factor = std::make_unique<OdometerFactor>(
+        pre, use_.imu ? OdometerFactor::Mode::kPositionOnly : OdometerFactor::Mode::kFull,
+        c.noise.wheel_estimate_scale);
+    OdometerFactor* raw = factor.get();
+    graph_.AddWheelFactor(k - 1, k, std::move(factor), [raw](const double* sb, const double* sc) {
+      return raw->RelinearizeIfNeeded(sb, sc);
+    });
+    ++wheel_factors_;
+  } catch (const Error& e) {
+    notes_.push_back("key frame " + std::to_string(k) + ": no wheel factor (" + e.what() + ")");
+  }
+}
+
+std::shared_ptr<ImuPreintegration> GraphSession::MakeImu(int k, const NavState& prev,
+                                                         int64_t tj) {
+  const PipelineConfig& c = *ctx_.config;
+  try {
+    return std::make_shared<ImuPreintegration>(ImuPreintegration::FromSamples(
+        SliceImu(ctx_.log->imu, prev.t_ns, tj), c.noise.imu, prev.ba, prev.bg));
+  } catch (const Error& e) {
+    notes_.push_back("key frame " + std::to_string(k) + ": no IMU factor (" + e.what() + ")");
+  }
+  return nullptr;
+}
+
+void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
+  const PipelineConfig& c = *ctx_.config;
+  const int64_t period_ns = SecToNs(1.0 / c.gnss.rate_hz);
+  const Eigen::Vector3d& p_b_a = ctx_.log->extrinsics.p_b_a;
+  if (ctx_.gnss_source == GnssSource::kTruth) {
+    SE3 truth;
+    if ((!any_fix_ || kf.t_ns - last_fix_ns_ >= period_ns) &&
+        PoseAt(ctx_.log->ground_truth, kf.t_ns, &truth)) {
+      const Eigen::Vector3d noise(c.gnss.sigma_h_m * normal_(rng_), c.gnss.sigma_h_m * normal_(rng_),
+                                  c.gnss.sigma_v_m * normal_(rng_));
+      const Eigen::Vector3d sig(c.gnss.sigma_h_m, c.gnss.sigma_h_m, c.gnss.sigma_v_m);
+      graph_.AddGnss(k, truth * p_b_a + noise, sig.cwiseAbs2().asDiagonal());
+      ++gnss_factors_;
+      last_fix_ns_ = kf.t_ns;
+      any_fix_ = true;
+    }
+    return;
+  }
+  // The log's fixes: the latest one since the previous key frame (the first key frame takes one
+  // from up to 0.1 s before it), moved to the key frame's time by the lidar odometry between the
+  // two instants (a few decimetres at most, so the drift of the odometry does not matter).
+  const int64_t from_ns = k == 0 ? kf.t_ns - SecToNs(0.1) : graph_.State(k - 1).t_ns + 1;
+  const std::vector<GnssFix>& fixes = ctx_.log->gnss;
+  size_t best = ctx_.gnss_world.size();
+  while (next_fix_ < ctx_.gnss_world.size()) {
+    const int64_t t = fixes[ctx_.gnss_index[next_fix_]].t_ns;
+    if (t > kf.t_ns) break;
+    if (t >= from_ns) best = next_fix_;
+    ++next_fix_;
+  }
+  if (best == ctx_.gnss_world.size()) return;
+  const GnssFix& fix = fixes[ctx_.gnss_index[best]];
+  if (any_fix_ && fix.t_ns - last_fix_ns_ < period_ns - period_ns / 20) return;
+  SE3 odo_at_fix;
+  Eigen::Vector3d p = ctx_.gnss_world[best];
+  if (ctx_.odometry && PoseAt(*ctx_.odometry, fix.t_ns, &odo_at_fix)) {
+    p += correction_.q * (kf.odo_body * p_b_a - odo_at_fix * p_b_a);
+  }
+  graph_.AddGnss(k, p, fix.cov_enu);
+  ++gnss_factors_;
+  last_fix_ns_ = fix.t_ns;
+  any_fix_ = true;
+}
+
+void GraphSession::DetectLoops(int k, const KeyFrameInput& kf) {
+  const PipelineConfig& c = *ctx_.config;
+  std::vector<Eigen::Vector3d> pts;
+  if (kf.points) {
+    pts.reserve(kf.points->size());
+    for (const LidarPoint& p : *kf.points) pts.emplace_back(p.x, p.y, p.z);
+  }
+  closer_.AddKeyFrame(k, pts, path_length_);
+  std::vector<SE3> T_w_l;
+  T_w_l.reserve(est_body_.size());
+  for (const SE3& b : est_body_) T_w_l.push_back(b * ctx_.T_b_l);
+  for (const frontend::LoopClosure& lc : closer_.Detect(k, T_w_l)) {
+    const Matrix6d cov = CovarianceFromInformation(lc.information, c.noise.lidar_covariance_scale);
+    const RelativePoseMeasurement m = RelativePoseMeasurement::FromLidar(lc.T_from_to, cov, ctx_.T_b_l);
+    graph_.AddLoopClosure(lc.from, lc.to, m);
+    g2o_.edges.push_back({lc.from, lc.to, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});
+    ++loops_;
+  }
+}
+
+void GraphSession::Finish() {
+  if (graph_.NumKeyFrames() == 0) return;
+  const auto t0 = Clock::now();
+  Optimize();
+  for (int k = 0; k < graph_.NumKeyFrames(); ++k) g2o_.vertices[k] = graph_.Pose(k);
+  time_s_ += Seconds(t0);
+}
+
+std::vector<StampedPose> GraphSession::Trajectory() const {
+  std::vector<StampedPose> out;
+  out.reserve(static_cast<size_t>(graph_.NumKeyFrames()));
+  for (int k = 0; k < graph_.NumKeyFrames(); ++k) {
+    const SE3 T = graph_.Pose(k);
+    out.push_back({graph_.State(k).t_ns, T.q, T.p});
+  }
+  return out;
+}
+
+}  // namespace fusemap::pipeline

@@ -1,0 +1,115 @@
+// One back-end run of the pipeline: the key frames of the front end, fed one at a time, become
+// the key-frame graph (prior, lidar odometry, IMU, wheel, GNSS, loop closures), optimized every N
+// key frames and at the end. The main run feeds it while the front end runs; the ablation replays
+// the same key frames into one session per factor subset.
+#pragma once
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "fusemap/backend/keyframe_graph.h"
+#include "fusemap/backend/pose_graph.h"
+#include "fusemap/frontend/loop_closure.h"
+#include "fusemap/io/sensor_log.h"
+#include "fusemap/pipeline/config.h"
+#include "fusemap/pipeline/run.h"
+#include "fusemap/preintegration/odometer_preintegration.h"
+
+namespace fusemap::pipeline {
+
+/// What the front end hands over for each key frame.
+struct KeyFrameInput {
+  int64_t t_ns = 0;
+  SE3 odo_body;                                    ///< lidar-odometry body pose T_w_b
+  SE3 T_prev_this;                                 ///< lidar frame, previous key frame -> this
+  Matrix6d information = Matrix6d::Zero();         ///< of T_prev_this (registration)
+  const std::vector<LidarPoint>* points = nullptr;  ///< lidar frame, deskewed, downsampled
+};
+
+enum class GnssSource { kNone, kLog, kTruth };
+
+/// Everything the sessions of one run share.
+struct SessionContext {
+  const PipelineConfig* config = nullptr;
+  const SensorLog* log = nullptr;
+  SE3 T_b_l;
+  bool has_gt = false;
+  bool has_imu = false;
+  bool has_wheel = false;
+  GnssSource gnss_source = GnssSource::kNone;
+  std::vector<Eigen::Vector3d> gnss_world;  ///< kLog: each usable fix of log->gnss in w (antenna)
+  std::vector<size_t> gnss_index;           ///< ... and its index in log->gnss
+  /// Lidar odometry of every tracked scan (body frame), as far as the front end has come.
+  const std::vector<StampedPose>* odometry = nullptr;
+
+  /// `requested` with what the log cannot provide switched off.
+  FactorSwitches Available(const FactorSwitches& requested) const;
+};
+
+bool SameFactors(const FactorSwitches& a, const FactorSwitches& b);
+
+class GraphSession {
+ public:
+  GraphSession(const SessionContext& context, const FactorSwitches& use);
+
+  /// Adds key frame k = the number added so far: its factors to k-1, GNSS, loops, and runs the
+  /// incremental optimization when due.
+  void AddKeyFrame(const KeyFrameInput& kf);
+  /// The final optimization.
+  void Finish();
+
+  const FactorSwitches& use() const { return use_; }
+  const KeyFrameGraph& graph() const { return graph_; }
+  const std::vector<SolveReport>& solves() const { return solves_; }
+  const PoseGraph& g2o() const { return g2o_; }
+  const frontend::LoopStats& loop_stats() const { return closer_.stats(); }
+  int loops() const { return loops_; }
+  int gnss_factors() const { return gnss_factors_; }
+  int imu_factors() const { return imu_factors_; }
+  int wheel_factors() const { return wheel_factors_; }
+  double time_s() const { return time_s_; }  ///< in AddKeyFrame and Finish
+  const std::vector<std::string>& notes() const { return notes_; }
+  /// The optimized key-frame body poses with their stamps.
+  std::vector<StampedPose> Trajectory() const;
+
+ private:
+  void Optimize();
+  void AddGnss(int k, const KeyFrameInput& kf);
+  void AddWheel(int k, const NavState& prev, int64_t tj);
+  /// The IMU pre-integration from key frame k-1 (state `prev`) to tj, linearized at its biases;
+  /// null (with a note) when the IMU does not cover the interval.
+  std::shared_ptr<ImuPreintegration> MakeImu(int k, const NavState& prev, int64_t tj);
+  void DetectLoops(int k, const KeyFrameInput& kf);
+
+  const SessionContext& ctx_;
+  FactorSwitches use_;
+  KeyFrameGraph graph_;
+  frontend::LoopCloser closer_;
+  OdometerNoise odo_noise_;
+  Matrix6d prior_pose_cov_ = Matrix6d::Zero();
+  Matrix9d prior_sb_cov_ = Matrix9d::Zero();
+  std::mt19937 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  int64_t last_fix_ns_ = 0;
+  bool any_fix_ = false;
+  size_t next_fix_ = 0;  ///< kLog: first fix of ctx_.gnss_world not yet considered
+
+  std::vector<SE3> odo_body_;  ///< odometry body pose of each key frame
+  std::vector<SE3> est_body_;  ///< current estimate of each key frame
+  SE3 correction_;             ///< estimate * odometry^-1 of the last key frame, last solve
+  double path_length_ = 0.0;
+  PoseGraph g2o_;
+  std::vector<SolveReport> solves_;
+  int loops_ = 0;
+  int gnss_factors_ = 0;
+  int imu_factors_ = 0;
+  int wheel_factors_ = 0;
+  double time_s_ = 0.0;
+  std::vector<std::string> notes_;
+};
+
+/// Ground truth T_w_b at t (linear / slerp between the samples); false outside the span.
+bool PoseAt(const std::vector<StampedPose>& poses, int64_t t_ns, SE3* out);
+
+}  // namespace fusemap::pipeline
