@@ -1,6 +1,6 @@
 # The fusemap CLI: main.cpp parses, each cmd_*.cpp runs one subcommand.
 file(GLOB cmd_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
-add_executable(fusemap main.cpp ${cmd_sources})
+add_executable(fusemap main.cpp run_summary.cpp ${cmd_sources})
 target_link_libraries(fusemap PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt yaml-cpp)
 foreach(layer core preintegration factors io sim eval backend frontend pipeline)
   if(TARGET fusemap_${layer})

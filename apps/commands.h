@@ -86,6 +86,8 @@ struct RunOptions {
   std::string config;   ///< YAML over the defaults (empty: defaults)
   bool quiet = false;   ///< no progress bar
   bool json = false;    ///< print the summary as JSON
+  bool ablation = false;  ///< also the back end on each factor subset (report's ablation table)
+  bool html = true;       ///< make report.html and plots/ (needs /usr/bin/python3 + matplotlib)
 };
 int RunRun(const RunOptions& options);
 

@@ -95,6 +95,10 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--config", run.config, "Pipeline YAML (defaults for every missing key; docs/config.md)");
   run_cmd->add_flag("--quiet", run.quiet, "No progress bar");
   run_cmd->add_flag("--json", run.json, "Print the summary as JSON");
+  run_cmd->add_flag("--ablation", run.ablation,
+                    "Also run the back end on each factor subset: lidar odometry, + loops, + IMU, "
+                    "+ IMU + encoder, + GNSS, all");
+  run_cmd->add_flag("!--no-html", run.html, "Do not make report.html and plots/");
   run_cmd->callback([&] { action = [&] { return RunRun(run); }; });
 
   ReportOptions report;
