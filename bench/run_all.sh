@@ -15,6 +15,11 @@ for bin in "$build_dir"/bench/*; do
     "$bin" || status=1
   fi
 done
+# The long drives (simulates ~7 GB, about an hour): only when asked.
+if [[ "${FUSEMAP_BENCH_LONG:-0}" == 1 ]]; then
+  echo "== scale (long drives)"
+  bash "$(dirname "$0")/scale/run.sh" "$build_dir" || status=1
+fi
 if [[ "${FUSEMAP_BENCH_LONG:-0}" == 1 ]]; then
   echo "== kitti00 (the KITTI 00 route, simulated)"
   bash "$(dirname "$0")/kitti00/run.sh" "$build_dir" || status=1
