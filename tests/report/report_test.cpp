@@ -198,26 +198,9 @@ void ExpectImagesExist(const fs::path& dir, const std::vector<std::string>& srcs
   }
 }
 
-TEST(Report, FullRunRendersInHeadlessChromium) {
-  const fs::path scratch = Scratch("full");
-  const fs::path run = scratch / "run out";
-  WriteRun(run, true);
-  const Result r = FusemapReport(run, scratch);
-  ASSERT_EQ(r.code, 0) << r.out << r.err;
-  const std::string html = ReadAll(run / "report.html");
-  const std::vector<std::string> srcs = Images(html);
-  const std::set<std::string> got(srcs.begin(), srcs.end());
-  for (const char* name : {"trajectory", "ape_time", "map_top", "map_side", "graph", "solves",
-                           "timing", "ablation_ape", "ablation_trajectories"}) {
-    EXPECT_EQ(got.count(std::string("plots/") + name + ".png"), 1u) << name;
-  }
-  ExpectImagesExist(run, srcs);
-  EXPECT_EQ(html.find("<script>"), std::string::npos);
-  EXPECT_NE(html.find("&lt;script&gt;alert(1)&lt;/script&gt; &amp; &quot;quotes&quot;"),
-            std::string::npos);
-  EXPECT_NE(html.find("+ loops"), std::string::npos);
-
-  // Headless Chromium (scripts/install-deps.sh installs it): a screenshot of the page.
+// Headless Chromium (scripts/install-deps.sh installs it) takes a screenshot of the page; it
+// must not be blank: its size, the share of non-white pixels and the number of distinct colours.
+void ExpectRendersInChromium(const fs::path& html, const fs::path& scratch) {
   const Result which = Shell("command -v chromium", scratch);
   ASSERT_EQ(which.code, 0) << "chromium is not installed: run scripts/install-deps.sh";
   const fs::path shot = scratch / "shot.png";
@@ -226,12 +209,10 @@ TEST(Report, FullRunRendersInHeadlessChromium) {
       "--disable-background-networking --no-first-run --no-default-browser-check "
       "--hide-scrollbars --window-size=1280,2400 --user-data-dir=" +
           Quote((scratch / "chromium-profile").string()) + " --screenshot=" + Quote(shot.string()) +
-          " " + Quote("file://" + (run / "report.html").string()),
+          " " + Quote("file://" + html.string()),
       scratch);
   ASSERT_EQ(c.code, 0) << c.err;
   ASSERT_TRUE(fs::is_regular_file(shot)) << c.err;
-
-  // Not blank: width, height, the share of non-white pixels and the number of distinct colours.
   const std::string probe =
       "import sys, numpy as np, matplotlib.image as mi\n"
       "a = (mi.imread(sys.argv[1])[..., :3] * 255).astype(np.uint8)\n"
@@ -251,7 +232,51 @@ TEST(Report, FullRunRendersInHeadlessChromium) {
   EXPECT_EQ(height, 2400) << p.out;
   EXPECT_GT(nonwhite, 0.02) << p.out;  // text, tables and the first plots
   EXPECT_GT(colours, 100) << p.out;
+}
+
+TEST(Report, FullRunRendersInHeadlessChromium) {
+  const fs::path scratch = Scratch("full");
+  const fs::path run = scratch / "run out";
+  WriteRun(run, true);
+  const Result r = FusemapReport(run, scratch);
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const std::string html = ReadAll(run / "report.html");
+  const std::vector<std::string> srcs = Images(html);
+  const std::set<std::string> got(srcs.begin(), srcs.end());
+  for (const char* name : {"trajectory", "ape_time", "map_top", "map_side", "graph", "solves",
+                           "timing", "ablation_ape", "ablation_trajectories"}) {
+    EXPECT_EQ(got.count(std::string("plots/") + name + ".png"), 1u) << name;
+  }
+  ExpectImagesExist(run, srcs);
+  EXPECT_EQ(html.find("<script>"), std::string::npos);
+  EXPECT_NE(html.find("&lt;script&gt;alert(1)&lt;/script&gt; &amp; &quot;quotes&quot;"),
+            std::string::npos);
+  EXPECT_NE(html.find("+ loops"), std::string::npos);
+
+  ExpectRendersInChromium(run / "report.html", scratch);
   if (!HasFailure()) fs::remove_all(scratch);  // kept for a look when something failed
+}
+
+// The demo as a fresh machine runs it (`make demo`): it prints the ablation table and writes a
+// report whose page renders.
+TEST(Report, DemoPrintsTheTableAndItsReportRenders) {
+  const fs::path scratch = Scratch("demo");
+  const std::string bin = std::string(FUSEMAP_BINARY_DIR) + "/apps/fusemap";
+  const Result r = Shell(Quote(bin) + " demo --out " + Quote((scratch / "out").string()), scratch);
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  for (const char* row : {"lidar odometry", "+ loops", "+ IMU", "+ IMU + encoder", "+ GNSS",
+                          "all", "APE RMSE"}) {
+    EXPECT_NE(r.out.find(row), std::string::npos) << row << "\n" << r.out;
+  }
+  const fs::path run = scratch / "out" / "run";
+  for (const char* f : {"report.html", "report.json", "map.pcd", "keyframes.tum", "graph.g2o"}) {
+    EXPECT_TRUE(fs::is_regular_file(run / f)) << f;
+  }
+  const std::string html = ReadAll(run / "report.html");
+  EXPECT_NE(html.find("+ IMU + encoder"), std::string::npos);
+  ExpectImagesExist(run, Images(html));
+  ExpectRendersInChromium(run / "report.html", scratch);
+  if (!HasFailure()) fs::remove_all(scratch);
 }
 
 TEST(Report, OlderRunSaysWhatIsMissing) {
