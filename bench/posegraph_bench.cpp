@@ -1,17 +1,18 @@
 // The standard 3-D pose-graph benchmarks solved by fusemap (g2o's EDGE_SE3:QUAT error with
 // analytic Jacobians, PoseGraphSolverSettings) and, in the same run, by a plain Ceres pose-graph
 // program: an AutoDiffCostFunction of the same error with Ceres' defaults as its pose-graph example
-// sets them (SPARSE_NORMAL_CHOLESKY, up to 200 iterations, one thread). Prints the median wall time of `repeats` solves (file read excluded, problem construction
-// included), its process CPU time (all threads; the steadier figure on a shared machine),
-// iterations and final chi^2.
+// sets them (SPARSE_NORMAL_CHOLESKY, up to 200 iterations, one thread). Prints the median wall time
+// of `repeats` solves (file read excluded, problem construction included), its process CPU time
+// (all threads; the steadier figure on a shared machine), iterations and final chi^2.
 //
-//   posegraph_bench [--repeats N] [--threads T] [--ceres-threads T] [--sparse suite_sparse|eigen_sparse]
+//   posegraph_bench [--repeats N] [--threads T] [--ceres-threads T] [--sparse
+//   suite_sparse|eigen_sparse]
 //                   [--via-ceres] [file.g2o ...]   (default: the three benchmarks)
 // --via-ceres adds fusemap's factors solved by ceres::Solve (SolverSettings::solver = "ceres").
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/manifold.h>
-#include <ceres/product_manifold.h>
 #include <ceres/problem.h>
+#include <ceres/product_manifold.h>
 #include <ceres/solver.h>
 
 #include <algorithm>
@@ -19,8 +20,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <map>
 #include <ctime>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,7 @@ struct Run {
   double chi2;
   double cpu_s = 0.0;
   double linear_s = 0.0, eval_s = 0.0;
+  int factorizations = 0, cg_iterations = 0;
 };
 
 double CpuSeconds() {
@@ -81,12 +83,16 @@ Run SolveAutodiff(const PoseGraph& graph, int threads) {
   }
   ceres::Problem problem;
   for (const fusemap::PoseGraphEdge& e : graph.edges) {
-    auto* cost = new ceres::AutoDiffCostFunction<G2oErrorFunctor, 6, 7, 7>(new G2oErrorFunctor{
-        e.T_from_to.q, e.T_from_to.p, fusemap::SqrtInformationFromInformation<6>(e.information, "edge")});
-    problem.AddResidualBlock(cost, nullptr, blocks[index[e.from]].data(), blocks[index[e.to]].data());
+    auto* cost = new ceres::AutoDiffCostFunction<G2oErrorFunctor, 6, 7, 7>(
+        new G2oErrorFunctor{e.T_from_to.q, e.T_from_to.p,
+                            fusemap::SqrtInformationFromInformation<6>(e.information, "edge")});
+    problem.AddResidualBlock(cost, nullptr, blocks[index[e.from]].data(),
+                             blocks[index[e.to]].data());
   }
   for (auto& b : blocks) {
-    problem.SetManifold(b.data(), new ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::EigenQuaternionManifold>());
+    problem.SetManifold(
+        b.data(),
+        new ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::EigenQuaternionManifold>());
   }
   if (graph.fixed.empty()) {
     problem.SetParameterBlockConstant(blocks[0].data());
@@ -101,7 +107,8 @@ Run SolveAutodiff(const PoseGraph& graph, int threads) {
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
   const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return {t, static_cast<int>(summary.iterations.size()) - 1, 2.0 * summary.final_cost, CpuSeconds() - c0};
+  return {t, static_cast<int>(summary.iterations.size()) - 1, 2.0 * summary.final_cost,
+          CpuSeconds() - c0};
 }
 
 Run SolveFusemap(const PoseGraph& graph, int threads, const std::string& solver = "fusemap",
@@ -115,7 +122,14 @@ Run SolveFusemap(const PoseGraph& graph, int threads, const std::string& solver 
   const auto t0 = std::chrono::steady_clock::now();
   const fusemap::PoseGraphResult r = fusemap::SolvePoseGraph(g, settings);
   const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return {t, r.iterations, r.final_chi2, CpuSeconds() - c0, r.linear_solver_time_s, r.evaluation_time_s};
+  return {t,
+          r.iterations,
+          r.final_chi2,
+          CpuSeconds() - c0,
+          r.linear_solver_time_s,
+          r.evaluation_time_s,
+          r.factorizations,
+          r.cg_iterations};
 }
 
 double Median(std::vector<double> v) {
@@ -151,7 +165,8 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("%-20s %8s %6s | %-40s | %-40s | %s\n", "graph", "vertices", "edges",
-              "fusemap analytic: wall  cpu  it  chi2", "ceres autodiff: wall  cpu  it  chi2", "speed-up wall / cpu");
+              "fusemap analytic: wall  cpu  it  chi2", "ceres autodiff: wall  cpu  it  chi2",
+              "speed-up wall / cpu");
   for (const std::string& file : files) {
     const PoseGraph graph = fusemap::ReadG2o(file);
     std::vector<double> tf, ta, cf, ca, tv, cv;
@@ -170,13 +185,20 @@ int main(int argc, char** argv) {
       ca.push_back(ra.cpu_s);
     }
     const std::string name = file.substr(file.find_last_of('/') + 1);
-    std::printf("%-20s %8zu %6zu | %7.3fs %7.3fs %4d %14.4f | %7.3fs %7.3fs %4d %14.4f | %.2fx / %.2fx\n",
-                name.c_str(), graph.vertices.size(), graph.edges.size(), Median(tf), Median(cf), rf.iterations, rf.chi2,
-                Median(ta), Median(ca), ra.iterations, ra.chi2, Median(ta) / Median(tf), Median(ca) / Median(cf));
-    std::printf("%-20s %15s | of which linear solver %.3fs, evaluation %.3fs (last run)\n", "", "", rf.linear_s, rf.eval_s);
+    std::printf(
+        "%-20s %8zu %6zu | %7.3fs %7.3fs %4d %14.4f | %7.3fs %7.3fs %4d %14.4f | %.2fx / %.2fx\n",
+        name.c_str(), graph.vertices.size(), graph.edges.size(), Median(tf), Median(cf),
+        rf.iterations, rf.chi2, Median(ta), Median(ca), ra.iterations, ra.chi2,
+        Median(ta) / Median(tf), Median(ca) / Median(cf));
+    std::printf(
+        "%-20s %15s | of which linear solver %.3fs, evaluation %.3fs; %d factorizations, %d CG "
+        "iterations (last run)\n",
+        "", "", rf.linear_s, rf.eval_s, rf.factorizations, rf.cg_iterations);
     if (via_ceres) {
-      std::printf("%-20s %15s | fusemap factors through ceres::Solve: %7.3fs %7.3fs %4d %14.4f, linear %.3fs, eval %.3fs\n",
-                  "", "", Median(tv), Median(cv), rv.iterations, rv.chi2, rv.linear_s, rv.eval_s);
+      std::printf(
+          "%-20s %15s | fusemap factors through ceres::Solve: %7.3fs %7.3fs %4d %14.4f, linear "
+          "%.3fs, eval %.3fs\n",
+          "", "", Median(tv), Median(cv), rv.iterations, rv.chi2, rv.linear_s, rv.eval_s);
     }
     std::fflush(stdout);
   }

@@ -119,7 +119,6 @@ PoseGraphResult SolvePoseGraph(PoseGraph& graph, const SolverSettings& settings)
     SparseLmOptions options = MakeSparseLmOptions(settings);
     options.reuse_factorization = true;
     options.pcg_tolerance = 1e-2;
-    options.pcg_max_iterations = 10;
     const SparseLmSummary summary = lm.Solve(options);
     if (summary.failed_residual >= 0) {
       throw NumericError(EdgeName(graph.edges[static_cast<size_t>(summary.failed_residual)]) +
@@ -136,6 +135,8 @@ PoseGraphResult SolvePoseGraph(PoseGraph& graph, const SolverSettings& settings)
     result.termination = summary.message;
     result.linear_solver_time_s = summary.linear_solver_time_s;
     result.evaluation_time_s = summary.evaluation_time_s;
+    result.factorizations = summary.factorizations;
+    result.cg_iterations = summary.pcg_iterations;
   }
 
   for (const auto& [id, k] : index) graph.vertices[id] = PoseFromArray(blocks[k].data());

@@ -37,6 +37,8 @@ class LinearSolver {
   virtual bool Factorize(const double* values) = 0;
   virtual void Solve(const double* b, double* x) = 0;
   virtual long long FactorNonzeros() const = 0;
+  /// Floating-point operations of one numeric factorization (0 when unknown).
+  virtual double FactorFlops() const = 0;
 };
 
 class CholmodSolver final : public LinearSolver {
@@ -90,6 +92,7 @@ class CholmodSolver final : public LinearSolver {
     cholmod_free_dense(&X, &common_);
   }
   long long FactorNonzeros() const override { return static_cast<long long>(common_.lnz); }
+  double FactorFlops() const override { return common_.fl; }
 
  private:
   cholmod_common common_{};
@@ -121,6 +124,7 @@ class EigenSolver final : public LinearSolver {
   long long FactorNonzeros() const override {
     return ldlt_.matrixL().nestedExpression().nonZeros();
   }
+  double FactorFlops() const override { return 0.0; }
 
  private:
   Eigen::SparseMatrix<double, Eigen::ColMajor, int> a_;
@@ -141,6 +145,53 @@ std::unique_ptr<LinearSolver> MakeLinearSolver(SparseFactorization f) {
       return std::make_unique<EigenSolver>();
   }
   return std::make_unique<EigenSolver>();
+}
+
+// H[lo, hi] += Jl^T Jh for one pair of tangent blocks (row-major m x tl and m x th Jacobians).
+// The columns of the hi block start at col_start[c] + offset; a diagonal block keeps rows <= c.
+template <int TL, int TH>
+void AddPairFixed(const double* jl, const double* jh, int m, bool diagonal, double* hv,
+                  const int* col_start, int offset) {
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, TL, Eigen::RowMajor>> Jl(jl, m, TL);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, TH, Eigen::RowMajor>> Jh(jh, m, TH);
+  Eigen::Matrix<double, TL, TH> M;
+  M.noalias() = Jl.transpose().lazyProduct(Jh);
+  for (int c = 0; c < TH; ++c) {
+    double* col = hv + col_start[c] + offset;
+    const int rows_here = diagonal ? c + 1 : TL;
+    for (int r = 0; r < rows_here; ++r) col[r] += M(r, c);
+  }
+}
+
+void AddPair(const double* jl, const double* jh, int m, int tl, int th, bool diagonal, double* hv,
+             const int* col_start, int offset, std::vector<double>& buffer) {
+  if (tl == 6 && th == 6) return AddPairFixed<6, 6>(jl, jh, m, diagonal, hv, col_start, offset);
+  if (tl == 6 && th == 9) return AddPairFixed<6, 9>(jl, jh, m, diagonal, hv, col_start, offset);
+  if (tl == 9 && th == 6) return AddPairFixed<9, 6>(jl, jh, m, diagonal, hv, col_start, offset);
+  if (tl == 9 && th == 9) return AddPairFixed<9, 9>(jl, jh, m, diagonal, hv, col_start, offset);
+  buffer.resize(static_cast<size_t>(tl * th));
+  Eigen::Map<ColMajor> M(buffer.data(), tl, th);
+  M.noalias() = Eigen::Map<const RowMajor>(jl, m, tl).transpose().lazyProduct(
+      Eigen::Map<const RowMajor>(jh, m, th));
+  for (int c = 0; c < th; ++c) {
+    double* col = hv + col_start[c] + offset;
+    const int rows_here = diagonal ? c + 1 : tl;
+    for (int r = 0; r < rows_here; ++r) col[r] += M(r, c);
+  }
+}
+
+// J_tangent = J_ambient * PlusJacobian (row-major), with the pose manifold's 7 x 6 unrolled.
+void TangentJacobian(const double* ja, const double* plus, int m, int size, int tangent,
+                     double* jt) {
+  if (size == 7 && tangent == 6) {
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>>(jt, m, 6).noalias() =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>>(ja, m, 7) *
+        Eigen::Map<const Eigen::Matrix<double, 7, 6, Eigen::RowMajor>>(plus);
+    return;
+  }
+  Eigen::Map<RowMajor>(jt, m, tangent).noalias() =
+      Eigen::Map<const RowMajor>(ja, m, size)
+          .lazyProduct(Eigen::Map<const RowMajor>(plus, size, tangent));
 }
 
 }  // namespace
@@ -178,13 +229,15 @@ struct SparseLm::Impl {
   };
   struct Scratch {
     std::vector<double> r, jac_ambient, jac_tangent;
-    std::vector<double*> jac_ptrs;
+    std::vector<double*> jac_ptrs, jt;
+    std::vector<double> pair_buffer;
     std::vector<double> h, g;  // thread-private H values and gradient (threads > 0)
     double cost = 0.0;
     int failed = -1;
   };
 
-  std::vector<Work> work;  // residuals on at least one variable block
+  std::vector<Work> work;        // residuals on at least one variable block
+  std::vector<Scratch> scratch;  // one per thread, kept across evaluations
   std::vector<int> fixed_residuals;
   std::vector<int> var_blocks;      // variable index -> block
   std::vector<int> var_tangent_at;  // variable index -> first scalar column
@@ -480,7 +533,8 @@ void SparseLm::Impl::EvaluateRange(size_t begin, size_t end, bool at_x, bool jac
         alpha_sq_norm = alpha / sq;
       }
     }
-    std::vector<double*> jt(slots, nullptr);
+    s.jt.assign(slots, nullptr);
+    std::vector<double*>& jt = s.jt;
     int at = 0;
     for (size_t k = 0; k < slots; ++k) {
       const int v = w.var[k];
@@ -489,12 +543,11 @@ void SparseLm::Impl::EvaluateRange(size_t begin, size_t end, bool at_x, bool jac
       jt[k] = s.jac_tangent.data() + at;
       at += w.m * b.tangent;
       Eigen::Map<RowMajor> J(jt[k], w.m, b.tangent);
-      const Eigen::Map<const RowMajor> Ja(s.jac_ptrs[k], w.m, b.size);
       if (b.manifold) {
-        J.noalias() = Ja.lazyProduct(
-            Eigen::Map<const RowMajor>(plus_jacobians.data() + var_plus_at[v], b.size, b.tangent));
+        TangentJacobian(s.jac_ptrs[k], plus_jacobians.data() + var_plus_at[v], w.m, b.size,
+                        b.tangent, jt[k]);
       } else {
-        J = Ja;
+        J = Eigen::Map<const RowMajor>(s.jac_ptrs[k], w.m, b.size);
       }
       if (res.loss) {
         if (alpha_sq_norm == 0.0) {
@@ -514,14 +567,9 @@ void SparseLm::Impl::EvaluateRange(size_t begin, size_t end, bool at_x, bool jac
           Eigen::Map<const RowMajor>(jt[k], w.m, t).transpose() * r;
     }
     for (const Pair& p : w.pairs) {
-      const int tl = blocks[var_blocks[w.var[p.lo]]].tangent,
-                th = blocks[var_blocks[w.var[p.hi]]].tangent;
-      const Eigen::Map<const RowMajor> Jl(jt[p.lo], w.m, tl), Jh(jt[p.hi], w.m, th);
-      for (int c = 0; c < th; ++c) {
-        double* col = hv + colptr[p.col + c] + p.offset;
-        const int rows_here = p.diagonal ? c + 1 : tl;
-        for (int rr = 0; rr < rows_here; ++rr) col[rr] += Jl.col(rr).dot(Jh.col(c));
-      }
+      AddPair(jt[p.lo], jt[p.hi], w.m, blocks[var_blocks[w.var[p.lo]]].tangent,
+              blocks[var_blocks[w.var[p.hi]]].tangent, p.diagonal, hv, colptr.data() + p.col,
+              p.offset, s.pair_buffer);
     }
   }
 }
@@ -531,15 +579,21 @@ double SparseLm::Impl::Linearize(int threads, int* failed) {
   std::fill(h.begin(), h.end(), 0.0);
   std::fill(g.begin(), g.end(), 0.0);
   const int nt = std::max(1, std::min<int>(threads, static_cast<int>(work.size() / 64) + 1));
-  std::vector<Scratch> scratch(static_cast<size_t>(nt));
+  if (scratch.size() < static_cast<size_t>(nt)) scratch.resize(static_cast<size_t>(nt));
+  for (int t = 0; t < nt; ++t) {
+    scratch[t].cost = 0.0;
+    scratch[t].failed = -1;
+  }
   if (nt == 1) {
     EvaluateRange(0, work.size(), true, true, scratch[0], h.data(), g.data());
   } else {
     std::vector<std::thread> pool;
     const size_t chunk = (work.size() + nt - 1) / nt;
     for (int t = 1; t < nt; ++t) {
-      scratch[t].h.assign(h.size(), 0.0);
-      scratch[t].g.assign(g.size(), 0.0);
+      scratch[t].h.resize(h.size());
+      scratch[t].g.resize(g.size());
+      std::fill(scratch[t].h.begin(), scratch[t].h.end(), 0.0);
+      std::fill(scratch[t].g.begin(), scratch[t].g.end(), 0.0);
     }
     for (int t = 1; t < nt; ++t) {
       pool.emplace_back([&, t] {
@@ -559,9 +613,9 @@ double SparseLm::Impl::Linearize(int threads, int* failed) {
   }
   double cost = 0.0;
   *failed = -1;
-  for (const Scratch& s : scratch) {
-    cost += s.cost;
-    if (s.failed >= 0 && *failed < 0) *failed = s.failed;
+  for (int t = 0; t < nt; ++t) {
+    cost += scratch[t].cost;
+    if (scratch[t].failed >= 0 && *failed < 0) *failed = scratch[t].failed;
   }
   return cost;
 }
@@ -569,7 +623,11 @@ double SparseLm::Impl::Linearize(int threads, int* failed) {
 double SparseLm::Impl::CostAt(const std::vector<double>& values, int threads) {
   const bool at_x = &values == &x;
   const int nt = std::max(1, std::min<int>(threads, static_cast<int>(work.size() / 64) + 1));
-  std::vector<Scratch> scratch(static_cast<size_t>(nt));
+  if (scratch.size() < static_cast<size_t>(nt)) scratch.resize(static_cast<size_t>(nt));
+  for (int t = 0; t < nt; ++t) {
+    scratch[t].cost = 0.0;
+    scratch[t].failed = -1;
+  }
   const size_t chunk = (work.size() + nt - 1) / nt;
   std::vector<std::thread> pool;
   for (int t = 1; t < nt; ++t) {
@@ -581,9 +639,9 @@ double SparseLm::Impl::CostAt(const std::vector<double>& values, int threads) {
   EvaluateRange(0, std::min(work.size(), chunk), at_x, false, scratch[0], nullptr, nullptr);
   for (std::thread& th : pool) th.join();
   double cost = 0.0;
-  for (const Scratch& s : scratch) {
-    if (s.failed >= 0) return std::numeric_limits<double>::max();
-    cost += s.cost;
+  for (int t = 0; t < nt; ++t) {
+    if (scratch[t].failed >= 0) return std::numeric_limits<double>::max();
+    cost += scratch[t].cost;
   }
   return cost;
 }
@@ -690,6 +748,8 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
   if (!solver->Analyze(m.n, m.colptr.data(), m.rows.data())) {
     return finish(SparseLmSummary::Termination::kFailure, "symbolic factorization failed", 0.0);
   }
+  summary.factor_nonzeros = solver->FactorNonzeros();
+  const int pcg_budget = options.pcg_max_iterations;
 
   // Gradient max norm as Ceres measures it: |x - Plus(x, -g)|_inf in the ambient space.
   std::vector<double> scratch_block;
@@ -759,8 +819,7 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
     for (int j = 0; j < m.n; ++j) minus_g[j] = -m.g[j];
     bool valid = false;
     if (have_factor && options.reuse_factorization) {
-      const int it = m.Pcg(*solver, damping, minus_g, options.pcg_tolerance,
-                           options.pcg_max_iterations, m.delta);
+      const int it = m.Pcg(*solver, damping, minus_g, options.pcg_tolerance, pcg_budget, m.delta);
       valid = it >= 0;
       if (valid) summary.pcg_iterations += it;
     }

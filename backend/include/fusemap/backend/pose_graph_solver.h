@@ -20,6 +20,8 @@ struct PoseGraphResult {
   double wall_time_s = 0.0;  ///< problem construction + solve
   double linear_solver_time_s = 0.0;
   double evaluation_time_s = 0.0;  ///< residuals and Jacobians
+  int factorizations = 0;          ///< numeric Cholesky factorizations (fusemap's solver)
+  int cg_iterations = 0;           ///< preconditioned CG iterations between them
   bool converged = false;
   std::string termination;         ///< the solver's message
   std::vector<std::string> notes;  ///< e.g. the automatic gauge fix

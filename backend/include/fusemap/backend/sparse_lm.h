@@ -54,8 +54,8 @@ struct SparseLmOptions {
   /// (of an earlier iteration's H + D), factoring anew only when that does not reach
   /// |residual| <= pcg_tolerance |g| within pcg_max_iterations.
   bool reuse_factorization = false;
-  double pcg_tolerance = 1e-6;
-  int pcg_max_iterations = 20;
+  double pcg_tolerance = 1e-2;
+  int pcg_max_iterations = 10;
   /// When a step's relative decrease exceeds step_extension_quality (the cost fell more than the
   /// quadratic model predicted), up to three longer steps t * delta, t <= max_step_extension, are
   /// tried along the same direction (parabola through the cost, its slope and the last trial);
