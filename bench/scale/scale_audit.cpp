@@ -24,9 +24,11 @@
 
 #include "fusemap/frontend/keyframe_store.h"
 #include "fusemap/frontend/loop_closure.h"
+#include "fusemap/frontend/map_builder.h"
 #include "fusemap/frontend/odometry.h"
 #include "fusemap/frontend/voxel.h"
 #include "fusemap/io/kitti_raw.h"
+#include "fusemap/io/tiled_map.h"
 #include "fusemap/sim/simulate.h"
 
 using namespace fusemap;
@@ -167,6 +169,33 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
       1e3 * t_loop / static_cast<double>(nkf), RssMiB().second);
   const auto stats = closer.stats();
   std::printf("loops: %d candidates, %d accepted\n", stats.candidates, stats.accepted);
+  // The map at 0.2 m from the odometry poses: one BuildMap over every cloud, or tile by tile from
+  // the store (100 m tiles, 1 m overview).
+  const double hwm_before = RssMiB().second;
+  const auto t0 = Clock::now();
+  std::vector<SE3> poses;
+  for (const auto& kf : odo.keyframes()) poses.push_back(kf.T_w_l);
+  if (store) {
+    MapClouds mc;
+    mc.count = poses.size();
+    mc.T_w_l = poses;
+    for (size_t k = 0; k < mc.count; ++k) mc.bounds_l.push_back(store->Bounds(static_cast<int>(k)));
+    mc.load = [&store](size_t k) { return store->Get(static_cast<int>(k)); };
+    const std::string out = so.scratch_dir + "_map";
+    const TiledMapSummary ts = WriteTiledMap(out, mc);
+    std::printf(
+        "tiled map: %zu tiles, %zu points (overview %zu), %zu cloud loads, %.1f s, "
+        "peak RSS %.0f -> %.0f MiB\n",
+        ts.tiles.size(), ts.tile_points, ts.overview_points, ts.cloud_loads, Since(t0), hwm_before,
+        RssMiB().second);
+    std::filesystem::remove_all(out);
+  } else {
+    std::vector<const std::vector<LidarPoint>*> clouds;
+    for (const auto& kf : odo.keyframes()) clouds.push_back(&kf.points);
+    const std::vector<LidarPoint> map = frontend::BuildMap(clouds, poses, 0.2);
+    std::printf("BuildMap: %zu points, %.1f s, peak RSS %.0f -> %.0f MiB\n", map.size(), Since(t0),
+                hwm_before, RssMiB().second);
+  }
   return 0;
 }
 
