@@ -48,6 +48,7 @@ SparseLmOptions MakeSparseLmOptions(const SolverSettings& settings) {
   options.function_tolerance = settings.function_tolerance;
   options.gradient_tolerance = settings.gradient_tolerance;
   options.parameter_tolerance = settings.parameter_tolerance;
+  options.gauss_newton_first = true;
   options.factorization = settings.sparse_library == "eigen_sparse"
                               ? SparseFactorization::kEigenSimplicial
                               : SparseFactorization::kCholmodAuto;

@@ -792,7 +792,11 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
     return finish(SparseLmSummary::Termination::kConvergence, "gradient tolerance reached", cost);
   }
 
-  double radius = options.initial_trust_region_radius;
+  // Gauss-Newton first: start nearly undamped and fall back to the usual radius at the first step
+  // that the quadratic model predicts poorly.
+  bool gauss_newton = options.gauss_newton_first;
+  double radius =
+      gauss_newton ? options.max_trust_region_radius : options.initial_trust_region_radius;
   double decrease_factor = 2.0;
   double x_norm = -1.0;  // as in Ceres: only known after the first accepted step
   int invalid_steps = 0;
@@ -839,6 +843,11 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
       valid = valid && model_change > 0.0;
     }
     summary.linear_solver_time_s += Since(tl);
+    if (!valid && gauss_newton) {  // e.g. H is singular without damping
+      gauss_newton = false;
+      radius = options.initial_trust_region_radius;
+      continue;
+    }
     if (!valid) {
       if (++invalid_steps >= options.max_consecutive_invalid_steps) {
         return finish(SparseLmSummary::Termination::kFailure, "too many consecutive invalid steps",
@@ -944,13 +953,21 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
                       "residual block " + std::to_string(failed) + " is not finite", cost);
       }
       ++summary.successful_steps;
-      radius = std::min(options.max_trust_region_radius,
-                        radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
+      if (gauss_newton && quality < 0.1) {
+        gauss_newton = false;
+        radius = options.initial_trust_region_radius;
+      } else {
+        radius = std::min(options.max_trust_region_radius,
+                          radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
+      }
       decrease_factor = 2.0;
       if (gradient_max_norm() <= options.gradient_tolerance) {
         return finish(SparseLmSummary::Termination::kConvergence, "gradient tolerance reached",
                       cost);
       }
+    } else if (gauss_newton) {
+      gauss_newton = false;
+      radius = options.initial_trust_region_radius;
     } else {
       radius /= decrease_factor;
       decrease_factor *= 2.0;

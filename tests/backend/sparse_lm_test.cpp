@@ -69,7 +69,8 @@ struct Solved {
   std::vector<std::array<double, 7>> poses;
 };
 
-Solved SolveWithCeres(Graph graph, const ceres::LossFunction* loss, const std::vector<int>& fixed) {
+Solved SolveWithCeres(Graph graph, const ceres::LossFunction* loss, const std::vector<int>& fixed,
+                      double function_tolerance = 1e-6) {
   PoseManifold manifold;
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -86,6 +87,7 @@ Solved SolveWithCeres(Graph graph, const ceres::LossFunction* loss, const std::v
   SolverSettings s;
   s.num_threads = 1;
   s.solver = "ceres";
+  s.function_tolerance = function_tolerance;
   ceres::Solver::Summary summary;
   ceres::Solve(MakeSolverOptions(s), &problem, &summary);
   EXPECT_EQ(summary.termination_type, ceres::CONVERGENCE) << summary.message;
@@ -111,12 +113,20 @@ Solved SolveWithSparseLm(Graph graph, const ceres::LossFunction* loss,
 
 TEST(SparseLm, ReachesCeresCostOnAPoseGraph) {
   const Solved c = SolveWithCeres(MakeGraph(60, 1, 0), nullptr, {0});
-  const Solved f = SolveWithSparseLm(MakeGraph(60, 1, 0), nullptr, {0});
-  EXPECT_NEAR(f.initial_cost, c.initial_cost, 1e-12 * c.initial_cost);
   EXPECT_GT(c.initial_cost, 10 * c.final_cost);
-  EXPECT_NEAR(f.final_cost, c.final_cost, 1e-6 * c.final_cost);
-  for (size_t k = 0; k < c.poses.size(); ++k) {
-    for (int i = 0; i < 3; ++i) EXPECT_NEAR(f.poses[k][i], c.poses[k][i], 1e-4) << k;
+  // With Ceres' rules alone (damped start, no step extension) the solver takes Ceres' steps; by
+  // default (Gauss-Newton first) it stops elsewhere on the same flat minimum.
+  SparseLmOptions as_ceres = MakeSparseLmOptions(SolverSettings{});
+  as_ceres.gauss_newton_first = false;
+  as_ceres.max_step_extension = 1.0;
+  for (const SparseLmOptions& o : {as_ceres, MakeSparseLmOptions(SolverSettings{})}) {
+    const Solved f = SolveWithSparseLm(MakeGraph(60, 1, 0), nullptr, {0}, o);
+    EXPECT_NEAR(f.initial_cost, c.initial_cost, 1e-12 * c.initial_cost);
+    EXPECT_NEAR(f.final_cost, c.final_cost, 1e-6 * c.final_cost);
+    const double tolerance = o.gauss_newton_first ? 1e-3 : 1e-4;
+    for (size_t k = 0; k < c.poses.size(); ++k) {
+      for (int i = 0; i < 3; ++i) EXPECT_NEAR(f.poses[k][i], c.poses[k][i], tolerance) << k;
+    }
   }
 }
 
@@ -139,10 +149,12 @@ TEST(SparseLm, EveryFactorizationAndReusedFactorsReachTheSameCost) {
 TEST(SparseLm, RobustLossAsCeresAppliesIt) {
   ceres::CauchyLoss cauchy(1.0);
   ceres::HuberLoss huber(0.5);
+  SolverSettings tight;
+  tight.function_tolerance = 1e-10;  // both run to the minimum, whatever path they take
   for (const ceres::LossFunction* loss : {static_cast<const ceres::LossFunction*>(&cauchy),
                                           static_cast<const ceres::LossFunction*>(&huber)}) {
-    const Solved c = SolveWithCeres(MakeGraph(50, 3, 4), loss, {0});
-    const Solved f = SolveWithSparseLm(MakeGraph(50, 3, 4), loss, {0});
+    const Solved c = SolveWithCeres(MakeGraph(50, 3, 4), loss, {0}, tight.function_tolerance);
+    const Solved f = SolveWithSparseLm(MakeGraph(50, 3, 4), loss, {0}, MakeSparseLmOptions(tight));
     EXPECT_NEAR(f.initial_cost, c.initial_cost, 1e-12 * c.initial_cost);
     EXPECT_NEAR(f.final_cost, c.final_cost, 1e-6 * c.final_cost);
   }

@@ -27,7 +27,7 @@ struct SolverSettings {
 
 /// Levenberg-Marquardt with sparse normal Cholesky (SuiteSparse), silent.
 ceres::Solver::Options MakeSolverOptions(const SolverSettings& settings);
-/// The same settings for SparseLm.
+/// The same settings for SparseLm, which then starts with Gauss-Newton steps (gauss_newton_first).
 SparseLmOptions MakeSparseLmOptions(const SolverSettings& settings);
 
 }  // namespace fusemap

@@ -61,6 +61,11 @@ struct SparseLmOptions {
   /// tried along the same direction (parabola through the cost, its slope and the last trial);
   /// the trust region itself is updated from the step t = 1 as Ceres would. 1 switches it off.
   double step_extension_quality = 1.25;
+  /// Start at max_trust_region_radius (Gauss-Newton steps) and drop to
+  /// initial_trust_region_radius, continuing as Ceres does, at the first step whose relative
+  /// decrease is below 0.1 (or that is rejected). Good initial guesses then converge in a few
+  /// undamped steps.
+  bool gauss_newton_first = false;
   double max_step_extension = 64.0;
 };
 
