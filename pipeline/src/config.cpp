@@ -69,6 +69,10 @@ void VisitFields(Config& c, Visitor& v) {
   v("gnss.sigma_v_m", c.gnss.sigma_v_m, kTiny, 1000.0);
   v("gnss.seed", c.gnss.seed);
   v("map.voxel_m", c.map.voxel_m, 0.01, 100.0);
+  v("map.tiled", c.map.tiled);
+  v("map.tile_size_m", c.map.tile_size_m, 1.0, 100000.0);
+  v("map.overview_voxel_m", c.map.overview_voxel_m, 0.01, 100.0);
+  v("map.cloud_memory_mib", c.map.cloud_memory_mib, 1.0, 1e6);
 }
 
 std::string Section(const std::string& path) { return path.substr(0, path.find('.')); }
@@ -190,6 +194,12 @@ void PipelineConfig::Validate() const {
   VisitFields(*this, c);
   if (gnss.source != "auto" && gnss.source != "log" && gnss.source != "truth") {
     throw ConfigError("gnss.source", "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");
+  }
+  const double per_tile = map.tile_size_m / map.overview_voxel_m;
+  if (std::abs(per_tile - std::round(per_tile)) > 1e-6 * per_tile) {
+    throw ConfigError("map.tile_size_m", "must be a whole multiple of map.overview_voxel_m (" +
+                                             Str(map.overview_voxel_m) + "), got " +
+                                             Str(map.tile_size_m));
   }
   if (odometry.max_range_m <= odometry.min_range_m) {
     throw ConfigError("odometry.max_range_m",

@@ -94,6 +94,10 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
       }()),
       rng_(static_cast<std::mt19937::result_type>(context.config->gnss.seed)) {
   const PipelineConfig& c = *ctx_.config;
+  if (use_.loop) {
+    if (!ctx_.cloud_xyz) throw Error("GraphSession: loop closure needs a cloud source");
+    closer_.SetCloudSource(ctx_.cloud_xyz);
+  }
   odo_noise_.speed = c.noise.wheel_speed;
   odo_noise_.lateral = c.noise.wheel_lateral;
   odo_noise_.vertical = c.noise.wheel_vertical;
@@ -164,7 +168,7 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
     }
   }
   if (use_.gnss) AddGnss(k, kf);
-  if (use_.loop) DetectLoops(k, kf);
+  if (use_.loop) DetectLoops(k);
   if (graph_.OptimizationDue()) Optimize();
   time_s_ += Seconds(t0);
 }
@@ -244,14 +248,9 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
   any_fix_ = true;
 }
 
-void GraphSession::DetectLoops(int k, const KeyFrameInput& kf) {
+void GraphSession::DetectLoops(int k) {
   const PipelineConfig& c = *ctx_.config;
-  std::vector<Eigen::Vector3d> pts;
-  if (kf.points) {
-    pts.reserve(kf.points->size());
-    for (const LidarPoint& p : *kf.points) pts.emplace_back(p.x, p.y, p.z);
-  }
-  closer_.AddKeyFrame(k, pts, path_length_);
+  closer_.AddKeyFrame(k, ctx_.cloud_xyz(k), path_length_);
   std::vector<SE3> T_w_l;
   T_w_l.reserve(est_body_.size());
   for (const SE3& b : est_body_) T_w_l.push_back(b * ctx_.T_b_l);

@@ -3,6 +3,7 @@
 // key frames and at the end. The main run feeds it while the front end runs; the ablation replays
 // the same key frames into one session per factor subset.
 #pragma once
+#include <functional>
 #include <memory>
 #include <random>
 #include <string>
@@ -23,8 +24,7 @@ struct KeyFrameInput {
   int64_t t_ns = 0;
   SE3 odo_body;                                    ///< lidar-odometry body pose T_w_b
   SE3 T_prev_this;                                 ///< lidar frame, previous key frame -> this
-  Matrix6d information = Matrix6d::Zero();         ///< of T_prev_this (registration)
-  const std::vector<LidarPoint>* points = nullptr;  ///< lidar frame, deskewed, downsampled
+  Matrix6d information = Matrix6d::Zero();  ///< of T_prev_this (registration)
 };
 
 enum class GnssSource { kNone, kLog, kTruth };
@@ -42,6 +42,8 @@ struct SessionContext {
   std::vector<size_t> gnss_index;           ///< ... and its index in log->gnss
   /// Lidar odometry of every tracked scan (body frame), as far as the front end has come.
   const std::vector<StampedPose>* odometry = nullptr;
+  /// The cloud of key frame k (lidar frame, deskewed, downsampled), for loop closure.
+  std::function<std::vector<Eigen::Vector3d>(int k)> cloud_xyz;
 
   /// `requested` with what the log cannot provide switched off.
   FactorSwitches Available(const FactorSwitches& requested) const;
@@ -80,7 +82,7 @@ class GraphSession {
   /// The IMU pre-integration from key frame k-1 (state `prev`) to tj, linearized at its biases;
   /// null (with a note) when the IMU does not cover the interval.
   std::shared_ptr<ImuPreintegration> MakeImu(int k, const NavState& prev, int64_t tj);
-  void DetectLoops(int k, const KeyFrameInput& kf);
+  void DetectLoops(int k);
 
   const SessionContext& ctx_;
   FactorSwitches use_;

@@ -14,12 +14,14 @@
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/eval/evaluate.h"
+#include "fusemap/frontend/keyframe_store.h"
 #include "fusemap/frontend/map_builder.h"
 #include "fusemap/frontend/odometry.h"
 #include "fusemap/io/geodetic.h"
 #include "fusemap/io/kitti_raw.h"
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/rosbag_reader.h"
+#include "fusemap/io/tiled_map.h"
 #include "fusemap/io/trajectory_io.h"
 #include "graph_session.h"
 
@@ -144,6 +146,7 @@ fs::path PrepareOutput(const std::string& out_dir) {
   }
   const fs::path partial = fs::path(out_dir) / ".partial";
   fs::remove_all(partial, ec);
+  fs::remove_all(fs::path(out_dir) / ".clouds", ec);   // key-frame clouds of an aborted run
   fs::remove(fs::path(out_dir) / "report.json", ec);  // a stale report must not look current
   fs::create_directories(partial, ec);
   const fs::path probe = partial / ".write_test";
@@ -355,7 +358,13 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   oo.local_map_keyframes = config.odometry.local_map_keyframes;
   oo.use_imu = config.odometry.use_imu_rotation && ctx.has_imu;
   oo.T_b_l = T_b_l;
+  oo.keep_keyframe_points = false;  // the store below holds them, within its memory budget
   frontend::LidarOdometry odometry(oo, T_w_b0 * T_b_l);
+  frontend::KeyFrameStoreOptions so;
+  so.memory_budget_bytes = static_cast<size_t>(config.map.cloud_memory_mib * 1024.0 * 1024.0);
+  so.scratch_dir = (fs::path(out_dir) / ".clouds").string();
+  frontend::KeyFrameCloudStore store(so);
+  ctx.cloud_xyz = [&store](int k) { return store.GetXyz(k); };
   GraphSession main(ctx, requested);
 
   // The front end, feeding the main back end key frame by key frame.
@@ -391,9 +400,8 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
       in.odo_body = kf.T_w_l * T_l_b;
       in.T_prev_this = kf.T_prev_this;
       in.information = kf.information;
-      in.points = &kf.points;
+      store.Put(static_cast<int>(kf_inputs.size()), kf.points);
       main.AddKeyFrame(in);
-      in.points = nullptr;  // the odometry's key-frame vector may grow: re-fetched on replay
       kf_inputs.push_back(in);
     }
     scan_backend_s.push_back(Seconds(t_back));
@@ -423,25 +431,40 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   result.wheel_factors = main.wheel_factors();
   result.solves = main.solves();
   result.backend_time_s = main.time_s();
-  for (size_t k = 0; k < kf_inputs.size(); ++k) kf_inputs[k].points = &odometry.keyframes()[k].points;
 
   // Outputs.
   const std::vector<StampedPose> kf_traj = main.Trajectory();
-  std::vector<SE3> kf_lidar;
-  std::vector<const std::vector<LidarPoint>*> clouds;
-  for (int k = 0; k < n_kf; ++k) {
-    kf_lidar.push_back(SE3(kf_traj[static_cast<size_t>(k)].q, kf_traj[static_cast<size_t>(k)].p) *
-                       T_b_l);
-    clouds.push_back(&odometry.keyframes()[static_cast<size_t>(k)].points);
-  }
   const Trajectory kf_trajectory = TrajectoryFromStampedPoses(kf_traj, "keyframes");
   WriteTumTrajectory((partial / "keyframes.tum").string(), kf_trajectory);
   WriteKittiTrajectory((partial / "keyframes.kitti").string(), kf_trajectory);
   WriteTumTrajectory((partial / "odometry.tum").string(),
                      TrajectoryFromStampedPoses(odom_traj, "odometry"));
-  const std::vector<LidarPoint> map = frontend::BuildMap(clouds, kf_lidar, config.map.voxel_m);
-  result.map_points = map.size();
-  WritePcdBinary((partial / "map.pcd").string(), map);
+  MapClouds clouds;
+  clouds.count = kf_traj.size();
+  clouds.load = [&store](size_t k) { return store.Get(static_cast<int>(k)); };
+  for (size_t k = 0; k < kf_traj.size(); ++k) {
+    clouds.T_w_l.push_back(SE3(kf_traj[k].q, kf_traj[k].p) * T_b_l);
+    clouds.bounds_l.push_back(store.Bounds(static_cast<int>(k)));
+  }
+  if (config.map.tiled) {
+    TiledMapOptions to;
+    to.tile_size_m = config.map.tile_size_m;
+    to.tile_voxel_m = config.map.voxel_m;
+    to.overview_voxel_m = config.map.overview_voxel_m;
+    const TiledMapSummary tiles = WriteTiledMap(partial.string(), clouds, to);
+    result.map_points = tiles.overview_points;
+    result.map_tiles = tiles.tiles.size();
+    result.map_tile_points = tiles.tile_points;
+  } else {
+    std::vector<std::vector<LidarPoint>> loaded;
+    std::vector<const std::vector<LidarPoint>*> ptrs;
+    loaded.reserve(clouds.count);
+    for (size_t k = 0; k < clouds.count; ++k) loaded.push_back(clouds.load(k));
+    for (const auto& c : loaded) ptrs.push_back(&c);
+    const std::vector<LidarPoint> map = frontend::BuildMap(ptrs, clouds.T_w_l, config.map.voxel_m);
+    result.map_points = map.size();
+    WritePcdBinary((partial / "map.pcd").string(), map);
+  }
   WriteG2o((partial / "graph.g2o").string(), main.g2o());
   WriteText(partial / "timing.csv", TimingCsv(scan_frontend_s, scan_backend_s, scan_keyframes));
 
@@ -505,7 +528,18 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
                  {"gnss_factors", result.gnss_factors},
                  {"imu_factors", result.imu_factors},
                  {"wheel_factors", result.wheel_factors},
-                 {"map_points", result.map_points}};
+                 {"map_points", result.map_points},
+                 {"map_tiles", result.map_tiles},
+                 {"map_tile_points", result.map_tile_points}};
+  {
+    const frontend::KeyFrameStoreStats& st = store.stats();
+    j["keyframe_clouds"] = {{"frames", st.frames},
+                            {"points", st.points},
+                            {"peak_resident_bytes", st.peak_resident_bytes},
+                            {"spilled_frames", st.spilled_frames},
+                            {"bytes_written", st.bytes_written},
+                            {"loads", st.loads}};
+  }
   j["factors"] = ToJson(main.use());
   j["gnss_source"] = result.gnss_source;
   if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();

@@ -85,7 +85,14 @@ struct GnssDegradationConfig {
 };
 
 struct MapConfig {
-  double voxel_m = 0.2;
+  double voxel_m = 0.2;  ///< voxel of the map tiles (or of map.pcd when not tiled)
+  /// true: map_tiles/tile_<ix>_<iy>.pcd at voxel_m plus map.pcd as an overview at
+  /// overview_voxel_m, built tile by tile; false: one map.pcd at voxel_m.
+  bool tiled = true;
+  double tile_size_m = 100.0;       ///< a whole multiple of overview_voxel_m
+  double overview_voxel_m = 0.5;
+  /// Key-frame clouds resident in memory at most [MiB]; the rest wait in DIR/.clouds/.
+  double cloud_memory_mib = 512.0;
 };
 
 struct PipelineConfig {

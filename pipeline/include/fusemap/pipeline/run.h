@@ -74,7 +74,9 @@ struct RunResult {
   int gnss_factors = 0;
   int imu_factors = 0;
   int wheel_factors = 0;
-  size_t map_points = 0;
+  size_t map_points = 0;       ///< in map.pcd (the overview when tiled)
+  size_t map_tiles = 0;        ///< tiles in map_tiles/ (0 when not tiled)
+  size_t map_tile_points = 0;  ///< over all tiles
   double time_s = 0.0;
   double frontend_time_s = 0.0;
   double backend_time_s = 0.0;
