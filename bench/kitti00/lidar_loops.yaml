@@ -4,7 +4,7 @@ factors:
   gnss: false
   imu: false
   wheel: false
-# One solve every 25 key frames (default 10): 64 instead of 158 solves of the whole graph, which
-# halves the back-end time with the IMU (40 s instead of 88 s) at the same APE and loops.
+# One solve every 25 key frames (default 10): 64 instead of 158 solves of the whole graph; with
+# the IMU the back end takes 38 s instead of 51 s, at the same APE and loops.
 backend:
   optimize_every: 25
