@@ -3,9 +3,11 @@
 #include <ceres/covariance.h>
 #include <ceres/solver.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "fusemap/backend/sparse_lm.h"
 #include "fusemap/core/error.h"
@@ -226,11 +228,38 @@ void KeyFrameGraph::CheckFinite(const Factor& f) const {
   }
 }
 
-SolveReport KeyFrameGraph::Optimize(SolveKind kind) {
+SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
   const auto t0 = std::chrono::steady_clock::now();
   SolveReport report;
   report.index = static_cast<int>(reports_.size()) + 1;
-  report.kind = kind == SolveKind::kBatch ? "batch" : "incremental";
+  report.kind = kind == SolveKind::kBatch    ? "batch"
+                : kind == SolveKind::kWindow ? "window"
+                                             : "incremental";
+  if (kind == SolveKind::kWindow && window_keyframes < 1) {
+    throw ConfigError("window_keyframes", "a window solve needs at least 1 key frame, got " +
+                                              std::to_string(window_keyframes));
+  }
+  // Key frames before k0 stay as they are: factors among them only are left out, and their
+  // blocks in factors that reach into the window are held constant.
+  const int k0 = kind == SolveKind::kWindow ? std::max(0, NumKeyFrames() - window_keyframes) : 0;
+  auto in_window = [k0](const Factor& f) {
+    return std::any_of(f.keyframes.begin(), f.keyframes.end(), [k0](int k) { return k >= k0; });
+  };
+  std::vector<double*> held;  // old blocks of window factors
+  if (k0 > 0) {
+    std::unordered_set<const double*> seen;
+    for (const Factor& f : factors_) {
+      if (!in_window(f)) continue;
+      for (int k : f.keyframes) {
+        if (k >= k0) continue;
+        for (double* b : {states_[static_cast<size_t>(k)].pose,
+                          states_[static_cast<size_t>(k)].speed_bias}) {
+          if (seen.insert(b).second) held.push_back(b);
+        }
+      }
+    }
+  }
+  const std::unordered_set<const double*> held_set(held.begin(), held.end());
 
   // New active factors enter the problem; their new blocks get the manifold (poses) or, with the
   // IMU off, are held constant (speed-bias).
@@ -254,14 +283,14 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind) {
 
   int active_priors = 0, active_gnss = 0;
   for (const Factor& f : factors_) {
-    if (!f.in_problem) continue;
+    if (!f.in_problem || (k0 > 0 && !in_window(f))) continue;
     ++report.edges_by_type[FactorTypeName(f.type)];
     ++report.edges;
     if (f.type == FactorType::kPrior) ++active_priors;
     if (f.type == FactorType::kGnss) ++active_gnss;
   }
-  for (const StateBlocks& s : states_) {
-    if (problem_->HasParameterBlock(s.pose)) ++report.vertices;
+  for (size_t k = static_cast<size_t>(k0); k < states_.size(); ++k) {
+    if (problem_->HasParameterBlock(states_[k].pose)) ++report.vertices;
   }
   if (report.edges == 0) {
     report.converged = true;
@@ -275,7 +304,7 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind) {
   // Gauge: a prior, or GNSS fixes at three or more key frames, fix it; otherwise hold the first
   // pose.
   double* first_pose = states_.front().pose;
-  const bool need_gauge = active_priors == 0 && active_gnss < 3;
+  const bool need_gauge = active_priors == 0 && active_gnss < 3 && held.empty();
   if (problem_->HasParameterBlock(first_pose)) {
     if (need_gauge && !gauge_held_) {
       problem_->SetParameterBlockConstant(first_pose);
@@ -301,8 +330,19 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind) {
   }
 
   if (config_.solver.solver == "ceres") {
+    // The window through Ceres: every factor stays in the problem, every old block is held.
+    std::vector<double*> made_constant;
+    for (size_t k = 0; k < static_cast<size_t>(k0); ++k) {
+      for (double* b : {states_[k].pose, states_[k].speed_bias}) {
+        if (problem_->HasParameterBlock(b) && !problem_->IsParameterBlockConstant(b)) {
+          problem_->SetParameterBlockConstant(b);
+          made_constant.push_back(b);
+        }
+      }
+    }
     ceres::Solver::Summary summary;
     ceres::Solve(MakeSolverOptions(config_.solver), problem_.get(), &summary);
+    for (double* b : made_constant) problem_->SetParameterBlockVariable(b);
     if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost)) {
       for (const Factor& f : factors_) {
         if (f.in_problem) CheckFinite(f);
@@ -325,7 +365,7 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind) {
     std::vector<const Factor*> in_solver;
     std::vector<int> ids;
     for (const Factor& f : factors_) {
-      if (!f.in_problem) continue;
+      if (!f.in_problem || (k0 > 0 && !in_window(f))) continue;
       ids.clear();
       for (size_t n = 0; n < f.blocks.size(); ++n) {
         double* b = f.blocks[n];
@@ -335,10 +375,11 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind) {
             it->second = lm.AddParameterBlock(b, 1);
           } else if (f.is_speed_bias[n]) {
             it->second = lm.AddParameterBlock(b, 9);
-            if (!config_.use.imu) lm.SetParameterBlockConstant(it->second);
+            if (!config_.use.imu || held_set.count(b)) lm.SetParameterBlockConstant(it->second);
           } else {
             it->second = lm.AddParameterBlock(b, 7, &manifold_);
-            if (gauge_held_ && b == first_pose) lm.SetParameterBlockConstant(it->second);
+            if ((gauge_held_ && b == first_pose) || held_set.count(b))
+              lm.SetParameterBlockConstant(it->second);
           }
         }
         ids.push_back(it->second);

@@ -103,6 +103,48 @@ TEST(KeyFrameGraph, IncrementalReachesTheBatchSolution) {
   }
 }
 
+TEST(KeyFrameGraph, WindowSolveMovesOnlyTheNewestKeyFramesAndApproachesTheFullSolve) {
+  for (const char* solver : {"fusemap", "ceres"}) {
+    SCOPED_TRACE(solver);
+    const SimulatedDrive d = SimulateDrive(SmallDrive()), d_full = SimulateDrive(SmallDrive());
+    KeyFrameGraphConfig c = ConfigFor(d.options);
+    c.solver.solver = solver;
+    KeyFrameGraph win(c), full(c);
+    for (int k = 0; k < 120; ++k) {
+      AddToGraph(d, k, win);
+      AddToGraph(d_full, k, full);
+    }
+    win.Optimize(SolveKind::kBatch);
+    full.Optimize(SolveKind::kBatch);
+    for (int k = 120; k < 160; ++k) {
+      AddToGraph(d, k, win);
+      AddToGraph(d_full, k, full);
+    }
+    std::vector<SE3> before;
+    for (int k = 0; k < 160; ++k) before.push_back(win.Pose(k));
+    const SolveReport r = win.Optimize(SolveKind::kWindow, 50);
+    full.Optimize(SolveKind::kBatch);
+    EXPECT_EQ(r.kind, "window");
+    EXPECT_EQ(r.vertices, 50);
+    EXPECT_TRUE(r.converged) << r.termination;
+    for (int k = 0; k < 110; ++k) {  // held: bit for bit
+      EXPECT_EQ(win.Pose(k).p, before[static_cast<size_t>(k)].p) << k;
+    }
+    double moved = 0.0, off = 0.0;
+    for (int k = 110; k < 160; ++k) {
+      moved = std::max(moved, (win.Pose(k).p - before[static_cast<size_t>(k)].p).norm());
+      off = std::max(off, (win.Pose(k).p - full.Pose(k).p).norm());
+    }
+    EXPECT_GT(moved, 0.1);  // the new key frames started from their perturbed guesses
+    // Conditioned on the older key frames at their estimates instead of re-estimating them: near
+    // the full solution (measured 0.15 m), not equal (loops reach back past the window).
+    EXPECT_LT(off, 0.3);
+    EXPECT_LT(RmsPositionError(win, d), 0.2);
+  }
+  KeyFrameGraph g(ConfigFor(SmallDrive(5)));
+  EXPECT_THROW(g.Optimize(SolveKind::kWindow, 0), ConfigError);
+}
+
 TEST(KeyFrameGraph, SwitchesLeaveFactorsOut) {
   SimulatedDriveOptions o = SmallDrive();
   const SimulatedDrive d = SimulateDrive(o);

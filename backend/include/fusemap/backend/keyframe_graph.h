@@ -76,7 +76,10 @@ struct KeyFrameGraphConfig {
   void Validate() const;
 };
 
-enum class SolveKind { kIncremental, kBatch };
+/// kIncremental / kBatch solve every key frame; kWindow only the newest window_keyframes (older
+/// states that share a factor with them are held at their current estimates), so its cost does
+/// not grow with the drive.
+enum class SolveKind { kIncremental, kBatch, kWindow };
 
 class KeyFrameGraph {
  public:
@@ -117,7 +120,7 @@ class KeyFrameGraph {
   bool OptimizationDue() const;
   /// Adds the new active factors to the problem and solves from the current states. Throws
   /// NumericError naming the factor (type, key frames) when a residual is not finite.
-  SolveReport Optimize(SolveKind kind = SolveKind::kIncremental);
+  SolveReport Optimize(SolveKind kind = SolveKind::kIncremental, int window_keyframes = 0);
 
   /// Marginal covariances of the poses of `keyframes` in [dp, dtheta] (dp in the world frame,
   /// dtheta on the right), after an optimization. Throws NumericError when Ceres cannot compute
