@@ -968,6 +968,7 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
     } else if (gauss_newton) {
       gauss_newton = false;
       radius = options.initial_trust_region_radius;
+      have_factor = false;  // the undamped factor preconditions the damped system poorly
     } else {
       radius /= decrease_factor;
       decrease_factor *= 2.0;
