@@ -60,6 +60,8 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.wheel_estimate_scale", c.noise.wheel_estimate_scale);
   v("backend.optimize_every", c.backend.optimize_every, 1, 1000000);
   v("backend.max_iterations", c.backend.max_iterations, 1, 10000);
+  v("backend.window_keyframes", c.backend.window_keyframes, 0, 100000000);
+  v("backend.global_every_keyframes", c.backend.global_every_keyframes, 1, 100000000);
   v("loop.search_radius_m", c.loop.search_radius_m, kTiny, 1000.0);
   v("loop.min_path_separation_m", c.loop.min_path_separation_m, 0.0, 1e6);
   v("loop.use_scan_context", c.loop.use_scan_context);

@@ -112,8 +112,19 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
       Eigen::Vector3d::Constant(std::pow(c.noise.prior_gyro_bias_sigma, 2));
 }
 
-void GraphSession::Optimize() {
-  solves_.push_back(graph_.Optimize(SolveKind::kIncremental));
+void GraphSession::Optimize(bool final_solve) {
+  const BackendConfig& b = ctx_.config->backend;
+  const int n = graph_.NumKeyFrames();
+  const bool global =
+      final_solve || b.window_keyframes == 0 || n <= b.window_keyframes ||
+      (loops_ > loops_at_global_ && n - keyframes_at_global_ >= b.global_every_keyframes);
+  if (global) {
+    solves_.push_back(graph_.Optimize(SolveKind::kIncremental));
+    loops_at_global_ = loops_;
+    keyframes_at_global_ = n;
+  } else {
+    solves_.push_back(graph_.Optimize(SolveKind::kWindow, b.window_keyframes));
+  }
   for (int k = 0; k < graph_.NumKeyFrames(); ++k) est_body_[static_cast<size_t>(k)] = graph_.Pose(k);
   correction_ = est_body_.back() * odo_body_.back().Inverse();
 }
@@ -128,13 +139,20 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
   init.p = guess.p;
   init.q = guess.q;
   std::shared_ptr<ImuPreintegration> imu;
-  if (k == 0) {
+  if (k == 0 && ctx_.has_gt) {
+    // The start velocity, with the start pose: the ground truth's mean velocity over 0.1 s around
+    // the key frame, one-sided where the ground truth begins (or ends) within 0.05 s of it. KITTI
+    // sync drives stamp their first scan with the first OXTS packet: a centred window there found
+    // no pose before it and left the velocity at 0, which the first IMU factors then weighed at
+    // thousands of sigmas (first solve of 2011_09_26_drive_0048 at a cost of 1.2e8).
+    const std::vector<StampedPose>& gt = ctx_.log->ground_truth;
+    const int64_t a = std::max(kf.t_ns - SecToNs(0.05), gt.front().t_ns);
+    const int64_t b = std::min(kf.t_ns + SecToNs(0.05), gt.back().t_ns);
     SE3 before, after;
-    if (ctx_.has_gt && PoseAt(ctx_.log->ground_truth, kf.t_ns - SecToNs(0.05), &before) &&
-        PoseAt(ctx_.log->ground_truth, kf.t_ns + SecToNs(0.05), &after)) {
-      init.v = (after.p - before.p) / 0.1;  // the start velocity, with the start pose
+    if (b > a && PoseAt(gt, a, &before) && PoseAt(gt, b, &after)) {
+      init.v = (after.p - before.p) / NsToSec(b - a);
     }
-  } else {
+  } else if (k > 0) {
     // Velocity and biases continue the previous key frame's estimate: through the IMU when it is
     // on (so the new IMU factor starts near zero), else the mean velocity of the lidar guess.
     const NavState prev = graph_.State(k - 1);
@@ -266,7 +284,7 @@ void GraphSession::DetectLoops(int k) {
 void GraphSession::Finish() {
   if (graph_.NumKeyFrames() == 0) return;
   const auto t0 = Clock::now();
-  Optimize();
+  Optimize(true);
   for (int k = 0; k < graph_.NumKeyFrames(); ++k) g2o_.vertices[k] = graph_.Pose(k);
   time_s_ += Seconds(t0);
 }

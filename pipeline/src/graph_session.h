@@ -76,7 +76,9 @@ class GraphSession {
   std::vector<StampedPose> Trajectory() const;
 
  private:
-  void Optimize();
+  /// Global (every key frame) when final, when the graph fits the window, or after new loops
+  /// once backend.global_every_keyframes have passed; else a window solve.
+  void Optimize(bool final_solve = false);
   void AddGnss(int k, const KeyFrameInput& kf);
   void AddWheel(int k, const NavState& prev, int64_t tj);
   /// The IMU pre-integration from key frame k-1 (state `prev`) to tj, linearized at its biases;
@@ -104,6 +106,8 @@ class GraphSession {
   PoseGraph g2o_;
   std::vector<SolveReport> solves_;
   int loops_ = 0;
+  int loops_at_global_ = 0;
+  int keyframes_at_global_ = 0;
   int gnss_factors_ = 0;
   int imu_factors_ = 0;
   int wheel_factors_ = 0;

@@ -233,6 +233,17 @@ TEST(PipelineRun, Kitti0048WithAndWithoutImu) {
   EXPECT_LT(without.keyframes_error.ape_rmse_se3, 0.5);
 }
 
+TEST(PipelineRun, Kitti0048FirstSolveStartsAtTheStartVelocity) {
+  // The first scan carries the first OXTS stamp: the start velocity must come from a one-sided
+  // window of the ground truth, not stay 0 (the first solve then started at a cost of 2e9).
+  FUSEMAP_REQUIRE_DATA("kitti/2011_09_26/2011_09_26_drive_0048_sync");
+  const RunResult r = RunPipeline(
+      PipelineConfig{}, (test::DataDir() / "kitti/2011_09_26/2011_09_26_drive_0048_sync").string(),
+      TempDir("kitti_v0").string());
+  ASSERT_FALSE(r.solves.empty());
+  EXPECT_LT(r.solves.front().cost_before, 1e7);  // measured 3.8e6
+}
+
 TEST(PipelineRun, WrongKindOfDatasetNamesIt) {
   const fs::path empty = TempDir("not_a_drive");
   const fs::path out = TempDir("wrong_out");

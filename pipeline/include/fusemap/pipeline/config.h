@@ -64,6 +64,12 @@ struct NoiseConfig {
 struct BackendConfig {
   int optimize_every = 10;  ///< key frames between incremental optimizations
   int max_iterations = 50;
+  /// Periodic solves move only the newest this-many key frames (older ones held), so their cost
+  /// stays flat as the drive grows; 0: every solve is global.
+  int window_keyframes = 200;
+  /// After new loop closures, a global solve once this many key frames have passed since the
+  /// last one (the final solve is always global).
+  int global_every_keyframes = 100;
 };
 
 struct LoopConfig {
