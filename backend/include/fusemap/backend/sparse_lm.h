@@ -5,14 +5,16 @@
 // (approximate minimum degree on the block graph), reuses that symbolic analysis for every
 // iteration, and factors H with CHOLMOD or Eigen.
 //
-// The trust-region rules are Ceres' Levenberg-Marquardt ones, so that a solve takes the same steps
-// and stops at the same point: Jacobi scaling fixed at the start, damping diag(J^T J) / radius
-// clamped to [min_lm_diagonal, max_lm_diagonal] in the scaled variables, initial radius 1e4, the
-// radius update of Ceres' LevenbergMarquardtStrategy, a step accepted when its relative decrease
-// exceeds min_relative_decrease, and the function, gradient and parameter tolerances and
-// consecutive-invalid-step limit as Ceres defines them. Robust losses are applied as Ceres'
-// Corrector does (residual and Jacobian rescaled so that the Gauss-Newton model matches the
-// robustified cost to second order).
+// The trust-region rules are Ceres' Levenberg-Marquardt ones: Jacobi scaling fixed at the start,
+// damping diag(J^T J) / radius clamped to [min_lm_diagonal, max_lm_diagonal] in the scaled
+// variables, initial radius 1e4, the radius update of Ceres' LevenbergMarquardtStrategy, a step
+// accepted when its relative decrease exceeds min_relative_decrease, and the function, gradient
+// and parameter tolerances and consecutive-invalid-step limit as Ceres defines them. Robust losses
+// are applied as Ceres' Corrector does (residual and Jacobian rescaled so that the Gauss-Newton
+// model matches the robustified cost to second order). Three options depart from Ceres, each
+// keeping the trust region's safeguards: Gauss-Newton first steps (gauss_newton_first, set by
+// MakeSparseLmOptions), extended steps when the decrease beats the model (on by default), and
+// conjugate gradients on a reused factorization (reuse_factorization, off by default).
 //
 // Non-finite values: a residual or Jacobian that is not finite (or an Evaluate() that fails) at an
 // accepted point stops the solve with kFailure and `failed_residual` naming the residual block;
