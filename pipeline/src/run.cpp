@@ -379,9 +379,9 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     if (oo.use_imu) {
       const int64_t a = prev_scan_ns - SecToNs(0.02),
                     b = std::max(scan.t_end_ns, scan.t_ns) + SecToNs(0.02);
-      for (const ImuSample& s : log.imu) {
-        if (s.t_ns >= a && s.t_ns <= b) imu.push_back(s);
-      }
+      auto it = std::lower_bound(log.imu.begin(), log.imu.end(), a,
+                                 [](const ImuSample& s, int64_t t) { return s.t_ns < t; });
+      for (; it != log.imu.end() && it->t_ns <= b; ++it) imu.push_back(*it);
     }
     prev_scan_ns = scan.t_ns;
     const frontend::OdometryStep step = odometry.Process(scan, imu);
