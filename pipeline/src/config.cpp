@@ -62,6 +62,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("backend.max_iterations", c.backend.max_iterations, 1, 10000);
   v("backend.window_keyframes", c.backend.window_keyframes, 0, 100000000);
   v("backend.global_every_keyframes", c.backend.global_every_keyframes, 1, 100000000);
+  v("backend.global_loop_error_m", c.backend.global_loop_error_m, 0.0, 1e6);
   v("loop.search_radius_m", c.loop.search_radius_m, kTiny, 1000.0);
   v("loop.min_path_separation_m", c.loop.min_path_separation_m, 0.0, 1e6);
   v("loop.use_scan_context", c.loop.use_scan_context);

@@ -117,10 +117,10 @@ void GraphSession::Optimize(bool final_solve) {
   const int n = graph_.NumKeyFrames();
   const bool global =
       final_solve || b.window_keyframes == 0 || n <= b.window_keyframes ||
-      (loops_ > loops_at_global_ && n - keyframes_at_global_ >= b.global_every_keyframes);
+      (loop_needs_global_ && n - keyframes_at_global_ >= b.global_every_keyframes);
   if (global) {
     solves_.push_back(graph_.Optimize(SolveKind::kIncremental));
-    loops_at_global_ = loops_;
+    loop_needs_global_ = false;
     keyframes_at_global_ = n;
   } else {
     solves_.push_back(graph_.Optimize(SolveKind::kWindow, b.window_keyframes));
@@ -275,6 +275,13 @@ void GraphSession::DetectLoops(int k) {
   for (const frontend::LoopClosure& lc : closer_.Detect(k, T_w_l)) {
     const Matrix6d cov = CovarianceFromInformation(lc.information, c.noise.lidar_covariance_scale);
     const RelativePoseMeasurement m = RelativePoseMeasurement::FromLidar(lc.T_from_to, cov, ctx_.T_b_l);
+    // How far the loop is from the current estimate: beyond global_loop_error_m the error is
+    // spread over the whole graph at the next global solve, not only over the window.
+    const SE3 predicted = est_body_[static_cast<size_t>(lc.from)].Inverse() *
+                          est_body_[static_cast<size_t>(lc.to)];
+    if ((predicted.Inverse() * m.T_i_j).p.norm() > c.backend.global_loop_error_m) {
+      loop_needs_global_ = true;
+    }
     graph_.AddLoopClosure(lc.from, lc.to, m);
     g2o_.edges.push_back({lc.from, lc.to, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});
     ++loops_;

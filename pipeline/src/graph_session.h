@@ -76,8 +76,8 @@ class GraphSession {
   std::vector<StampedPose> Trajectory() const;
 
  private:
-  /// Global (every key frame) when final, when the graph fits the window, or after new loops
-  /// once backend.global_every_keyframes have passed; else a window solve.
+  /// Global (every key frame) when final, when the graph fits the window, or after a loop far
+  /// from the estimate once backend.global_every_keyframes have passed; else a window solve.
   void Optimize(bool final_solve = false);
   void AddGnss(int k, const KeyFrameInput& kf);
   void AddWheel(int k, const NavState& prev, int64_t tj);
@@ -106,7 +106,7 @@ class GraphSession {
   PoseGraph g2o_;
   std::vector<SolveReport> solves_;
   int loops_ = 0;
-  int loops_at_global_ = 0;
+  bool loop_needs_global_ = false;  ///< a loop far from the estimate since the last global solve
   int keyframes_at_global_ = 0;
   int gnss_factors_ = 0;
   int imu_factors_ = 0;

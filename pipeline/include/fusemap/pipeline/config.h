@@ -67,9 +67,12 @@ struct BackendConfig {
   /// Periodic solves move only the newest this-many key frames (older ones held), so their cost
   /// stays flat as the drive grows; 0: every solve is global.
   int window_keyframes = 200;
-  /// After new loop closures, a global solve once this many key frames have passed since the
-  /// last one (the final solve is always global).
+  /// After a loop closure that disagrees with the current estimate by more than
+  /// global_loop_error_m, a global solve once this many key frames have passed since the last one
+  /// (the final solve is always global). Loops that agree are solved in the window, against the
+  /// older key frames held.
   int global_every_keyframes = 100;
+  double global_loop_error_m = 0.3;
 };
 
 struct LoopConfig {
