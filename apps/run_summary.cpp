@@ -29,6 +29,11 @@ std::string FactorList(const FactorSwitches& u) {
 }  // namespace
 
 void PrintProgressBar(const pipeline::Progress& p) {
+  // At most ten redraws a second (and always the last), so a log of the bar stays small.
+  static double last_drawn_s = -1.0;
+  const bool done = p.scans_done == p.scans_total;
+  if (!done && p.scans_done > 1 && p.elapsed_s - last_drawn_s < 0.1) return;
+  last_drawn_s = p.elapsed_s;
   const double frac =
       p.scans_total ? static_cast<double>(p.scans_done) / static_cast<double>(p.scans_total) : 1.0;
   const double rate = p.elapsed_s > 0 ? static_cast<double>(p.scans_done) / p.elapsed_s : 0.0;
@@ -40,7 +45,7 @@ void PrintProgressBar(const pipeline::Progress& p) {
   bar[kWidth] = '\0';
   std::fprintf(stderr, "\r[%s] %zu/%zu scans  %5.1f scans/s  ETA %4.0f s  %d key frames  %d loops ",
                bar, p.scans_done, p.scans_total, rate, eta, p.keyframes, p.loops);
-  if (p.scans_done == p.scans_total) std::fprintf(stderr, "\n");
+  if (done) std::fprintf(stderr, "\n");
 }
 
 void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
