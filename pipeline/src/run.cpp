@@ -246,16 +246,6 @@ void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContex
   notes->push_back(text);
 }
 
-FactorSwitches Requested(const FactorsConfig& f) {
-  FactorSwitches u;
-  u.prior = f.prior;
-  u.lidar = f.lidar;
-  u.gnss = f.gnss;
-  u.imu = f.imu;
-  u.loop = f.loop;
-  u.wheel = f.wheel;
-  return u;
-}
 
 std::string TimingCsv(const std::vector<double>& frontend_s, const std::vector<double>& backend_s,
                       const std::vector<int>& keyframes) {
@@ -326,7 +316,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   result.gnss_source = ctx.gnss_source == GnssSource::kLog     ? "log"
                        : ctx.gnss_source == GnssSource::kTruth ? "truth"
                                                                : "none";
-  const FactorSwitches requested = Requested(config.factors);
+  const FactorSwitches requested = config.factors;
   if (config.factors.imu && !ctx.has_imu)
     result.notes.push_back("imu factors off: the log has no IMU samples");
   if (config.factors.wheel && !ctx.Available(requested).wheel) {

@@ -32,6 +32,7 @@
 #include <string>
 #include <vector>
 
+#include "fusemap/backend/factor_switches.h"
 #include "fusemap/backend/solve_report.h"
 #include "fusemap/backend/solver_options.h"
 #include "fusemap/core/se3.h"
@@ -44,18 +45,6 @@
 
 namespace fusemap {
 
-enum class FactorType { kPrior, kLidar, kGnss, kImu, kLoop, kWheel };
-const char* FactorTypeName(FactorType type);
-
-struct FactorSwitches {
-  bool prior = true;
-  bool lidar = true;
-  bool gnss = true;
-  bool imu = true;
-  bool loop = true;
-  bool wheel = true;
-  bool Enabled(FactorType type) const;
-};
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
 

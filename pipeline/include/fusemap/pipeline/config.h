@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "fusemap/backend/factor_switches.h"
 #include "fusemap/preintegration/imu_noise.h"
 
 namespace fusemap::pipeline {
@@ -37,14 +38,8 @@ struct OdometryConfig {
   int local_map_keyframes = 20;
 };
 
-struct FactorsConfig {
-  bool prior = true;
-  bool lidar = true;
-  bool gnss = true;
-  bool imu = true;
-  bool loop = true;
-  bool wheel = true;  ///< wheel-speed (encoder) factors with the gyro, scale estimated
-};
+/// Which factor types enter the graph (all on by default).
+using FactorsConfig = FactorSwitches;
 
 struct NoiseConfig {
   ImuNoise imu;

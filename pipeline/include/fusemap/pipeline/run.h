@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "fusemap/backend/keyframe_graph.h"
+#include "fusemap/backend/factor_switches.h"
 #include "fusemap/backend/solve_report.h"
 #include "fusemap/pipeline/config.h"
 

@@ -1,0 +1,20 @@
+// The factor types of the key-frame graph and which of them a graph uses: one set of switches
+// for the graph, the pipeline's configuration and its ablation.
+#pragma once
+
+namespace fusemap {
+
+enum class FactorType { kPrior, kLidar, kGnss, kImu, kLoop, kWheel };
+const char* FactorTypeName(FactorType type);
+
+struct FactorSwitches {
+  bool prior = true;
+  bool lidar = true;
+  bool gnss = true;
+  bool imu = true;
+  bool loop = true;
+  bool wheel = true;  ///< wheel-speed (encoder) factors with the gyro
+  bool Enabled(FactorType type) const;
+};
+
+}  // namespace fusemap
