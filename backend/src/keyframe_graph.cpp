@@ -317,19 +317,22 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
   if (gauge_held_)
     report.notes.push_back("no prior and no GNSS: gauge fixed by holding key frame 0 constant");
 
+  // Only factors that reach into the window can see their states change, so a window solve's
+  // preparation costs O(window), not O(graph).
   for (const Factor& f : factors_) {
-    if (f.in_problem && f.imu && f.imu->RelinearizeIfNeeded(f.blocks[1]))
-      ++report.relinearized_imu_factors;
-    if (f.in_problem && f.relinearize) {
+    if (!f.in_problem || (k0 > 0 && !in_window(f))) continue;
+    if (f.imu && f.imu->RelinearizeIfNeeded(f.blocks[1])) ++report.relinearized_imu_factors;
+    if (f.relinearize) {
       if (f.relinearize(f.blocks[1], f.blocks.size() == 4 ? f.blocks[3] : nullptr))
         ++report.relinearized_wheel_factors;
     }
   }
-  for (const Factor& f : factors_) {
-    if (f.in_problem) CheckFinite(f);
-  }
 
   if (config_.solver.solver == "ceres") {
+    // Ceres reports a non-finite start only as a failed solve; name the factor first.
+    for (const Factor& f : factors_) {
+      if (f.in_problem) CheckFinite(f);
+    }
     // The window through Ceres: every factor stays in the problem, every old block is held.
     std::vector<double*> made_constant;
     for (size_t k = 0; k < static_cast<size_t>(k0); ++k) {
