@@ -5,5 +5,5 @@ if(io_sources)
 fusemap_library(io
   SOURCES ${io_sources}
   DEPS fusemap::core Eigen3::Eigen
-  PRIVATE_DEPS fusemap_geographiclib fusemap_rosbag)
+  PRIVATE_DEPS fusemap_geographiclib fusemap_rosbag Threads::Threads)
 endif()

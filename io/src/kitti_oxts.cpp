@@ -1,10 +1,15 @@
 #include "fusemap/io/kitti_oxts.h"
 
 #include <GeographicLib/LocalCartesian.hpp>
+#include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
+#include <mutex>
+#include <thread>
 
 #include "fusemap/core/error.h"
 #include "fusemap/io/kitti_time.h"
@@ -110,24 +115,49 @@ std::vector<OxtsPacket> ReadOxts(const std::string& oxts_dir) {
                          " holds " + std::to_string(n_files) + " packet files");
   }
 
-  std::vector<OxtsPacket> packets;
-  packets.reserve(stamps.size());
-  char name[32];
-  for (size_t k = 0; k < stamps.size(); ++k) {
-    std::snprintf(name, sizeof(name), "%010zu.txt", k);
-    const std::string file = (data / name).string();
-    const std::vector<std::string> lines = kitti_detail::ReadLines(file);
-    int found = 0;
-    for (size_t i = 0; i < lines.size(); ++i) {
-      if (kitti_detail::IsBlank(lines[i])) continue;
-      const int line = static_cast<int>(i) + 1;
-      if (found) throw InputError(file, line, "more than one OXTS packet in the file");
-      packets.push_back(ParseOxtsLine(lines[i], file, line));
-      packets.back().t_ns = stamps[k];
-      found = line;
+  // One small file per packet (459,431 of them for a 100 Hz, 77-minute drive): several readers
+  // keep the disk busy while the others parse. Every file is read; the error reported is that of
+  // the first bad file in order, as a single reader would report it.
+  std::vector<OxtsPacket> packets(stamps.size());
+  constexpr size_t kChunk = 256;
+  std::atomic<size_t> next_chunk{0};
+  std::mutex error_mutex;
+  size_t error_at = stamps.size();
+  std::exception_ptr error;
+  auto read_chunks = [&] {
+    char name[32];
+    for (size_t begin; (begin = kChunk * next_chunk.fetch_add(1)) < stamps.size();) {
+      for (size_t k = begin; k < std::min(begin + kChunk, stamps.size()); ++k) {
+        try {
+          std::snprintf(name, sizeof(name), "%010zu.txt", k);
+          const std::string file = (data / name).string();
+          const std::vector<std::string> lines = kitti_detail::ReadLines(file);
+          int found = 0;
+          for (size_t i = 0; i < lines.size(); ++i) {
+            if (kitti_detail::IsBlank(lines[i])) continue;
+            const int line = static_cast<int>(i) + 1;
+            if (found) throw InputError(file, line, "more than one OXTS packet in the file");
+            packets[k] = ParseOxtsLine(lines[i], file, line);
+            packets[k].t_ns = stamps[k];
+            found = line;
+          }
+          if (!found) throw InputError(file, 1, "empty OXTS packet file");
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(error_mutex);
+          if (k < error_at) {
+            error_at = k;
+            error = std::current_exception();
+          }
+        }
+      }
     }
-    if (!found) throw InputError(file, 1, "empty OXTS packet file");
-  }
+  };
+  const size_t readers = std::min<size_t>(4, 1 + stamps.size() / kChunk);
+  std::vector<std::thread> threads;
+  for (size_t t = 1; t < readers; ++t) threads.emplace_back(read_chunks);
+  read_chunks();
+  for (std::thread& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
   return packets;
 }
 

@@ -1,23 +1,46 @@
 #include "kitti_text.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <fstream>
 
 #include "fusemap/core/error.h"
 
 namespace fusemap::kitti_detail {
 
 std::vector<std::string> ReadLines(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "cannot open file");
-  std::vector<std::string> lines;
-  std::string s;
-  while (std::getline(in, s)) {
-    if (!s.empty() && s.back() == '\r') s.pop_back();
-    lines.push_back(std::move(s));
+  // POSIX reads: a KITTI drive has one small text file per OXTS packet (hundreds of thousands on
+  // a long drive), and an ifstream per file costs more than reading it.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(path, 0, "cannot open file");
+  std::string text;
+  char buffer[16384];
+  while (true) {
+    const ssize_t got = ::read(fd, buffer, sizeof(buffer));
+    if (got < 0 && errno == EINTR) continue;
+    if (got < 0) {
+      ::close(fd);
+      throw InputError(path, static_cast<int>(std::count(text.begin(), text.end(), '\n')) + 1,
+                       "read failed");
+    }
+    if (got == 0) break;
+    text.append(buffer, static_cast<size_t>(got));
   }
-  if (in.bad()) throw InputError(path, static_cast<int>(lines.size()) + 1, "read failed");
+  ::close(fd);
+  std::vector<std::string> lines;
+  size_t begin = 0;
+  while (begin < text.size()) {
+    size_t end = text.find('\n', begin);
+    if (end == std::string::npos) end = text.size();
+    size_t stop = end;
+    if (stop > begin && text[stop - 1] == '\r') --stop;
+    lines.emplace_back(text, begin, stop - begin);
+    begin = end + 1;
+  }
   return lines;
 }
 

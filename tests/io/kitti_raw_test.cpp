@@ -167,6 +167,22 @@ TEST(KittiRaw, OxtsWrongFieldCount) {
   ExpectInputError([&] { ReadKittiRaw(drive.string()); }, file, 2);
 }
 
+TEST(KittiRaw, OxtsFirstBadPacketIsReportedAcrossReaders) {
+  // The packet files are read by several threads in chunks; with two bad files far apart the
+  // error is still the first one's, every time, and the CRLF files in between read as LF ones.
+  const auto drive = test::WriteSyntheticDrive(test::ScratchDir("readers"), 590);
+  const auto data = drive / "oxts" / "data";
+  WriteText(data / test::FrameName(5, ".txt"), test::OxtsLine(49.0, 8.4, 0.1) + "\r\n");
+  WriteText(data / test::FrameName(550, ".txt"), "\n");
+  const auto first = data / test::FrameName(300, ".txt");
+  WriteText(first, test::OxtsLine(49.0, 8.4, 0.1) + " 7\n");
+  for (int repeat = 0; repeat < 3; ++repeat) {
+    ExpectInputError([&] { ReadKittiRaw(drive.string()); }, first, 1);
+  }
+  WriteText(first, test::OxtsLine(49.0, 8.4, 0.1));  // no newline at the end: still one packet
+  ExpectInputError([&] { ReadKittiRaw(drive.string()); }, data / test::FrameName(550, ".txt"), 1);
+}
+
 TEST(KittiRaw, OxtsUnparsableNumber) {
   const auto drive = test::WriteSyntheticDrive(test::ScratchDir("number"), 3);
   const auto file = drive / "oxts" / "data" / test::FrameName(1, ".txt");
