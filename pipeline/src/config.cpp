@@ -62,10 +62,12 @@ void VisitFields(Config& c, Visitor& v) {
   v("backend.max_iterations", c.backend.max_iterations, 1, 10000);
   v("backend.window_keyframes", c.backend.window_keyframes, 0, 100000000);
   v("backend.global_every_keyframes", c.backend.global_every_keyframes, 1, 100000000);
+  v("backend.global_growth", c.backend.global_growth, 0.0, 100.0);
   v("backend.global_loop_error_m", c.backend.global_loop_error_m, 0.0, 1e6);
   v("loop.search_radius_m", c.loop.search_radius_m, kTiny, 1000.0);
   v("loop.min_path_separation_m", c.loop.min_path_separation_m, 0.0, 1e6);
   v("loop.use_scan_context", c.loop.use_scan_context);
+  v("loop.min_interval_m", c.loop.min_interval_m, 0.0, 1e6);
   v("gnss.source", c.gnss.source);
   v("gnss.rate_hz", c.gnss.rate_hz, kTiny, 1000.0);
   v("gnss.sigma_h_m", c.gnss.sigma_h_m, kTiny, 1000.0);

@@ -115,9 +115,11 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
 void GraphSession::Optimize(bool final_solve) {
   const BackendConfig& b = ctx_.config->backend;
   const int n = graph_.NumKeyFrames();
+  const int since_global = n - keyframes_at_global_;
   const bool global =
       final_solve || b.window_keyframes == 0 || n <= b.window_keyframes ||
-      (loop_needs_global_ && n - keyframes_at_global_ >= b.global_every_keyframes);
+      (loop_needs_global_ && since_global >= b.global_every_keyframes &&
+       since_global >= b.global_growth * keyframes_at_global_);
   if (global) {
     solves_.push_back(graph_.Optimize(SolveKind::kIncremental));
     loop_needs_global_ = false;
@@ -269,6 +271,7 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
 void GraphSession::DetectLoops(int k) {
   const PipelineConfig& c = *ctx_.config;
   closer_.AddKeyFrame(k, ctx_.cloud_xyz(k), path_length_);
+  if (path_length_ - path_at_loop_ < c.loop.min_interval_m) return;
   std::vector<SE3> T_w_l;
   T_w_l.reserve(est_body_.size());
   for (const SE3& b : est_body_) T_w_l.push_back(b * ctx_.T_b_l);
@@ -285,6 +288,7 @@ void GraphSession::DetectLoops(int k) {
     graph_.AddLoopClosure(lc.from, lc.to, m);
     g2o_.edges.push_back({lc.from, lc.to, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});
     ++loops_;
+    path_at_loop_ = path_length_;
   }
 }
 

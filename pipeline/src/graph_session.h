@@ -4,6 +4,7 @@
 // the same key frames into one session per factor subset.
 #pragma once
 #include <functional>
+#include <limits>
 #include <memory>
 #include <random>
 #include <string>
@@ -106,6 +107,7 @@ class GraphSession {
   PoseGraph g2o_;
   std::vector<SolveReport> solves_;
   int loops_ = 0;
+  double path_at_loop_ = -std::numeric_limits<double>::infinity();  ///< at the last accepted loop
   bool loop_needs_global_ = false;  ///< a loop far from the estimate since the last global solve
   int keyframes_at_global_ = 0;
   int gnss_factors_ = 0;

@@ -55,6 +55,24 @@ const std::string& SimDrive() {
   return drive;
 }
 
+// A ~450 m drive round the same two blocks: streets driven again and again, loops at most turns.
+const std::string& LoopDrive() {
+  static const std::string drive = [] {
+    sim::SimConfig c;
+    c.seed = 5;
+    c.city.length_m = 450.0;
+    c.city.block_m = 60.0;
+    c.city.grid_blocks = 2;
+    c.city.stationary_start_s = 1.0;
+    c.city.stationary_end_s = 0.5;
+    c.lidar.beams = 32;
+    c.lidar.azimuth_res_deg = 1.0;
+    const sim::SimResult r = sim::SimulateDrive(c);
+    return sim::WriteKittiRaw(r, TempDir("loop_sim").string()).drive_dir;
+  }();
+  return drive;
+}
+
 nlohmann::json ReadJson(const fs::path& p) {
   std::ifstream in(p);
   return nlohmann::json::parse(in);
@@ -242,6 +260,111 @@ TEST(PipelineRun, Kitti0048FirstSolveStartsAtTheStartVelocity) {
       TempDir("kitti_v0").string());
   ASSERT_FALSE(r.solves.empty());
   EXPECT_LT(r.solves.front().cost_before, 1e7);  // measured 3.8e6
+}
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(PipelineRun, RepeatedRunsWriteTheSameTrajectoryAndGraph) {
+  // The scans are read and the back end runs on threads of their own; the results must not
+  // depend on how those threads interleave.
+  const fs::path a = TempDir("same_a"), b = TempDir("same_b");
+  RunPipeline(PipelineConfig{}, SimDrive(), a.string());
+  RunPipeline(PipelineConfig{}, SimDrive(), b.string());
+  for (const char* f : {"keyframes.tum", "odometry.tum", "graph.g2o", "map.pcd"}) {
+    EXPECT_EQ(ReadFile(a / f), ReadFile(b / f)) << f;
+  }
+}
+
+TEST(PipelineRun, LoopIntervalSpacesTheLoopClosures) {
+  PipelineConfig every;
+  every.factors.imu = every.factors.gnss = every.factors.wheel = false;
+  every.loop.min_interval_m = 0.0;
+  const RunResult all = RunPipeline(every, LoopDrive(), TempDir("loops_all").string());
+  PipelineConfig spaced = every;
+  spaced.loop.min_interval_m = 15.0;
+  const fs::path out = TempDir("loops_spaced");
+  const RunResult some = RunPipeline(spaced, LoopDrive(), out.string());
+  ASSERT_GT(all.loops, 3);
+  EXPECT_LT(some.loops, all.loops);
+  EXPECT_GT(some.loops, 0);
+  // Consecutive loop edges (non-adjacent key frames in graph.g2o) lie >= 15 m of path apart.
+  const Trajectory kf = ReadTumTrajectory((out / "keyframes.tum").string());
+  std::vector<double> path(kf.size(), 0.0);
+  for (size_t k = 1; k < kf.size(); ++k) {
+    path[k] = path[k - 1] + (kf.Position(k) - kf.Position(k - 1)).norm();
+  }
+  std::vector<int> loop_to;
+  for (const auto& e : ReadG2o((out / "graph.g2o").string()).edges) {
+    if (std::abs(e.to - e.from) > 1) loop_to.push_back(std::max(e.from, e.to));
+  }
+  ASSERT_EQ(static_cast<int>(loop_to.size()), some.loops);
+  std::sort(loop_to.begin(), loop_to.end());
+  for (size_t i = 1; i < loop_to.size(); ++i) {
+    // Path along the optimized key frames, against the odometry's own path: a few % apart.
+    EXPECT_GT(path[loop_to[i]] - path[loop_to[i - 1]], 0.9 * 15.0) << loop_to[i];
+  }
+}
+
+TEST(PipelineRun, GlobalSolvesWaitForTheGraphToGrow) {
+  // Every loop asks for a global solve; with global_growth 1 each one waits until the graph has
+  // doubled since the one before.
+  PipelineConfig c;
+  c.factors.imu = c.factors.gnss = c.factors.wheel = false;
+  c.loop.min_interval_m = 0.0;
+  c.backend.optimize_every = 2;
+  c.backend.window_keyframes = 4;
+  c.backend.global_every_keyframes = 1;
+  c.backend.global_loop_error_m = 0.0;
+  auto global_sizes = [](const RunResult& r) {
+    std::vector<int> n;
+    for (const SolveReport& s : r.solves) {
+      if (s.kind == "incremental") n.push_back(s.vertices);
+    }
+    return n;
+  };
+  c.backend.global_growth = 0.0;
+  const std::vector<int> eager = global_sizes(RunPipeline(c, LoopDrive(), TempDir("g0").string()));
+  c.backend.global_growth = 1.0;
+  const std::vector<int> grown = global_sizes(RunPipeline(c, LoopDrive(), TempDir("g1").string()));
+  EXPECT_LT(grown.size(), eager.size());
+  // Up to the window size every solve is global; then each waits for the graph to double. The
+  // last one is the final solve.
+  for (size_t i = 1; i + 1 < grown.size(); ++i) {
+    if (grown[i - 1] > c.backend.window_keyframes) {
+      EXPECT_GE(grown[i], 2 * grown[i - 1]);
+    }
+  }
+}
+
+TEST(PipelineRun, UnreadableScanMidDriveNamesItsFile) {
+  // The scans are read ahead on a thread of their own: a broken one still fails the run with
+  // the reader's error naming the file, and no report.
+  // The calibration lives in the drive's date folder: copy that.
+  const fs::path date = TempDir("broken_drive") / "date";
+  fs::copy(fs::path(SimDrive()).parent_path(), date, fs::copy_options::recursive);
+  const fs::path copy = date / fs::path(SimDrive()).filename();
+  std::vector<fs::path> scans;
+  for (const auto& e : fs::directory_iterator(copy / "velodyne_points" / "data")) {
+    scans.push_back(e.path());
+  }
+  std::sort(scans.begin(), scans.end());
+  ASSERT_GT(scans.size(), 30u);
+  const fs::path broken = scans[25];
+  fs::resize_file(broken, 7);  // not a whole number of 16-byte points
+  const fs::path out = TempDir("broken_out");
+  try {
+    RunPipeline(PipelineConfig{}, copy.string(), out.string());
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(broken.filename().string()), std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(fs::exists(out / "report.json"));
 }
 
 TEST(PipelineRun, WrongKindOfDatasetNamesIt) {

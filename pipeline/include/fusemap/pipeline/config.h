@@ -67,6 +67,10 @@ struct BackendConfig {
   /// (the final solve is always global). Loops that agree are solved in the window, against the
   /// older key frames held.
   int global_every_keyframes = 100;
+  /// ... and once the graph has grown by this fraction of its size at the last global solve, so
+  /// the global solves of a long drive add up to a few times the final one instead of growing
+  /// with the square of its length.
+  double global_growth = 0.5;
   double global_loop_error_m = 0.3;
 };
 
@@ -74,6 +78,9 @@ struct LoopConfig {
   double search_radius_m = 10.0;
   double min_path_separation_m = 50.0;
   bool use_scan_context = true;
+  /// Path driven after an accepted loop before the next search: on streets driven again and
+  /// again every key frame would otherwise close a loop, each one a registration and an edge.
+  double min_interval_m = 10.0;
 };
 
 /// Where GNSS factors come from. "log": the log's own fixes (a simulator's gnss/ folder, a bag's
