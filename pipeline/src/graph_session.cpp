@@ -259,7 +259,7 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
   if (any_fix_ && fix.t_ns - last_fix_ns_ < period_ns - period_ns / 20) return;
   SE3 odo_at_fix;
   Eigen::Vector3d p = ctx_.gnss_world[best];
-  if (ctx_.odometry && PoseAt(*ctx_.odometry, fix.t_ns, &odo_at_fix)) {
+  if (PoseAt(kf.odometry, fix.t_ns, &odo_at_fix)) {
     p += correction_.q * (kf.odo_body * p_b_a - odo_at_fix * p_b_a);
   }
   graph_.AddGnss(k, p, fix.cov_enu);

@@ -26,6 +26,9 @@ struct KeyFrameInput {
   SE3 odo_body;                                    ///< lidar-odometry body pose T_w_b
   SE3 T_prev_this;                                 ///< lidar frame, previous key frame -> this
   Matrix6d information = Matrix6d::Zero();  ///< of T_prev_this (registration)
+  /// Lidar odometry (body frame) of the scans from the previous key frame to this one (the first
+  /// key frame: its own scan), to move a GNSS fix taken between them to this key frame's time.
+  std::vector<StampedPose> odometry;
 };
 
 enum class GnssSource { kNone, kLog, kTruth };
@@ -41,8 +44,6 @@ struct SessionContext {
   GnssSource gnss_source = GnssSource::kNone;
   std::vector<Eigen::Vector3d> gnss_world;  ///< kLog: each usable fix of log->gnss in w (antenna)
   std::vector<size_t> gnss_index;           ///< ... and its index in log->gnss
-  /// Lidar odometry of every tracked scan (body frame), as far as the front end has come.
-  const std::vector<StampedPose>* odometry = nullptr;
   /// The cloud of key frame k (lidar frame, deskewed, downsampled), for loop closure.
   std::function<std::vector<Eigen::Vector3d>(int k)> cloud_xyz;
 

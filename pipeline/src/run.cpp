@@ -1,15 +1,21 @@
 #include "fusemap/pipeline/run.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
@@ -257,6 +263,148 @@ std::string TimingCsv(const std::vector<double>& frontend_s, const std::vector<d
   return csv.str();
 }
 
+// Reads the scans ahead of the front end on a thread of its own, at most `depth` of them waiting,
+// so that reading a drive from disk overlaps registering the scans before. A scan that cannot be
+// read is reported, with the reader's own error, when the front end asks for it.
+class ScanReader {
+ public:
+  ScanReader(const SensorLog& log, size_t count, size_t depth)
+      : log_(log), count_(count), depth_(depth), thread_([this] { Loop(); }) {}
+  ~ScanReader() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    thread_.join();
+  }
+  ScanReader(const ScanReader&) = delete;
+  ScanReader& operator=(const ScanReader&) = delete;
+
+  /// The next scan, in order.
+  LidarScan Next() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return !queue_.empty(); });
+    Item item = std::move(queue_.front());
+    queue_.pop_front();
+    changed_.notify_all();
+    if (item.error) std::rethrow_exception(item.error);
+    return std::move(item.scan);
+  }
+
+ private:
+  struct Item {
+    LidarScan scan;
+    std::exception_ptr error;
+  };
+  void Loop() {
+    for (size_t i = 0; i < count_; ++i) {
+      Item item;
+      try {
+        item.scan = log_.LoadScan(i);
+      } catch (...) {
+        item.error = std::current_exception();
+      }
+      const bool failed = item.error != nullptr;
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [&] { return queue_.size() < depth_ || stop_; });
+      if (stop_) return;
+      queue_.push_back(std::move(item));
+      changed_.notify_all();
+      if (failed) return;
+    }
+  }
+
+  const SensorLog& log_;
+  const size_t count_;
+  const size_t depth_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<Item> queue_;
+  bool stop_ = false;
+  std::thread thread_;  // last: starts once the members above exist
+};
+
+// The main back end on a thread of its own, fed the key frames in order through a bounded queue:
+// on two cores its graph work overlaps the front end's next scans. The session sees the same
+// inputs in the same order as direct calls would give it, so the results are the same.
+class BackendThread {
+ public:
+  BackendThread(GraphSession& session, size_t capacity)
+      : session_(session), capacity_(capacity), thread_([this] { Loop(); }) {}
+  ~BackendThread() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      closed_ = true;
+      queue_.clear();
+    }
+    changed_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  BackendThread(const BackendThread&) = delete;
+  BackendThread& operator=(const BackendThread&) = delete;
+
+  /// Queues a key frame, waiting while the queue is full; rethrows what the back end threw.
+  void Push(KeyFrameInput in) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return queue_.size() < capacity_ || error_; });
+    if (error_) std::rethrow_exception(error_);
+    queue_.push_back(std::move(in));
+    changed_.notify_all();
+  }
+  /// Waits until every queued key frame is in the graph; rethrows what the back end threw.
+  void Drain() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      closed_ = true;
+    }
+    changed_.notify_all();
+    thread_.join();
+    if (error_) std::rethrow_exception(error_);
+  }
+  int loops() const { return loops_.load(); }
+  /// Back-end time of each key frame (complete after Drain()).
+  const std::vector<double>& seconds() const { return seconds_; }
+
+ private:
+  void Loop() {
+    while (true) {
+      KeyFrameInput in;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] { return !queue_.empty() || closed_; });
+        if (queue_.empty()) return;
+        in = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      changed_.notify_all();
+      const auto t0 = Clock::now();
+      try {
+        session_.AddKeyFrame(in);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        error_ = std::current_exception();
+        queue_.clear();
+        changed_.notify_all();
+        return;
+      }
+      seconds_.push_back(Seconds(t0));
+      loops_.store(session_.loops());
+    }
+  }
+
+  GraphSession& session_;
+  const size_t capacity_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<KeyFrameInput> queue_;
+  bool closed_ = false;
+  std::exception_ptr error_;
+  std::atomic<int> loops_{0};
+  std::vector<double> seconds_;
+  std::thread thread_;  // last: starts once the members above exist
+};
+
 }  // namespace
 
 std::vector<AblationRow> AblationVariants() {
@@ -289,6 +437,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   result.dataset = dataset_path;
   result.out_dir = out_dir;
   SensorLog log = ReadDataset(config, dataset_path, &result.dataset_kind);
+  result.read_time_s = Seconds(t_start);
   if (log.scans.empty()) throw InputError(dataset_path, 0, "the dataset has no lidar scans");
   const fs::path partial = PrepareOutput(out_dir);
   WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
@@ -311,7 +460,6 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   ctx.has_gt = !log.ground_truth.empty();
   ctx.has_imu = log.imu.size() >= 2;
   ctx.has_wheel = log.wheel.size() >= 2;
-  ctx.odometry = &odom_traj;
   SetUpGnss(config, log, &ctx, &result.notes);
   result.gnss_source = ctx.gnss_source == GnssSource::kLog     ? "log"
                        : ctx.gnss_source == GnssSource::kTruth ? "truth"
@@ -354,17 +502,25 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   so.memory_budget_bytes = static_cast<size_t>(config.map.cloud_memory_mib * 1024.0 * 1024.0);
   so.scratch_dir = (fs::path(out_dir) / ".clouds").string();
   frontend::KeyFrameCloudStore store(so);
-  ctx.cloud_xyz = [&store](int k) { return store.GetXyz(k); };
+  std::mutex store_mutex;  // the front end puts clouds while the back end's loop closure reads
+  ctx.cloud_xyz = [&store, &store_mutex](int k) {
+    std::lock_guard<std::mutex> lock(store_mutex);
+    return store.GetXyz(k);
+  };
   GraphSession main(ctx, requested);
 
-  // The front end, feeding the main back end key frame by key frame.
+  // The front end, feeding the main back end (on its own thread) key frame by key frame.
   std::vector<KeyFrameInput> kf_inputs;
-  std::vector<double> scan_frontend_s, scan_backend_s;
+  std::vector<double> scan_frontend_s;
   std::vector<int> scan_keyframes;
+  std::vector<size_t> keyframe_scan;  // the scan that made each key frame
+  size_t odometry_from = 0;           // first odometry pose of the next key frame's slice
+  BackendThread backend(main, 64);
+  ScanReader reader(log, n_scans, 8);
   int64_t prev_scan_ns = log.scans.front().t_ns;
   for (size_t i = 0; i < n_scans; ++i) {
     const auto t_scan = Clock::now();
-    const LidarScan scan = log.LoadScan(i);
+    const LidarScan scan = reader.Next();
     std::vector<ImuSample> imu;
     if (oo.use_imu) {
       const int64_t a = prev_scan_ns - SecToNs(0.02),
@@ -382,7 +538,6 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
       odom_traj.push_back({step.t_ns, T.q, T.p});
     }
     scan_frontend_s.push_back(Seconds(t_scan));
-    const auto t_back = Clock::now();
     if (step.keyframe) {
       const frontend::KeyFrame& kf = odometry.keyframes().back();
       KeyFrameInput in;
@@ -390,21 +545,32 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
       in.odo_body = kf.T_w_l * T_l_b;
       in.T_prev_this = kf.T_prev_this;
       in.information = kf.information;
-      store.Put(static_cast<int>(kf_inputs.size()), kf.points);
-      main.AddKeyFrame(in);
+      in.odometry.assign(odom_traj.begin() + static_cast<std::ptrdiff_t>(odometry_from),
+                         odom_traj.end());
+      odometry_from = odom_traj.empty() ? 0 : odom_traj.size() - 1;
+      {
+        std::lock_guard<std::mutex> lock(store_mutex);
+        store.Put(static_cast<int>(kf_inputs.size()), kf.points);
+      }
       kf_inputs.push_back(in);
+      keyframe_scan.push_back(i);
+      backend.Push(std::move(in));
     }
-    scan_backend_s.push_back(Seconds(t_back));
-    scan_keyframes.push_back(main.graph().NumKeyFrames());
+    scan_keyframes.push_back(static_cast<int>(kf_inputs.size()));
     if (progress) {
       Progress p;
       p.scans_done = i + 1;
       p.scans_total = n_scans;
-      p.keyframes = main.graph().NumKeyFrames();
-      p.loops = main.loops();
+      p.keyframes = static_cast<int>(kf_inputs.size());
+      p.loops = backend.loops();
       p.elapsed_s = Seconds(t_start);
       progress(p);
     }
+  }
+  backend.Drain();
+  std::vector<double> scan_backend_s(scan_frontend_s.size(), 0.0);
+  for (size_t k = 0; k < backend.seconds().size(); ++k) {
+    scan_backend_s[keyframe_scan[k]] = backend.seconds()[k];
   }
   const int n_kf = main.graph().NumKeyFrames();
   if (n_kf < 2) {
@@ -423,6 +589,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   result.backend_time_s = main.time_s();
 
   // Outputs.
+  const auto t_outputs = Clock::now();
   const std::vector<StampedPose> kf_traj = main.Trajectory();
   const Trajectory kf_trajectory = TrajectoryFromStampedPoses(kf_traj, "keyframes");
   WriteTumTrajectory((partial / "keyframes.tum").string(), kf_trajectory);
@@ -458,6 +625,8 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   WriteG2o((partial / "graph.g2o").string(), main.g2o());
   WriteText(partial / "timing.csv", TimingCsv(scan_frontend_s, scan_backend_s, scan_keyframes));
 
+  result.output_time_s = Seconds(t_outputs);
+  const auto t_evaluation = Clock::now();
   const Evaluated kf_eval = Evaluate(log.ground_truth, kf_traj, &result.notes, "keyframes");
   result.keyframes_error = kf_eval.errors;
   result.odometry_error = Evaluate(log.ground_truth, odom_traj, &result.notes, "odometry").errors;
@@ -472,6 +641,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   }
   if (!kf_eval.table.empty()) WriteText(partial / "errors" / "keyframes.csv", kf_eval.table);
 
+  result.evaluation_time_s = Seconds(t_evaluation);
   // The ablation: the same key frames replayed into one back end per factor subset.
   if (options.ablation) {
     const FactorSwitches main_used = main.use();
@@ -505,7 +675,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     }
   }
   result.time_s = Seconds(t_start);
-  result.frontend_time_s = result.time_s - result.backend_time_s;
+  for (const double t : scan_frontend_s) result.frontend_time_s += t;
 
   nlohmann::json j;
   j["complete"] = true;
@@ -534,8 +704,11 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   j["gnss_source"] = result.gnss_source;
   if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
   j["timings_s"] = {{"total", result.time_s},
-                    {"frontend_and_io", result.frontend_time_s},
-                    {"backend", result.backend_time_s}};
+                    {"read_log", result.read_time_s},
+                    {"frontend", result.frontend_time_s},
+                    {"backend", result.backend_time_s},
+                    {"outputs", result.output_time_s},
+                    {"evaluation", result.evaluation_time_s}};
   j["timing_per_scan_csv"] = "timing.csv";
   j["ground_truth"] =
       ctx.has_gt ? (result.dataset_kind == "kitti_raw" ? "the log's ground truth (OXTS or simulator)"

@@ -121,7 +121,7 @@ void WriteRun(const fs::path& dir, bool with_new) {
              "wheel_factors": 119, "map_points": )"
     << map.size() << R"(},
   "factors": {"prior": true, "lidar": true, "gnss": true, "imu": true, "loop": true, "wheel": true},
-  "timings_s": {"total": 12.5, "frontend_and_io": 10.0, "backend": 2.5},
+  "timings_s": {"total": 12.5, "frontend": 10.0, "backend": 2.5},
   "ground_truth": "the log's ground truth",
   "evaluation": {"keyframes_optimized": {"available": true, "poses": 120, "ape_rmse_se3_aligned": 0.41,
       "ape_max_se3_aligned": 0.9, "ape_rmse_unaligned": 1.2, "rpe_rmse_consecutive_se3_aligned": 0.03},

@@ -77,9 +77,14 @@ struct RunResult {
   size_t map_points = 0;       ///< in map.pcd (the overview when tiled)
   size_t map_tiles = 0;        ///< tiles in map_tiles/ (0 when not tiled)
   size_t map_tile_points = 0;  ///< over all tiles
-  double time_s = 0.0;
-  double frontend_time_s = 0.0;
+  double time_s = 0.0;           ///< the whole run, wall clock
+  double frontend_time_s = 0.0;  ///< reading and registering the scans (sum over scans)
+  /// The main back end's key frames and final solve; it runs on a thread of its own, alongside
+  /// the front end, so the two may add up to more than time_s.
   double backend_time_s = 0.0;
+  double read_time_s = 0.0;        ///< reading the log's index, IMU, GNSS and ground truth
+  double output_time_s = 0.0;      ///< trajectories, map (tiles), graph and timing files
+  double evaluation_time_s = 0.0;  ///< errors against the ground truth (without the ablation)
   std::vector<SolveReport> solves;
   TrajectoryErrors keyframes_error;  ///< optimized key frames
   TrajectoryErrors odometry_error;   ///< lidar odometry, every scan
