@@ -35,7 +35,7 @@ const char* FactorTypeName(FactorType type) {
 
 SolverSettings KeyFrameGraphSolverSettings() {
   SolverSettings s;
-  s.sparse_library = "eigen_sparse";
+  s.sparse_library = "auto";
   return s;
 }
 

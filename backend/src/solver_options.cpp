@@ -15,9 +15,10 @@ void SolverSettings::Validate(const char* prefix) const {
   if (!(function_tolerance > 0.0)) throw ConfigError(p + ".function_tolerance", "must be > 0");
   if (!(gradient_tolerance > 0.0)) throw ConfigError(p + ".gradient_tolerance", "must be > 0");
   if (!(parameter_tolerance > 0.0)) throw ConfigError(p + ".parameter_tolerance", "must be > 0");
-  if (sparse_library != "suite_sparse" && sparse_library != "eigen_sparse") {
+  if (sparse_library != "suite_sparse" && sparse_library != "eigen_sparse" &&
+      sparse_library != "auto") {
     throw ConfigError(p + ".sparse_library",
-                      "must be suite_sparse or eigen_sparse, got '" + sparse_library + "'");
+                      "must be suite_sparse, eigen_sparse or auto, got '" + sparse_library + "'");
   }
   if (solver != "fusemap" && solver != "ceres") {
     throw ConfigError(p + ".solver", "must be fusemap or ceres, got '" + solver + "'");
@@ -49,9 +50,9 @@ SparseLmOptions MakeSparseLmOptions(const SolverSettings& settings) {
   options.gradient_tolerance = settings.gradient_tolerance;
   options.parameter_tolerance = settings.parameter_tolerance;
   options.gauss_newton_first = true;
-  options.factorization = settings.sparse_library == "eigen_sparse"
-                              ? SparseFactorization::kEigenSimplicial
-                              : SparseFactorization::kCholmodAuto;
+  options.factorization = settings.sparse_library == "eigen_sparse" ? SparseFactorization::kEigenSimplicial
+                           : settings.sparse_library == "auto"       ? SparseFactorization::kByFill
+                                                                     : SparseFactorization::kCholmodAuto;
   return options;
 }
 

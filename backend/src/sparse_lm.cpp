@@ -90,6 +90,9 @@ class CholmodSolver final : public LinearSolver {
     cholmod_free_dense(&X, &common_);
   }
   long long FactorNonzeros() const override { return static_cast<long long>(common_.lnz); }
+  /// Floating-point operations of the numeric factorization per nonzero of the factor, from the
+  /// last analysis.
+  double FlopsPerNonzero() const { return common_.lnz > 0 ? common_.fl / common_.lnz : 0.0; }
   double FactorFlops() const override { return common_.fl; }
 
  private:
@@ -140,6 +143,7 @@ std::unique_ptr<LinearSolver> MakeLinearSolver(SparseFactorization f) {
     case SparseFactorization::kCholmodSimplicial:
       return std::make_unique<CholmodSolver>(CHOLMOD_SIMPLICIAL);
     case SparseFactorization::kEigenSimplicial:
+    case SparseFactorization::kByFill:  // resolved by the caller
       return std::make_unique<EigenSolver>();
   }
   return std::make_unique<EigenSolver>();
@@ -742,10 +746,27 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
     return finish(SparseLmSummary::Termination::kConvergence, "no variable parameter blocks", 0.0);
   }
 
-  std::unique_ptr<LinearSolver> solver = MakeLinearSolver(options.factorization);
+  SparseFactorization kind = options.factorization;
+  if (kind == SparseFactorization::kByFill) {
+    kind = SparseFactorization::kEigenSimplicial;
+    if (m.n >= options.by_fill_min_variables) {
+      // The simplicial analysis is cheap and counts the factor's nonzeros and flops.
+      CholmodSolver probe(CHOLMOD_SIMPLICIAL);
+      if (probe.Analyze(m.n, m.colptr.data(), m.rows.data()) &&
+          probe.FlopsPerNonzero() >= options.supernodal_flops_per_nonzero) {
+        kind = SparseFactorization::kCholmodSupernodal;
+      }
+    }
+  }
+  summary.linear_solver = kind == SparseFactorization::kCholmodAuto         ? "cholmod_auto"
+                          : kind == SparseFactorization::kCholmodSupernodal ? "cholmod_supernodal"
+                          : kind == SparseFactorization::kCholmodSimplicial ? "cholmod_simplicial"
+                                                                            : "eigen_simplicial";
+  std::unique_ptr<LinearSolver> solver = MakeLinearSolver(kind);
   if (!solver->Analyze(m.n, m.colptr.data(), m.rows.data())) {
     return finish(SparseLmSummary::Termination::kFailure, "symbolic factorization failed", 0.0);
   }
+  summary.setup_time_s = Since(t0);
   summary.factor_nonzeros = solver->FactorNonzeros();
   const int pcg_budget = options.pcg_max_iterations;
 

@@ -67,6 +67,7 @@ Graph MakeGraph(int n, uint32_t seed, int outliers) {
 struct Solved {
   double initial_cost, final_cost;
   std::vector<std::array<double, 7>> poses;
+  std::string linear_solver = {};
 };
 
 Solved SolveWithCeres(Graph graph, const ceres::LossFunction* loss, const std::vector<int>& fixed,
@@ -108,7 +109,7 @@ Solved SolveWithSparseLm(Graph graph, const ceres::LossFunction* loss,
   const SparseLmSummary summary = lm.Solve(options);
   EXPECT_EQ(summary.termination, SparseLmSummary::Termination::kConvergence) << summary.message;
   EXPECT_EQ(summary.failed_residual, -1);
-  return {summary.initial_cost, summary.final_cost, graph.poses};
+  return {summary.initial_cost, summary.final_cost, graph.poses, summary.linear_solver};
 }
 
 TEST(SparseLm, ReachesCeresCostOnAPoseGraph) {
@@ -144,6 +145,29 @@ TEST(SparseLm, EveryFactorizationAndReusedFactorsReachTheSameCost) {
           << static_cast<int>(fz) << " " << reuse;
     }
   }
+}
+
+TEST(SparseLm, FactorizationByFillPicksByFlopsPerNonzero) {
+  const Solved c = SolveWithCeres(MakeGraph(40, 2, 0), nullptr, {0});
+  SparseLmOptions o = MakeSparseLmOptions(SolverSettings{});
+  o.factorization = SparseFactorization::kByFill;
+  // Small systems stay simplicial without a look at the fill.
+  Solved f = SolveWithSparseLm(MakeGraph(40, 2, 0), nullptr, {0}, o);
+  EXPECT_EQ(f.linear_solver, "eigen_simplicial");
+  EXPECT_NEAR(f.final_cost, c.final_cost, 1e-6 * c.final_cost);
+  o.by_fill_min_variables = 0;
+  o.supernodal_flops_per_nonzero = 0.0;
+  f = SolveWithSparseLm(MakeGraph(40, 2, 0), nullptr, {0}, o);
+  EXPECT_EQ(f.linear_solver, "cholmod_supernodal");
+  EXPECT_NEAR(f.final_cost, c.final_cost, 1e-6 * c.final_cost);
+  o.supernodal_flops_per_nonzero = 1e12;
+  f = SolveWithSparseLm(MakeGraph(40, 2, 0), nullptr, {0}, o);
+  EXPECT_EQ(f.linear_solver, "eigen_simplicial");
+  SolverSettings s;
+  s.sparse_library = "auto";
+  EXPECT_EQ(MakeSparseLmOptions(s).factorization, SparseFactorization::kByFill);
+  s.sparse_library = "metis";
+  EXPECT_THROW(s.Validate("solver"), ConfigError);
 }
 
 TEST(SparseLm, RobustLossAsCeresAppliesIt) {

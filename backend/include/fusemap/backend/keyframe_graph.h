@@ -48,9 +48,10 @@ namespace fusemap {
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
 
-/// The settings the key-frame graph solves with by default: SolverSettings' defaults with Eigen's
-/// simplicial factorization, which is faster than CHOLMOD's supernodal one on these band-like
-/// graphs (keyframe_graph_bench).
+/// The settings the key-frame graph solves with by default: SolverSettings' defaults with the
+/// factorization picked by fill ("auto"): Eigen's simplicial one on band-like graphs with a few
+/// loops, where it beats CHOLMOD's supernodal one, and the supernodal one on long drives whose
+/// many loops fill the factor in (keyframe_graph_bench).
 SolverSettings KeyFrameGraphSolverSettings();
 
 struct KeyFrameGraphConfig {

@@ -19,7 +19,9 @@ struct SolverSettings {
   /// "fusemap": fusemap's own sparse Levenberg-Marquardt (SparseLm, Ceres' trust-region rules);
   /// "ceres": ceres::Solve with sparse normal Cholesky.
   std::string solver = "fusemap";
-  /// "suite_sparse" (CHOLMOD) or "eigen_sparse" for the sparse Cholesky factorization.
+  /// "suite_sparse" (CHOLMOD) or "eigen_sparse" for the sparse Cholesky factorization; "auto":
+  /// fusemap's solver picks by the fill of the factor (SparseFactorization::kByFill), Ceres
+  /// takes SuiteSparse.
   std::string sparse_library = "suite_sparse";
   /// Throws ConfigError naming the field when a value is out of range.
   void Validate(const char* prefix) const;

@@ -36,6 +36,11 @@ enum class SparseFactorization {
   kCholmodSupernodal,  ///< CHOLMOD, supernodal (BLAS on dense fronts)
   kCholmodSimplicial,  ///< CHOLMOD, simplicial LDL^T
   kEigenSimplicial,    ///< Eigen's SimplicialLDLT
+  /// Eigen's SimplicialLDLT, or CHOLMOD supernodal when the system has at least
+  /// by_fill_min_variables variables and its factor at least supernodal_flops_per_nonzero
+  /// (measured here: simplicial wins below ~100, as for key-frame chains with a few loops;
+  /// supernodal from ~150, as for long drives whose streets close loops again and again).
+  kByFill,
 };
 
 struct SparseLmOptions {
@@ -51,6 +56,8 @@ struct SparseLmOptions {
   double max_lm_diagonal = 1e32;
   int max_consecutive_invalid_steps = 5;
   SparseFactorization factorization = SparseFactorization::kCholmodAuto;
+  int by_fill_min_variables = 40000;
+  double supernodal_flops_per_nonzero = 150.0;
   int num_threads = 1;  ///< residual evaluation and assembly
   /// Solve the damped system by conjugate gradients preconditioned with the last factorization
   /// (of an earlier iteration's H + D), factoring anew only when that does not reach
@@ -88,6 +95,8 @@ struct SparseLmSummary {
   int step_extensions = 0;            ///< extra cost evaluations along extended steps
   int num_variables = 0;              ///< tangent dimension of the variable blocks
   long long factor_nonzeros = 0;      ///< in the Cholesky factor
+  std::string linear_solver;          ///< "cholmod_auto", "cholmod_supernodal", ... "eigen_simplicial"
+  double setup_time_s = 0.0;          ///< ordering, pattern of H and symbolic factorization
 };
 
 class SparseLm {
