@@ -358,6 +358,7 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
     report.converged = summary.termination_type == ceres::CONVERGENCE;
     report.termination = summary.message;
     report.linear_solver_time_s = summary.linear_solver_time_in_seconds;
+    report.linear_solver = "ceres";
     report.evaluation_time_s =
         summary.residual_evaluation_time_in_seconds + summary.jacobian_evaluation_time_in_seconds;
   } else {
@@ -405,6 +406,7 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
     report.converged = summary.termination == SparseLmSummary::Termination::kConvergence;
     report.termination = summary.message;
     report.linear_solver_time_s = summary.linear_solver_time_s;
+    report.linear_solver = summary.linear_solver;
     report.evaluation_time_s = summary.evaluation_time_s;
   }
   report.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -31,6 +31,7 @@ nlohmann::json ToJson(const SolveReport& r) {
                         {"time_s", r.time_s},
                         {"linear_solver_time_s", r.linear_solver_time_s},
                         {"evaluation_time_s", r.evaluation_time_s},
+                        {"linear_solver", r.linear_solver},
                         {"cost_before", r.cost_before},
                         {"cost_after", r.cost_after},
                         {"relinearized_imu_factors", r.relinearized_imu_factors},
