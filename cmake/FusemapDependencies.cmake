@@ -10,6 +10,17 @@ find_package(CLI11 REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(Threads REQUIRED)
 
+# The BLAS behind CHOLMOD's supernodal factorization is the one Debian's alternatives select for
+# libblas.so.3 (OpenBLAS once scripts/install-deps.sh has installed it). Ceres' exported link
+# interface also names ATLAS's libf77blas, which would otherwise come first in the load order and
+# win the symbol lookup; libblas.so.3 is therefore made the executables' first BLAS dependency.
+find_library(FUSEMAP_BLAS_LIBRARY NAMES libblas.so.3 blas REQUIRED)
+if(NOT TARGET fusemap_blas)
+  add_library(fusemap_blas INTERFACE)
+  target_link_libraries(fusemap_blas INTERFACE
+    "-Wl,--push-state,--no-as-needed" ${FUSEMAP_BLAS_LIBRARY} "-Wl,--pop-state")
+endif()
+
 # GeographicLib ships only a Find module on Debian.
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib REQUIRED)

@@ -5,11 +5,16 @@
 #   scripts/install-deps.sh            core set (build + tests + ROS bag input + plots + headless
 #                                      chromium for the HTML report test)
 #   FUSEMAP_WITH_PCL=1 scripts/...     also PCL (optional baseline / reference PCD reader, ~1.3 GB)
+#
+# libopenblas0-serial becomes the system's libblas.so.3 (Debian's alternatives rank it above
+# ATLAS): CHOLMOD's supernodal factorization then runs on its AVX2/AVX-512 kernels, about 1.4x
+# faster on sphere2500 than on Debian's generic ATLAS build. Serial: fusemap threads itself.
 set -euo pipefail
 
 packages=(
   build-essential cmake pkg-config git
   libeigen3-dev libceres-dev libsuitesparse-dev libgoogle-glog-dev libgflags-dev
+  libblas-dev libopenblas0-serial
   libnanoflann-dev libtbb-dev
   libyaml-cpp-dev libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
   libgeographiclib-dev
