@@ -1,5 +1,9 @@
 #include "fusemap/pipeline/run.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -368,6 +372,11 @@ class BackendThread {
 
  private:
   void Loop() {
+    // Below the front end in the scheduler (nice +10; threads the solver starts inherit it): the
+    // front end keeps its pace per scan and the back end takes the cycles it leaves, catching up
+    // through the queue. Raising one's own nice value cannot fail for lack of privilege; were it
+    // refused, only the sharing of the cores would differ, never a result.
+    ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
     while (true) {
       KeyFrameInput in;
       {
