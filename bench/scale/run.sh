@@ -10,6 +10,9 @@
 # RSS, wall time, front-end time per scan in the first and last tenth (from DIR/timing.csv when
 # the run writes it, header scan,keyframes,frontend_s,backend_s) and APE per km, then the targets.
 # FUSEMAP_SCALE_ONLY=short skips the long drive; FUSEMAP_SCALE_SHORT_M sets the short route length.
+# FUSEMAP_SCALE_COLD=1 (root only) empties the page cache before each run, so that both drives are
+# read from disk: otherwise the short one (0.6 GB) is usually still cached from its simulation or
+# an earlier run and the long one (10 GB) is not, which makes the ratio of their times unfair.
 set -euo pipefail
 build_dir="${1:?usage: bench/scale/run.sh BUILD_DIR [WORK_DIR]}"
 work_dir="${2:-${TMPDIR:-/tmp}/fusemap-scale}"
@@ -100,6 +103,10 @@ run_one() {  # NAME
     find "$work_dir/$1" -maxdepth 2 -name '*_extract' -type d | head -1)
   out="$work_dir/$1.out"
   echo "== $1: fusemap run $drive"
+  if [[ "${FUSEMAP_SCALE_COLD:-0}" == "1" ]]; then
+    sync
+    echo 3 >/proc/sys/vm/drop_caches || { echo "run.sh: FUSEMAP_SCALE_COLD=1 needs root" >&2; exit 1; }
+  fi
   local status=0
   /usr/bin/time -v "$fusemap" run "$drive" --out "$out" 2>"$work_dir/$1.time.log" >"$work_dir/$1.run.log" ||
     status=$?
