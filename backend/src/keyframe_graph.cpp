@@ -391,7 +391,12 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
       lm.AddResidualBlock(f.cost.get(), f.loss.get(), ids);
       in_solver.push_back(&f);
     }
-    const SparseLmSummary summary = lm.Solve(MakeSparseLmOptions(config_.solver));
+    SparseLmOptions lm_options = MakeSparseLmOptions(config_.solver);
+    // Whole-graph solves of long drives take many small steps in their tail: conjugate gradients
+    // on the previous factorization then stand in for most refactorizations (as in the pose-graph
+    // benchmarks). Window solves are small enough to factor anew.
+    lm_options.reuse_factorization = kind != SolveKind::kWindow;
+    const SparseLmSummary summary = lm.Solve(lm_options);
     if (summary.failed_residual >= 0) {
       throw NumericError(FactorName(*in_solver[static_cast<size_t>(summary.failed_residual)]) +
                          ": residual is not finite");
