@@ -1,13 +1,16 @@
 #include "fusemap/io/tiled_map.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <string>
+#include <thread>
 #include <unordered_map>
 #include <utility>
 
@@ -99,6 +102,7 @@ void Validate(const TiledMapOptions& o) {
                                          std::to_string(o.tile_size_m));
   }
   if (o.tiles_folder.empty()) throw ConfigError("tiles_folder", "must not be empty");
+  if (o.threads < 1) throw ConfigError("threads", "must be >= 1, got " + std::to_string(o.threads));
 }
 
 }  // namespace
@@ -170,13 +174,26 @@ TiledMapSummary WriteTiledMap(const std::string& out_dir, const MapClouds& cloud
   if (!index)
     throw InputError((tiles_dir / "tiles.csv").string(), 0, "cannot write the tile index");
   index << "ix,iy,min_x,min_y,size,points,file\n";
-  std::vector<LidarPoint> overview;
-  for (const auto& [key, members] : buckets) {
-    const int iy = key.first, ix = key.second;
-    VoxelCentroids tile(options.tile_voxel_m), coarse(options.overview_voxel_m);
+
+  // Each tile is built and written on its own (by up to options.threads at once); the index, the
+  // overview and the summary are then put together in tile order, so the output does not depend
+  // on which thread built what. A tile's overview points wait here until then.
+  struct Built {
+    MapTile tile;
+    std::vector<LidarPoint> overview;
     size_t gathered = 0;
-    for (size_t k : members) {
-      ++summary.cloud_loads;
+    size_t loads = 0;
+    std::exception_ptr error;
+  };
+  const std::vector<std::pair<std::pair<int, int>, std::vector<size_t>>> order(buckets.begin(),
+                                                                                buckets.end());
+  std::vector<Built> built(order.size());
+  auto build = [&](size_t b) {
+    const int iy = order[b].first.first, ix = order[b].first.second;
+    Built& out = built[b];
+    VoxelCentroids tile(options.tile_voxel_m), coarse(options.overview_voxel_m);
+    for (size_t k : order[b].second) {
+      ++out.loads;
       const Eigen::Matrix3d R = clouds.T_w_l[k].R();
       const Eigen::Vector3d t = clouds.T_w_l[k].p;
       for (const LidarPoint& p : clouds.load(k)) {
@@ -186,16 +203,15 @@ TiledMapSummary WriteTiledMap(const std::string& out_dir, const MapClouds& cloud
           continue;
         tile.Add(q, p.intensity);
         coarse.Add(q, p.intensity);
-        ++gathered;
+        ++out.gathered;
       }
     }
-    summary.peak_tile_input_points = std::max(summary.peak_tile_input_points, gathered);
-    if (tile.size() == 0) continue;
+    if (tile.size() == 0) return;
     std::vector<LidarPoint> pts;
     pts.reserve(tile.size());
     tile.AppendTo(&pts);
-    coarse.AppendTo(&overview);
-    MapTile mt;
+    coarse.AppendTo(&out.overview);
+    MapTile& mt = out.tile;
     mt.ix = ix;
     mt.iy = iy;
     mt.size = options.tile_size_m;
@@ -204,12 +220,39 @@ TiledMapSummary WriteTiledMap(const std::string& out_dir, const MapClouds& cloud
     mt.points = pts.size();
     mt.file = "tile_" + std::to_string(ix) + "_" + std::to_string(iy) + ".pcd";
     WritePcdBinary((tiles_dir / mt.file).string(), pts);
+  };
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t b; (b = next.fetch_add(1)) < order.size();) {
+      try {
+        build(b);
+      } catch (...) {
+        built[b].error = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> helpers;
+  for (int t = 1; t < std::min<int>(options.threads, static_cast<int>(order.size())); ++t) {
+    helpers.emplace_back(work);
+  }
+  work();
+  for (std::thread& h : helpers) h.join();
+
+  std::vector<LidarPoint> overview;
+  for (Built& b : built) {
+    if (b.error) std::rethrow_exception(b.error);
+    summary.cloud_loads += b.loads;
+    summary.peak_tile_input_points = std::max(summary.peak_tile_input_points, b.gathered);
+    if (b.tile.file.empty()) continue;
+    overview.insert(overview.end(), b.overview.begin(), b.overview.end());
+    std::vector<LidarPoint>().swap(b.overview);
+    const MapTile& mt = b.tile;
     char line[160];
     std::snprintf(line, sizeof(line), "%d,%d,%.3f,%.3f,%.3f,%zu,", mt.ix, mt.iy, mt.min_x, mt.min_y,
                   mt.size, mt.points);
     index << line << mt.file << "\n";
     summary.tile_points += mt.points;
-    summary.tiles.push_back(std::move(mt));
+    summary.tiles.push_back(mt);
   }
   index.close();
   if (!index)

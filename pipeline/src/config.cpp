@@ -64,6 +64,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("backend.global_every_keyframes", c.backend.global_every_keyframes, 1, 100000000);
   v("backend.global_growth", c.backend.global_growth, 0.0, 100.0);
   v("backend.global_loop_error_m", c.backend.global_loop_error_m, 0.0, 1e6);
+  v("backend.threaded", c.backend.threaded);
   v("loop.search_radius_m", c.loop.search_radius_m, kTiny, 1000.0);
   v("loop.min_path_separation_m", c.loop.min_path_separation_m, 0.0, 1e6);
   v("loop.use_scan_context", c.loop.use_scan_context);

@@ -331,11 +331,14 @@ class ScanReader {
 
 // The main back end on a thread of its own, fed the key frames in order through a bounded queue:
 // on two cores its graph work overlaps the front end's next scans. The session sees the same
-// inputs in the same order as direct calls would give it, so the results are the same.
+// inputs in the same order as direct calls would give it, so the results are the same; with
+// `threaded` false it is called in line (backend.threaded: false).
 class BackendThread {
  public:
-  BackendThread(GraphSession& session, size_t capacity)
-      : session_(session), capacity_(capacity), thread_([this] { Loop(); }) {}
+  BackendThread(GraphSession& session, size_t capacity, bool threaded)
+      : session_(session), capacity_(capacity), threaded_(threaded) {
+    if (threaded_) thread_ = std::thread([this] { Loop(); });
+  }
   ~BackendThread() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -350,6 +353,10 @@ class BackendThread {
 
   /// Queues a key frame, waiting while the queue is full; rethrows what the back end threw.
   void Push(KeyFrameInput in) {
+    if (!threaded_) {
+      Run(in);
+      return;
+    }
     std::unique_lock<std::mutex> lock(mutex_);
     changed_.wait(lock, [&] { return queue_.size() < capacity_ || error_; });
     if (error_) std::rethrow_exception(error_);
@@ -358,6 +365,7 @@ class BackendThread {
   }
   /// Waits until every queued key frame is in the graph; rethrows what the back end threw.
   void Drain() {
+    if (!threaded_) return;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       closed_ = true;
@@ -387,9 +395,8 @@ class BackendThread {
         queue_.pop_front();
       }
       changed_.notify_all();
-      const auto t0 = Clock::now();
       try {
-        session_.AddKeyFrame(in);
+        Run(in);
       } catch (...) {
         std::lock_guard<std::mutex> lock(mutex_);
         error_ = std::current_exception();
@@ -397,13 +404,18 @@ class BackendThread {
         changed_.notify_all();
         return;
       }
-      seconds_.push_back(Seconds(t0));
-      loops_.store(session_.loops());
     }
+  }
+  void Run(const KeyFrameInput& in) {
+    const auto t0 = Clock::now();
+    session_.AddKeyFrame(in);
+    seconds_.push_back(Seconds(t0));
+    loops_.store(session_.loops());
   }
 
   GraphSession& session_;
   const size_t capacity_;
+  const bool threaded_;
   std::mutex mutex_;
   std::condition_variable changed_;
   std::deque<KeyFrameInput> queue_;
@@ -411,7 +423,7 @@ class BackendThread {
   std::exception_ptr error_;
   std::atomic<int> loops_{0};
   std::vector<double> seconds_;
-  std::thread thread_;  // last: starts once the members above exist
+  std::thread thread_;  // started in the constructor body, once the members above exist
 };
 
 }  // namespace
@@ -524,7 +536,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   std::vector<int> scan_keyframes;
   std::vector<size_t> keyframe_scan;  // the scan that made each key frame
   size_t odometry_from = 0;           // first odometry pose of the next key frame's slice
-  BackendThread backend(main, 64);
+  BackendThread backend(main, 64, config.backend.threaded);
   ScanReader reader(log, n_scans, 8);
   int64_t prev_scan_ns = log.scans.front().t_ns;
   for (size_t i = 0; i < n_scans; ++i) {
@@ -607,7 +619,10 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
                      TrajectoryFromStampedPoses(odom_traj, "odometry"));
   MapClouds clouds;
   clouds.count = kf_traj.size();
-  clouds.load = [&store](size_t k) { return store.Get(static_cast<int>(k)); };
+  clouds.load = [&store, &store_mutex](size_t k) {
+    std::lock_guard<std::mutex> lock(store_mutex);
+    return store.Get(static_cast<int>(k));
+  };
   for (size_t k = 0; k < kf_traj.size(); ++k) {
     clouds.T_w_l.push_back(SE3(kf_traj[k].q, kf_traj[k].p) * T_b_l);
     clouds.bounds_l.push_back(store.Bounds(static_cast<int>(k)));
@@ -617,6 +632,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     to.tile_size_m = config.map.tile_size_m;
     to.tile_voxel_m = config.map.voxel_m;
     to.overview_voxel_m = config.map.overview_voxel_m;
+    to.threads = 2;  // the store reads under its mutex; transforming and voxelizing run in parallel
     const TiledMapSummary tiles = WriteTiledMap(partial.string(), clouds, to);
     result.map_points = tiles.overview_points;
     result.map_tiles = tiles.tiles.size();

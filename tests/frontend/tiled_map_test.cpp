@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <set>
 #include <sstream>
 #include <string>
@@ -170,6 +171,47 @@ TEST(TiledMap, OverviewHasOnePointPerOverviewVoxelAndTilesAreFiner) {
   // 20 m over 8 m tiles: 3 x 3 tiles.
   EXPECT_EQ(s.tiles.size(), 9u);
   fs::remove_all(out);
+}
+
+std::string Bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(TiledMap, ThreadsWriteTheSameBytes) {
+  // Forty random clouds over 60 x 60 m, 10 m tiles: one thread and three give the same files.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-8.f, 8.f);
+  std::vector<std::vector<LidarPoint>> clouds(40);
+  std::vector<SE3> poses;
+  for (size_t k = 0; k < clouds.size(); ++k) {
+    for (int i = 0; i < 500; ++i) clouds[k].push_back(Pt(u(rng), u(rng), 0.1f * u(rng)));
+    poses.push_back(SE3(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * k, Eigen::Vector3d::UnitZ())),
+                        {1.3 * k, 0.7 * k, 0.0}));
+  }
+  TiledMapOptions o;
+  o.tile_size_m = 10.0;
+  o.tile_voxel_m = 0.2;
+  o.overview_voxel_m = 1.0;
+  const fs::path one = Scratch("threads1"), three = Scratch("threads3");
+  const TiledMapSummary a = WriteTiledMap(one.string(), FromVectors(clouds, poses), o);
+  o.threads = 3;
+  const TiledMapSummary b = WriteTiledMap(three.string(), FromVectors(clouds, poses), o);
+  ASSERT_GT(a.tiles.size(), 10u);
+  EXPECT_EQ(a.tiles.size(), b.tiles.size());
+  EXPECT_EQ(a.cloud_loads, b.cloud_loads);
+  EXPECT_EQ(a.peak_tile_input_points, b.peak_tile_input_points);
+  EXPECT_EQ(Bytes(one / "map.pcd"), Bytes(three / "map.pcd"));
+  EXPECT_EQ(Bytes(one / "map_tiles" / "tiles.csv"), Bytes(three / "map_tiles" / "tiles.csv"));
+  for (const MapTile& t : a.tiles) {
+    EXPECT_EQ(Bytes(one / "map_tiles" / t.file), Bytes(three / "map_tiles" / t.file)) << t.file;
+  }
+  o.threads = 0;
+  EXPECT_THROW(WriteTiledMap(three.string(), FromVectors(clouds, poses), o), ConfigError);
+  fs::remove_all(one);
+  fs::remove_all(three);
 }
 
 TEST(TiledMap, NoCloudsGiveAnEmptyIndexAndOverview) {

@@ -272,11 +272,15 @@ std::string ReadFile(const fs::path& p) {
 TEST(PipelineRun, RepeatedRunsWriteTheSameTrajectoryAndGraph) {
   // The scans are read and the back end runs on threads of their own; the results must not
   // depend on how those threads interleave.
-  const fs::path a = TempDir("same_a"), b = TempDir("same_b");
+  const fs::path a = TempDir("same_a"), b = TempDir("same_b"), c = TempDir("same_inline");
   RunPipeline(PipelineConfig{}, SimDrive(), a.string());
   RunPipeline(PipelineConfig{}, SimDrive(), b.string());
+  PipelineConfig in_line;
+  in_line.backend.threaded = false;
+  RunPipeline(in_line, SimDrive(), c.string());
   for (const char* f : {"keyframes.tum", "odometry.tum", "graph.g2o", "map.pcd"}) {
     EXPECT_EQ(ReadFile(a / f), ReadFile(b / f)) << f;
+    EXPECT_EQ(ReadFile(a / f), ReadFile(c / f)) << f;
   }
 }
 

@@ -21,6 +21,9 @@ struct TiledMapOptions {
   double overview_voxel_m = 1.0;  ///< voxel of the overview; tile_size_m must be a multiple of it
   std::string tiles_folder = "map_tiles";  ///< under the output folder
   std::string overview_file = "map.pcd";   ///< under the output folder; empty: none
+  /// Tiles built at once, each on a thread of its own; above 1, MapClouds::load must be safe to
+  /// call from several threads. The files are the same bytes whatever the count.
+  int threads = 1;
 };
 
 /// The key-frame clouds: cloud k (lidar frame) is placed in the world by T_w_l[k].
