@@ -37,39 +37,29 @@ fs::path TempDir(const std::string& name) {
   return p;
 }
 
-// A ~150 m simulated city drive with a coarse lidar, written once for the whole suite.
+// A simulated drive round two 60 m blocks with a coarse lidar, written into TempDir(name).
+std::string WriteCityDrive(uint64_t seed, double length_m, const std::string& name) {
+  sim::SimConfig c;
+  c.seed = seed;
+  c.city.length_m = length_m;
+  c.city.block_m = 60.0;
+  c.city.grid_blocks = 2;
+  c.city.stationary_start_s = 1.0;
+  c.city.stationary_end_s = 0.5;
+  c.lidar.beams = 32;
+  c.lidar.azimuth_res_deg = 1.0;
+  return sim::WriteKittiRaw(sim::SimulateDrive(c), TempDir(name).string()).drive_dir;
+}
+
+// ~150 m, written once for the whole suite.
 const std::string& SimDrive() {
-  static const std::string drive = [] {
-    sim::SimConfig c;
-    c.seed = 3;
-    c.city.length_m = 150.0;
-    c.city.block_m = 60.0;
-    c.city.grid_blocks = 2;
-    c.city.stationary_start_s = 1.0;
-    c.city.stationary_end_s = 0.5;
-    c.lidar.beams = 32;
-    c.lidar.azimuth_res_deg = 1.0;
-    const sim::SimResult r = sim::SimulateDrive(c);
-    return sim::WriteKittiRaw(r, TempDir("sim").string()).drive_dir;
-  }();
+  static const std::string drive = WriteCityDrive(3, 150.0, "sim");
   return drive;
 }
 
-// A ~450 m drive round the same two blocks: streets driven again and again, loops at most turns.
+// ~450 m round the same two blocks: streets driven again and again, loops at most turns.
 const std::string& LoopDrive() {
-  static const std::string drive = [] {
-    sim::SimConfig c;
-    c.seed = 5;
-    c.city.length_m = 450.0;
-    c.city.block_m = 60.0;
-    c.city.grid_blocks = 2;
-    c.city.stationary_start_s = 1.0;
-    c.city.stationary_end_s = 0.5;
-    c.lidar.beams = 32;
-    c.lidar.azimuth_res_deg = 1.0;
-    const sim::SimResult r = sim::SimulateDrive(c);
-    return sim::WriteKittiRaw(r, TempDir("loop_sim").string()).drive_dir;
-  }();
+  static const std::string drive = WriteCityDrive(5, 450.0, "loop_sim");
   return drive;
 }
 
