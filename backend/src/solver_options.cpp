@@ -50,9 +50,13 @@ SparseLmOptions MakeSparseLmOptions(const SolverSettings& settings) {
   options.gradient_tolerance = settings.gradient_tolerance;
   options.parameter_tolerance = settings.parameter_tolerance;
   options.gauss_newton_first = true;
-  options.factorization = settings.sparse_library == "eigen_sparse" ? SparseFactorization::kEigenSimplicial
-                           : settings.sparse_library == "auto"       ? SparseFactorization::kByFill
-                                                                     : SparseFactorization::kCholmodAuto;
+  if (settings.sparse_library == "eigen_sparse") {
+    options.factorization = SparseFactorization::kEigenSimplicial;
+  } else if (settings.sparse_library == "auto") {
+    options.factorization = SparseFactorization::kByFill;
+  } else {
+    options.factorization = SparseFactorization::kCholmodAuto;
+  }
   return options;
 }
 

@@ -95,7 +95,7 @@ struct SparseLmSummary {
   int step_extensions = 0;            ///< extra cost evaluations along extended steps
   int num_variables = 0;              ///< tangent dimension of the variable blocks
   long long factor_nonzeros = 0;      ///< in the Cholesky factor
-  std::string linear_solver;          ///< "cholmod_auto", "cholmod_supernodal", ... "eigen_simplicial"
+  std::string linear_solver;          ///< "cholmod_supernodal", "eigen_simplicial", ...
   double setup_time_s = 0.0;          ///< ordering, pattern of H and symbolic factorization
 };
 
