@@ -8,9 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdio>
-#include <deque>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -33,6 +31,7 @@
 #include "fusemap/io/rosbag_reader.h"
 #include "fusemap/io/tiled_map.h"
 #include "fusemap/io/trajectory_io.h"
+#include "bounded_queue.h"
 #include "graph_session.h"
 
 namespace fusemap::pipeline {
@@ -273,13 +272,9 @@ std::string TimingCsv(const std::vector<double>& frontend_s, const std::vector<d
 class ScanReader {
  public:
   ScanReader(const SensorLog& log, size_t count, size_t depth)
-      : log_(log), count_(count), depth_(depth), thread_([this] { Loop(); }) {}
+      : log_(log), count_(count), queue_(depth), thread_([this] { Loop(); }) {}
   ~ScanReader() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    changed_.notify_all();
+    queue_.Close(/*discard=*/true);
     thread_.join();
   }
   ScanReader(const ScanReader&) = delete;
@@ -287,11 +282,8 @@ class ScanReader {
 
   /// The next scan, in order.
   LidarScan Next() {
-    std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return !queue_.empty(); });
-    Item item = std::move(queue_.front());
-    queue_.pop_front();
-    changed_.notify_all();
+    Item item;
+    if (!queue_.Pop(&item)) throw Error("scan reader: asked past the last scan");
     if (item.error) std::rethrow_exception(item.error);
     return std::move(item.scan);
   }
@@ -310,22 +302,13 @@ class ScanReader {
         item.error = std::current_exception();
       }
       const bool failed = item.error != nullptr;
-      std::unique_lock<std::mutex> lock(mutex_);
-      changed_.wait(lock, [&] { return queue_.size() < depth_ || stop_; });
-      if (stop_) return;
-      queue_.push_back(std::move(item));
-      changed_.notify_all();
-      if (failed) return;
+      if (!queue_.Push(std::move(item)) || failed) return;
     }
   }
 
   const SensorLog& log_;
   const size_t count_;
-  const size_t depth_;
-  std::mutex mutex_;
-  std::condition_variable changed_;
-  std::deque<Item> queue_;
-  bool stop_ = false;
+  BoundedQueue<Item> queue_;
   std::thread thread_;  // last: starts once the members above exist
 };
 
@@ -336,16 +319,11 @@ class ScanReader {
 class BackendThread {
  public:
   BackendThread(GraphSession& session, size_t capacity, bool threaded)
-      : session_(session), capacity_(capacity), threaded_(threaded) {
+      : session_(session), threaded_(threaded), queue_(capacity) {
     if (threaded_) thread_ = std::thread([this] { Loop(); });
   }
   ~BackendThread() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      closed_ = true;
-      queue_.clear();
-    }
-    changed_.notify_all();
+    queue_.Close(/*discard=*/true);
     if (thread_.joinable()) thread_.join();
   }
   BackendThread(const BackendThread&) = delete;
@@ -357,20 +335,17 @@ class BackendThread {
       Run(in);
       return;
     }
-    std::unique_lock<std::mutex> lock(mutex_);
-    changed_.wait(lock, [&] { return queue_.size() < capacity_ || error_; });
-    if (error_) std::rethrow_exception(error_);
-    queue_.push_back(std::move(in));
-    changed_.notify_all();
+    // Only a failed back end closes the queue while the front end still pushes; it records its
+    // error before closing, and the queue's lock orders the two.
+    if (!queue_.Push(std::move(in))) {
+      if (error_) std::rethrow_exception(error_);
+      throw Error("back end: key frame pushed after the queue was closed");
+    }
   }
   /// Waits until every queued key frame is in the graph; rethrows what the back end threw.
   void Drain() {
     if (!threaded_) return;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      closed_ = true;
-    }
-    changed_.notify_all();
+    queue_.Close(/*discard=*/false);
     thread_.join();
     if (error_) std::rethrow_exception(error_);
   }
@@ -385,23 +360,13 @@ class BackendThread {
     // through the queue. Raising one's own nice value cannot fail for lack of privilege; were it
     // refused, only the sharing of the cores would differ, never a result.
     ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
-    while (true) {
-      KeyFrameInput in;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        changed_.wait(lock, [&] { return !queue_.empty() || closed_; });
-        if (queue_.empty()) return;
-        in = std::move(queue_.front());
-        queue_.pop_front();
-      }
-      changed_.notify_all();
+    KeyFrameInput in;
+    while (queue_.Pop(&in)) {
       try {
         Run(in);
       } catch (...) {
-        std::lock_guard<std::mutex> lock(mutex_);
         error_ = std::current_exception();
-        queue_.clear();
-        changed_.notify_all();
+        queue_.Close(/*discard=*/true);
         return;
       }
     }
@@ -414,13 +379,9 @@ class BackendThread {
   }
 
   GraphSession& session_;
-  const size_t capacity_;
   const bool threaded_;
-  std::mutex mutex_;
-  std::condition_variable changed_;
-  std::deque<KeyFrameInput> queue_;
-  bool closed_ = false;
-  std::exception_ptr error_;
+  BoundedQueue<KeyFrameInput> queue_;
+  std::exception_ptr error_;  // written by the back end before it closes the queue
   std::atomic<int> loops_{0};
   std::vector<double> seconds_;
   std::thread thread_;  // started in the constructor body, once the members above exist
