@@ -21,6 +21,7 @@
 #include "fusemap/pipeline/run.h"
 #include "fusemap/sim/kitti_writer.h"
 #include "fusemap/sim/simulate.h"
+#include "sim_test_util.h"
 #include "test_support.h"
 
 namespace fusemap::pipeline {
@@ -39,15 +40,8 @@ fs::path TempDir(const std::string& name) {
 
 // A simulated drive round two 60 m blocks with a coarse lidar, written into TempDir(name).
 std::string WriteCityDrive(uint64_t seed, double length_m, const std::string& name) {
-  sim::SimConfig c;
-  c.seed = seed;
-  c.city.length_m = length_m;
-  c.city.block_m = 60.0;
-  c.city.grid_blocks = 2;
+  sim::SimConfig c = sim::test::ShortDrive(seed, length_m);
   c.city.stationary_start_s = 1.0;
-  c.city.stationary_end_s = 0.5;
-  c.lidar.beams = 32;
-  c.lidar.azimuth_res_deg = 1.0;
   return sim::WriteKittiRaw(sim::SimulateDrive(c), TempDir(name).string()).drive_dir;
 }
 
