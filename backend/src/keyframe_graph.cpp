@@ -139,6 +139,8 @@ KeyFrameGraph::Factor& KeyFrameGraph::AddFactor(FactorType type,
   }
   f.cost = std::move(cost);
   f.loss = std::move(loss);
+  const int newest = f.keyframes.empty() ? 0 : *std::max_element(f.keyframes.begin(), f.keyframes.end());
+  reach_.push_back(reach_.empty() ? newest : std::max(reach_.back(), newest));
   factors_.push_back(std::move(f));
   return factors_.back();
 }
@@ -245,10 +247,14 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
   auto in_window = [k0](const Factor& f) {
     return std::any_of(f.keyframes.begin(), f.keyframes.end(), [k0](int k) { return k >= k0; });
   };
+  // The factors a window can reach: factors_[first, end).
+  const size_t first = static_cast<size_t>(
+      std::lower_bound(reach_.begin(), reach_.end(), k0) - reach_.begin());
   std::vector<double*> held;  // old blocks of window factors
   if (k0 > 0) {
     std::unordered_set<const double*> seen;
-    for (const Factor& f : factors_) {
+    for (size_t i = first; i < factors_.size(); ++i) {
+      const Factor& f = factors_[i];
       if (!in_window(f)) continue;
       for (int k : f.keyframes) {
         if (k >= k0) continue;
@@ -263,7 +269,8 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
 
   // New active factors enter the problem; their new blocks get the manifold (poses) or, with the
   // IMU off, are held constant (speed-bias).
-  for (Factor& f : factors_) {
+  for (; factors_offered_ < factors_.size(); ++factors_offered_) {
+    Factor& f = factors_[factors_offered_];
     if (f.in_problem || !config_.use.Enabled(f.type) || (f.needs_imu && !config_.use.imu)) continue;
     for (size_t n = 0; n < f.blocks.size(); ++n) {
       double* b = f.blocks[n];
@@ -282,7 +289,8 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
   }
 
   int active_priors = 0, active_gnss = 0;
-  for (const Factor& f : factors_) {
+  for (size_t i = first; i < factors_.size(); ++i) {
+    const Factor& f = factors_[i];
     if (!f.in_problem || (k0 > 0 && !in_window(f))) continue;
     ++report.edges_by_type[FactorTypeName(f.type)];
     ++report.edges;
@@ -319,7 +327,8 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
 
   // Only factors that reach into the window can see their states change, so a window solve's
   // preparation costs O(window), not O(graph).
-  for (const Factor& f : factors_) {
+  for (size_t i = first; i < factors_.size(); ++i) {
+    const Factor& f = factors_[i];
     if (!f.in_problem || (k0 > 0 && !in_window(f))) continue;
     if (f.imu && f.imu->RelinearizeIfNeeded(f.blocks[1])) ++report.relinearized_imu_factors;
     if (f.relinearize) {
@@ -368,7 +377,8 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
     std::unordered_map<const double*, int> block_index;
     std::vector<const Factor*> in_solver;
     std::vector<int> ids;
-    for (const Factor& f : factors_) {
+    for (size_t i = first; i < factors_.size(); ++i) {
+      const Factor& f = factors_[i];
       if (!f.in_problem || (k0 > 0 && !in_window(f))) continue;
       ids.clear();
       for (size_t n = 0; n < f.blocks.size(); ++n) {

@@ -120,14 +120,19 @@ void GraphSession::Optimize(bool final_solve) {
       final_solve || b.window_keyframes == 0 || n <= b.window_keyframes ||
       (loop_needs_global_ && since_global >= b.global_every_keyframes &&
        since_global >= b.global_growth * keyframes_at_global_);
+  int moved_from = 0;  // a window solve moves only its own key frames
   if (global) {
     solves_.push_back(graph_.Optimize(SolveKind::kIncremental));
     loop_needs_global_ = false;
     keyframes_at_global_ = n;
   } else {
     solves_.push_back(graph_.Optimize(SolveKind::kWindow, b.window_keyframes));
+    moved_from = std::max(0, n - b.window_keyframes);
   }
-  for (int k = 0; k < graph_.NumKeyFrames(); ++k) est_body_[static_cast<size_t>(k)] = graph_.Pose(k);
+  for (int k = moved_from; k < n; ++k) {
+    est_body_[static_cast<size_t>(k)] = graph_.Pose(k);
+    est_lidar_[static_cast<size_t>(k)] = est_body_[static_cast<size_t>(k)] * ctx_.T_b_l;
+  }
   correction_ = est_body_.back() * odo_body_.back().Inverse();
 }
 
@@ -171,6 +176,7 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
   graph_.AddKeyFrame(init);
   odo_body_.push_back(kf.odo_body);
   est_body_.push_back(guess);
+  est_lidar_.push_back(guess * ctx_.T_b_l);
   g2o_.vertices[k] = guess;
   if (k == 0) {
     g2o_.fixed.insert(0);
@@ -272,10 +278,7 @@ void GraphSession::DetectLoops(int k) {
   const PipelineConfig& c = *ctx_.config;
   closer_.AddKeyFrame(k, ctx_.cloud_xyz(k), path_length_);
   if (path_length_ - path_at_loop_ < c.loop.min_interval_m) return;
-  std::vector<SE3> T_w_l;
-  T_w_l.reserve(est_body_.size());
-  for (const SE3& b : est_body_) T_w_l.push_back(b * ctx_.T_b_l);
-  for (const frontend::LoopClosure& lc : closer_.Detect(k, T_w_l)) {
+  for (const frontend::LoopClosure& lc : closer_.Detect(k, est_lidar_)) {
     const Matrix6d cov = CovarianceFromInformation(lc.information, c.noise.lidar_covariance_scale);
     const RelativePoseMeasurement m = RelativePoseMeasurement::FromLidar(lc.T_from_to, cov, ctx_.T_b_l);
     // How far the loop is from the current estimate: beyond global_loop_error_m the error is

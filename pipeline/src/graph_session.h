@@ -103,6 +103,7 @@ class GraphSession {
 
   std::vector<SE3> odo_body_;  ///< odometry body pose of each key frame
   std::vector<SE3> est_body_;  ///< current estimate of each key frame
+  std::vector<SE3> est_lidar_;  ///< the same, of the lidar (est_body_ * T_b_l)
   SE3 correction_;             ///< estimate * odometry^-1 of the last key frame, last solve
   double path_length_ = 0.0;
   PoseGraph g2o_;

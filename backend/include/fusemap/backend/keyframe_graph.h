@@ -160,6 +160,12 @@ class KeyFrameGraph {
   KeyFrameGraphConfig config_;
   std::deque<StateBlocks> states_;  // deque: block addresses stay valid as key frames are added
   std::vector<Factor> factors_;
+  // reach_[i]: the newest key frame of factors_[0..i] (non-decreasing). A window starting at key
+  // frame k0 touches no factor before the first i with reach_[i] >= k0, so a window solve walks
+  // only the factors from there: O(window) instead of O(graph) on a drive whose factors arrive
+  // with their newest key frame.
+  std::vector<int> reach_;
+  size_t factors_offered_ = 0;  // factors_[0, this) were offered to the problem already
   PoseManifold manifold_;
   std::unique_ptr<ceres::Problem> problem_;
   double wheel_scale_ = 1.0;
