@@ -10,6 +10,53 @@
 
 namespace fusemap::frontend {
 
+void KeyIndex::Reset(size_t capacity) {
+  keys_.assign(capacity, kEmpty);
+  values_.assign(capacity, 0);
+  mask_ = capacity - 1;
+  size_ = 0;
+}
+
+void KeyIndex::Set(uint64_t key, uint32_t value) {
+  if (2 * (size_ + 1) > keys_.size()) {  // keep at most half full: short probes
+    std::vector<uint64_t> keys;
+    std::vector<uint32_t> values;
+    keys.swap(keys_);
+    values.swap(values_);
+    Reset(2 * keys.size());
+    for (size_t i = 0; i < keys.size(); ++i) {
+      if (keys[i] != kEmpty) Set(keys[i], values[i]);
+    }
+  }
+  size_t i = VoxelHash{}(key)&mask_;
+  while (keys_[i] != kEmpty && keys_[i] != key) i = (i + 1) & mask_;
+  if (keys_[i] == kEmpty) {
+    keys_[i] = key;
+    ++size_;
+  }
+  values_[i] = value;
+}
+
+void KeyIndex::Erase(uint64_t key) {
+  size_t i = VoxelHash{}(key)&mask_;
+  while (keys_[i] != key) {
+    if (keys_[i] == kEmpty) return;
+    i = (i + 1) & mask_;
+  }
+  // Backward shift: later keys of the same probe run move into the hole when their home slot
+  // does not lie cyclically within (hole, their slot], so every key stays reachable.
+  for (size_t j = (i + 1) & mask_; keys_[j] != kEmpty; j = (j + 1) & mask_) {
+    const size_t home = VoxelHash{}(keys_[j]) & mask_;
+    const bool stays = i <= j ? (i < home && home <= j) : (i < home || home <= j);
+    if (stays) continue;
+    keys_[i] = keys_[j];
+    values_[i] = values_[j];
+    i = j;
+  }
+  keys_[i] = kEmpty;
+  --size_;
+}
+
 std::vector<uint32_t> VoxelDownsampleIndices(const std::vector<Eigen::Vector3d>& points,
                                              double voxel_size) {
   if (!(voxel_size > 0.0)) {

@@ -97,7 +97,13 @@ VoxelContribution VoxelPlaneMap::Accumulate(const std::vector<Eigen::Vector3d>& 
 
 void VoxelPlaneMap::Add(const VoxelContribution& c) {
   for (const auto& [key, m] : c.cells) {
-    Voxel& v = voxels_[key];
+    uint32_t slot = slots_.Find(key);
+    if (slot == KeyIndex::kNone) {
+      slot = static_cast<uint32_t>(voxels_.size());
+      voxels_.emplace_back(key, Voxel{});
+      slots_.Set(key, slot);
+    }
+    Voxel& v = voxels_[slot].second;
     v.m.n += m.n;
     v.m.sum += m.sum;
     v.m.sum_sq += m.sum_sq;
@@ -107,12 +113,17 @@ void VoxelPlaneMap::Add(const VoxelContribution& c) {
 
 void VoxelPlaneMap::Remove(const VoxelContribution& c) {
   for (const auto& [key, m] : c.cells) {
-    auto it = voxels_.find(key);
-    if (it == voxels_.end()) continue;
-    Voxel& v = it->second;
+    const uint32_t slot = slots_.Find(key);
+    if (slot == KeyIndex::kNone) continue;
+    Voxel& v = voxels_[slot].second;
     v.m.n -= m.n;
     if (v.m.n <= 0) {
-      voxels_.erase(it);
+      if (slot + 1 != voxels_.size()) {
+        voxels_[slot] = std::move(voxels_.back());
+        slots_.Set(voxels_[slot].first, slot);
+      }
+      voxels_.pop_back();
+      slots_.Erase(key);
       continue;
     }
     v.m.sum -= m.sum;
@@ -122,7 +133,7 @@ void VoxelPlaneMap::Remove(const VoxelContribution& c) {
 }
 
 void VoxelPlaneMap::Update() {
-  std::vector<std::pair<const uint64_t, Voxel>*> dirty;
+  std::vector<std::pair<uint64_t, Voxel>*> dirty;
   for (auto& kv : voxels_) {
     if (kv.second.dirty) dirty.push_back(&kv);
   }

@@ -83,6 +83,36 @@ class FlatKeyIndex {
   uint32_t size_ = 0;
 };
 
+/// Open-addressing map from voxel key to a 32-bit value that grows and erases (linear probing,
+/// power-of-two capacity at most half full, erase by backward shift: no tombstones, so probe
+/// lengths do not creep up as keys come and go over a long drive). Two flat arrays: no
+/// allocation per key, unlike a node-based hash map whose nodes scatter through the heap.
+class KeyIndex {
+ public:
+  static constexpr uint32_t kNone = ~uint32_t{0};
+  KeyIndex() { Reset(16); }
+  /// The value of key, or kNone.
+  uint32_t Find(uint64_t key) const {
+    for (size_t i = VoxelHash{}(key)&mask_;; i = (i + 1) & mask_) {
+      if (keys_[i] == key) return values_[i];
+      if (keys_[i] == kEmpty) return kNone;
+    }
+  }
+  /// Inserts key with value, or overwrites its value.
+  void Set(uint64_t key, uint32_t value);
+  /// Removes key (no-op when absent).
+  void Erase(uint64_t key);
+  size_t size() const { return size_; }
+
+ private:
+  static constexpr uint64_t kEmpty = ~uint64_t{0};  // packed keys use only the low 63 bits
+  void Reset(size_t capacity);
+  std::vector<uint64_t> keys_;
+  std::vector<uint32_t> values_;
+  size_t mask_ = 0;
+  size_t size_ = 0;
+};
+
 /// Voxel passes split their input into at most this many fixed chunks (parallel, then merged in
 /// order), so results do not depend on the number of threads.
 inline constexpr size_t kVoxelChunks = 16;

@@ -4,7 +4,6 @@
 
 #include <Eigen/Core>
 #include <memory>
-#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -79,7 +78,11 @@ class VoxelPlaneMap {
   struct Index;
 
   VoxelPlaneMapOptions options_;
-  std::unordered_map<uint64_t, Voxel, VoxelHash> voxels_;
+  // The voxels in one dense array (an empty voxel's slot takes the last one) and their keys'
+  // slots: a map that lives for a whole drive, its voxels coming and going with the key frames,
+  // stays contiguous instead of scattering one heap node per voxel.
+  std::vector<std::pair<uint64_t, Voxel>> voxels_;
+  KeyIndex slots_;
   std::vector<PlaneTarget> targets_;
   std::unique_ptr<Index> index_;
 };
