@@ -4,4 +4,4 @@ file(GLOB pipeline_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.c
 fusemap_library(pipeline
   SOURCES ${pipeline_sources}
   DEPS fusemap::io fusemap::frontend fusemap::backend fusemap::eval Eigen3::Eigen
-  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json Threads::Threads TBB::tbb)

@@ -17,6 +17,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <tbb/task_arena.h>
 #include <thread>
 
 #include "fusemap/core/conventions.h"
@@ -355,15 +356,20 @@ class BackendThread {
 
  private:
   void Loop() {
-    // Below the front end in the scheduler (nice +10; threads the solver starts inherit it): the
-    // front end keeps its pace per scan and the back end takes the cycles it leaves, catching up
-    // through the queue. Raising one's own nice value cannot fail for lack of privilege; were it
-    // refused, only the sharing of the cores would differ, never a result.
+    // Below the front end in the scheduler (nice +10): the front end keeps its pace per scan and
+    // the back end takes the cycles it leaves, catching up through the queue. Raising one's own
+    // nice value cannot fail for lack of privilege; were it refused, only the sharing of the
+    // cores would differ, never a result.
     ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
+    // The back end's parallel loops (loop-closure submaps and registration) in an arena of its
+    // own with one slot: they run on this thread at its priority, not on the process's shared
+    // worker threads, where they would sit between the front end's chunks at the front end's
+    // priority. Their reductions are deterministic, so the results do not change.
+    tbb::task_arena arena(1);
     KeyFrameInput in;
     while (queue_.Pop(&in)) {
       try {
-        Run(in);
+        arena.execute([&] { Run(in); });
       } catch (...) {
         error_ = std::current_exception();
         queue_.Close(/*discard=*/true);

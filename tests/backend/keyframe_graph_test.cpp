@@ -145,6 +145,48 @@ TEST(KeyFrameGraph, WindowSolveMovesOnlyTheNewestKeyFramesAndApproachesTheFullSo
   EXPECT_THROW(g.Optimize(SolveKind::kWindow, 0), ConfigError);
 }
 
+TEST(KeyFrameGraph, WindowSolveFindsItsFactorsWhateverTheOrderTheyCameIn) {
+  // A window solve skips the factors that arrived before any factor could reach its window. In
+  // drive order that skips most of the graph; with the factors added newest key frame first
+  // nothing can be skipped. Both must see the same factors and land on the same poses.
+  const SimulatedDrive d = SimulateDrive(SmallDrive()), d_rev = SimulateDrive(SmallDrive());
+  const KeyFrameGraphConfig c = ConfigFor(d.options);
+  KeyFrameGraph in_order(c), reversed(c);
+  for (int k = 0; k < 160; ++k) AddToGraph(d, k, in_order);
+  for (int k = 0; k < 160; ++k) reversed.AddKeyFrame(d_rev.initial[k]);
+  for (int k = 159; k >= 0; --k) {
+    if (k == 0) reversed.AddPrior(0, d_rev.prior, d_rev.prior_pose_cov, d_rev.prior_speed_bias_cov);
+    if (k > 0) {
+      const SimulatedDrive::Relative& l = d_rev.lidar[k - 1];
+      reversed.AddLidarOdometry(l.i, l.j, l.T, l.covariance);
+      reversed.AddImu(k - 1, k, d_rev.imu[k - 1]);
+    }
+    const int ge = d_rev.options.gnss_every;
+    if (k % ge == 0 && k / ge < static_cast<int>(d_rev.gnss.size())) {
+      const SimulatedDrive::Gnss& g = d_rev.gnss[k / ge];
+      reversed.AddGnss(g.k, g.p_n, g.cov);
+    }
+    for (const SimulatedDrive::Relative& l : d_rev.loops) {
+      if (l.j == k) reversed.AddLoopClosure(l.i, l.j, {l.T, l.covariance});
+    }
+  }
+  ASSERT_EQ(in_order.NumFactors(), reversed.NumFactors());
+  const SolveReport a = in_order.Optimize(SolveKind::kWindow, 50);
+  const SolveReport b = reversed.Optimize(SolveKind::kWindow, 50);
+  EXPECT_EQ(a.vertices, 50);
+  EXPECT_EQ(a.vertices, b.vertices);
+  EXPECT_EQ(a.edges, b.edges);
+  EXPECT_EQ(a.edges_by_type, b.edges_by_type);
+  EXPECT_GT(a.edges_by_type.at("loop"), 0);
+  EXPECT_NEAR(a.cost_after, b.cost_after, 1e-9 * a.cost_before);
+  for (int k = 0; k < 160; ++k) {
+    EXPECT_LT((in_order.Pose(k).p - reversed.Pose(k).p).norm(), 1e-6) << k;
+    if (k < 110) {
+      EXPECT_EQ(in_order.Pose(k).p, d.initial[k].p) << k;  // held
+    }
+  }
+}
+
 TEST(KeyFrameGraph, SwitchesLeaveFactorsOut) {
   SimulatedDriveOptions o = SmallDrive();
   const SimulatedDrive d = SimulateDrive(o);
