@@ -139,7 +139,8 @@ KeyFrameGraph::Factor& KeyFrameGraph::AddFactor(FactorType type,
   }
   f.cost = std::move(cost);
   f.loss = std::move(loss);
-  const int newest = f.keyframes.empty() ? 0 : *std::max_element(f.keyframes.begin(), f.keyframes.end());
+  const int newest =
+      f.keyframes.empty() ? 0 : *std::max_element(f.keyframes.begin(), f.keyframes.end());
   reach_.push_back(reach_.empty() ? newest : std::max(reach_.back(), newest));
   factors_.push_back(std::move(f));
   return factors_.back();

@@ -236,10 +236,12 @@ void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContex
       ctx->gnss_index.push_back(i);
     }
     ctx->gnss_source = GnssSource::kLog;
-    notes->push_back("GNSS from the log's own receiver: " + std::to_string(ctx->gnss_world.size()) +
-                     " fixes with their stated covariance, the latest since each key frame's "
-                     "predecessor at most " +
-                     std::to_string(config.gnss.rate_hz) + " times a second");
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "GNSS from the log's own receiver: %zu fixes with their stated covariance, the "
+                  "latest since each key frame's predecessor, at most %g Hz",
+                  ctx->gnss_world.size(), config.gnss.rate_hz);
+    notes->push_back(text);
     return;
   }
   if (!ctx->has_gt) {
@@ -255,7 +257,6 @@ void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContex
                 static_cast<unsigned long long>(config.gnss.seed));
   notes->push_back(text);
 }
-
 
 std::string TimingCsv(const std::vector<double>& frontend_s, const std::vector<double>& backend_s,
                       const std::vector<int>& keyframes) {

@@ -73,7 +73,9 @@ std::vector<Eigen::Vector3d> Scene(const Eigen::Vector3d& centre, std::mt19937_6
 
 std::vector<std::tuple<double, double, double, int>> SortedTargets(const VoxelPlaneMap& map) {
   std::vector<std::tuple<double, double, double, int>> out;
-  for (const PlaneTarget& t : map.targets()) out.emplace_back(t.mean.x(), t.mean.y(), t.mean.z(), t.n);
+  for (const PlaneTarget& t : map.targets()) {
+    out.emplace_back(t.mean.x(), t.mean.y(), t.mean.z(), t.n);
+  }
   std::sort(out.begin(), out.end());
   return out;
 }
