@@ -101,10 +101,10 @@ class GraphSession {
   bool any_fix_ = false;
   size_t next_fix_ = 0;  ///< kLog: first fix of ctx_.gnss_world not yet considered
 
-  std::vector<SE3> odo_body_;  ///< odometry body pose of each key frame
-  std::vector<SE3> est_body_;  ///< current estimate of each key frame
+  std::vector<SE3> odo_body_;   ///< odometry body pose of each key frame
+  std::vector<SE3> est_body_;   ///< current estimate of each key frame
   std::vector<SE3> est_lidar_;  ///< the same, of the lidar (est_body_ * T_b_l)
-  SE3 correction_;             ///< estimate * odometry^-1 of the last key frame, last solve
+  SE3 correction_;              ///< estimate * odometry^-1 of the last key frame, last solve
   double path_length_ = 0.0;
   PoseGraph g2o_;
   std::vector<SolveReport> solves_;

@@ -357,10 +357,10 @@ class BackendThread {
 
  private:
   void Loop() {
-    // Below the front end in the scheduler (nice +10): the front end keeps its pace per scan and
-    // the back end takes the cycles it leaves, catching up through the queue. Raising one's own
-    // nice value cannot fail for lack of privilege; were it refused, only the sharing of the
-    // cores would differ, never a result.
+    // Below the front end in the scheduler (nice +10, which the solver's own threads inherit):
+    // the front end keeps its pace per scan and the back end takes the cycles it leaves, catching
+    // up through the queue. Raising one's own nice value cannot fail for lack of privilege; were
+    // it refused, only the sharing of the cores would differ, never a result.
     ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
     // The back end's parallel loops (loop-closure submaps and registration) in an arena of its
     // own with one slot: they run on this thread at its priority, not on the process's shared
