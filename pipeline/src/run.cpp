@@ -358,9 +358,9 @@ class BackendThread {
  private:
   void Loop() {
     // Below the front end in the scheduler (nice +10, which the solver's own threads inherit):
-    // the front end keeps its pace per scan and the back end takes the cycles it leaves, catching
-    // up through the queue. Raising one's own nice value cannot fail for lack of privilege; were
-    // it refused, only the sharing of the cores would differ, never a result.
+    // the back end takes the cycles the front end leaves and catches up through the queue.
+    // Raising one's own nice value cannot fail for lack of privilege; were it refused, only the
+    // sharing of the cores would differ, never a result.
     ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
     // The back end's parallel loops (loop-closure submaps and registration) in an arena of its
     // own with one slot: they run on this thread at its priority, not on the process's shared
@@ -506,6 +506,13 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   size_t odometry_from = 0;           // first odometry pose of the next key frame's slice
   BackendThread backend(main, 64, config.backend.threaded);
   ScanReader reader(log, n_scans, 8);
+  // With the back end on a thread of its own the front end keeps to one core, its parallel loops
+  // in a one-slot arena. Nice values do not shield a parallel loop: each waits for a worker that
+  // has to win a core back from the busy back end (frontend_bench beside a busy loop at nice +10:
+  // 14.8 ms a scan instead of 8.0-8.8 ms). On the 36 km simulated drive the front end's time per
+  // scan then no longer follows the back end's load (+12 % first to last tenth instead of +18 to
+  // +27 %) at the same wall time. In line, the front end has every core.
+  tbb::task_arena front_arena(config.backend.threaded ? 1 : tbb::task_arena::automatic);
   int64_t prev_scan_ns = log.scans.front().t_ns;
   for (size_t i = 0; i < n_scans; ++i) {
     const auto t_scan = Clock::now();
@@ -519,7 +526,8 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
       for (; it != log.imu.end() && it->t_ns <= b; ++it) imu.push_back(*it);
     }
     prev_scan_ns = scan.t_ns;
-    const frontend::OdometryStep step = odometry.Process(scan, imu);
+    frontend::OdometryStep step;
+    front_arena.execute([&] { step = odometry.Process(scan, imu); });
     if (step.status == frontend::ScanStatus::kSkipped) {
       ++result.skipped_scans;
     } else {
