@@ -352,6 +352,8 @@ class BackendThread {
     if (error_) std::rethrow_exception(error_);
   }
   int loops() const { return loops_.load(); }
+  /// True while the back-end thread is adding a key frame (never in line).
+  bool busy() const { return busy_.load(std::memory_order_relaxed); }
   /// Back-end time of each key frame (complete after Drain()).
   const std::vector<double>& seconds() const { return seconds_; }
 
@@ -370,7 +372,9 @@ class BackendThread {
     KeyFrameInput in;
     while (queue_.Pop(&in)) {
       try {
+        busy_.store(true, std::memory_order_relaxed);
         arena.execute([&] { Run(in); });
+        busy_.store(false, std::memory_order_relaxed);
       } catch (...) {
         error_ = std::current_exception();
         queue_.Close(/*discard=*/true);
@@ -390,6 +394,7 @@ class BackendThread {
   BoundedQueue<KeyFrameInput> queue_;
   std::exception_ptr error_;  // written by the back end before it closes the queue
   std::atomic<int> loops_{0};
+  std::atomic<bool> busy_{false};
   std::vector<double> seconds_;
   std::thread thread_;  // started in the constructor body, once the members above exist
 };
@@ -506,13 +511,14 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   size_t odometry_from = 0;           // first odometry pose of the next key frame's slice
   BackendThread backend(main, 64, config.backend.threaded);
   ScanReader reader(log, n_scans, 8);
-  // With the back end on a thread of its own the front end keeps to one core, its parallel loops
-  // in a one-slot arena. Nice values do not shield a parallel loop: each waits for a worker that
-  // has to win a core back from the busy back end (frontend_bench beside a busy loop at nice +10:
-  // 14.8 ms a scan instead of 8.0-8.8 ms). On the 36 km simulated drive the front end's time per
-  // scan then no longer follows the back end's load (+12 % first to last tenth instead of +18 to
-  // +27 %) at the same wall time. In line, the front end has every core.
-  tbb::task_arena front_arena(config.backend.threaded ? 1 : tbb::task_arena::automatic);
+  // While the back end is busy on its thread, the front end keeps to one core (its parallel
+  // loops in a one-slot arena); otherwise it has every core. Nice values do not shield a parallel
+  // loop: each waits for a worker that has to win a core back from the busy back end
+  // (frontend_bench beside a busy loop at nice +10: 14.8 ms a scan instead of 8.0-8.8 ms), so on
+  // the 36 km simulated drive the front end's time per scan followed the back end's load (+18 to
+  // +27 % from the first to the last tenth). Always one core cost dense scans 40 % (KITTI 00
+  // route). The loops' results do not depend on the arena, so neither does the run.
+  tbb::task_arena one_core(1);
   int64_t prev_scan_ns = log.scans.front().t_ns;
   for (size_t i = 0; i < n_scans; ++i) {
     const auto t_scan = Clock::now();
@@ -527,7 +533,11 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     }
     prev_scan_ns = scan.t_ns;
     frontend::OdometryStep step;
-    front_arena.execute([&] { step = odometry.Process(scan, imu); });
+    if (backend.busy()) {
+      one_core.execute([&] { step = odometry.Process(scan, imu); });
+    } else {
+      step = odometry.Process(scan, imu);
+    }
     if (step.status == frontend::ScanStatus::kSkipped) {
       ++result.skipped_scans;
     } else {

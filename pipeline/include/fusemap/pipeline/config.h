@@ -72,8 +72,8 @@ struct BackendConfig {
   /// with the square of its length.
   double global_growth = 0.5;
   double global_loop_error_m = 0.3;
-  /// The back end runs on a thread of its own beside the front end, which then keeps to one
-  /// core; false: in line, after each key frame, the front end on every core (the same results).
+  /// The back end runs on a thread of its own beside the front end, which keeps to one core
+  /// while the back end is busy; false: in line, after each key frame (the same results).
   bool threaded = true;
 };
 
