@@ -164,6 +164,10 @@ SimulatedDrive SimulateDrive(const SimulatedDriveOptions& o) {
 
 void AddToGraph(const SimulatedDrive& d, int k, KeyFrameGraph& graph) {
   graph.AddKeyFrame(d.initial[k]);
+  AddFactorsToGraph(d, k, graph);
+}
+
+void AddFactorsToGraph(const SimulatedDrive& d, int k, KeyFrameGraph& graph) {
   if (k == 0) graph.AddPrior(0, d.prior, d.prior_pose_cov, d.prior_speed_bias_cov);
   if (k > 0) {
     const SimulatedDrive::Relative& l = d.lidar[k - 1];

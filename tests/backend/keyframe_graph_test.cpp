@@ -154,22 +154,7 @@ TEST(KeyFrameGraph, WindowSolveFindsItsFactorsWhateverTheOrderTheyCameIn) {
   KeyFrameGraph in_order(c), reversed(c);
   for (int k = 0; k < 160; ++k) AddToGraph(d, k, in_order);
   for (int k = 0; k < 160; ++k) reversed.AddKeyFrame(d_rev.initial[k]);
-  for (int k = 159; k >= 0; --k) {
-    if (k == 0) reversed.AddPrior(0, d_rev.prior, d_rev.prior_pose_cov, d_rev.prior_speed_bias_cov);
-    if (k > 0) {
-      const SimulatedDrive::Relative& l = d_rev.lidar[k - 1];
-      reversed.AddLidarOdometry(l.i, l.j, l.T, l.covariance);
-      reversed.AddImu(k - 1, k, d_rev.imu[k - 1]);
-    }
-    const int ge = d_rev.options.gnss_every;
-    if (k % ge == 0 && k / ge < static_cast<int>(d_rev.gnss.size())) {
-      const SimulatedDrive::Gnss& g = d_rev.gnss[k / ge];
-      reversed.AddGnss(g.k, g.p_n, g.cov);
-    }
-    for (const SimulatedDrive::Relative& l : d_rev.loops) {
-      if (l.j == k) reversed.AddLoopClosure(l.i, l.j, {l.T, l.covariance});
-    }
-  }
+  for (int k = 159; k >= 0; --k) AddFactorsToGraph(d_rev, k, reversed);
   ASSERT_EQ(in_order.NumFactors(), reversed.NumFactors());
   const SolveReport a = in_order.Optimize(SolveKind::kWindow, 50);
   const SolveReport b = reversed.Optimize(SolveKind::kWindow, 50);

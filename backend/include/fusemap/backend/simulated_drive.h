@@ -72,6 +72,9 @@ SimulatedDrive SimulateDrive(const SimulatedDriveOptions& options);
 /// IMU from k-1, GNSS at k, loops closing at k); call for k = 0, 1, ... in order. The graph shares
 /// the drive's IMU pre-integrations and re-linearizes them in place: one drive per graph.
 void AddToGraph(const SimulatedDrive& drive, int k, KeyFrameGraph& graph);
+/// Only the factors that end at key frame k (AddToGraph without the key frame): for graphs whose
+/// key frames are all added first and whose factors then arrive in another order.
+void AddFactorsToGraph(const SimulatedDrive& drive, int k, KeyFrameGraph& graph);
 
 /// The true pose of the closed-form trajectory at time t [s], its velocity, acceleration and body
 /// angular rate (exposed for tests of the generator).
