@@ -27,12 +27,11 @@
 #include "fusemap/frontend/map_builder.h"
 #include "fusemap/frontend/odometry.h"
 #include "fusemap/io/geodetic.h"
-#include "fusemap/io/kitti_raw.h"
 #include "fusemap/io/pcd.h"
-#include "fusemap/io/rosbag_reader.h"
 #include "fusemap/io/tiled_map.h"
 #include "fusemap/io/trajectory_io.h"
 #include "bounded_queue.h"
+#include "dataset.h"
 #include "graph_session.h"
 
 namespace fusemap::pipeline {
@@ -186,28 +185,6 @@ void Commit(const fs::path& partial, const fs::path& out_dir) {
   }
   std::error_code ec;
   fs::remove_all(partial, ec);
-}
-
-SensorLog ReadDataset(const PipelineConfig& config, const std::string& path, std::string* kind) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    if (!fs::is_directory(fs::path(path) / "oxts", ec)) {
-      throw InputError(path, 0, "not a KITTI raw drive folder (no oxts/ inside) nor a ROS bag");
-    }
-    *kind = "kitti_raw";
-    return ReadKittiRaw(path);
-  }
-  if (fs::is_regular_file(path, ec) && fs::path(path).extension() == ".bag") {
-    *kind = "rosbag";
-    RosbagOptions opt;
-    opt.topics.imu = config.input.topic_imu;
-    opt.topics.lidar = config.input.topic_lidar;
-    opt.topics.gnss = config.input.topic_gnss;
-    opt.topics.wheel = config.input.topic_wheel;
-    return ReadRosbag(path, opt);
-  }
-  if (!fs::exists(path, ec)) throw InputError(path, 0, "no such dataset");
-  throw InputError(path, 0, "not a KITTI raw drive folder nor a ROS bag (.bag)");
 }
 
 // Where the GNSS factors come from, and the log's fixes in the world frame when they are used.
@@ -430,7 +407,9 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   RunResult result;
   result.dataset = dataset_path;
   result.out_dir = out_dir;
-  SensorLog log = ReadDataset(config, dataset_path, &result.dataset_kind);
+  const DatasetKind kind = DetectDatasetKind(dataset_path);
+  result.dataset_kind = DatasetKindName(kind);
+  SensorLog log = ReadDataset(config, dataset_path, kind);
   result.read_time_s = Seconds(t_start);
   if (log.scans.empty()) throw InputError(dataset_path, 0, "the dataset has no lidar scans");
   const fs::path partial = PrepareOutput(out_dir);

@@ -434,7 +434,8 @@ TEST(PipelineCli, BadInputGivesOneMessageAndExitCode2) {
   CliResult r = Cli(dir.string() + " --out " + out.string());
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(Lines(r.err), 1) << r.err;
-  EXPECT_NE(r.err.find("not a KITTI raw drive folder"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not an input fusemap reads"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("KITTI odometry sequence"), std::string::npos) << r.err;
 
   std::ofstream(dir / "bad.yaml") << "factors:\n  imu: true\n  wheels: true\n";
   r = Cli(SimDrive() + " --out " + out.string() + " --config " + (dir / "bad.yaml").string());
