@@ -59,7 +59,8 @@ double LidarOdometry::Threshold() const {
   return std::max(options_.min_threshold, 3.0 * std::sqrt(deviation_sq_sum_ / deviation_count_));
 }
 
-OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<ImuSample>& imu) {
+OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<ImuSample>& imu,
+                                   const SE3* T_prior_l) {
   OdometryStep step;
   step.t_ns = scan.t_ns;
   step.num_input = scan.points.size();
@@ -71,6 +72,9 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
     const SweepMotion between = SweepMotion::FromImu(imu, last_t_ns_, 0.0, dt, options_.T_b_l,
                                                      Eigen::Vector3d::Zero(), options_.gyro_bias);
     T_delta.q = between.At(dt).q;
+  }
+  if (initialized_ && T_prior_l != nullptr && prior_last_) {
+    T_delta = prior_last_->Inverse() * *T_prior_l;
   }
   step.T_pred = initialized_ ? T_last_ * T_delta : T_w_l0_;
   step.T_w_l = step.T_pred;
@@ -150,6 +154,7 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
     initialized_ = true;
     last_t_ns_ = scan.t_ns;
     T_last_ = T_w_l0_;
+    prior_last_ = T_prior_l ? std::optional<SE3>(*T_prior_l) : std::nullopt;
     step.status = ScanStatus::kInitialized;
     step.T_w_l = T_w_l0_;
     step.keyframe = true;
@@ -186,6 +191,7 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   omega_l_ = so3::LogQ(motion.q) / dt;
   has_velocity_ = true;
   T_last_ = step.T_w_l;
+  prior_last_ = T_prior_l ? std::optional<SE3>(*T_prior_l) : std::nullopt;
   last_t_ns_ = scan.t_ns;
 
   const SE3 since_kf = keyframes_.back().T_w_l.Inverse() * step.T_w_l;

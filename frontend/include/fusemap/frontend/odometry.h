@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <deque>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -115,8 +116,11 @@ class LidarOdometry {
   explicit LidarOdometry(const OdometryOptions& options = {}, const SE3& T_w_l0 = SE3());
 
   /// One scan; `imu` holds the samples from the previous scan's stamp to this scan's end (used
-  /// only when options.use_imu).
-  OdometryStep Process(const LidarScan& scan, const std::vector<ImuSample>& imu = {});
+  /// only when options.use_imu). `T_prior_l`, when given, is this scan's lidar pose from another
+  /// odometry source (in that source's own frame): the prediction is then the source's motion
+  /// since the last scan this odometry placed, instead of constant velocity or the gyro.
+  OdometryStep Process(const LidarScan& scan, const std::vector<ImuSample>& imu = {},
+                       const SE3* T_prior_l = nullptr);
 
   const std::vector<KeyFrame>& keyframes() const { return keyframes_; }
   const OdometryWarnings& warnings() const { return warnings_; }
@@ -137,6 +141,7 @@ class LidarOdometry {
   bool initialized_ = false;
   int64_t last_t_ns_ = 0;
   SE3 T_last_;
+  std::optional<SE3> prior_last_;  ///< the prior source's pose of the scan placed at T_last_
   Eigen::Vector3d v_l_ = Eigen::Vector3d::Zero();      ///< lidar velocity in its own frame [m/s]
   Eigen::Vector3d omega_l_ = Eigen::Vector3d::Zero();  ///< [rad/s]
   bool has_velocity_ = false;
