@@ -13,3 +13,7 @@ if(TARGET fusemap)
   add_dependencies(test_eval_cli fusemap)
   target_compile_definitions(test_eval_cli PRIVATE FUSEMAP_CLI="$<TARGET_FILE:fusemap>")
 endif()
+
+# Positions against integrated velocities, and the smoother that makes them agree.
+fusemap_test(test_eval_reference_check SOURCES reference_check_test.cpp
+  DEPS fusemap::eval fusemap::io)
