@@ -69,6 +69,16 @@ void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
   };
   line("optimized key frames:", r.keyframes_error);
   line("lidar odometry:", r.odometry_error);
+  if (r.reference_checked) {
+    const eval::ReferenceCheck& c = r.reference_check;
+    std::fprintf(out,
+                 "%-22s positions vs its own velocities over %.1f s windows: %s (%zu of %zu "
+                 "beyond the stated accuracy; max %.2f m horizontal, %.2f m vertical)\n",
+                 "reference check:", r.reference_window_s,
+                 c.consistent() ? "consistent" : "INCONSISTENT", c.windows_beyond, c.windows,
+                 c.max_horizontal_m, c.max_vertical_m);
+    line("key frames vs smoothed:", r.keyframes_error_smoothed);
+  }
   for (const std::string& n : r.notes) std::fprintf(out, "note: %s\n", n.c_str());
 }
 

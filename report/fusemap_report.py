@@ -561,8 +561,14 @@ def factors_text(factors):
 
 def evaluation_rows(evaluation):
     rows = []
-    for key, label in (("keyframes_optimized", "optimized key frames"), ("odometry", "lidar odometry")):
+    keys = [("keyframes_optimized", "optimized key frames"), ("odometry", "lidar odometry")]
+    if isinstance(evaluation, dict) and "keyframes_optimized_vs_smoothed_reference" in evaluation:
+        keys.append(("keyframes_optimized_vs_smoothed_reference",
+                     "optimized key frames vs the smoothed reference"))
+    for key, label in keys:
         e = evaluation.get(key) if isinstance(evaluation, dict) else None
+        if key == "keyframes_optimized_vs_smoothed_reference" and not isinstance(e, dict):
+            continue
         if not isinstance(e, dict) or not e.get("available"):
             rows.append([html.escape(label), "not available"] + ["-"] * 4)
             continue
@@ -633,6 +639,17 @@ def build(out_dir):
     body.append(table(["trajectory", "poses", "APE RMSE SE(3) [m]", "APE max SE(3) [m]",
                        "APE RMSE unaligned [m]", "RPE RMSE consecutive [m]"],
                       evaluation_rows(report.get("evaluation", {}))))
+    check = report.get("reference_check")
+    if isinstance(check, dict):
+        worst = check.get("worst") if isinstance(check.get("worst"), dict) else {}
+        verdict = "consistent" if check.get("consistent") is True else "INCONSISTENT"
+        body.append("<p>Reference check (its positions against its own velocities over %s s "
+                    "windows): %s, %s of %s windows beyond the stated accuracy; worst %s m "
+                    "horizontally where %s m is allowed, %s m vertically where %s m is.</p>"
+                    % (esc(check.get("window_s"), 1), verdict, esc(check.get("windows_beyond")),
+                       esc(check.get("windows")), esc(worst.get("horizontal_m"), 2),
+                       esc(worst.get("allowed_horizontal_m"), 2), esc(worst.get("vertical_m"), 2),
+                       esc(worst.get("allowed_vertical_m"), 2)))
     body.append(figure(plot_trajectory(plots, kf, odom, errors),
                        "Trajectory from above" + (", coloured by APE" if errors is not None else "")))
     if errors is None:

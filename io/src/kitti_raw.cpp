@@ -244,6 +244,12 @@ SensorLog ReadKittiRaw(const std::string& drive_dir, const KittiReadOptions& opt
     log.ground_truth = ReadGroundTruthTum(gt_file.string());
   } else {
     log.ground_truth = OxtsPosesEnu(oxts);
+    // The OXTS states no height accuracy; GNSS height is about half as good as its position.
+    for (const OxtsPacket& p : oxts) {
+      log.ground_truth_motion.push_back({Eigen::Vector3d(p.ve, p.vn, p.vu), p.pos_accuracy,
+                                         options.vertical_accuracy_factor * p.pos_accuracy,
+                                         p.vel_accuracy});
+    }
   }
   // Both ground truths (OXTS in ENU, the simulator's file) are anchored at the first packet.
   if (!oxts.empty()) log.world_origin = Geodetic{oxts[0].lat, oxts[0].lon, oxts[0].alt};

@@ -32,6 +32,7 @@
 #include "fusemap/io/trajectory_io.h"
 #include "bounded_queue.h"
 #include "dataset.h"
+#include "reference_eval.h"
 #include "graph_session.h"
 
 namespace fusemap::pipeline {
@@ -620,6 +621,15 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   const Evaluated kf_eval = Evaluate(log.ground_truth, kf_traj, &result.notes, "keyframes");
   result.keyframes_error = kf_eval.errors;
   result.odometry_error = Evaluate(log.ground_truth, odom_traj, &result.notes, "odometry").errors;
+  const ReferenceOutcome reference = CheckLogReference(log, &result.notes);
+  result.reference_checked = reference.checked;
+  result.reference_window_s = reference.window_s;
+  result.reference_check = reference.check;
+  if (reference.checked) {
+    result.keyframes_error_smoothed =
+        Evaluate(reference.smoothed, kf_traj, &result.notes, "keyframes vs smoothed reference")
+            .errors;
+  }
   if (ctx.has_gt) {
     std::vector<StampedPose> gt_at_kf;
     for (const StampedPose& s : kf_traj) {
@@ -706,6 +716,30 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
                  : "none";
   j["evaluation"] = {{"keyframes_optimized", ToJson(result.keyframes_error)},
                      {"odometry", ToJson(result.odometry_error)}};
+  if (result.reference_checked) {
+    const eval::ReferenceCheck& c = result.reference_check;
+    j["evaluation"]["keyframes_optimized_vs_smoothed_reference"] =
+        ToJson(result.keyframes_error_smoothed);
+    j["evaluation"]["references"] = {
+        {"keyframes_optimized", "the reference's positions as recorded"},
+        {"keyframes_optimized_vs_smoothed_reference",
+         "the reference's positions smoothed with its own velocities (RTS)"}};
+    j["reference_check"] = {
+        {"window_s", result.reference_window_s},
+        {"windows", c.windows},
+        {"windows_beyond", c.windows_beyond},
+        {"consistent", c.consistent()},
+        {"median_horizontal_m", c.median_horizontal_m},
+        {"max_horizontal_m", c.max_horizontal_m},
+        {"median_vertical_m", c.median_vertical_m},
+        {"max_vertical_m", c.max_vertical_m},
+        {"worst", {{"t_start_ns", c.worst.t_start_ns},
+                   {"t_end_ns", c.worst.t_end_ns},
+                   {"horizontal_m", c.worst.horizontal_m},
+                   {"allowed_horizontal_m", c.worst.allowed_h_m},
+                   {"vertical_m", c.worst.vertical_m},
+                   {"allowed_vertical_m", c.worst.allowed_v_m}}}};
+  }
   if (!kf_eval.table.empty()) j["errors_csv"] = "errors/keyframes.csv";
   nlohmann::json solves = nlohmann::json::array();
   for (const SolveReport& r : result.solves) solves.push_back(fusemap::ToJson(r));

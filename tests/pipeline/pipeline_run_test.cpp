@@ -231,8 +231,20 @@ TEST(PipelineRun, Kitti0048WithAndWithoutImu) {
       "0048: key frames APE %.3f m with IMU, %.3f m without (SE3-aligned); %.3f / %.3f unaligned\n",
       with.keyframes_error.ape_rmse_se3, without.keyframes_error.ape_rmse_se3,
       with.keyframes_error.ape_rmse_none, without.keyframes_error.ape_rmse_none);
+  // The IMU must not make the map worse: with < without x (1 + 10 %) (measured 0.066 / 0.076 m).
+  EXPECT_LT(with.keyframes_error.ape_rmse_se3, 1.1 * without.keyframes_error.ape_rmse_se3);
   EXPECT_LT(with.keyframes_error.ape_rmse_se3, 0.5);
-  EXPECT_LT(without.keyframes_error.ape_rmse_se3, 0.5);
+  // The OXTS reference was checked against its own velocities (1.1 s windows on this 2.2 s
+  // drive) and scored against smoothed as well.
+  EXPECT_TRUE(with.reference_checked);
+  EXPECT_GT(with.reference_check.windows, 0u);
+  EXPECT_TRUE(with.keyframes_error_smoothed.available);
+  const std::string json = [&] {
+    std::ifstream in(out / "report.json");
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  EXPECT_NE(json.find("\"reference_check\""), std::string::npos);
+  EXPECT_NE(json.find("keyframes_optimized_vs_smoothed_reference"), std::string::npos);
 }
 
 TEST(PipelineRun, Kitti0048FirstSolveStartsAtTheStartVelocity) {

@@ -48,6 +48,15 @@ struct SensorEvent {
   size_t index = 0;
 };
 
+/// What a reference (a GNSS/INS solution) reports beside each pose: its velocity and its own
+/// stated accuracies, so its positions can be checked against its velocities.
+struct ReferenceMotion {
+  Eigen::Vector3d v_w = Eigen::Vector3d::Zero();  ///< velocity in the world frame w [m/s]
+  double sigma_p_h_m = 0.0;                       ///< horizontal position accuracy [m]
+  double sigma_p_v_m = 0.0;                       ///< vertical position accuracy [m]
+  double sigma_v_mps = 0.0;                       ///< velocity accuracy [m/s]
+};
+
 struct SensorLog {
   std::string source;  ///< the dataset path it was read from
   std::vector<ImuSample> imu;
@@ -55,6 +64,8 @@ struct SensorLog {
   std::vector<WheelSpeed> wheel;
   std::vector<ScanInfo> scans;
   std::vector<StampedPose> ground_truth;  ///< T_w_b in the body frame; empty when unknown
+  /// One per ground_truth pose when the reference reports velocities (KITTI's OXTS), else empty.
+  std::vector<ReferenceMotion> ground_truth_motion;
   /// The geodetic origin of the world frame w of `ground_truth` when w is local ENU there.
   std::optional<Geodetic> world_origin;
   /// True when `gnss` comes from a receiver independent of the ground truth (a simulator's

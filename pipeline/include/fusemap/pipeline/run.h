@@ -17,6 +17,7 @@
 
 #include "fusemap/backend/factor_switches.h"
 #include "fusemap/backend/solve_report.h"
+#include "fusemap/eval/reference_check.h"
 #include "fusemap/pipeline/config.h"
 
 namespace fusemap::pipeline {
@@ -88,6 +89,12 @@ struct RunResult {
   std::vector<SolveReport> solves;
   TrajectoryErrors keyframes_error;  ///< optimized key frames
   TrajectoryErrors odometry_error;   ///< lidar odometry, every scan
+  /// The reference checked against its own velocities (KITTI's OXTS; eval/reference_check.h),
+  /// and the key frames scored against the velocity-consistent (smoothed) reference.
+  bool reference_checked = false;
+  double reference_window_s = 0.0;
+  eval::ReferenceCheck reference_check;
+  TrajectoryErrors keyframes_error_smoothed;
   std::string gnss_source;           ///< "log", "truth" or "none"
   std::vector<AblationRow> ablation;  ///< empty unless RunOptions::ablation
   std::vector<std::string> notes;
