@@ -48,6 +48,10 @@ if(NOT TARGET fusemap_rosbag)
   target_link_libraries(fusemap_rosbag INTERFACE ${rosbag_libs})
 endif()
 
+# ROS 2 bag input: the sqlite3 storage files through Debian's libsqlite3 (libsqlite3-dev). CMake's
+# FindSQLite3 module provides the imported target SQLite::SQLite3.
+find_package(SQLite3 REQUIRED)
+
 if(FUSEMAP_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

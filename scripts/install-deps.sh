@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages fusemap builds and tests with. Idempotent: packages already
 # present are left alone, and apt is only asked when something is missing.
 #
-#   scripts/install-deps.sh            core set (build + tests + ROS bag input + plots + headless
+#   scripts/install-deps.sh            core set (build + tests + ROS 1 / ROS 2 bag input + plots + headless
 #                                      chromium for the HTML report test)
 #   FUSEMAP_WITH_PCL=1 scripts/...     also PCL (optional baseline / reference PCD reader, ~1.3 GB)
 #
@@ -20,6 +20,7 @@ packages=(
   libgeographiclib-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
+  libsqlite3-dev
   python3-matplotlib python3-numpy
   chromium
 )

@@ -4,3 +4,7 @@ fusemap_test(test_io_kitti
           kitti_odometry_test.cpp
   DEPS fusemap::io)
 fusemap_test(test_io_kitti_sim SOURCES kitti_sim_roundtrip_test.cpp DEPS fusemap::io fusemap::sim)
+# ROS 2 bags: written here with sqlite3 and a CDR writer, read against the ROS 1 reader.
+fusemap_test(test_io_rosbag2
+  SOURCES rosbag2_reader_test.cpp rosbag2_bad_input_test.cpp
+  DEPS fusemap::io fusemap_rosbag SQLite::SQLite3)
