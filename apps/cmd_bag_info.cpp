@@ -1,16 +1,19 @@
-// `fusemap bag-info FILE`: what a ROS1 bag holds (from its index, no message is decoded).
+// `fusemap bag-info FILE`: what a ROS1 bag or a ROS 2 bag folder holds (from its index or its
+// storage's tables; no message is decoded).
 #include <fmt/core.h>
 
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "fusemap/io/rosbag2_reader.h"
 #include "fusemap/io/rosbag_reader.h"
 
 namespace fusemap::app {
 
 int RunBagInfo(const BagInfoOptions& options) {
-  const BagInfo info = ReadBagInfo(options.file);
+  const BagInfo info = LooksLikeRosbag2(options.file) ? ReadRosbag2Info(options.file)
+                                                      : ReadBagInfo(options.file);
   const double duration = 1e-9 * static_cast<double>(info.t_end_ns - info.t_begin_ns);
   if (options.json) {
     nlohmann::json j;
@@ -38,9 +41,12 @@ int RunBagInfo(const BagInfoOptions& options) {
              1e-9 * static_cast<double>(info.t_end_ns));
   size_t width = 5;
   for (const BagTopicInfo& t : info.topics) width = std::max(width, t.topic.size());
-  fmt::print("  {:<{}}  {:<28} {:>8} {:>9}\n", "topic", width, "type", "count", "rate");
+  size_t type_width = 28;
+  for (const BagTopicInfo& t : info.topics) type_width = std::max(type_width, t.type.size());
+  fmt::print("  {:<{}}  {:<{}} {:>8} {:>9}\n", "topic", width, "type", type_width, "count", "rate");
   for (const BagTopicInfo& t : info.topics) {
-    fmt::print("  {:<{}}  {:<28} {:>8} {:>6.2f} Hz\n", t.topic, width, t.type, t.count, t.rate_hz);
+    fmt::print("  {:<{}}  {:<{}} {:>8} {:>6.2f} Hz\n", t.topic, width, t.type, type_width, t.count,
+               t.rate_hz);
   }
   return 0;
 }

@@ -72,7 +72,7 @@ struct KittiInfoOptions {
 };
 int RunKittiInfo(const KittiInfoOptions& options);
 
-/// `fusemap bag-info FILE`: topics, types, counts and rates of a ROS1 bag.
+/// `fusemap bag-info FILE`: topics, types, counts and rates of a ROS1 bag or a ROS 2 bag folder.
 struct BagInfoOptions {
   std::string file;
   bool json = false;

@@ -83,8 +83,8 @@ int main(int argc, char** argv) {
   kinfo_cmd->callback([&] { action = [&] { return RunKittiInfo(kinfo); }; });
 
   BagInfoOptions bag_info;
-  auto* bag_cmd = app.add_subcommand("bag-info", "List the topics, types, counts and rates of a ROS1 bag");
-  bag_cmd->add_option("file", bag_info.file, "The .bag file")->required();
+  auto* bag_cmd = app.add_subcommand("bag-info", "List the topics, types, counts and rates of a ROS 1 or ROS 2 bag");
+  bag_cmd->add_option("file", bag_info.file, "The .bag file, or a ROS 2 bag folder")->required();
   bag_cmd->add_flag("--json", bag_info.json, "Print the summary as JSON");
   bag_cmd->callback([&] { action = [&] { return RunBagInfo(bag_info); }; });
 

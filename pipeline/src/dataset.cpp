@@ -5,6 +5,7 @@
 
 #include "fusemap/core/error.h"
 #include "fusemap/io/kitti_raw.h"
+#include "fusemap/io/rosbag2_reader.h"
 #include "fusemap/io/rosbag_reader.h"
 
 namespace fusemap::pipeline {
@@ -31,6 +32,14 @@ bool HoldsScanFiles(const fs::path& dir) {
   std::error_code ec;
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     if (IsScanFile(it->path()) && IsFile(it->path())) return true;
+  }
+  return false;
+}
+
+bool HoldsDb3Files(const fs::path& dir) {
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->path().extension() == ".db3" && IsFile(it->path())) return true;
   }
   return false;
 }
@@ -62,6 +71,8 @@ DatasetKind DetectDatasetKind(const std::string& path) {
   if (IsDir(p)) {
     if (IsDir(p / "oxts")) return DatasetKind::kKittiRaw;
     if (IsFile(p / "metadata.yaml")) return DatasetKind::kRosbag2;
+    // .db3 files without metadata.yaml: the ROS 2 reader says what is missing.
+    if (HoldsDb3Files(p)) return DatasetKind::kRosbag2;
     if (IsDir(p / "velodyne") && IsFile(p / "times.txt") && IsFile(p / "calib.txt")) {
       return DatasetKind::kKittiOdometry;
     }
@@ -88,9 +99,16 @@ SensorLog ReadDataset(const PipelineConfig& config, const std::string& path, Dat
       opt.topics.wheel = config.input.topic_wheel;
       return ReadRosbag(path, opt);
     }
+    case DatasetKind::kRosbag2: {
+      RosbagOptions opt;
+      opt.topics.imu = config.input.topic_imu;
+      opt.topics.lidar = config.input.topic_lidar;
+      opt.topics.gnss = config.input.topic_gnss;
+      opt.topics.wheel = config.input.topic_wheel;
+      return ReadRosbag2(path, opt);
+    }
     case DatasetKind::kKittiOdometry:
     case DatasetKind::kScanFolder:
-    case DatasetKind::kRosbag2:
       break;
   }
   throw InputError(path, 0,
