@@ -8,3 +8,5 @@ fusemap_test(test_io_kitti_sim SOURCES kitti_sim_roundtrip_test.cpp DEPS fusemap
 fusemap_test(test_io_rosbag2
   SOURCES rosbag2_reader_test.cpp rosbag2_bad_input_test.cpp
   DEPS fusemap::io fusemap_rosbag SQLite::SQLite3)
+fusemap_test(test_io_rosbag2_pipeline SOURCES rosbag2_pipeline_test.cpp
+  DEPS fusemap::pipeline fusemap::sim fusemap::io fusemap_rosbag SQLite::SQLite3)
