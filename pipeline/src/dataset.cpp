@@ -5,7 +5,9 @@
 
 #include "fusemap/core/error.h"
 #include "fusemap/io/kitti_raw.h"
+#include "fusemap/io/kitti_sequence.h"
 #include "fusemap/io/rosbag_reader.h"
+#include "fusemap/io/scan_folder.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -89,7 +91,9 @@ SensorLog ReadDataset(const PipelineConfig& config, const std::string& path, Dat
       return ReadRosbag(path, opt);
     }
     case DatasetKind::kKittiOdometry:
+      return ReadKittiOdometrySequence(path);
     case DatasetKind::kScanFolder:
+      return ReadScanFolder(path);
     case DatasetKind::kRosbag2:
       break;
   }

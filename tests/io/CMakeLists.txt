@@ -4,3 +4,5 @@ fusemap_test(test_io_kitti
           kitti_odometry_test.cpp
   DEPS fusemap::io)
 fusemap_test(test_io_kitti_sim SOURCES kitti_sim_roundtrip_test.cpp DEPS fusemap::io fusemap::sim)
+fusemap_test(test_io_scan_folder SOURCES scan_folder_test.cpp pcd_compressed_test.cpp
+  DEPS fusemap::io)
