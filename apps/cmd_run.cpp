@@ -11,6 +11,8 @@
 
 namespace fusemap::app {
 
+std::string RunInputForms() { return pipeline::AcceptedInputForms(); }
+
 int RunRun(const RunOptions& options) {
   const pipeline::PipelineConfig config = options.config.empty()
                                               ? pipeline::PipelineConfig{}
@@ -19,6 +21,8 @@ int RunRun(const RunOptions& options) {
   if (!options.quiet) cb = PrintProgressBar;
   pipeline::RunOptions run;
   run.ablation = options.ablation;
+  run.odometry_path = options.odometry;
+  run.reference_path = options.reference;
   if (options.html) run.before_commit = [](const std::string& dir) { WriteHtmlReport(dir); };
   const pipeline::RunResult r =
       pipeline::RunPipeline(config, options.dataset, options.out_dir, cb, run);

@@ -81,15 +81,19 @@ int RunBagInfo(const BagInfoOptions& options);
 
 /// `fusemap run DATASET --out DIR [--config FILE]`: the mapping pipeline end to end.
 struct RunOptions {
-  std::string dataset;  ///< KITTI raw drive folder or ROS bag
+  std::string dataset;  ///< any form of RunInputForms()
   std::string out_dir;
   std::string config;   ///< YAML over the defaults (empty: defaults)
   bool quiet = false;   ///< no progress bar
   bool json = false;    ///< print the summary as JSON
   bool ablation = false;  ///< also the back end on each factor subset (report's ablation table)
   bool html = true;       ///< make report.html and plots/ (needs /usr/bin/python3 + matplotlib)
+  std::string odometry;   ///< --odometry: another front end's lidar pose per scan
+  std::string reference;  ///< --reference: poses to evaluate against (not ground truth)
 };
 int RunRun(const RunOptions& options);
+/// The input forms `fusemap run` accepts, for its --help.
+std::string RunInputForms();
 
 /// `fusemap report DIR`: (re)makes DIR/report.html and DIR/plots/ from a finished run.
 struct ReportOptions {

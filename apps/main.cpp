@@ -89,8 +89,10 @@ int main(int argc, char** argv) {
   bag_cmd->callback([&] { action = [&] { return RunBagInfo(bag_info); }; });
 
   RunOptions run;
-  auto* run_cmd = app.add_subcommand("run", "Map a KITTI raw drive or a ROS bag: trajectory, map, graph, report");
-  run_cmd->add_option("dataset", run.dataset, "KITTI raw drive folder or ROS bag (.bag)")->required();
+  auto* run_cmd = app.add_subcommand(
+      "run", "Map a drive or a folder of scans: trajectory, map, graph, report");
+  run_cmd->footer("The dataset is " + RunInputForms() + ".");
+  run_cmd->add_option("dataset", run.dataset, "The input (its forms below)")->required();
   run_cmd->add_option("--out", run.out_dir, "Output folder")->required();
   run_cmd->add_option("--config", run.config, "Pipeline YAML (defaults for every missing key; docs/config.md)");
   run_cmd->add_flag("--quiet", run.quiet, "No progress bar");
@@ -99,6 +101,12 @@ int main(int argc, char** argv) {
                     "Also run the back end on each factor subset: lidar odometry, + loops, + IMU, "
                     "+ IMU + encoder, + GNSS, all");
   run_cmd->add_flag("!--no-html", run.html, "Do not make report.html and plots/");
+  run_cmd->add_option("--odometry", run.odometry,
+                      "Another front end's lidar pose per scan (KITTI 3x4 or TUM lines): each "
+                      "scan's prediction and an odometry factor between key frames");
+  run_cmd->add_option("--reference", run.reference,
+                      "Poses to evaluate against instead of ground truth (KITTI 3x4, one per scan, "
+                      "or TUM); reported as a reference, not ground truth");
   run_cmd->callback([&] { action = [&] { return RunRun(run); }; });
 
   ReportOptions report;

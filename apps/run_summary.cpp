@@ -23,6 +23,7 @@ std::string FactorList(const FactorSwitches& u) {
   add(u.imu, "imu");
   add(u.wheel, "wheel");
   add(u.gnss, "gnss");
+  add(u.odometry, "odometry");
   return s;
 }
 
@@ -50,22 +51,29 @@ void PrintProgressBar(const pipeline::Progress& p) {
 
 void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
   std::fprintf(out,
-               "%s: %zu scans (%d skipped), %d key frames, %d loops, %d GNSS, %d IMU and %d wheel "
-               "factors, %zu map points, %.1f s (back end %.1f s)\n",
+               "%s: %zu scans (%d skipped), %d key frames, %d loops, %d GNSS, %d IMU, %d wheel "
+               "and %d odometry factors, %zu map points, %.1f s (back end %.1f s)\n",
                r.dataset.c_str(), r.scans, r.skipped_scans, r.keyframes, r.loops, r.gnss_factors,
-               r.imu_factors, r.wheel_factors, r.map_points, r.time_s, r.backend_time_s);
+               r.imu_factors, r.wheel_factors, r.odometry_factors, r.map_points, r.time_s,
+               r.backend_time_s);
   if (!r.solves.empty()) {
     std::fprintf(out, "%zu optimizations, last: cost %.4g -> %.4g\n", r.solves.size(),
                  r.solves.back().cost_before, r.solves.back().cost_after);
   }
-  auto line = [out](const char* name, const pipeline::TrajectoryErrors& e) {
+  if (r.evaluated_against == "reference, not ground truth") {
+    std::fprintf(out, "evaluated against %s: a reference, not ground truth\n",
+                 r.reference_path.c_str());
+  }
+  const std::string vs = r.evaluated_against == "none" ? "" : " vs " + r.evaluated_against;
+  auto line = [out, &vs](const char* name, const pipeline::TrajectoryErrors& e) {
     if (!e.available) {
-      std::fprintf(out, "%-22s no ground truth to evaluate against\n", name);
+      std::fprintf(out, "%-22s no ground truth or reference to evaluate against\n", name);
       return;
     }
-    std::fprintf(
-        out, "%-22s APE RMSE %.3f m SE(3)-aligned, %.3f m unaligned; RPE RMSE %.3f m (%zu poses)\n",
-        name, e.ape_rmse_se3, e.ape_rmse_none, e.rpe_rmse, e.poses);
+    std::fprintf(out,
+                 "%-22s APE RMSE %.3f m SE(3)-aligned, %.3f m unaligned; RPE RMSE %.3f m (%zu "
+                 "poses%s)\n",
+                 name, e.ape_rmse_se3, e.ape_rmse_none, e.rpe_rmse, e.poses, vs.c_str());
   };
   line("optimized key frames:", r.keyframes_error);
   line("lidar odometry:", r.odometry_error);
@@ -86,8 +94,8 @@ void PrintAblationTable(std::FILE* out, const pipeline::RunResult& r) {
                    a.loops, "-", "-", a.time_s);
     }
   }
-  std::fprintf(out, "(APE: optimized key frames vs ground truth, SE(3)-aligned; RPE: consecutive "
-                    "key frames)\n");
+  std::fprintf(out, "(APE: optimized key frames vs %s, SE(3)-aligned; RPE: consecutive key frames)\n",
+               r.evaluated_against == "none" ? "ground truth" : r.evaluated_against.c_str());
 }
 
 nlohmann::json RunSummaryJson(const pipeline::RunResult& r) {
@@ -96,6 +104,8 @@ nlohmann::json RunSummaryJson(const pipeline::RunResult& r) {
                       {"keyframes", r.keyframes},
                       {"loops", r.loops},
                       {"time_s", r.time_s},
+                      {"skipped_scans", r.skipped_scans},
+                      {"evaluated_against", r.evaluated_against},
                       {"keyframes_error", ErrorsJson(r.keyframes_error)},
                       {"odometry_error", ErrorsJson(r.odometry_error)}};
   if (!r.ablation.empty()) {

@@ -263,14 +263,14 @@ def equal_axes(ax, xlabel="x [m]", ylabel="y [m]"):
     ax.grid(True, color="0.9", linewidth=0.5)
 
 
-def plot_trajectory(plots, kf, odom, errors):
+def plot_trajectory(plots, kf, odom, errors, truth_label="ground truth"):
     fig, ax = plt.subplots(figsize=(8, 6.5))
     if errors is not None and len(errors):
-        ax.plot(errors[:, 4], errors[:, 5], color="0.6", linewidth=2.5, label="ground truth")
+        ax.plot(errors[:, 4], errors[:, 5], color="0.6", linewidth=2.5, label=truth_label)
         sc = ax.scatter(errors[:, 1], errors[:, 2], c=errors[:, 7], s=6, cmap="plasma",
                         linewidths=0, label="key frames (SE(3)-aligned)", zorder=3)
         fig.colorbar(sc, ax=ax, label="APE [m]")
-        ax.set_title("Key frames coloured by position error, ground truth in grey")
+        ax.set_title("Key frames coloured by position error, %s in grey" % truth_label)
     else:
         ax.plot(odom[:, 1], odom[:, 2], color="tab:orange", linewidth=1, label="lidar odometry")
         ax.plot(kf[:, 1], kf[:, 2], color="tab:blue", linewidth=1.5, label="optimized key frames")
@@ -625,15 +625,25 @@ def build(out_dir):
     body.append("<p>Factors: %s. Ground truth: %s.</p>"
                 % (html.escape(factors_text(report.get("factors"))),
                    esc(report.get("ground_truth", "-"))))
+    reference = report.get("reference")
+    truth_label = "ground truth"
+    if isinstance(reference, dict):
+        truth_label = str(reference.get("label", "reference, not ground truth"))
+        body.append("<p><b>Evaluated against %s</b>: %s, %s (a peer system's estimate).</p>"
+                    % (html.escape(truth_label), esc(reference.get("file", "-")),
+                       esc(reference.get("format", "-"))))
     if "wheel_scale" in report:
         body.append("<p>Estimated wheel-encoder scale: %s.</p>" % esc(report["wheel_scale"], 5))
 
     # Accuracy.
     body.append("<h2>Accuracy</h2>")
+    if isinstance(reference, dict):
+        body.append("<p>The errors below are against the %s.</p>"
+                    % html.escape(truth_label))
     body.append(table(["trajectory", "poses", "APE RMSE SE(3) [m]", "APE max SE(3) [m]",
                        "APE RMSE unaligned [m]", "RPE RMSE consecutive [m]"],
                       evaluation_rows(report.get("evaluation", {}))))
-    body.append(figure(plot_trajectory(plots, kf, odom, errors),
+    body.append(figure(plot_trajectory(plots, kf, odom, errors, truth_label),
                        "Trajectory from above" + (", coloured by APE" if errors is not None else "")))
     if errors is None:
         body.append(missing("No per-pose errors (%s is absent: the run had no ground truth or "

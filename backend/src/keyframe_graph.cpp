@@ -29,6 +29,8 @@ const char* FactorTypeName(FactorType type) {
       return "loop";
     case FactorType::kWheel:
       return "wheel";
+    case FactorType::kOdometry:
+      return "odometry";
   }
   return "unknown";
 }
@@ -53,6 +55,8 @@ bool FactorSwitches::Enabled(FactorType type) const {
       return loop;
     case FactorType::kWheel:
       return wheel;
+    case FactorType::kOdometry:
+      return odometry;
   }
   return false;
 }
@@ -201,6 +205,12 @@ int KeyFrameGraph::AddLoopClosure(int i, int j, const RelativePoseMeasurement& m
   }
   AddFactor(FactorType::kLoop, {{i, Block::kPose}, {j, Block::kPose}},
             std::make_unique<RelativePoseFactor>(measurement), std::move(loss));
+  return NumFactors() - 1;
+}
+
+int KeyFrameGraph::AddOdometry(int i, int j, const RelativePoseMeasurement& measurement) {
+  AddFactor(FactorType::kOdometry, {{i, Block::kPose}, {j, Block::kPose}},
+            std::make_unique<RelativePoseFactor>(measurement));
   return NumFactors() - 1;
 }
 

@@ -44,6 +44,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("factors.imu", c.factors.imu);
   v("factors.loop", c.factors.loop);
   v("factors.wheel", c.factors.wheel);
+  v("factors.odometry", c.factors.odometry);
   v("noise.acc_white", c.noise.imu.acc_white, kTiny, 100.0);
   v("noise.gyro_white", c.noise.imu.gyro_white, kTiny, 100.0);
   v("noise.acc_bias_rw", c.noise.imu.acc_bias_rw, kTiny, 100.0);
@@ -79,6 +80,8 @@ void VisitFields(Config& c, Visitor& v) {
   v("map.tile_size_m", c.map.tile_size_m, 1.0, 100000.0);
   v("map.overview_voxel_m", c.map.overview_voxel_m, 0.01, 100.0);
   v("map.cloud_memory_mib", c.map.cloud_memory_mib, 1.0, 1e6);
+  v("odometry_prior.sigma_translation_m", c.odometry_prior.sigma_translation_m, kTiny, 1e6);
+  v("odometry_prior.sigma_rotation_deg", c.odometry_prior.sigma_rotation_deg, kTiny, 180.0);
 }
 
 std::string Section(const std::string& path) { return path.substr(0, path.find('.')); }

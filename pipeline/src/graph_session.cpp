@@ -60,7 +60,7 @@ bool PoseAt(const std::vector<StampedPose>& poses, int64_t t_ns, SE3* out) {
 
 bool SameFactors(const FactorSwitches& a, const FactorSwitches& b) {
   return a.prior == b.prior && a.lidar == b.lidar && a.gnss == b.gnss && a.imu == b.imu &&
-         a.loop == b.loop && a.wheel == b.wheel;
+         a.loop == b.loop && a.wheel == b.wheel && a.odometry == b.odometry;
 }
 
 FactorSwitches SessionContext::Available(const FactorSwitches& requested) const {
@@ -68,6 +68,7 @@ FactorSwitches SessionContext::Available(const FactorSwitches& requested) const 
   u.gnss = u.gnss && gnss_source != GnssSource::kNone;
   u.imu = u.imu && has_imu;
   u.wheel = u.wheel && has_imu && has_wheel;
+  u.odometry = u.odometry && has_odometry_prior;
   return u;
 }
 
@@ -188,11 +189,13 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
         RelativePoseMeasurement::FromLidar(kf.T_prev_this, cov, ctx_.T_b_l);
     g2o_.edges.push_back({k - 1, k, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});
     if (use_.wheel) AddWheel(k, graph_.State(k - 1), kf.t_ns);
+    if (use_.odometry) AddOdometryPrior(k, kf);
     if (imu) {
       graph_.AddImu(k - 1, k, imu);
       ++imu_factors_;
     }
   }
+  last_prior_T_w_l_ = kf.prior_T_w_l;
   if (use_.gnss) AddGnss(k, kf);
   if (use_.loop) DetectLoops(k);
   if (graph_.OptimizationDue()) Optimize();

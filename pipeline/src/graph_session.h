@@ -6,6 +6,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -29,6 +30,8 @@ struct KeyFrameInput {
   /// Lidar odometry (body frame) of the scans from the previous key frame to this one (the first
   /// key frame: its own scan), to move a GNSS fix taken between them to this key frame's time.
   std::vector<StampedPose> odometry;
+  /// The external odometry's lidar pose of this key frame's scan (`--odometry`), when given.
+  std::optional<SE3> prior_T_w_l;
 };
 
 enum class GnssSource { kNone, kLog, kTruth };
@@ -41,6 +44,7 @@ struct SessionContext {
   bool has_gt = false;
   bool has_imu = false;
   bool has_wheel = false;
+  bool has_odometry_prior = false;  ///< `--odometry` poses for the scans
   GnssSource gnss_source = GnssSource::kNone;
   std::vector<Eigen::Vector3d> gnss_world;  ///< kLog: each usable fix of log->gnss in w (antenna)
   std::vector<size_t> gnss_index;           ///< ... and its index in log->gnss
@@ -72,6 +76,7 @@ class GraphSession {
   int gnss_factors() const { return gnss_factors_; }
   int imu_factors() const { return imu_factors_; }
   int wheel_factors() const { return wheel_factors_; }
+  int odometry_factors() const { return odometry_factors_; }
   double time_s() const { return time_s_; }  ///< in AddKeyFrame and Finish
   const std::vector<std::string>& notes() const { return notes_; }
   /// The optimized key-frame body poses with their stamps.
@@ -87,6 +92,8 @@ class GraphSession {
   /// null (with a note) when the IMU does not cover the interval.
   std::shared_ptr<ImuPreintegration> MakeImu(int k, const NavState& prev, int64_t tj);
   void DetectLoops(int k);
+  /// The external odometry's relative pose from key frame k-1 to k (odometry_prior.cpp).
+  void AddOdometryPrior(int k, const KeyFrameInput& kf);
 
   const SessionContext& ctx_;
   FactorSwitches use_;
@@ -115,6 +122,8 @@ class GraphSession {
   int gnss_factors_ = 0;
   int imu_factors_ = 0;
   int wheel_factors_ = 0;
+  int odometry_factors_ = 0;
+  std::optional<SE3> last_prior_T_w_l_;  ///< of the previous key frame
   double time_s_ = 0.0;
   std::vector<std::string> notes_;
 };

@@ -15,6 +15,7 @@
 #include <iomanip>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <tbb/task_arena.h>
@@ -33,6 +34,7 @@
 #include "bounded_queue.h"
 #include "dataset.h"
 #include "graph_session.h"
+#include "odometry_prior.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -133,7 +135,8 @@ nlohmann::json ToJson(const TrajectoryErrors& e) {
 
 nlohmann::json ToJson(const FactorSwitches& u) {
   return {{"prior", u.prior}, {"lidar", u.lidar}, {"gnss", u.gnss},
-          {"imu", u.imu},     {"loop", u.loop},   {"wheel", u.wheel}};
+          {"imu", u.imu},     {"loop", u.loop},   {"wheel", u.wheel},
+          {"odometry", u.odometry}};
 }
 
 void WriteText(const fs::path& path, const std::string& text) {
@@ -412,8 +415,6 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   SensorLog log = ReadDataset(config, dataset_path, kind);
   result.read_time_s = Seconds(t_start);
   if (log.scans.empty()) throw InputError(dataset_path, 0, "the dataset has no lidar scans");
-  const fs::path partial = PrepareOutput(out_dir);
-  WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
 
   SE3 T_b_l = log.extrinsics.T_b_l;
   if (config.extrinsics.override_T_b_l) {
@@ -424,6 +425,21 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     T_b_l = SE3(q, config.extrinsics.t_b_l);
   }
   const SE3 T_l_b = T_b_l.Inverse();
+  // --odometry and --reference (odometry_prior.h), read before any output exists.
+  std::optional<ExternalPoses> prior;
+  if (!options.odometry_path.empty()) prior = ReadOdometryPrior(options.odometry_path, log);
+  std::vector<StampedPose> reference;
+  std::string reference_format;
+  if (!options.reference_path.empty()) {
+    reference = ReadReferencePoses(options.reference_path, log, T_b_l, &reference_format);
+    result.reference_path = options.reference_path;
+  }
+  const std::vector<StampedPose>& truth = reference.empty() ? log.ground_truth : reference;
+  result.evaluated_against = !reference.empty()        ? "reference, not ground truth"
+                             : !log.ground_truth.empty() ? "ground truth"
+                                                         : "none";
+  const fs::path partial = PrepareOutput(out_dir);
+  WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
   std::vector<StampedPose> odom_traj;
 
   SessionContext ctx;
@@ -433,6 +449,9 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   ctx.has_gt = !log.ground_truth.empty();
   ctx.has_imu = log.imu.size() >= 2;
   ctx.has_wheel = log.wheel.size() >= 2;
+  ctx.has_odometry_prior = prior.has_value();
+  AddInputNotes(config, kind, prior ? &*prior : nullptr, options.reference_path, reference_format,
+                !log.ground_truth.empty(), &result.notes);
   SetUpGnss(config, log, &ctx, &result.notes);
   result.gnss_source = ctx.gnss_source == GnssSource::kLog     ? "log"
                        : ctx.gnss_source == GnssSource::kTruth ? "truth"
@@ -449,16 +468,22 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
           ? std::min(log.scans.size(), static_cast<size_t>(config.input.max_scans))
           : log.scans.size();
   SE3 T_w_b0;
-  if (!(ctx.has_gt && PoseAt(log.ground_truth, log.scans.front().t_ns, &T_w_b0))) {
-    T_w_b0 = ctx.has_imu ? LevelledStart(log.imu) : SE3();
-    result.notes.push_back(
-        "start pose levelled from the accelerometer (no ground truth at the first scan)");
-  } else {
+  if (ctx.has_gt && PoseAt(log.ground_truth, log.scans.front().t_ns, &T_w_b0)) {
     result.notes.push_back("start pose from the ground truth at the first scan");
+  } else if (prior) {
+    T_w_b0 = prior->T_w_l.front() * T_l_b;
+    result.notes.push_back("start pose from the --odometry file's first pose (its world frame)");
+  } else {
+    T_w_b0 = ctx.has_imu ? LevelledStart(log.imu) : SE3();
+    result.notes.push_back(ctx.has_imu ? "start pose levelled from the accelerometer (no ground "
+                                         "truth at the first scan)"
+                                       : "start pose: the first scan's frame (no ground truth, "
+                                         "no IMU)");
   }
 
   frontend::OdometryOptions oo;
-  oo.deskew = config.odometry.deskew;
+  // A scan folder's scans are taken as already motion-compensated (key-frame exports).
+  oo.deskew = config.odometry.deskew && kind != DatasetKind::kScanFolder;
   oo.min_range = config.odometry.min_range_m;
   oo.max_range = config.odometry.max_range_m;
   oo.map_voxel = config.odometry.map_voxel_m;
@@ -512,10 +537,11 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     }
     prev_scan_ns = scan.t_ns;
     frontend::OdometryStep step;
+    const SE3* T_prior_l = prior ? &prior->T_w_l[i] : nullptr;
     if (backend.busy()) {
-      one_core.execute([&] { step = odometry.Process(scan, imu); });
+      one_core.execute([&] { step = odometry.Process(scan, imu, T_prior_l); });
     } else {
-      step = odometry.Process(scan, imu);
+      step = odometry.Process(scan, imu, T_prior_l);
     }
     if (step.status == frontend::ScanStatus::kSkipped) {
       ++result.skipped_scans;
@@ -531,6 +557,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
       in.odo_body = kf.T_w_l * T_l_b;
       in.T_prev_this = kf.T_prev_this;
       in.information = kf.information;
+      if (prior) in.prior_T_w_l = prior->T_w_l[i];
       in.odometry.assign(odom_traj.begin() + static_cast<std::ptrdiff_t>(odometry_from),
                          odom_traj.end());
       odometry_from = odom_traj.empty() ? 0 : odom_traj.size() - 1;
@@ -571,6 +598,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   result.gnss_factors = main.gnss_factors();
   result.imu_factors = main.imu_factors();
   result.wheel_factors = main.wheel_factors();
+  result.odometry_factors = main.odometry_factors();
   result.solves = main.solves();
   result.backend_time_s = main.time_s();
 
@@ -617,17 +645,17 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
 
   result.output_time_s = Seconds(t_outputs);
   const auto t_evaluation = Clock::now();
-  const Evaluated kf_eval = Evaluate(log.ground_truth, kf_traj, &result.notes, "keyframes");
+  const Evaluated kf_eval = Evaluate(truth, kf_traj, &result.notes, "keyframes");
   result.keyframes_error = kf_eval.errors;
-  result.odometry_error = Evaluate(log.ground_truth, odom_traj, &result.notes, "odometry").errors;
-  if (ctx.has_gt) {
+  result.odometry_error = Evaluate(truth, odom_traj, &result.notes, "odometry").errors;
+  if (!truth.empty()) {
     std::vector<StampedPose> gt_at_kf;
     for (const StampedPose& s : kf_traj) {
       SE3 T;
-      if (PoseAt(log.ground_truth, s.t_ns, &T)) gt_at_kf.push_back({s.t_ns, T.q, T.p});
+      if (PoseAt(truth, s.t_ns, &T)) gt_at_kf.push_back({s.t_ns, T.q, T.p});
     }
-    WriteTumTrajectory((partial / "ground_truth.tum").string(),
-                       TrajectoryFromStampedPoses(gt_at_kf, "ground truth"));
+    WriteTumTrajectory((partial / (reference.empty() ? "ground_truth.tum" : "reference.tum")).string(),
+                       TrajectoryFromStampedPoses(gt_at_kf, result.evaluated_against));
   }
   if (!kf_eval.table.empty()) WriteText(partial / "errors" / "keyframes.csv", kf_eval.table);
 
@@ -656,7 +684,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
       }
       WriteTumTrajectory((partial / "ablation" / (row.slug + ".tum")).string(),
                          TrajectoryFromStampedPoses(traj, row.slug));
-      const Evaluated ev = Evaluate(log.ground_truth, traj, &notes, "ablation " + row.name);
+      const Evaluated ev = Evaluate(truth, traj, &notes, "ablation " + row.name);
       row.keyframes_error = ev.errors;
       if (!ev.table.empty()) {
         WriteText(partial / "ablation" / (row.slug + "_errors.csv"), ev.table);
@@ -678,6 +706,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
                  {"gnss_factors", result.gnss_factors},
                  {"imu_factors", result.imu_factors},
                  {"wheel_factors", result.wheel_factors},
+                 {"odometry_factors", result.odometry_factors},
                  {"map_points", result.map_points},
                  {"map_tiles", result.map_tiles},
                  {"map_tile_points", result.map_tile_points}};
@@ -704,7 +733,14 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
       ctx.has_gt ? (result.dataset_kind == "kitti_raw" ? "the log's ground truth (OXTS or simulator)"
                                                        : "the log's ground truth")
                  : "none";
-  j["evaluation"] = {{"keyframes_optimized", ToJson(result.keyframes_error)},
+  if (!reference.empty()) {
+    j["reference"] = {{"file", options.reference_path},
+                      {"format", reference_format},
+                      {"label", result.evaluated_against},
+                      {"trajectory", "reference.tum"}};
+  }
+  j["evaluation"] = {{"against", result.evaluated_against},
+                     {"keyframes_optimized", ToJson(result.keyframes_error)},
                      {"odometry", ToJson(result.odometry_error)}};
   if (!kf_eval.table.empty()) j["errors_csv"] = "errors/keyframes.csv";
   nlohmann::json solves = nlohmann::json::array();

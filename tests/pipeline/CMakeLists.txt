@@ -4,3 +4,5 @@ fusemap_test(test_pipeline
 if(TARGET test_pipeline)
   target_compile_definitions(test_pipeline PRIVATE FUSEMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+fusemap_test(test_pipeline_inputs SOURCES scan_folder_run_test.cpp
+  DEPS fusemap::pipeline fusemap::io)

@@ -4,7 +4,7 @@
 
 namespace fusemap {
 
-enum class FactorType { kPrior, kLidar, kGnss, kImu, kLoop, kWheel };
+enum class FactorType { kPrior, kLidar, kGnss, kImu, kLoop, kWheel, kOdometry };
 const char* FactorTypeName(FactorType type);
 
 struct FactorSwitches {
@@ -14,6 +14,7 @@ struct FactorSwitches {
   bool imu = true;
   bool loop = true;
   bool wheel = true;  ///< wheel-speed (encoder) factors with the gyro
+  bool odometry = true;  ///< relative poses of an external odometry (`fusemap run --odometry`)
   bool Enabled(FactorType type) const;
 };
 

@@ -95,6 +95,8 @@ class KeyFrameGraph {
   int AddImu(int i, int j, std::shared_ptr<ImuPreintegration> preintegration);
   /// Loop closure T_bi_bj in the body frame, with the configured robust loss.
   int AddLoopClosure(int i, int j, const RelativePoseMeasurement& measurement);
+  /// Relative pose T_bi_bj of an external odometry source, body frame, no robust loss.
+  int AddOdometry(int i, int j, const RelativePoseMeasurement& measurement);
   /// Called before every solve with (speed_bias_i, scale or nullptr); returns true when the
   /// factor re-integrated (e.g. OdometerFactor::RelinearizeIfNeeded).
   using Relinearize = std::function<bool(const double* speed_bias_i, const double* scale)>;

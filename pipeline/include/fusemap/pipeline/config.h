@@ -109,6 +109,13 @@ struct MapConfig {
   double cloud_memory_mib = 512.0;
 };
 
+/// The odometry factor of `fusemap run --odometry FILE`: the relative pose of the file's poses
+/// between consecutive key frames, with these standard deviations per axis (lidar frame).
+struct OdometryPriorConfig {
+  double sigma_translation_m = 0.1;
+  double sigma_rotation_deg = 1.0;
+};
+
 struct PipelineConfig {
   InputConfig input;
   ExtrinsicsConfig extrinsics;
@@ -119,6 +126,7 @@ struct PipelineConfig {
   LoopConfig loop;
   GnssDegradationConfig gnss;
   MapConfig map;
+  OdometryPriorConfig odometry_prior;
   /// Throws ConfigError naming the first out-of-range field.
   void Validate() const;
 };

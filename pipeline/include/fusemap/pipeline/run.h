@@ -58,6 +58,12 @@ std::vector<AblationRow> AblationVariants();
 
 struct RunOptions {
   bool ablation = false;  ///< also run the back end on each AblationVariants() subset
+  /// Another front end's lidar pose per scan (KITTI 3x4 or TUM): each scan's prediction, and an
+  /// odometry factor between consecutive key frames (odometry_prior.* keys). Empty: none.
+  std::string odometry_path;
+  /// Poses to evaluate against instead of the log's ground truth (same forms); every output
+  /// calls it "reference, not ground truth". Empty: the log's ground truth, if any.
+  std::string reference_path;
   /// Called with the staging folder once every output but report.json is in it and report.json
   /// has been written there (e.g. to render report.html from it); an exception aborts the run.
   std::function<void(const std::string& staging_dir)> before_commit;
@@ -74,6 +80,7 @@ struct RunResult {
   int gnss_factors = 0;
   int imu_factors = 0;
   int wheel_factors = 0;
+  int odometry_factors = 0;    ///< from RunOptions::odometry_path
   size_t map_points = 0;       ///< in map.pcd (the overview when tiled)
   size_t map_tiles = 0;        ///< tiles in map_tiles/ (0 when not tiled)
   size_t map_tile_points = 0;  ///< over all tiles
@@ -86,12 +93,18 @@ struct RunResult {
   double output_time_s = 0.0;      ///< trajectories, map (tiles), graph and timing files
   double evaluation_time_s = 0.0;  ///< errors against the ground truth (without the ablation)
   std::vector<SolveReport> solves;
+  /// What the errors are against: "ground truth", "reference, not ground truth" or "none".
+  std::string evaluated_against = "none";
+  std::string reference_path;        ///< RunOptions::reference_path when it was used
   TrajectoryErrors keyframes_error;  ///< optimized key frames
   TrajectoryErrors odometry_error;   ///< lidar odometry, every scan
   std::string gnss_source;           ///< "log", "truth" or "none"
   std::vector<AblationRow> ablation;  ///< empty unless RunOptions::ablation
   std::vector<std::string> notes;
 };
+
+/// The forms of input RunPipeline reads, in one line (for --help and error messages).
+const char* AcceptedInputForms();
 
 /// Runs the pipeline. Throws InputError (dataset of the wrong kind or unreadable, output folder
 /// not writable), ConfigError (configuration) or Error / NumericError (nothing could be mapped).

@@ -1,0 +1,45 @@
+// Pose files a run takes beside its input: `--odometry FILE`, the lidar poses another front end
+// estimated for the same scans (the front end's prediction and an odometry factor between
+// consecutive key frames), and `--reference FILE`, poses used only to evaluate the run against
+// (a peer system's estimate: a reference, not ground truth).
+//
+// Both hold one pose of the lidar (scan) frame per scan, in the file's own world frame, as KITTI
+// 3x4 rows (12 values a line; the pose of scan i is line i) or TUM lines (8 values: t x y z qx qy
+// qz qw), told apart by the column count of the first pose line. An odometry file in TUM form
+// must stamp pose i at scan i's time (within 1 ms); a reference in TUM form may hold any poses,
+// associated with the key frames by time.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "fusemap/core/se3.h"
+#include "fusemap/core/types.h"
+#include "fusemap/io/sensor_log.h"
+#include "fusemap/pipeline/config.h"
+#include "dataset.h"
+
+namespace fusemap::pipeline {
+
+struct ExternalPoses {
+  std::string path;
+  std::string format;       ///< "kitti" or "tum"
+  std::vector<SE3> T_w_l;   ///< --odometry: one per scan of the log, in scan order
+};
+
+/// Reads an --odometry file for `log`. Throws InputError naming the file (and line) on a malformed
+/// line, a pose count other than the log's scan count, or (TUM) a stamp that is not its scan's.
+ExternalPoses ReadOdometryPrior(const std::string& path, const SensorLog& log);
+
+/// Reads a --reference file as body poses T_w_b = T_w_l * T_b_l^-1, stamped (KITTI form: with the
+/// scans' stamps, so it must hold one pose per scan). Same errors.
+std::vector<StampedPose> ReadReferencePoses(const std::string& path, const SensorLog& log,
+                                            const SE3& T_b_l, std::string* format = nullptr);
+
+/// The run's notes on these inputs: the odometry prior and its factor, what the run is evaluated
+/// against, and (scan folders) that the scans are not deskewed.
+void AddInputNotes(const PipelineConfig& config, DatasetKind kind, const ExternalPoses* prior,
+                   const std::string& reference_path, const std::string& reference_format,
+                   bool log_has_ground_truth, std::vector<std::string>* notes);
+
+}  // namespace fusemap::pipeline
