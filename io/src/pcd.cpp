@@ -287,6 +287,23 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
                        h.sizes[static_cast<size_t>(s.index)]);
   };
   scan.has_point_times = ft_s.index >= 0 || ft_ns.index >= 0;
+  auto is_f32 = [&](const FieldSlot& s) {
+    return h.types[static_cast<size_t>(s.index)] == 'F' && h.sizes[static_cast<size_t>(s.index)] == 4;
+  };
+  // The common layout (float32 x y z [intensity], no ring or time): plain copies per point.
+  if (is_f32(fx) && is_f32(fy) && is_f32(fz) && (fi.index < 0 || is_f32(fi)) && fr.index < 0 &&
+      !scan.has_point_times) {
+    for (size_t k = 0; k < n; ++k) {
+      const unsigned char* r = body.data() + k * record;
+      LidarPoint& p = scan.points[k];
+      std::memcpy(&p.x, r + fx.offset, 4);
+      std::memcpy(&p.y, r + fy.offset, 4);
+      std::memcpy(&p.z, r + fz.offset, 4);
+      if (fi.index >= 0) std::memcpy(&p.intensity, r + fi.offset, 4);
+    }
+    if (header_out) *header_out = h;
+    return scan;
+  }
   for (size_t k = 0; k < n; ++k) {
     LidarPoint& p = scan.points[k];
     p.x = static_cast<float>(get(fx, k));

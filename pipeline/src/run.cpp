@@ -581,6 +581,17 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     }
   }
   backend.Drain();
+  if (result.skipped_scans > 0) {
+    const frontend::OdometryWarnings& w = odometry.warnings();
+    char text[320];
+    std::snprintf(text, sizeof(text),
+                  "%d scans skipped by the front end: %d without finite points in range, %d with "
+                  "too few points, %d not increasing in time, %d failed registrations, %d "
+                  "implausible jumps",
+                  result.skipped_scans, w.no_finite_points, w.too_few_points,
+                  w.stamp_not_increasing, w.registration_failed, w.implausible_jump);
+    result.notes.push_back(text);
+  }
   std::vector<double> scan_backend_s(scan_frontend_s.size(), 0.0);
   for (size_t k = 0; k < backend.seconds().size(); ++k) {
     scan_backend_s[keyframe_scan[k]] = backend.seconds()[k];
