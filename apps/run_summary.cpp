@@ -65,9 +65,14 @@ void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
                  r.reference_path.c_str());
   }
   const std::string vs = r.evaluated_against == "none" ? "" : " vs " + r.evaluated_against;
-  auto line = [out, &vs](const char* name, const pipeline::TrajectoryErrors& e) {
+  auto line = [out, &vs, &r](const char* name, const pipeline::TrajectoryErrors& e) {
     if (!e.available) {
-      std::fprintf(out, "%-22s no ground truth or reference to evaluate against\n", name);
+      if (r.evaluated_against == "none") {
+        std::fprintf(out, "%-22s no ground truth or reference to evaluate against\n", name);
+      } else {
+        std::fprintf(out, "%-22s not evaluated against the %s (see the notes)\n", name,
+                     r.evaluated_against.c_str());
+      }
       return;
     }
     std::fprintf(out,

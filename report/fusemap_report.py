@@ -629,7 +629,7 @@ def build(out_dir):
     truth_label = "ground truth"
     if isinstance(reference, dict):
         truth_label = str(reference.get("label", "reference, not ground truth"))
-        body.append("<p><b>Evaluated against %s</b>: %s, %s (a peer system's estimate).</p>"
+        body.append("<p><b>Evaluated against %s</b>: %s, %s.</p>"
                     % (html.escape(truth_label), esc(reference.get("file", "-")),
                        esc(reference.get("format", "-"))))
     if "wheel_scale" in report:

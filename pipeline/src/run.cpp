@@ -85,7 +85,9 @@ Evaluated Evaluate(const std::vector<StampedPose>& gt, const std::vector<Stamped
     kept.push_back(s);
   }
   if (kept.size() < 3) {
-    notes->push_back(what + ": fewer than 3 poses within the ground truth, not evaluated");
+    notes->push_back(what +
+                     ": fewer than 3 poses within the span of the ground truth (or reference), "
+                     "not evaluated");
     return out;
   }
   const Trajectory tr = TrajectoryFromStampedPoses(ref, "ground truth");
