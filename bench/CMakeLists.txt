@@ -25,5 +25,6 @@ fusemap_bench(rosbag2_stream_bench SOURCES rosbag2_stream_bench.cpp
 if(TARGET rosbag2_stream_bench)
   target_include_directories(rosbag2_stream_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/io)
 endif()
+fusemap_bench(scan_folder_bench SOURCES scan_folder_bench.cpp DEPS fusemap::io)
 
 add_subdirectory(scale)

@@ -5,8 +5,10 @@
 
 #include "fusemap/core/error.h"
 #include "fusemap/io/kitti_raw.h"
+#include "fusemap/io/kitti_sequence.h"
 #include "fusemap/io/rosbag2_reader.h"
 #include "fusemap/io/rosbag_reader.h"
+#include "fusemap/io/scan_folder.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -108,12 +110,11 @@ SensorLog ReadDataset(const PipelineConfig& config, const std::string& path, Dat
       return ReadRosbag2(path, opt);
     }
     case DatasetKind::kKittiOdometry:
+      return ReadKittiOdometrySequence(path);
     case DatasetKind::kScanFolder:
-      break;
+      return ReadScanFolder(path);
   }
-  throw InputError(path, 0,
-                   std::string("recognized as ") + DatasetKindName(kind) +
-                       ", but this build of fusemap has no reader for that kind");
+  throw InputError(path, 0, std::string("unknown input kind ") + DatasetKindName(kind));
 }
 
 }  // namespace fusemap::pipeline

@@ -10,3 +10,5 @@ fusemap_test(test_io_rosbag2
   DEPS fusemap::io fusemap_rosbag SQLite::SQLite3)
 fusemap_test(test_io_rosbag2_pipeline SOURCES rosbag2_pipeline_test.cpp
   DEPS fusemap::pipeline fusemap::sim fusemap::io fusemap_rosbag SQLite::SQLite3)
+fusemap_test(test_io_scan_folder SOURCES scan_folder_test.cpp pcd_compressed_test.cpp
+  DEPS fusemap::io)
