@@ -57,6 +57,17 @@ bool FactorSwitches::Enabled(FactorType type) const {
   return false;
 }
 
+namespace {
+std::unique_ptr<ceres::LossFunction> MakeLoss(RobustLoss kind, double scale) {
+  switch (kind) {
+    case RobustLoss::kNone: return nullptr;
+    case RobustLoss::kHuber: return std::make_unique<ceres::HuberLoss>(scale);
+    case RobustLoss::kCauchy: return std::make_unique<ceres::CauchyLoss>(scale);
+  }
+  return nullptr;
+}
+}  // namespace
+
 void KeyFrameGraphConfig::Validate() const {
   if (optimize_every < 1) {
     throw ConfigError("backend.optimize_every",
@@ -65,6 +76,10 @@ void KeyFrameGraphConfig::Validate() const {
   if (!(loop_loss_scale > 0.0) || !std::isfinite(loop_loss_scale)) {
     throw ConfigError("backend.loop_loss_scale",
                       "must be finite and > 0, got " + std::to_string(loop_loss_scale));
+  }
+  if (!(gnss_loss_scale > 0.0) || !std::isfinite(gnss_loss_scale)) {
+    throw ConfigError("gnss.loss_scale",
+                      "must be finite and > 0, got " + std::to_string(gnss_loss_scale));
   }
   if (!p_b_a.allFinite()) throw ConfigError("extrinsics.p_b_a", "must be finite");
   if (!T_b_l.p.allFinite() || !T_b_l.q.coeffs().allFinite())
@@ -173,7 +188,8 @@ int KeyFrameGraph::AddGnss(int k, const Eigen::Vector3d& p_n, const Eigen::Matri
     throw NumericError("KeyFrameGraph: GNSS position at key frame " + std::to_string(k) +
                        " is not finite");
   AddFactor(FactorType::kGnss, {{k, Block::kPose}},
-            std::make_unique<GnssPositionFactor>(p_n, cov_enu, config_.p_b_a));
+            std::make_unique<GnssPositionFactor>(p_n, cov_enu, config_.p_b_a),
+            MakeLoss(config_.gnss_loss, config_.gnss_loss_scale));
   return NumFactors() - 1;
 }
 
@@ -188,19 +204,9 @@ int KeyFrameGraph::AddImu(int i, int j, std::shared_ptr<ImuPreintegration> prein
 }
 
 int KeyFrameGraph::AddLoopClosure(int i, int j, const RelativePoseMeasurement& measurement) {
-  std::unique_ptr<ceres::LossFunction> loss;
-  switch (config_.loop_loss) {
-    case RobustLoss::kNone:
-      break;
-    case RobustLoss::kHuber:
-      loss = std::make_unique<ceres::HuberLoss>(config_.loop_loss_scale);
-      break;
-    case RobustLoss::kCauchy:
-      loss = std::make_unique<ceres::CauchyLoss>(config_.loop_loss_scale);
-      break;
-  }
   AddFactor(FactorType::kLoop, {{i, Block::kPose}, {j, Block::kPose}},
-            std::make_unique<RelativePoseFactor>(measurement), std::move(loss));
+            std::make_unique<RelativePoseFactor>(measurement),
+            MakeLoss(config_.loop_loss, config_.loop_loss_scale));
   return NumFactors() - 1;
 }
 

@@ -54,6 +54,23 @@ double ReadAs(uint8_t datatype, const uint8_t* p) {
 
 }  // namespace
 
+const sensor_msgs::PointField* PointTimeField(const sensor_msgs::PointCloud2& msg) {
+  for (const char* name : {"time", "t", "offset_time", "timestamp"}) {
+    for (const PointField& f : msg.fields) {
+      if (f.name == name && FieldSize(f.datatype) > 0) return &f;
+    }
+  }
+  return nullptr;
+}
+
+std::string DescribePointTime(const sensor_msgs::PointCloud2& msg) {
+  const PointField* f = PointTimeField(msg);
+  if (!f) return "";
+  const char* unit = IsFloat(f->datatype) ? "seconds, after the stamp or absolute by magnitude"
+                                          : "nanoseconds after the stamp";
+  return "field '" + f->name + "' (" + unit + ")";
+}
+
 LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_ns,
                             const std::string& file, const std::string& where) {
   auto fail = [&](const std::string& why) { throw InputError(file, 0, where + ": " + why); };
@@ -71,8 +88,8 @@ LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_n
   const PointField* fy = nullptr;
   const PointField* fz = nullptr;
   const PointField* fi = nullptr;
-  const PointField* ft = nullptr;
   const PointField* fr = nullptr;
+  const PointField* fline = nullptr;
   for (const PointField& f : msg.fields) {
     const int size = FieldSize(f.datatype);
     if (size == 0) fail("field '" + f.name + "' has unknown datatype " + std::to_string(f.datatype));
@@ -84,9 +101,11 @@ LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_n
     if (f.name == "y") fy = &f;
     if (f.name == "z") fz = &f;
     if (f.name == "intensity") fi = &f;
-    if (f.name == "time" || (f.name == "t" && !ft)) ft = &f;
     if (f.name == "ring") fr = &f;
+    if (f.name == "line") fline = &f;
   }
+  if (!fr) fr = fline;
+  const PointField* ft = PointTimeField(msg);
   if (!fx || !fy || !fz) fail("the cloud has no x, y, z fields");
 
   LidarScan scan;
@@ -109,7 +128,11 @@ LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_n
       if (ft) {
         double t = ReadAs(ft->datatype, p + ft->offset);
         if (IsFloat(ft->datatype)) {
-          if (t > 1e6) t -= stamp_s;  // absolute seconds
+          if (t > 1e14) {
+            t = 1e-9 * (t - static_cast<double>(stamp_ns));  // absolute nanoseconds
+          } else if (t > 1e6) {
+            t -= stamp_s;  // absolute seconds
+          }
         } else {
           t *= 1e-9;  // integer nanoseconds after the stamp
         }

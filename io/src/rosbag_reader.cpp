@@ -13,10 +13,14 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <cstdio>
 #include <sstream>
 
+#include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
+#include "fusemap/io/topic_select.h"
 #include "rosbag_pointcloud.h"
+#include "rosbag_tf.h"
 #include "rosbag_validate.h"
 
 namespace fusemap {
@@ -71,6 +75,71 @@ std::string ListTopics(const std::map<std::string, std::string>& topics) {
 }
 
 int64_t ToNs(const ros::Time& t) { return static_cast<int64_t>(t.toNSec()); }
+
+// Every topic of an open bag with its type, count, first / last record time and rate.
+std::vector<BagTopicInfo> TopicInfos(const rosbag::Bag& bag) {
+  std::vector<BagTopicInfo> out;
+  for (const auto& [topic, type] : TopicTypes(bag)) {
+    rosbag::View v(bag, rosbag::TopicQuery(topic));
+    BagTopicInfo ti;
+    ti.topic = topic;
+    ti.type = type;
+    ti.count = v.size();
+    if (ti.count > 0) {
+      ti.t_first_ns = ToNs(v.getBeginTime());
+      ti.t_last_ns = ToNs(v.getEndTime());
+    }
+    if (ti.count > 1 && ti.t_last_ns > ti.t_first_ns) {
+      ti.rate_hz = static_cast<double>(ti.count - 1) /
+                   (1e-9 * static_cast<double>(ti.t_last_ns - ti.t_first_ns));
+    }
+    out.push_back(ti);
+  }
+  return out;
+}
+
+// The configured topics checked against the bag (every name must exist with a type its reader
+// understands; an empty name is not read).
+void CheckTopics(const RosbagTopics& t, const std::map<std::string, std::string>& types,
+                 const std::string& path) {
+  const std::vector<std::pair<std::string, std::vector<std::string>>> wanted = {
+      {t.imu, {kImuType}},
+      {t.wheel, {kOdometryType, kTwistType}},
+      {t.gnss, {kFixType}},
+      {t.lidar, {kCloudType}}};
+  for (const auto& [topic, accepted] : wanted) {
+    if (topic.empty()) continue;
+    const auto it = types.find(topic);
+    if (it == types.end()) {
+      throw InputError(path, 0, "configured topic " + topic + " is not in the bag; " + ListTopics(types));
+    }
+    if (std::find(accepted.begin(), accepted.end(), it->second) == accepted.end()) {
+      std::string expected;
+      for (const auto& a : accepted) expected += (expected.empty() ? "" : " or ") + a;
+      throw InputError(path, 0, "topic " + topic + " has type " + it->second +
+                                    ", which is not supported here (expected " + expected + ")");
+    }
+  }
+}
+
+// The edges of every tf2_msgs/TFMessage on /tf_static.
+std::vector<rosbag_detail::StaticTransform> ReadStaticTf(const rosbag::Bag& bag,
+                                                         const std::string& path) {
+  std::vector<rosbag_detail::StaticTransform> edges;
+  rosbag::View view(bag, rosbag::TopicQuery("/tf_static"));
+  size_t n = 0;
+  for (const rosbag::MessageInstance& m : view) {
+    const auto msg = m.instantiate<rosbag_detail::TfMessage>();
+    if (!msg) {
+      throw InputError(path, 0, "topic /tf_static, message " + std::to_string(n) + ": type " +
+                                    m.getDataType() + " (md5 " + m.getMD5Sum() +
+                                    ") is not tf2_msgs/TFMessage");
+    }
+    for (auto& e : rosbag_detail::ToStaticTransforms(*msg)) edges.push_back(std::move(e));
+    ++n;
+  }
+  return edges;
+}
 
 struct Reader {
   const std::string& path;
@@ -202,6 +271,85 @@ class RosbagScanLoader final : public ScanLoader {
   std::vector<Ref> refs_;
 };
 
+// The frame of the first message of a sensor's topic: the header's frame, for odometry the
+// child frame (the one the twist is given in).
+// Per-sample variances of the first IMU and odometry messages (0: not stated).
+struct StatedVariance {
+  double gyro = 0, acc = 0, speed = 0, lateral = 0, vertical = 0;
+};
+
+// The largest of three diagonal variances, 0 when the message states none (ROS: element 0 is
+// -1 for "unknown", all zero for "not given").
+double MaxVariance(double a, double b, double c) {
+  if (!(a > 0) || !(b > 0) || !(c > 0) || !std::isfinite(a + b + c)) return 0.0;
+  return std::max({a, b, c});
+}
+double Variance(double a) { return a > 0 && std::isfinite(a) ? a : 0.0; }
+
+// A message that does not instantiate is left to the sensor's reader, which says why.
+void RecordFrame(const rosbag::MessageInstance& m, const RosbagTopics& t,
+                 rosbag_detail::SensorFrames* frames, StatedVariance* var) {
+  const std::string& topic = m.getTopic();
+  if (topic == t.imu) {
+    const auto msg = m.instantiate<sensor_msgs::Imu>();
+    if (!msg) return;
+    frames->imu = msg->header.frame_id;
+    const auto& g = msg->angular_velocity_covariance;
+    const auto& a = msg->linear_acceleration_covariance;
+    var->gyro = MaxVariance(g[0], g[4], g[8]);
+    var->acc = MaxVariance(a[0], a[4], a[8]);
+  }
+  if (topic == t.lidar) {
+    const auto msg = m.instantiate<sensor_msgs::PointCloud2>();
+    if (!msg) return;
+    frames->lidar = msg->header.frame_id;
+  }
+  if (topic == t.gnss) {
+    const auto msg = m.instantiate<sensor_msgs::NavSatFix>();
+    if (!msg) return;
+    frames->gnss = msg->header.frame_id;
+  }
+  if (topic == t.wheel) {
+    if (m.getDataType() == kOdometryType) {
+      const auto msg = m.instantiate<nav_msgs::Odometry>();
+      if (!msg) return;
+      frames->wheel = msg->child_frame_id.empty() ? msg->header.frame_id : msg->child_frame_id;
+      var->speed = Variance(msg->twist.covariance[0]);
+      var->lateral = Variance(msg->twist.covariance[7]);
+      var->vertical = Variance(msg->twist.covariance[14]);
+    } else if (const auto msg = m.instantiate<geometry_msgs::TwistStamped>()) {
+      frames->wheel = msg->header.frame_id;
+    }
+  }
+}
+
+// Mean sample interval of a sorted stream [s]; 0 below two samples.
+template <typename T>
+double MeanInterval(const std::vector<T>& v) {
+  if (v.size() < 2) return 0.0;
+  return NsToSec(v.back().t_ns - v.front().t_ns) / static_cast<double>(v.size() - 1);
+}
+
+// Per-sample variance * sample interval = the white-noise density squared.
+StatedNoise StatedDensities(const StatedVariance& var, const SensorLog& log) {
+  StatedNoise n;
+  const double dt_imu = MeanInterval(log.imu), dt_wheel = MeanInterval(log.wheel);
+  n.gyro_white = std::sqrt(var.gyro * dt_imu);
+  n.acc_white = std::sqrt(var.acc * dt_imu);
+  n.wheel_speed = std::sqrt(var.speed * dt_wheel);
+  n.wheel_lateral = std::sqrt(var.lateral * dt_wheel);
+  n.wheel_vertical = std::sqrt(var.vertical * dt_wheel);
+  char text[400];
+  std::snprintf(text, sizeof(text),
+                "stated by the bag's first messages: IMU angular velocity variance %g (rad/s)^2 "
+                "and linear acceleration %g (m/s^2)^2 at %.1f Hz; odometry twist variances %g, "
+                "%g, %g (m/s)^2 (x, y, z) at %.1f Hz (0: none)",
+                var.gyro, var.acc, dt_imu > 0 ? 1.0 / dt_imu : 0.0, var.speed, var.lateral,
+                var.vertical, dt_wheel > 0 ? 1.0 / dt_wheel : 0.0);
+  n.source = text;
+  return n;
+}
+
 template <typename T>
 void SortByTime(std::vector<T>& v) {
   std::stable_sort(v.begin(), v.end(), [](const T& a, const T& b) { return a.t_ns < b.t_ns; });
@@ -210,8 +358,9 @@ void SortByTime(std::vector<T>& v) {
 }  // namespace
 
 SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
-  const RosbagTopics& t = options.topics;
-  if (t.imu.empty() && t.wheel.empty() && t.gnss.empty() && t.lidar.empty()) {
+  const RosbagTopics& configured = options.topics;
+  if (!options.select_by_type && configured.imu.empty() && configured.wheel.empty() &&
+      configured.gnss.empty() && configured.lidar.empty()) {
     throw ConfigError("rosbag.topics", "no topic configured (imu, wheel, gnss, lidar all empty)");
   }
   if (!(options.gnss_unknown_sigma_m > 0.0) || !std::isfinite(options.gnss_unknown_sigma_m)) {
@@ -221,28 +370,24 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
   rosbag::Bag bag;
   OpenBag(bag, path);
   const auto types = Guarded(path, "cannot read the bag index", [&] { return TopicTypes(bag); });
-
-  // Every configured topic must exist and have a type its reader understands.
-  const std::vector<std::pair<std::string, std::vector<std::string>>> wanted = {
-      {t.imu, {kImuType}},
-      {t.wheel, {kOdometryType, kTwistType}},
-      {t.gnss, {kFixType}},
-      {t.lidar, {kCloudType}}};
-  std::vector<std::string> topics;
-  for (const auto& [topic, accepted] : wanted) {
-    if (topic.empty()) continue;
-    const auto it = types.find(topic);
-    if (it == types.end()) {
-      throw InputError(path, 0, "configured topic " + topic + " is not in the bag; " + ListTopics(types));
-    }
-    if (std::find(accepted.begin(), accepted.end(), it->second) == accepted.end()) {
-      std::string expected;
-      for (const auto& a : accepted) expected += (expected.empty() ? "" : " or ") + a;
-      throw InputError(path, 0, "topic " + topic + " has type " + it->second +
-                                    ", which is not supported here (expected " + expected + ")");
-    }
-    topics.push_back(topic);
+  std::vector<std::string> notes;
+  RosbagTopics t = configured;
+  if (options.select_by_type) {
+    const auto infos = Guarded(path, "cannot read the bag index", [&] { return TopicInfos(bag); });
+    t = SelectBagTopics(infos, configured, path, &notes);
+  } else {
+    CheckTopics(t, types, path);
   }
+  std::vector<std::string> topics;
+  for (const std::string* name : {&t.imu, &t.wheel, &t.gnss, &t.lidar}) {
+    if (!name->empty()) topics.push_back(*name);
+  }
+  const bool has_tf = types.count("/tf_static") > 0;
+  const auto tf_edges = has_tf ? Guarded(path, "cannot read /tf_static",
+                                         [&] { return ReadStaticTf(bag, path); })
+                               : std::vector<rosbag_detail::StaticTransform>{};
+  rosbag_detail::SensorFrames frames;
+  StatedVariance variance;
 
   SensorLog log;
   log.source = path;
@@ -257,6 +402,7 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
     for (const rosbag::MessageInstance& m : view) {
       const std::string& topic = m.getTopic();
       const size_t n = counts[topic]++;
+      if (n == 0) RecordFrame(m, t, &frames, &variance);
       if (topic == t.imu) reader.Imu(m, n, log);
       if (topic == t.wheel) reader.Wheel(m, n, log);
       if (topic == t.gnss) reader.Fix(m, n, log);
@@ -267,6 +413,13 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
         const auto msg = reader.Instantiate<sensor_msgs::PointCloud2>(m, where);
         const int64_t stamp = reader.Stamp(msg->header, m, where);
         const LidarScan scan = rosbag_detail::DecodePointCloud2(*msg, stamp, path, where);
+        if (n == 0) {
+          const std::string field = rosbag_detail::DescribePointTime(*msg);
+          notes.push_back(field.empty() ? "lidar " + topic +
+                                              ": the clouds have no per-point time field (time, "
+                                              "t, offset_time, timestamp): scans not deskewed"
+                                        : "lidar " + topic + ": per-point time from " + field);
+        }
         ScanInfo info;
         info.t_ns = scan.t_ns;
         info.t_start_ns = scan.t_start_ns;
@@ -297,6 +450,9 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
     log.loader = std::make_shared<RosbagScanLoader>(path, t.lidar, options.stamp, std::move(refs));
   }
   log.gnss_independent = !log.gnss.empty();
+  rosbag_detail::ApplyStaticTransforms(tf_edges, has_tf, frames, &log.extrinsics, &notes);
+  log.stated_noise = StatedDensities(variance, log);
+  log.notes = std::move(notes);
   return log;
 }
 
@@ -307,28 +463,13 @@ BagInfo ReadBagInfo(const std::string& path) {
   info.path = path;
   info.size_bytes = std::filesystem::file_size(path);
   Guarded(path, "cannot read the bag index", [&] {
-    const auto types = TopicTypes(bag);
     rosbag::View all(bag);
     info.messages = all.size();
     if (info.messages > 0) {
       info.t_begin_ns = ToNs(all.getBeginTime());
       info.t_end_ns = ToNs(all.getEndTime());
     }
-    for (const auto& [topic, type] : types) {
-      rosbag::View v(bag, rosbag::TopicQuery(topic));
-      BagTopicInfo ti;
-      ti.topic = topic;
-      ti.type = type;
-      ti.count = v.size();
-      if (ti.count > 0) {
-        ti.t_first_ns = ToNs(v.getBeginTime());
-        ti.t_last_ns = ToNs(v.getEndTime());
-      }
-      if (ti.count > 1 && ti.t_last_ns > ti.t_first_ns) {
-        ti.rate_hz = static_cast<double>(ti.count - 1) / (1e-9 * static_cast<double>(ti.t_last_ns - ti.t_first_ns));
-      }
-      info.topics.push_back(ti);
-    }
+    info.topics = TopicInfos(bag);
   });
   return info;
 }

@@ -58,6 +58,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.wheel_lateral", c.noise.wheel_lateral, kTiny, 100.0);
   v("noise.wheel_vertical", c.noise.wheel_vertical, kTiny, 100.0);
   v("noise.wheel_estimate_scale", c.noise.wheel_estimate_scale);
+  v("noise.from_log", c.noise.from_log);
   v("backend.optimize_every", c.backend.optimize_every, 1, 1000000);
   v("backend.max_iterations", c.backend.max_iterations, 1, 10000);
   v("backend.window_keyframes", c.backend.window_keyframes, 0, 100000000);
@@ -74,11 +75,16 @@ void VisitFields(Config& c, Visitor& v) {
   v("gnss.sigma_h_m", c.gnss.sigma_h_m, kTiny, 1000.0);
   v("gnss.sigma_v_m", c.gnss.sigma_v_m, kTiny, 1000.0);
   v("gnss.seed", c.gnss.seed);
+  v("gnss.use_until_s", c.gnss.use_until_s, 0.0, 1e9);
+  v("gnss.loss", c.gnss.loss);
+  v("gnss.loss_scale", c.gnss.loss_scale, kTiny, 1e6);
   v("map.voxel_m", c.map.voxel_m, 0.01, 100.0);
   v("map.tiled", c.map.tiled);
   v("map.tile_size_m", c.map.tile_size_m, 1.0, 100000.0);
   v("map.overview_voxel_m", c.map.overview_voxel_m, 0.01, 100.0);
   v("map.cloud_memory_mib", c.map.cloud_memory_mib, 1.0, 1e6);
+  v("motion.keyframe_distance_m", c.motion.keyframe_distance_m, kTiny, 1e4);
+  v("motion.keyframe_interval_s", c.motion.keyframe_interval_s, 0.05, 1e4);
 }
 
 std::string Section(const std::string& path) { return path.substr(0, path.find('.')); }
@@ -200,6 +206,9 @@ void PipelineConfig::Validate() const {
   VisitFields(*this, c);
   if (gnss.source != "auto" && gnss.source != "log" && gnss.source != "truth") {
     throw ConfigError("gnss.source", "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");
+  }
+  if (gnss.loss != "huber" && gnss.loss != "cauchy" && gnss.loss != "none") {
+    throw ConfigError("gnss.loss", "expected \"huber\", \"cauchy\" or \"none\", got \"" + gnss.loss + "\"");
   }
   const double per_tile = map.tile_size_m / map.overview_voxel_m;
   if (std::abs(per_tile - std::round(per_tile)) > 1e-6 * per_tile) {

@@ -86,6 +86,7 @@ SensorLog ReadDataset(const PipelineConfig& config, const std::string& path, Dat
       opt.topics.lidar = config.input.topic_lidar;
       opt.topics.gnss = config.input.topic_gnss;
       opt.topics.wheel = config.input.topic_wheel;
+      opt.select_by_type = true;  // empty names: the bag's one topic of each sensor's type
       return ReadRosbag(path, opt);
     }
     case DatasetKind::kKittiOdometry:

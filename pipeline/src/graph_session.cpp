@@ -41,6 +41,21 @@ Matrix6d ToG2oInformation(const Matrix6d& info) {
   return J.transpose() * info * J;
 }
 
+// The first pose's prior when the fixes give the heading and the position: the tilt as
+// configured, the rotation about world up (in the body frame: R_w_b^T e_z) and the position
+// loose (kLooseYawSigma, kLoosePositionSigma), so that they only keep the first solves regular.
+constexpr double kLooseYawSigma = M_PI;
+constexpr double kLoosePositionSigma = 100.0;
+Matrix6d HeadingFreeCovariance(const SE3& T_w_b, const Matrix6d& configured) {
+  const Eigen::Vector3d up_b = T_w_b.q.conjugate() * Eigen::Vector3d::UnitZ();
+  const double tilt_var = configured(3, 3);
+  Matrix6d cov = Matrix6d::Zero();
+  cov.topLeftCorner<3, 3>() = Eigen::Matrix3d::Identity() * kLoosePositionSigma * kLoosePositionSigma;
+  cov.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * tilt_var +
+                                  (kLooseYawSigma * kLooseYawSigma - tilt_var) * up_b * up_b.transpose();
+  return cov;
+}
+
 }  // namespace
 
 bool PoseAt(const std::vector<StampedPose>& poses, int64_t t_ns, SE3* out) {
@@ -82,6 +97,10 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
         gc.solver.max_iterations = c.backend.max_iterations;
         gc.T_b_l = context.T_b_l;
         gc.p_b_a = context.log->extrinsics.p_b_a;
+        gc.gnss_loss = c.gnss.loss == "huber"    ? RobustLoss::kHuber
+                       : c.gnss.loss == "cauchy" ? RobustLoss::kCauchy
+                                                 : RobustLoss::kNone;
+        gc.gnss_loss_scale = c.gnss.loss_scale;
         return gc;
       }()),
       closer_([&] {
@@ -180,7 +199,12 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
   g2o_.vertices[k] = guess;
   if (k == 0) {
     g2o_.fixed.insert(0);
-    if (use_.prior) graph_.AddPrior(0, init, prior_pose_cov_, prior_sb_cov_);
+    if (use_.prior) {
+      const Matrix6d cov = ctx_.heading_from_gnss && use_.gnss
+                               ? HeadingFreeCovariance(guess, prior_pose_cov_)
+                               : prior_pose_cov_;
+      graph_.AddPrior(0, init, cov, prior_sb_cov_);
+    }
   } else {
     const Matrix6d cov = CovarianceFromInformation(kf.information, c.noise.lidar_covariance_scale);
     graph_.AddLidarOdometry(k - 1, k, kf.T_prev_this, cov);

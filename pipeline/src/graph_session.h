@@ -44,6 +44,12 @@ struct SessionContext {
   GnssSource gnss_source = GnssSource::kNone;
   std::vector<Eigen::Vector3d> gnss_world;  ///< kLog: each usable fix of log->gnss in w (antenna)
   std::vector<size_t> gnss_index;           ///< ... and its index in log->gnss
+  /// kLog: every good fix (status >= 1, finite covariance) in w and its index, used or not.
+  std::vector<Eigen::Vector3d> gnss_good_world;
+  std::vector<size_t> gnss_good_index;
+  /// w is ENU at the first good fix and the start heading is unknown: the prior on the first
+  /// pose leaves the yaw (about world up) and the position loose, and the fixes fix them.
+  bool heading_from_gnss = false;
   /// The cloud of key frame k (lidar frame, deskewed, downsampled), for loop closure.
   std::function<std::vector<Eigen::Vector3d>(int k)> cloud_xyz;
 

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -33,6 +34,7 @@
 #include "bounded_queue.h"
 #include "dataset.h"
 #include "graph_session.h"
+#include "motion_run.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -187,38 +189,80 @@ void Commit(const fs::path& partial, const fs::path& out_dir) {
   fs::remove_all(partial, ec);
 }
 
+// A fix the graph can use: a fix status and a finite, positive covariance.
+bool GoodFix(const GnssFix& f) {
+  return f.status >= 1 && f.cov_enu.allFinite() && (f.cov_enu.diagonal().array() > 0.0).all();
+}
+
+// The log's own fixes in w (ENU at the log's origin, else at its first good fix), the used ones
+// those of the first gnss.use_until_s seconds.
+void UseLogFixes(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
+                 std::vector<std::string>* notes) {
+  const auto first = std::find_if(log.gnss.begin(), log.gnss.end(), GoodFix);
+  if (first == log.gnss.end()) {
+    notes->push_back("gnss factors off: the log has no fix with a status and a finite covariance");
+    return;
+  }
+  Geodetic origin{first->lat_deg, first->lon_deg, first->alt_m};
+  if (log.world_origin) {
+    origin = *log.world_origin;
+  } else {
+    ctx->heading_from_gnss = true;
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "world frame: ENU at the first good fix (%.7f, %.7f, %.2f m, %.2f s into the "
+                  "log); start heading unknown, estimated with the fixes",
+                  origin.lat_deg, origin.lon_deg, origin.alt_m,
+                  NsToSec(first->t_ns - log.gnss.front().t_ns));
+    notes->push_back(text);
+  }
+  const int64_t until = config.gnss.use_until_s > 0
+                            ? first->t_ns + SecToNs(config.gnss.use_until_s)
+                            : std::numeric_limits<int64_t>::max();
+  for (size_t i = 0; i < log.gnss.size(); ++i) {
+    const GnssFix& f = log.gnss[i];
+    if (!GoodFix(f)) continue;
+    const Eigen::Vector3d p = GeodeticToEnu(origin, Geodetic{f.lat_deg, f.lon_deg, f.alt_m});
+    ctx->gnss_good_world.push_back(p);
+    ctx->gnss_good_index.push_back(i);
+    if (f.t_ns > until) continue;
+    ctx->gnss_world.push_back(p);
+    ctx->gnss_index.push_back(i);
+  }
+  ctx->gnss_source = GnssSource::kLog;
+  char text[320];
+  std::snprintf(text, sizeof(text),
+                "GNSS from the log's own receiver: %zu of %zu good fixes used%s, with their stated "
+                "covariance and a %s loss (scale %g), the latest since each key frame's "
+                "predecessor, at most %g Hz",
+                ctx->gnss_world.size(), ctx->gnss_good_world.size(),
+                config.gnss.use_until_s > 0 ? " (gnss.use_until_s)" : "",
+                config.gnss.loss.c_str(), config.gnss.loss_scale, config.gnss.rate_hz);
+  notes->push_back(text);
+}
+
 // Where the GNSS factors come from, and the log's fixes in the world frame when they are used.
 void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
                std::vector<std::string>* notes) {
   ctx->gnss_source = GnssSource::kNone;
   if (!config.factors.gnss) return;
-  const bool log_usable = log.gnss_independent && !log.gnss.empty() && log.world_origin;
+  // A log without ground truth and without a geodetic origin (a bag): w becomes ENU at the first
+  // good fix, with the start heading unknown.
+  const bool log_usable =
+      log.gnss_independent && !log.gnss.empty() && (log.world_origin || !ctx->has_gt);
   const std::string& want = config.gnss.source;
   if (want == "log" || (want == "auto" && log_usable)) {
     if (!log.gnss_independent || log.gnss.empty()) {
       throw ConfigError("gnss.source",
                         "\"log\" but the log has no GNSS fixes independent of its ground truth");
     }
-    if (!log.world_origin) {
+    if (!log.world_origin && ctx->has_gt) {
       notes->push_back(
           "gnss factors off: the log's world frame has no geodetic origin (it starts at a "
           "levelled first pose with unknown heading), so its fixes cannot be placed in it");
       return;
     }
-    for (size_t i = 0; i < log.gnss.size(); ++i) {
-      const GnssFix& f = log.gnss[i];
-      if (f.status <= 0) continue;
-      ctx->gnss_world.push_back(
-          GeodeticToEnu(*log.world_origin, Geodetic{f.lat_deg, f.lon_deg, f.alt_m}));
-      ctx->gnss_index.push_back(i);
-    }
-    ctx->gnss_source = GnssSource::kLog;
-    char text[256];
-    std::snprintf(text, sizeof(text),
-                  "GNSS from the log's own receiver: %zu fixes with their stated covariance, the "
-                  "latest since each key frame's predecessor, at most %g Hz",
-                  ctx->gnss_world.size(), config.gnss.rate_hz);
-    notes->push_back(text);
+    UseLogFixes(config, log, ctx, notes);
     return;
   }
   if (!ctx->has_gt) {
@@ -376,6 +420,137 @@ class BackendThread {
   std::thread thread_;  // started in the constructor body, once the members above exist
 };
 
+nlohmann::json ToJson(const FixDistance& d) {
+  return {{"fixes", d.fixes}, {"rms_m", d.rms_m}, {"mean_m", d.mean_m}, {"max_m", d.max_m}};
+}
+
+// The horizontal distance of the key frames to the log's own fixes: to the used ones, and to
+// those after gnss.use_until_s, which the graph did not see.
+nlohmann::json FixDistances(const std::vector<StampedPose>& traj, const SessionContext& ctx) {
+  nlohmann::json j;
+  if (ctx.gnss_source != GnssSource::kLog || ctx.gnss_good_world.empty()) return j;
+  const int64_t lo = std::numeric_limits<int64_t>::min(), hi = std::numeric_limits<int64_t>::max();
+  j["all_good_fixes"] = ToJson(HorizontalDistanceToFixes(traj, ctx, lo, hi));
+  if (ctx.gnss_world.size() < ctx.gnss_good_world.size()) {
+    const int64_t last_used =
+        ctx.gnss_world.empty() ? lo : ctx.log->gnss[ctx.gnss_index.back()].t_ns;
+    j["unused_fixes"] = ToJson(HorizontalDistanceToFixes(traj, ctx, last_used + 1, hi));
+  }
+  j["relation"] = "horizontal distance of the interpolated key-frame antenna position [m]";
+  return j;
+}
+
+// A log without lidar: key frames from the IMU + wheel dead reckoning (motion.*), the graph of
+// IMU, wheel and GNSS factors, the trajectory and the report; map.pcd is empty.
+RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
+                          RunResult result, const std::string& out_dir, const RunOptions& options,
+                          Clock::time_point t_start) {
+  if (log.imu.size() < 2 || log.wheel.size() < 2) {
+    throw InputError(result.dataset, 0,
+                     "the dataset has no lidar scans, and not both IMU samples and wheel speeds: "
+                     "nothing to map");
+  }
+  const fs::path partial = PrepareOutput(out_dir);
+  WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
+  if (bag && !log.extrinsics.has_T_b_o) {
+    log.extrinsics.T_b_o = EstimateWheelFrame(log);
+    const Eigen::Matrix3d R = log.extrinsics.T_b_o.q.toRotationMatrix();
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "wheel frame from the data (the log gives none): forward x_o = (%.3f %.3f %.3f), "
+                  "up z_o = (%.3f %.3f %.3f) in the IMU frame, lever arm 0",
+                  R(0, 0), R(1, 0), R(2, 0), R(0, 2), R(1, 2), R(2, 2));
+    result.notes.push_back(text);
+  }
+  SessionContext ctx;
+  ctx.config = &config;
+  ctx.log = &log;
+  ctx.T_b_l = log.extrinsics.T_b_l;
+  ctx.has_gt = !log.ground_truth.empty();
+  ctx.has_imu = true;
+  ctx.has_wheel = true;
+  SetUpGnss(config, log, &ctx, &result.notes);
+  result.gnss_source = ctx.gnss_source == GnssSource::kLog     ? "log"
+                       : ctx.gnss_source == GnssSource::kTruth ? "truth"
+                                                               : "none";
+  FactorSwitches requested = config.factors;
+  requested.lidar = requested.loop = false;
+  SE3 T_w_b0 = LevelledStart(log.imu);
+  MotionFrames frames = DeadReckon(config.motion, log, T_w_b0, Eigen::Vector3d::Zero());
+  if (ctx.has_gt && PoseAt(log.ground_truth, frames.dead_reckoning.front().t_ns, &T_w_b0)) {
+    frames = DeadReckon(config.motion, log, T_w_b0, Eigen::Vector3d::Zero());
+  }
+  char text[256];
+  std::snprintf(text, sizeof(text),
+                "no lidar: %zu key frames from the IMU + wheel dead reckoning (one per %g m of "
+                "encoder distance or %g s; %.1f m driven)",
+                frames.keyframes.size(), config.motion.keyframe_distance_m,
+                config.motion.keyframe_interval_s, frames.distance_m);
+  result.notes.push_back(text);
+  if (ctx.heading_from_gnss && ctx.gnss_source == GnssSource::kLog) {
+    std::string note;
+    AlignToFixes(ctx, &frames, &note);
+    result.notes.push_back(note);
+  }
+  GraphSession main(ctx, requested);
+  for (const KeyFrameInput& in : frames.keyframes) main.AddKeyFrame(in);
+  main.Finish();
+  for (const std::string& n : main.notes()) result.notes.push_back(n);
+  result.keyframes = main.graph().NumKeyFrames();
+  result.gnss_factors = main.gnss_factors();
+  result.imu_factors = main.imu_factors();
+  result.wheel_factors = main.wheel_factors();
+  result.solves = main.solves();
+  result.backend_time_s = main.time_s();
+
+  const auto t_outputs = Clock::now();
+  const std::vector<StampedPose> kf_traj = main.Trajectory();
+  const Trajectory kf_trajectory = TrajectoryFromStampedPoses(kf_traj, "keyframes");
+  WriteTumTrajectory((partial / "keyframes.tum").string(), kf_trajectory);
+  WriteKittiTrajectory((partial / "keyframes.kitti").string(), kf_trajectory);
+  WriteTumTrajectory((partial / "odometry.tum").string(),
+                     TrajectoryFromStampedPoses(frames.dead_reckoning, "dead reckoning"));
+  WritePcdBinary((partial / "map.pcd").string(), std::vector<LidarPoint>{});
+  WriteG2o((partial / "graph.g2o").string(), main.g2o());
+  result.output_time_s = Seconds(t_outputs);
+  const Evaluated kf_eval = Evaluate(log.ground_truth, kf_traj, &result.notes, "keyframes");
+  result.keyframes_error = kf_eval.errors;
+  if (!kf_eval.table.empty()) WriteText(partial / "errors" / "keyframes.csv", kf_eval.table);
+  result.time_s = Seconds(t_start);
+
+  nlohmann::json j;
+  j["complete"] = true;
+  j["dataset"] = result.dataset;
+  j["dataset_kind"] = result.dataset_kind;
+  j["counts"] = {{"scans", 0},
+                 {"keyframes", result.keyframes},
+                 {"gnss_factors", result.gnss_factors},
+                 {"imu_factors", result.imu_factors},
+                 {"wheel_factors", result.wheel_factors},
+                 {"map_points", 0}};
+  j["factors"] = ToJson(main.use());
+  j["gnss_source"] = result.gnss_source;
+  if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
+  j["timings_s"] = {{"total", result.time_s},
+                    {"read_log", result.read_time_s},
+                    {"backend", result.backend_time_s},
+                    {"outputs", result.output_time_s}};
+  j["ground_truth"] = ctx.has_gt ? "the log's ground truth" : "none";
+  j["evaluation"] = {{"keyframes_optimized", ToJson(result.keyframes_error)}};
+  if (!kf_eval.table.empty()) j["errors_csv"] = "errors/keyframes.csv";
+  const nlohmann::json fixes = FixDistances(kf_traj, ctx);
+  if (!fixes.is_null()) j["gnss_fix_distance"] = fixes;
+  j["odometry"] = "odometry.tum: the IMU + wheel dead reckoning (no lidar)";
+  nlohmann::json solves = nlohmann::json::array();
+  for (const SolveReport& r : result.solves) solves.push_back(fusemap::ToJson(r));
+  j["solves"] = solves;
+  j["notes"] = result.notes;
+  WriteText(partial / "report.json", j.dump(2) + "\n");
+  if (options.before_commit) options.before_commit(partial.string());
+  Commit(partial, fs::path(out_dir));
+  return result;
+}
+
 }  // namespace
 
 std::vector<AblationRow> AblationVariants() {
@@ -399,19 +574,30 @@ std::vector<AblationRow> AblationVariants() {
           row("all", "all", true, true, true, true)};
 }
 
-RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_path,
+RunResult RunPipeline(const PipelineConfig& config_in, const std::string& dataset_path,
                       const std::string& out_dir, const ProgressCallback& progress,
                       const RunOptions& options) {
-  config.Validate();
+  config_in.Validate();
   const auto t_start = Clock::now();
   RunResult result;
   result.dataset = dataset_path;
   result.out_dir = out_dir;
   const DatasetKind kind = DetectDatasetKind(dataset_path);
   result.dataset_kind = DatasetKindName(kind);
-  SensorLog log = ReadDataset(config, dataset_path, kind);
+  SensorLog log = ReadDataset(config_in, dataset_path, kind);
   result.read_time_s = Seconds(t_start);
-  if (log.scans.empty()) throw InputError(dataset_path, 0, "the dataset has no lidar scans");
+  result.notes = log.notes;
+  PipelineConfig effective = config_in;
+  ApplyStatedNoise(log, &effective, &result.notes);
+  const PipelineConfig& config = effective;
+  if (config.extrinsics.override_T_b_l && log.extrinsics.has_T_b_l) {
+    result.notes.push_back("extrinsics.override_T_b_l: the configured T_b_l replaces the log's");
+  }
+  if (log.scans.empty()) {
+    const bool bag = kind == DatasetKind::kRosbag1 || kind == DatasetKind::kRosbag2;
+    return RunWithoutLidar(config, bag, std::move(log), std::move(result), out_dir, options,
+                           t_start);
+  }
   const fs::path partial = PrepareOutput(out_dir);
   WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
 

@@ -60,6 +60,8 @@ struct KeyFrameGraphConfig {
   SolverSettings solver = KeyFrameGraphSolverSettings();
   RobustLoss loop_loss = RobustLoss::kCauchy;
   double loop_loss_scale = 1.0;                     ///< in units of the whitened residual
+  RobustLoss gnss_loss = RobustLoss::kNone;         ///< on every GNSS factor
+  double gnss_loss_scale = 1.0;                     ///< in units of the whitened residual
   SE3 T_b_l;                                        ///< lidar in body
   Eigen::Vector3d p_b_a = Eigen::Vector3d::Zero();  ///< GNSS antenna in body [m]
   /// Throws ConfigError naming the field when a value is out of range.
@@ -89,7 +91,8 @@ class KeyFrameGraph {
                const Matrix9d& speed_bias_covariance);
   /// Lidar odometry T_li_lj measured in the lidar frame, covariance in [dp, dtheta] of that frame.
   int AddLidarOdometry(int i, int j, const SE3& T_li_lj, const Matrix6d& covariance_l);
-  /// GNSS antenna position in the local ENU (= world) frame with the fix covariance [m^2].
+  /// GNSS antenna position in the local ENU (= world) frame with the fix covariance [m^2], with
+  /// the configured robust loss (gnss_loss).
   int AddGnss(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu);
   /// IMU pre-integration between consecutive key frames i and j.
   int AddImu(int i, int j, std::shared_ptr<ImuPreintegration> preintegration);

@@ -19,7 +19,8 @@
 
 namespace fusemap {
 
-/// Topic names to read; an empty name is not read.
+/// Topic names to read; an empty name is not read (or, with RosbagOptions::select_by_type, is
+/// chosen by message type: fusemap/io/topic_select.h).
 struct RosbagTopics {
   std::string imu;    ///< sensor_msgs/Imu
   std::string wheel;  ///< nav_msgs/Odometry or geometry_msgs/TwistStamped
@@ -36,14 +37,24 @@ struct RosbagOptions {
   Extrinsics extrinsics;  ///< copied into the log (bags carry no calibration fusemap reads)
   /// Standard deviation used for fixes whose covariance type is "unknown" or all zero [m].
   double gnss_unknown_sigma_m = 5.0;
+  /// true: an empty topic name takes the bag's one topic of that sensor's type (SelectBagTopics),
+  /// and the log's notes say which; false: an empty name is not read.
+  bool select_by_type = false;
 };
 
 /// Reads the configured topics of the bag at `path`. Each sensor's samples are sorted by stamp
 /// (stable). GnssFix::status is NavSatStatus.status + 1 (0 no fix, 1 fix, 2 SBAS, 3 GBAS); its
 /// cov_enu is the message's ENU position covariance. Lidar points keep x y z, intensity (0 when
-/// absent), ring (0 when absent) and, when the cloud has a `time` or `t` field, their time after
-/// the scan stamp: float fields are seconds (relative, or absolute when > 1e6), integer fields
-/// nanoseconds relative to the stamp. Non-finite points are dropped.
+/// absent), ring (`ring`, else Livox's `line`; 0 when absent) and their time after the scan
+/// stamp from the first of `time` (Velodyne, float32 s), `t` (Ouster, uint32 ns), `offset_time`
+/// (Livox, uint32 ns) and `timestamp` (Hesai, float64 s): float fields are seconds relative to
+/// the stamp, absolute seconds when > 1e6, absolute nanoseconds when > 1e14; integer fields are
+/// nanoseconds after the stamp. A cloud without any of them is not deskewed (one note says so).
+/// Non-finite points are dropped.
+///
+/// Extrinsics: when the bag has /tf_static (tf2_msgs/TFMessage), the transforms between the IMU
+/// message's frame and the cloud's, the odometry's child frame and the fix's frame give T_b_l,
+/// T_b_o and p_b_a (Extrinsics::has_*); the others keep options.extrinsics, with a note.
 SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options);
 
 /// One topic of a bag, from the bag's index (record times).

@@ -21,6 +21,21 @@ struct Extrinsics {
   SE3 T_b_l;                                        ///< lidar -> body
   SE3 T_b_o;                                        ///< wheel-odometry frame -> body
   Eigen::Vector3d p_b_a = Eigen::Vector3d::Zero();  ///< GNSS antenna position in body
+  /// Which of the three the log itself gave (a bag's /tf_static); false: the default above.
+  bool has_T_b_l = false;
+  bool has_T_b_o = false;
+  bool has_p_b_a = false;
+};
+
+/// White-noise densities a log states for its sensors (a bag's message covariances, which are
+/// per sample, times the sample interval); 0 where the log states none.
+struct StatedNoise {
+  double gyro_white = 0.0;      ///< [rad/s/sqrt(Hz)]
+  double acc_white = 0.0;       ///< [m/s^2/sqrt(Hz)]
+  double wheel_speed = 0.0;     ///< forward speed [m/s/sqrt(Hz)]
+  double wheel_lateral = 0.0;   ///< sideways [m/s/sqrt(Hz)]
+  double wheel_vertical = 0.0;  ///< vertical [m/s/sqrt(Hz)]
+  std::string source;           ///< where they came from, one sentence
 };
 
 /// Where one lidar scan is and when it was taken (the points stay on disk until loaded).
@@ -62,7 +77,11 @@ struct SensorLog {
   /// itself is (KITTI's OXTS packets), so evaluating against them would be circular.
   bool gnss_independent = false;
   Extrinsics extrinsics;
+  StatedNoise stated_noise;
   std::shared_ptr<const ScanLoader> loader;  ///< null when the log has no scans
+  /// What the reader decided on its own (topics chosen by type, calibration found or not, no
+  /// per-point times), one sentence each, for the run's notes.
+  std::vector<std::string> notes;
 
   /// All events merged by time (ties broken by SensorKind order, then index). Each sensor's own
   /// vector must already be in non-decreasing time order (the readers check it).

@@ -11,12 +11,13 @@
 
 namespace fusemap::pipeline {
 
+/// Bag topics: empty = the bag's one topic of the sensor's message type (none: not read).
 struct InputConfig {
-  int max_scans = 0;                    ///< 0: every scan of the log
-  std::string topic_imu = "/imu/data";  ///< ROS bags only
-  std::string topic_lidar = "/points";
-  std::string topic_gnss = "/fix";
-  std::string topic_wheel = "/odom";
+  int max_scans = 0;        ///< 0: every scan of the log
+  std::string topic_imu;    ///< ROS bags only: sensor_msgs/Imu
+  std::string topic_lidar;  ///< sensor_msgs/PointCloud2
+  std::string topic_gnss;   ///< sensor_msgs/NavSatFix
+  std::string topic_wheel;  ///< nav_msgs/Odometry or geometry_msgs/TwistStamped
 };
 
 struct ExtrinsicsConfig {
@@ -54,6 +55,17 @@ struct NoiseConfig {
   double wheel_lateral = 0.05;          ///< sideways slip [m/s/sqrt(Hz)]
   double wheel_vertical = 0.05;         ///< vertical motion [m/s/sqrt(Hz)]
   bool wheel_estimate_scale = true;
+  /// true: the white-noise densities the log states for its sensors (a bag's IMU and odometry
+  /// message covariances, SensorLog::stated_noise) replace acc_white, gyro_white and wheel_*.
+  bool from_log = true;
+};
+
+/// Key frames of a log without lidar (IMU + wheel, optionally GNSS): the first where both
+/// streams begin, then one each keyframe_distance_m of encoder distance or, standing or slow,
+/// each keyframe_interval_s.
+struct MotionConfig {
+  double keyframe_distance_m = 1.0;
+  double keyframe_interval_s = 10.0;
 };
 
 struct BackendConfig {
@@ -96,6 +108,13 @@ struct GnssDegradationConfig {
   double sigma_h_m = 1.0;  ///< horizontal noise per axis
   double sigma_v_m = 2.0;  ///< vertical noise
   uint64_t seed = 1;
+  /// > 0: only the fixes of the first use_until_s seconds after the first good fix (the rest
+  /// measure the drift without GNSS); 0: every fix.
+  double use_until_s = 0.0;
+  /// Robust loss on every GNSS factor ("huber", "cauchy" or "none") and its scale in units of
+  /// the whitened residual (fix covariance).
+  std::string loss = "huber";
+  double loss_scale = 2.8;
 };
 
 struct MapConfig {
@@ -119,6 +138,7 @@ struct PipelineConfig {
   LoopConfig loop;
   GnssDegradationConfig gnss;
   MapConfig map;
+  MotionConfig motion;
   /// Throws ConfigError naming the first out-of-range field.
   void Validate() const;
 };
