@@ -10,6 +10,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/factors/odometer_factor.h"
 #include "fusemap/preintegration/imu_samples.h"
+#include "standstill_factor.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -54,6 +55,18 @@ Matrix6d HeadingFreeCovariance(const SE3& T_w_b, const Matrix6d& configured) {
   cov.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * tilt_var +
                                   (kLooseYawSigma * kLooseYawSigma - tilt_var) * up_b * up_b.transpose();
   return cov;
+}
+
+// Every encoder speed within [t_i, t_j] at rest (at least three): the vehicle stood.
+bool AtRest(const std::vector<WheelSpeed>& wheel, int64_t t_i, int64_t t_j) {
+  auto it = std::lower_bound(wheel.begin(), wheel.end(), t_i,
+                             [](const WheelSpeed& w, int64_t t) { return w.t_ns < t; });
+  size_t n = 0;
+  for (; it != wheel.end() && it->t_ns <= t_j; ++it) {
+    if (std::abs(it->speed) > kRestSpeedMps) return false;
+    ++n;
+  }
+  return n >= 3;
 }
 
 }  // namespace
@@ -237,6 +250,10 @@ void GraphSession::AddWheel(int k, const NavState& prev, int64_t tj) {
       return raw->RelinearizeIfNeeded(sb, sc);
     });
     ++wheel_factors_;
+    if (AtRest(ctx_.log->wheel, prev.t_ns, tj)) {
+      graph_.AddWheelFactor(k - 1, k, MakeStandstillFactor());
+      ++standstill_factors_;
+    }
   } catch (const Error& e) {
     notes_.push_back("key frame " + std::to_string(k) + ": no wheel factor (" + e.what() + ")");
   }

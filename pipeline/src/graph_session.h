@@ -78,6 +78,8 @@ class GraphSession {
   int gnss_factors() const { return gnss_factors_; }
   int imu_factors() const { return imu_factors_; }
   int wheel_factors() const { return wheel_factors_; }
+  /// Of the wheel factors, those that say the vehicle stood still (standstill_factor.h).
+  int standstill_factors() const { return standstill_factors_; }
   double time_s() const { return time_s_; }  ///< in AddKeyFrame and Finish
   const std::vector<std::string>& notes() const { return notes_; }
   /// The optimized key-frame body poses with their stamps.
@@ -121,6 +123,7 @@ class GraphSession {
   int gnss_factors_ = 0;
   int imu_factors_ = 0;
   int wheel_factors_ = 0;
+  int standstill_factors_ = 0;
   double time_s_ = 0.0;
   std::vector<std::string> notes_;
 };

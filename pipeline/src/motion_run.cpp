@@ -8,6 +8,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
 #include "fusemap/preintegration/odometer_preintegration.h"
+#include "standstill_factor.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -75,13 +76,18 @@ MotionFrames DeadReckon(const MotionConfig& config, const SensorLog& log, const 
   }
   out.distance_m = distance.back();
   // Key frames: the first sample, then whenever the distance or the time since the last one
-  // reaches its threshold; the last sample closes the span.
+  // reaches its threshold, or the vehicle stops or starts (so that a stop is an interval of its
+  // own, see standstill_factor.h); the last sample closes the span.
   size_t last = 0;
   out.keyframes.push_back(MakeKeyFrame(out.dead_reckoning, 0, 0));
   const int64_t period_ns = SecToNs(config.keyframe_interval_s);
+  bool resting = std::abs(s.front().speed) <= kRestSpeedMps;
   for (size_t k = 1; k < s.size(); ++k) {
+    const bool rest = std::abs(s[k].speed) <= kRestSpeedMps;
+    const bool changed = rest != resting && s[k].t_ns - s[last].t_ns > SecToNs(0.2);
+    if (changed) resting = rest;
     const bool due = distance[k] - distance[last] >= config.keyframe_distance_m ||
-                     s[k].t_ns - s[last].t_ns >= period_ns;
+                     s[k].t_ns - s[last].t_ns >= period_ns || changed;
     const bool end = k + 1 == s.size() && s[k].t_ns - s[last].t_ns > SecToNs(0.05);
     if (!due && !end) continue;
     out.keyframes.push_back(MakeKeyFrame(out.dead_reckoning, last, k));

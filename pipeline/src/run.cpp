@@ -527,6 +527,7 @@ RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
                  {"gnss_factors", result.gnss_factors},
                  {"imu_factors", result.imu_factors},
                  {"wheel_factors", result.wheel_factors},
+                 {"standstill_factors", main.standstill_factors()},
                  {"map_points", 0}};
   j["factors"] = ToJson(main.use());
   j["gnss_source"] = result.gnss_source;
