@@ -66,7 +66,7 @@ const sensor_msgs::PointField* PointTimeField(const sensor_msgs::PointCloud2& ms
 std::string DescribePointTime(const sensor_msgs::PointCloud2& msg) {
   const PointField* f = PointTimeField(msg);
   if (!f) return "";
-  const char* unit = IsFloat(f->datatype) ? "seconds, after the stamp or absolute by magnitude"
+  const char* unit = IsFloat(f->datatype) ? "seconds after the stamp, or absolute"
                                           : "nanoseconds after the stamp";
   return "field '" + f->name + "' (" + unit + ")";
 }
@@ -128,10 +128,12 @@ LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_n
       if (ft) {
         double t = ReadAs(ft->datatype, p + ft->offset);
         if (IsFloat(ft->datatype)) {
-          if (t > 1e14) {
-            t = 1e-9 * (t - static_cast<double>(stamp_ns));  // absolute nanoseconds
-          } else if (t > 1e6) {
+          // Absolute when nearer the stamp than zero (seconds, else nanoseconds): firing times
+          // lie within a sweep of the stamp, stamps are far from zero.
+          if (std::abs(t - stamp_s) < std::abs(t)) {
             t -= stamp_s;  // absolute seconds
+          } else if (std::abs(t - static_cast<double>(stamp_ns)) < std::abs(t)) {
+            t = 1e-9 * (t - static_cast<double>(stamp_ns));  // absolute nanoseconds
           }
         } else {
           t *= 1e-9;  // integer nanoseconds after the stamp

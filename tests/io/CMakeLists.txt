@@ -4,3 +4,8 @@ fusemap_test(test_io_kitti
           kitti_odometry_test.cpp
   DEPS fusemap::io)
 fusemap_test(test_io_kitti_sim SOURCES kitti_sim_roundtrip_test.cpp DEPS fusemap::io fusemap::sim)
+fusemap_test(test_io_rosbag SOURCES rosbag_input_test.cpp DEPS fusemap::io fusemap_rosbag)
+if(TARGET test_io_rosbag)
+  # The bag reader's internal tf2_msgs/TFMessage type, to write /tf_static in the test bags.
+  target_include_directories(test_io_rosbag PRIVATE ${CMAKE_SOURCE_DIR}/io/src)
+endif()

@@ -47,9 +47,9 @@ struct RosbagOptions {
 /// cov_enu is the message's ENU position covariance. Lidar points keep x y z, intensity (0 when
 /// absent), ring (`ring`, else Livox's `line`; 0 when absent) and their time after the scan
 /// stamp from the first of `time` (Velodyne, float32 s), `t` (Ouster, uint32 ns), `offset_time`
-/// (Livox, uint32 ns) and `timestamp` (Hesai, float64 s): float fields are seconds relative to
-/// the stamp, absolute seconds when > 1e6, absolute nanoseconds when > 1e14; integer fields are
-/// nanoseconds after the stamp. A cloud without any of them is not deskewed (one note says so).
+/// (Livox, uint32 ns) and `timestamp` (Hesai, float64 s): float fields are seconds after the
+/// stamp, or absolute seconds (or nanoseconds) when the value is nearer the stamp than zero;
+/// integer fields are nanoseconds after the stamp. A cloud without any of them is not deskewed (one note says so).
 /// Non-finite points are dropped.
 ///
 /// Extrinsics: when the bag has /tf_static (tf2_msgs/TFMessage), the transforms between the IMU
