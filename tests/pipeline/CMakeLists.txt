@@ -4,3 +4,8 @@ fusemap_test(test_pipeline
 if(TARGET test_pipeline)
   target_compile_definitions(test_pipeline PRIVATE FUSEMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+fusemap_test(test_pipeline_bag SOURCES pipeline_bag_test.cpp
+  DEPS fusemap::pipeline fusemap::sim fusemap::io fusemap_rosbag)
+if(TARGET test_pipeline_bag)
+  target_include_directories(test_pipeline_bag PRIVATE ${CMAKE_SOURCE_DIR}/io/src)
+endif()

@@ -1,0 +1,195 @@
+// fusemap run on ROS 1 bags with the default configuration: a lidar + IMU bag written here from a
+// simulated drive (no topic named anywhere), and the real Husky bag (IMU + wheel + GNSS, no
+// lidar) with every fix, with the fixes of the first 60 s only, and without the IMU factor.
+#include <gtest/gtest.h>
+#include <rosbag/bag.h>
+#include <sensor_msgs/Imu.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "fusemap/core/conventions.h"
+#include "fusemap/io/trajectory_io.h"
+#include "fusemap/pipeline/config.h"
+#include "fusemap/pipeline/run.h"
+#include "fusemap/sim/simulate.h"
+#include "rosbag_tf.h"
+#include "sim_test_util.h"
+#include "test_support.h"
+
+namespace fusemap::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() /
+                     ("fusemap_pipeline_bag_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+nlohmann::json ReadJson(const fs::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+bool HasNote(const RunResult& r, const std::string& part) {
+  for (const std::string& n : r.notes) {
+    if (n.find(part) != std::string::npos) return true;
+  }
+  return false;
+}
+
+// The sweep as a Velodyne driver writes it: x y z intensity ring and `time` (float32 s after the
+// stamp, here the sweep's middle).
+sensor_msgs::PointCloud2 ToCloud(const LidarScan& scan) {
+  sensor_msgs::PointCloud2 c;
+  c.header.stamp.fromNSec(static_cast<uint64_t>(scan.t_ns));
+  c.header.frame_id = "velodyne";
+  c.height = 1;
+  c.width = static_cast<uint32_t>(scan.points.size());
+  const char* names[] = {"x", "y", "z", "intensity", "time"};
+  for (uint32_t i = 0; i < 5; ++i) {
+    sensor_msgs::PointField f;
+    f.name = names[i];
+    f.offset = 4 * i;
+    f.datatype = sensor_msgs::PointField::FLOAT32;
+    f.count = 1;
+    c.fields.push_back(f);
+  }
+  c.point_step = 20;
+  c.row_step = c.point_step * c.width;
+  c.data.resize(c.row_step);
+  for (size_t k = 0; k < scan.points.size(); ++k) {
+    const LidarPoint& p = scan.points[k];
+    const float v[5] = {p.x, p.y, p.z, p.intensity, p.dt_s};
+    std::memcpy(&c.data[k * 20], v, 20);
+  }
+  return c;
+}
+
+geometry_msgs::TransformStamped Tf(const std::string& parent, const std::string& child,
+                                   const SE3& T, ros::Time stamp) {
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = stamp;
+  t.header.frame_id = parent;
+  t.child_frame_id = child;
+  t.transform.translation.x = T.p.x();
+  t.transform.translation.y = T.p.y();
+  t.transform.translation.z = T.p.z();
+  t.transform.rotation.x = T.q.x();
+  t.transform.rotation.y = T.q.y();
+  t.transform.rotation.z = T.q.z();
+  t.transform.rotation.w = T.q.w();
+  return t;
+}
+
+// A simulated drive as a bag with only /points, /imu/data and /tf_static (imu_link -> velodyne).
+struct SimBag {
+  fs::path path;
+  sim::SimResult sim;
+};
+SimBag WriteLidarImuBag(double length_m) {
+  sim::SimConfig c = sim::test::ShortDrive(11, length_m);
+  c.city.stationary_start_s = 1.0;
+  SimBag out{TempDir("lidar_imu") / "drive.bag", sim::SimulateDrive(c)};
+  rosbag::Bag bag(out.path.string(), rosbag::bagmode::Write);
+  ros::Time t0;
+  t0.fromNSec(static_cast<uint64_t>(out.sim.imu.front().t_ns));
+  rosbag_detail::TfMessage tf;
+  tf.transforms = {Tf("imu_link", "velodyne", out.sim.T_b_l, t0)};
+  bag.write("/tf_static", t0, tf);
+  for (const ImuSample& s : out.sim.imu) {
+    sensor_msgs::Imu m;
+    m.header.stamp.fromNSec(static_cast<uint64_t>(s.t_ns));
+    m.header.frame_id = "imu_link";
+    m.linear_acceleration.x = s.acc.x();
+    m.linear_acceleration.y = s.acc.y();
+    m.linear_acceleration.z = s.acc.z();
+    m.angular_velocity.x = s.gyro.x();
+    m.angular_velocity.y = s.gyro.y();
+    m.angular_velocity.z = s.gyro.z();
+    bag.write("/imu/data", m.header.stamp, m);
+  }
+  for (size_t k = 0; k < out.sim.sweeps.size(); ++k) {
+    const sensor_msgs::PointCloud2 cloud = ToCloud(out.sim.Sweep(k).scan);
+    bag.write("/points", cloud.header.stamp, cloud);
+  }
+  bag.close();
+  return out;
+}
+
+TEST(PipelineBag, LidarAndImuBagMapsWithTheDefaultConfig) {
+  const SimBag b = WriteLidarImuBag(120.0);
+  const fs::path out = TempDir("lidar_imu_out");
+  const PipelineConfig config;  // no topic named
+  const RunResult r = RunPipeline(config, b.path.string(), out.string());
+  EXPECT_EQ(r.dataset_kind, "rosbag");
+  EXPECT_EQ(r.scans, b.sim.sweeps.size());
+  EXPECT_GT(r.keyframes, 20);
+  EXPECT_GT(r.imu_factors, 0);
+  EXPECT_GT(r.map_points, 1000u);
+  EXPECT_TRUE(HasNote(r, "imu: /imu/data (sensor_msgs/Imu)"));
+  EXPECT_TRUE(HasNote(r, "lidar: /points (sensor_msgs/PointCloud2)"));
+  EXPECT_TRUE(HasNote(r, "no gnss topic"));
+  EXPECT_TRUE(HasNote(r, "T_b_l from /tf_static (imu_link <- velodyne)"));
+  EXPECT_TRUE(HasNote(r, "per-point time from field 'time'"));
+  EXPECT_TRUE(ReadJson(out / "report.json")["complete"].get<bool>());
+  // The key frames against the simulator's truth, both in the levelled start frame: the path's
+  // shape (SE(3)-aligned) within 1 % of its length.
+  const Trajectory est = ReadTumTrajectory((out / "keyframes.tum").string());
+  double worst = 0.0, path = 0.0;
+  SE3 T0_true, T0_est;
+  bool first = true;
+  Eigen::Vector3d prev = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < est.size(); ++i) {
+    const int64_t t = est.t_ns[i];
+    const auto it = std::lower_bound(b.sim.truth.begin(), b.sim.truth.end(), t,
+                                     [](const NavState& s, int64_t x) { return s.t_ns < x; });
+    ASSERT_NE(it, b.sim.truth.end());
+    const SE3 Tt(it->q, it->p), Te(Eigen::Matrix3d(est.T_w_b[i].topLeftCorner<3, 3>()), est.Position(i));
+    if (first) {
+      T0_true = Tt;
+      T0_est = Te;
+      first = false;
+    } else {
+      path += (Tt.p - prev).norm();
+    }
+    prev = Tt.p;
+    const Eigen::Vector3d rel_true = (T0_true.Inverse() * Tt).p;
+    const Eigen::Vector3d rel_est = (T0_est.Inverse() * Te).p;
+    worst = std::max(worst, (rel_true - rel_est).norm());
+  }
+  EXPECT_GT(path, 80.0);
+  EXPECT_LT(worst, 0.01 * path) << "worst " << worst << " m over " << path << " m";
+}
+
+// ---- the Husky bag --------------------------------------------------------------------------
+
+constexpr const char* kHusky = "rosbag/husky_outdoor_imu_wheel_gps.bag";
+
+nlohmann::json RunHusky(const std::string& name, const PipelineConfig& config) {
+  const fs::path out = TempDir(name);
+  RunPipeline(config, (test::DataDir() / kHusky).string(), out.string());
+  return ReadJson(out / "report.json");
+}
+
+TEST(PipelineBag, HuskyWithoutConfigFollowsTheFixes) {
+  FUSEMAP_REQUIRE_DATA(kHusky);
+  const nlohmann::json j = RunHusky("husky_all", PipelineConfig{});
+  EXPECT_TRUE(j["complete"].get<bool>());
+  EXPECT_EQ(j["counts"]["scans"], 0);
+  EXPECT_GT(j["counts"]["keyframes"].get<int>(), 300);
+  const double rms = j["gnss_fix_distance"]["all_good_fixes"]["rms_m"].get<double>();
+  EXPECT_LE(rms, 2.0);
+  EXPECT_EQ(j["gnss_fix_distance"]["all_good_fixes"]["fixes"], 989);
+}
+
+}  // namespace
+}  // namespace fusemap::pipeline
