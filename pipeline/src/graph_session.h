@@ -48,6 +48,12 @@ struct SessionContext {
   GnssSource gnss_source = GnssSource::kNone;
   std::vector<Eigen::Vector3d> gnss_world;  ///< kLog: each usable fix of log->gnss in w (antenna)
   std::vector<size_t> gnss_index;           ///< ... and its index in log->gnss
+  /// kLog: every good fix (status >= 1, finite covariance) in w and its index, used or not.
+  std::vector<Eigen::Vector3d> gnss_good_world;
+  std::vector<size_t> gnss_good_index;
+  /// w is ENU at the first good fix and the start heading is unknown: the prior on the first
+  /// pose leaves the yaw (about world up) and the position loose, and the fixes fix them.
+  bool heading_from_gnss = false;
   /// The cloud of key frame k (lidar frame, deskewed, downsampled), for loop closure.
   std::function<std::vector<Eigen::Vector3d>(int k)> cloud_xyz;
 
@@ -77,6 +83,8 @@ class GraphSession {
   int imu_factors() const { return imu_factors_; }
   int wheel_factors() const { return wheel_factors_; }
   int odometry_factors() const { return odometry_factors_; }
+  /// Of the wheel factors, those that say the vehicle stood still (standstill_factor.h).
+  int standstill_factors() const { return standstill_factors_; }
   double time_s() const { return time_s_; }  ///< in AddKeyFrame and Finish
   const std::vector<std::string>& notes() const { return notes_; }
   /// The optimized key-frame body poses with their stamps.
@@ -124,6 +132,7 @@ class GraphSession {
   int wheel_factors_ = 0;
   int odometry_factors_ = 0;
   std::optional<SE3> last_prior_T_w_l_;  ///< of the previous key frame
+  int standstill_factors_ = 0;
   double time_s_ = 0.0;
   std::vector<std::string> notes_;
 };

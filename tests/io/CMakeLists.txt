@@ -12,3 +12,8 @@ fusemap_test(test_io_rosbag2_pipeline SOURCES rosbag2_pipeline_test.cpp
   DEPS fusemap::pipeline fusemap::sim fusemap::io fusemap_rosbag SQLite::SQLite3)
 fusemap_test(test_io_scan_folder SOURCES scan_folder_test.cpp pcd_compressed_test.cpp
   DEPS fusemap::io)
+fusemap_test(test_io_rosbag SOURCES rosbag_input_test.cpp DEPS fusemap::io fusemap_rosbag)
+if(TARGET test_io_rosbag)
+  # The bag reader's internal tf2_msgs/TFMessage type, to write /tf_static in the test bags.
+  target_include_directories(test_io_rosbag PRIVATE ${CMAKE_SOURCE_DIR}/io/src)
+endif()

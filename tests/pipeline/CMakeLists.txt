@@ -6,3 +6,8 @@ if(TARGET test_pipeline)
 endif()
 fusemap_test(test_pipeline_inputs SOURCES scan_folder_run_test.cpp
   DEPS fusemap::pipeline fusemap::io)
+fusemap_test(test_pipeline_bag SOURCES pipeline_bag_test.cpp
+  DEPS fusemap::pipeline fusemap::sim fusemap::io fusemap_rosbag)
+if(TARGET test_pipeline_bag)
+  target_include_directories(test_pipeline_bag PRIVATE ${CMAKE_SOURCE_DIR}/io/src)
+endif()
