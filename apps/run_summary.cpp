@@ -54,6 +54,22 @@ void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
                "factors, %zu map points, %.1f s (back end %.1f s)\n",
                r.dataset.c_str(), r.scans, r.skipped_scans, r.keyframes, r.loops, r.gnss_factors,
                r.imu_factors, r.wheel_factors, r.map_points, r.time_s, r.backend_time_s);
+  if (r.skipped_scans > 0) {
+    std::string why;
+    for (const auto& [reason, count] : r.skipped_by_reason) {
+      if (count > 0) why += (why.empty() ? "" : ", ") + reason + " " + std::to_string(count);
+    }
+    std::fprintf(out, "skipped scans by reason: %s; %d segment(s), %d scan(s) kept by a retry\n",
+                 why.c_str(), r.segments, r.recovered_scans);
+    if (r.scans > 0 && r.skipped_scans * 20 > static_cast<int>(r.scans)) {
+      std::fprintf(out, "warning: %.1f %% of the scans were skipped\n",
+                   100.0 * r.skipped_scans / static_cast<double>(r.scans));
+    }
+  }
+  if (r.map_thickness_voxels > 0) {
+    std::fprintf(out, "map sharpness: mean plane thickness %.4f m over %zu voxels\n",
+                 r.map_thickness_m, r.map_thickness_voxels);
+  }
   if (!r.solves.empty()) {
     std::fprintf(out, "%zu optimizations, last: cost %.4g -> %.4g\n", r.solves.size(),
                  r.solves.back().cost_before, r.solves.back().cost_after);

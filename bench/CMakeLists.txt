@@ -21,3 +21,11 @@ fusemap_bench(frontend_bench SOURCES frontend_bench.cpp DEPS fusemap::frontend f
 fusemap_bench(husky_bench SOURCES husky_bench.cpp DEPS fusemap::backend fusemap::io fusemap_rosbag fusemap_geographiclib)
 
 add_subdirectory(scale)
+
+# The front end and the pipeline's back end on a folder of real key-frame scans with a peer's
+# poses (the Livox and Ouster sets of the data folder); reaches into the pipeline's session.
+fusemap_bench(real_sequence_bench SOURCES real_sequence_bench.cpp
+  DEPS fusemap::pipeline fusemap::frontend fusemap::io fusemap::eval)
+if(TARGET real_sequence_bench)
+  target_include_directories(real_sequence_bench PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
+endif()

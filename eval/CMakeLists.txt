@@ -2,5 +2,5 @@
 # metric, and the result as values (and JSON) for the CLI and the report.
 fusemap_library(eval
   SOURCES src/association.cpp src/alignment.cpp src/pose_error.cpp src/kitti_metric.cpp
-          src/evaluate.cpp src/eval_json.cpp
+          src/evaluate.cpp src/eval_json.cpp src/map_sharpness.cpp
   DEPS fusemap::core fusemap::io Eigen3::Eigen nlohmann_json::nlohmann_json)

@@ -2,6 +2,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -21,15 +22,42 @@ const char* ToString(ScanWarning w) {
     case ScanWarning::kStampNotIncreasing: return "scan stamp not after the previous scan";
     case ScanWarning::kRegistrationFailed: return "registration failed";
     case ScanWarning::kImplausibleJump: return "registration result too far from the prediction";
+    case ScanWarning::kNewSegment: return "failed again: new local map started at the prediction";
   }
   return "?";
+}
+
+std::vector<std::pair<std::string, int>> OdometryWarnings::ByReason() const {
+  return {{"no_finite_points", no_finite_points},
+          {"too_few_points", too_few_points},
+          {"stamp_not_increasing", stamp_not_increasing},
+          {"registration_failed", registration_failed},
+          {"implausible_jump", implausible_jump},
+          {"new_segment", new_segment}};
 }
 
 namespace {
 void RequirePositive(const char* field, double v) {
   if (!(v > 0.0)) throw ConfigError(field, "must be > 0, got " + std::to_string(v));
 }
+
+// Median of the point ranges (a sample of at most ~4k points: only a scale is needed).
+double MedianRange(const std::vector<Eigen::Vector3d>& pts) {
+  if (pts.empty()) return 0.0;
+  const size_t stride = std::max<size_t>(1, pts.size() / 4096);
+  std::vector<double> r;
+  for (size_t i = 0; i < pts.size(); i += stride) r.push_back(pts[i].norm());
+  std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+  return r[r.size() / 2];
+}
 }  // namespace
+
+Matrix6d NewSegmentInformation() {
+  Matrix6d info = Matrix6d::Zero();
+  const double rot = 5.0 * M_PI / 180.0;
+  info.diagonal() << 1.0, 1.0, 1.0, 1.0 / (rot * rot), 1.0 / (rot * rot), 1.0 / (rot * rot);
+  return info;
+}
 
 LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
     : options_(options), T_w_l0_(T_w_l0), map_([&] {
@@ -38,6 +66,7 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
         mo.min_points = options.map_min_points;
         return mo;
       }()) {
+  gate_range_ = options.max_range;
   RequirePositive("source_voxel", options.source_voxel);
   RequirePositive("keyframe_voxel", options.keyframe_voxel);
   RequirePositive("keyframe_distance", options.keyframe_distance);
@@ -49,6 +78,22 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
     throw ConfigError("local_map_keyframes",
                       "must be >= 1, got " + std::to_string(options.local_map_keyframes));
   }
+  RequirePositive("min_source_voxel", options.min_source_voxel);
+  RequirePositive("map_voxel_per_range", options.map_voxel_per_range);
+  RequirePositive("max_jump_translation", options.max_jump_translation);
+  RequirePositive("max_jump_rotation_deg", options.max_jump_rotation_deg);
+  RequirePositive("retry_yaw_step_deg", options.retry_yaw_step_deg);
+  if (options.min_points < 1) {
+    throw ConfigError("min_points", "must be >= 1, got " + std::to_string(options.min_points));
+  }
+  if (options.min_threshold < 0.0 || options.min_threshold > options.initial_threshold) {
+    throw ConfigError("min_threshold", "must be in [0, initial_threshold], got " +
+                                           std::to_string(options.min_threshold));
+  }
+  if (options.max_failures_before_reset < 0) {
+    throw ConfigError("max_failures_before_reset",
+                      "must be >= 0, got " + std::to_string(options.max_failures_before_reset));
+  }
   if (options.min_range < 0.0 || options.min_range >= options.max_range) {
     throw ConfigError("min_range", "must be in [0, max_range), got " + std::to_string(options.min_range));
   }
@@ -56,13 +101,46 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
 
 double LidarOdometry::Threshold() const {
   if (deviation_count_ < 3) return options_.initial_threshold;
-  return std::max(options_.min_threshold, 3.0 * std::sqrt(deviation_sq_sum_ / deviation_count_));
+  // At most the initial gate: a motion model that misses by more (a hand-held sensor turning
+  // jerkily) is better served by the retries than by a gate that takes in every outlier.
+  return std::clamp(3.0 * std::sqrt(deviation_sq_sum_ / deviation_count_), options_.min_threshold,
+                    options_.initial_threshold);
+}
+
+double LidarOdometry::MinRange(const LidarScan& scan) const {
+  if (!options_.adapt_to_scan || options_.min_range <= 0.0) return options_.min_range;
+  // A sample is enough to see whether min_range would take most of the scan.
+  const size_t stride = std::max<size_t>(1, scan.points.size() / 2048);
+  std::vector<double> r;
+  for (size_t i = 0; i < scan.points.size(); i += stride) {
+    const LidarPoint& p = scan.points[i];
+    const double d = std::sqrt(double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z);
+    if (std::isfinite(d) && d <= options_.max_range) r.push_back(d);
+  }
+  if (r.empty()) return options_.min_range;
+  std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+  const double median = r[r.size() / 2];
+  return median < options_.min_range ? 0.3 * median : options_.min_range;
+}
+
+std::vector<Eigen::Vector3d> LidarOdometry::Source(const std::vector<Eigen::Vector3d>& pts,
+                                                   OdometryStep* step) const {
+  double voxel = options_.source_voxel;
+  std::vector<Eigen::Vector3d> source = VoxelDownsample(pts, voxel);
+  while (options_.adapt_to_scan && static_cast<int>(source.size()) < options_.target_source_points &&
+         source.size() < pts.size() && voxel > options_.min_source_voxel) {
+    voxel = std::max(options_.min_source_voxel, voxel / 1.5);
+    source = VoxelDownsample(pts, voxel);
+  }
+  step->source_voxel = voxel;
+  return source;
 }
 
 OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<ImuSample>& imu,
                                    const SE3* T_prior_l) {
   OdometryStep step;
   step.t_ns = scan.t_ns;
+  step.segment = segment_;
   step.num_input = scan.points.size();
   const double dt = initialized_ ? NsToSec(scan.t_ns - last_t_ns_) : 0.0;
   // Prediction: constant velocity, rotation from the gyro when asked.
@@ -96,7 +174,8 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   pts.reserve(scan.points.size());
   times.reserve(scan.points.size());
   intensity.reserve(scan.points.size());
-  const double rmin2 = options_.min_range * options_.min_range;
+  const double min_range = MinRange(scan);
+  const double rmin2 = min_range * min_range;
   const double rmax2 = options_.max_range * options_.max_range;
   const bool have_times = scan.has_point_times;
   const bool derive_times = !have_times && options_.azimuth_times;
@@ -144,7 +223,7 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
     DeskewPoints(pts, times, motion);
   }
 
-  const std::vector<Eigen::Vector3d> source = VoxelDownsample(pts, options_.source_voxel);
+  const std::vector<Eigen::Vector3d> source = Source(pts, &step);
   step.num_source = source.size();
   if (static_cast<int>(source.size()) < options_.min_points) {
     return skip(ScanWarning::kTooFewPoints, warnings_.too_few_points);
@@ -152,29 +231,47 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
 
   if (!initialized_) {
     initialized_ = true;
-    last_t_ns_ = scan.t_ns;
-    T_last_ = T_w_l0_;
+    if (options_.adapt_to_scan) {
+      // The local map's voxel and the gate's lever arm follow the size of the scene.
+      const double median = MedianRange(pts);
+      VoxelPlaneMapOptions mo = map_.options();
+      mo.voxel_size = std::min(options_.map_voxel,
+                               std::max(0.25, median / options_.map_voxel_per_range));
+      map_ = VoxelPlaneMap(mo);
+      gate_range_ = std::min(options_.max_range, options_.map_voxel_per_range * median);
+    }
     prior_last_ = T_prior_l ? std::optional<SE3>(*T_prior_l) : std::nullopt;
+    StartSegment(pts, intensity, T_w_l0_, scan.t_ns, &step);
     step.status = ScanStatus::kInitialized;
-    step.T_w_l = T_w_l0_;
-    step.keyframe = true;
-    AddKeyFrame(pts, intensity, T_w_l0_, scan.t_ns, Matrix6d::Zero());
-    step.keyframe_id = keyframes_.back().id;
     return step;
   }
 
-  RegistrationOptions ro = options_.registration;
-  ro.max_correspondence_distance = Threshold();
-  step.threshold = ro.max_correspondence_distance;
-  step.registration = RegisterPointToPlane(source, map_, step.T_pred, ro);
+  const ScanWarning failed = Register(source, &step);
+  if (failed != ScanWarning::kNone) {
+    ++consecutive_failures_;
+    if (options_.max_failures_before_reset > 0 &&
+        consecutive_failures_ >= options_.max_failures_before_reset) {
+      // Lost: a new local map from this scan at its prediction, so tracking goes on from here.
+      ++warnings_.new_segment;
+      ++segment_;
+      v_l_.setZero();
+      omega_l_.setZero();
+      last_step_ = SE3();
+      has_velocity_ = false;
+      prior_last_ = T_prior_l ? std::optional<SE3>(*T_prior_l) : std::nullopt;
+      StartSegment(pts, intensity, step.T_pred, scan.t_ns, &step);
+      step.status = ScanStatus::kSkipped;
+      step.warning = ScanWarning::kNewSegment;
+      return step;
+    }
+    return skip(failed, failed == ScanWarning::kImplausibleJump ? warnings_.implausible_jump
+                                                               : warnings_.registration_failed);
+  }
+  consecutive_failures_ = 0;
+  if (step.retried) ++warnings_.recovered;
   const RegistrationResult& reg = step.registration;
-  if (!reg.usable) return skip(ScanWarning::kRegistrationFailed, warnings_.registration_failed);
   const SE3 dev = step.T_pred.Inverse() * reg.T_target_source;
   const double dev_rot = so3::LogQ(dev.q).norm();
-  if (dev.p.norm() > options_.max_jump_translation ||
-      dev_rot > options_.max_jump_rotation_deg * M_PI / 180.0) {
-    return skip(ScanWarning::kImplausibleJump, warnings_.implausible_jump);
-  }
 
   // Accept: motion model, gate statistics, key frame.
   step.status = ScanStatus::kTracked;
@@ -182,11 +279,12 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   const SE3 motion = T_last_.Inverse() * step.T_w_l;
   // The first tracked scan was predicted without a velocity: its deviation says nothing about
   // the motion model and would inflate the gate for a long time.
-  if (has_velocity_ && motion.p.norm() > options_.min_motion) {
-    const double d = 2.0 * options_.max_range * std::sin(0.5 * dev_rot) + dev.p.norm();
+  if (has_velocity_ && !step.retried && motion.p.norm() > options_.min_motion) {
+    const double d = 2.0 * gate_range_ * std::sin(0.5 * dev_rot) + dev.p.norm();
     deviation_sq_sum_ += d * d;
     ++deviation_count_;
   }
+  last_step_ = motion;
   v_l_ = motion.p / dt;
   omega_l_ = so3::LogQ(motion.q) / dt;
   has_velocity_ = true;
@@ -204,6 +302,89 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   return step;
 }
 
+namespace {
+// Why a registration started at T_start is not accepted (kNone: accepted).
+ScanWarning Check(const RegistrationResult& r, const SE3& T_start, const OdometryOptions& o) {
+  if (!r.usable) return ScanWarning::kRegistrationFailed;
+  const SE3 dev = T_start.Inverse() * r.T_target_source;
+  if (dev.p.norm() > o.max_jump_translation ||
+      so3::LogQ(dev.q).norm() > o.max_jump_rotation_deg * M_PI / 180.0) {
+    return ScanWarning::kImplausibleJump;
+  }
+  return ScanWarning::kNone;
+}
+}  // namespace
+
+ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, OdometryStep* step) {
+  RegistrationOptions ro = options_.registration;
+  const double gate = Threshold();
+  ro.max_correspondence_distance = gate;
+  step->threshold = gate;
+  step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro);
+  const ScanWarning first = Check(step->registration, step->T_pred, options_);
+  if (first == ScanWarning::kNone || !options_.retry) return first;
+
+  // Coarse to fine from each hypothesis: the prediction and (when it moved) the last pose, each
+  // turned about the sensor's z axis; a wide gate first, then the normal one.
+  // Key-frame logs (scans chosen by motion, irregular in time) move by about the same step per
+  // scan rather than at a constant velocity: the last step repeated is a hypothesis too.
+  std::vector<SE3> starts{step->T_pred, T_last_, T_last_ * last_step_};
+  for (size_t i = starts.size(); i-- > 1;) {
+    for (size_t j = 0; j < i; ++j) {
+      const SE3 d = starts[j].Inverse() * starts[i];
+      if (d.p.norm() < 0.02 && so3::LogQ(d.q).norm() < 0.01) {
+        starts.erase(starts.begin() + static_cast<std::ptrdiff_t>(i));
+        break;
+      }
+    }
+  }
+  RegistrationOptions wide = ro;
+  wide.max_correspondence_distance = std::max(options_.initial_threshold, 2.0 * gate);
+  RegistrationResult best;
+  const double step_rad = options_.retry_yaw_step_deg * M_PI / 180.0;
+  const int turns = static_cast<int>(options_.retry_yaw_max_deg / options_.retry_yaw_step_deg);
+  for (int k = 0; k <= turns; ++k) {
+    for (int sign : {1, -1}) {
+      if (k == 0 && sign < 0) continue;
+      const double yaw = sign * k * step_rad;
+      for (const SE3& start : starts) {
+        const SE3 T0 = start * SE3(so3::ExpQ(Eigen::Vector3d(0.0, 0.0, yaw)), Eigen::Vector3d::Zero());
+        const RegistrationResult coarse = RegisterPointToPlane(source, map_, T0, wide);
+        if (!coarse.usable) continue;
+        RegistrationResult fine = RegisterPointToPlane(source, map_, coarse.T_target_source, ro);
+        if (!fine.usable) fine = coarse;
+        if (Check(fine, T0, options_) != ScanWarning::kNone) continue;
+        if (fine.num_inliers > best.num_inliers) best = fine;
+      }
+    }
+    // The nearest hypotheses first: a good match there ends the search.
+    if (best.usable && best.overlap >= 2.0 * options_.retry_min_overlap) break;
+  }
+  if (!best.usable || best.overlap < options_.retry_min_overlap) return first;
+  step->registration = best;
+  step->retried = true;
+  return ScanWarning::kNone;
+}
+
+void LidarOdometry::StartSegment(const std::vector<Eigen::Vector3d>& pts,
+                                 const std::vector<float>& intensity, const SE3& T_w_l,
+                                 int64_t t_ns, OdometryStep* step) {
+  while (!map_keyframes_.empty()) {
+    map_.Remove(map_keyframes_.front());
+    map_keyframes_.pop_front();
+  }
+  ++warnings_.segments;
+  consecutive_failures_ = 0;
+  T_last_ = T_w_l;
+  last_t_ns_ = t_ns;
+  step->T_w_l = T_w_l;
+  step->segment = segment_;
+  AddKeyFrame(pts, intensity, T_w_l, t_ns,
+              keyframes_.empty() ? Matrix6d::Zero() : NewSegmentInformation());
+  step->keyframe = true;
+  step->keyframe_id = keyframes_.back().id;
+}
+
 void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
                                 const std::vector<float>& intensity, const SE3& T_w_l,
                                 int64_t t_ns, const Matrix6d& information) {
@@ -213,6 +394,7 @@ void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
   kf.T_w_l = T_w_l;
   kf.information = information;
   kf.T_prev_this = keyframes_.empty() ? SE3() : keyframes_.back().T_w_l.Inverse() * T_w_l;
+  kf.segment = segment_;
   if (!options_.keep_keyframe_points && !keyframes_.empty()) {
     std::vector<LidarPoint>().swap(keyframes_.back().points);
   }

@@ -38,6 +38,14 @@ void VisitFields(Config& c, Visitor& v) {
   v("odometry.keyframe_distance_m", c.odometry.keyframe_distance_m, kTiny, 1000.0);
   v("odometry.keyframe_angle_deg", c.odometry.keyframe_angle_deg, kTiny, 180.0);
   v("odometry.local_map_keyframes", c.odometry.local_map_keyframes, 1, 10000);
+  v("odometry.max_jump_translation_m", c.odometry.max_jump_translation_m, kTiny, 1e4);
+  v("odometry.max_jump_rotation_deg", c.odometry.max_jump_rotation_deg, kTiny, 180.0);
+  v("odometry.min_points", c.odometry.min_points, 1, 100000000);
+  v("odometry.initial_threshold_m", c.odometry.initial_threshold_m, kTiny, 100.0);
+  v("odometry.min_threshold_m", c.odometry.min_threshold_m, 0.0, 100.0);
+  v("odometry.adapt_to_scan", c.odometry.adapt_to_scan);
+  v("odometry.retry", c.odometry.retry);
+  v("odometry.max_failures_before_reset", c.odometry.max_failures_before_reset, 0, 1000000);
   v("factors.prior", c.factors.prior);
   v("factors.lidar", c.factors.lidar);
   v("factors.gnss", c.factors.gnss);
@@ -206,6 +214,10 @@ void PipelineConfig::Validate() const {
     throw ConfigError("map.tile_size_m", "must be a whole multiple of map.overview_voxel_m (" +
                                              Str(map.overview_voxel_m) + "), got " +
                                              Str(map.tile_size_m));
+  }
+  if (odometry.min_threshold_m > odometry.initial_threshold_m) {
+    throw ConfigError("odometry.min_threshold_m", "must not exceed odometry.initial_threshold_m (" +
+                                                      Str(odometry.initial_threshold_m) + ")");
   }
   if (odometry.max_range_m <= odometry.min_range_m) {
     throw ConfigError("odometry.max_range_m",

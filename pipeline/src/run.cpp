@@ -23,6 +23,7 @@
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/eval/evaluate.h"
+#include "fusemap/eval/map_sharpness.h"
 #include "fusemap/frontend/keyframe_store.h"
 #include "fusemap/frontend/map_builder.h"
 #include "fusemap/frontend/odometry.h"
@@ -467,6 +468,14 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   oo.keyframe_distance = config.odometry.keyframe_distance_m;
   oo.keyframe_angle_deg = config.odometry.keyframe_angle_deg;
   oo.local_map_keyframes = config.odometry.local_map_keyframes;
+  oo.max_jump_translation = config.odometry.max_jump_translation_m;
+  oo.max_jump_rotation_deg = config.odometry.max_jump_rotation_deg;
+  oo.min_points = config.odometry.min_points;
+  oo.initial_threshold = config.odometry.initial_threshold_m;
+  oo.min_threshold = config.odometry.min_threshold_m;
+  oo.adapt_to_scan = config.odometry.adapt_to_scan;
+  oo.retry = config.odometry.retry;
+  oo.max_failures_before_reset = config.odometry.max_failures_before_reset;
   oo.use_imu = config.odometry.use_imu_rotation && ctx.has_imu;
   oo.T_b_l = T_b_l;
   oo.keep_keyframe_points = false;  // the store below holds them, within its memory budget
@@ -517,9 +526,10 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
     } else {
       step = odometry.Process(scan, imu);
     }
-    if (step.status == frontend::ScanStatus::kSkipped) {
-      ++result.skipped_scans;
-    } else {
+    if (step.status == frontend::ScanStatus::kSkipped) ++result.skipped_scans;
+    // A scan that starts a new segment is skipped (placed at the prediction) but is the new
+    // local map's first key frame: its pose belongs to the odometry.
+    if (step.status != frontend::ScanStatus::kSkipped || step.keyframe) {
       const SE3 T = step.T_w_l * T_l_b;
       odom_traj.push_back({step.t_ns, T.q, T.p});
     }
@@ -566,6 +576,22 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   main.Finish();
   for (const std::string& n : main.notes()) result.notes.push_back(n);
   result.scans = n_scans;
+  result.skipped_by_reason = odometry.warnings().ByReason();
+  result.segments = odometry.warnings().segments;
+  result.recovered_scans = odometry.warnings().recovered;
+  if (result.skipped_scans * 20 > static_cast<int>(n_scans)) {
+    std::string why;
+    for (const auto& [reason, count] : result.skipped_by_reason) {
+      if (count > 0) why += (why.empty() ? "" : ", ") + reason + " " + std::to_string(count);
+    }
+    result.notes.push_back("the front end skipped " + std::to_string(result.skipped_scans) +
+                           " of " + std::to_string(n_scans) + " scans (more than 5 %): " + why);
+  }
+  if (result.segments > 1) {
+    result.notes.push_back("tracking was lost and restarted " +
+                           std::to_string(result.segments - 1) +
+                           " time(s): each new segment starts at the predicted pose");
+  }
   result.keyframes = n_kf;
   result.loops = main.loops();
   result.gnss_factors = main.gnss_factors();
@@ -615,6 +641,16 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   WriteG2o((partial / "graph.g2o").string(), main.g2o());
   WriteText(partial / "timing.csv", TimingCsv(scan_frontend_s, scan_backend_s, scan_keyframes));
 
+  {
+    // Map sharpness: the key-frame clouds at the optimized poses (comparable between runs and
+    // trajectories over the same scans, needs no ground truth).
+    std::vector<std::vector<Eigen::Vector3d>> xyz;
+    xyz.reserve(clouds.count);
+    for (size_t k = 0; k < clouds.count; ++k) xyz.push_back(ctx.cloud_xyz(static_cast<int>(k)));
+    const eval::MapSharpness ms = eval::ComputeMapSharpness(xyz, clouds.T_w_l);
+    result.map_thickness_m = ms.mean_thickness;
+    result.map_thickness_voxels = ms.voxels;
+  }
   result.output_time_s = Seconds(t_outputs);
   const auto t_evaluation = Clock::now();
   const Evaluated kf_eval = Evaluate(log.ground_truth, kf_traj, &result.notes, "keyframes");
@@ -673,6 +709,8 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   j["dataset_kind"] = result.dataset_kind;
   j["counts"] = {{"scans", result.scans},
                  {"skipped_scans", result.skipped_scans},
+                 {"segments", result.segments},
+                 {"recovered_scans", result.recovered_scans},
                  {"keyframes", result.keyframes},
                  {"loops", result.loops},
                  {"gnss_factors", result.gnss_factors},
@@ -690,6 +728,15 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
                             {"bytes_written", st.bytes_written},
                             {"loads", st.loads}};
   }
+  {
+    nlohmann::json by_reason = nlohmann::json::object();
+    for (const auto& [reason, count] : result.skipped_by_reason) by_reason[reason] = count;
+    j["skipped_scans_by_reason"] = by_reason;
+  }
+  j["map_sharpness"] = {{"mean_plane_thickness_m", result.map_thickness_m},
+                        {"voxels", result.map_thickness_voxels},
+                        {"voxel_m", eval::MapSharpnessOptions().voxel_size},
+                        {"min_points", eval::MapSharpnessOptions().min_points}};
   j["factors"] = ToJson(main.use());
   j["gnss_source"] = result.gnss_source;
   if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();

@@ -8,6 +8,7 @@
 #include <deque>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "fusemap/core/se3.h"
@@ -39,14 +40,39 @@ struct OdometryOptions {
   bool keep_keyframe_points = true;
   int map_min_points = 5;           ///< points a map voxel needs to become a plane
   /// Adaptive correspondence gate: 3 sigma of the model deviation (prediction vs result, as a
-  /// point displacement at max_range), `initial_threshold` until a few scans have moved.
+  /// point displacement at max_range, or at map_voxel_per_range x the first scan's median range
+  /// when smaller and adapt_to_scan), `initial_threshold` until a few scans have moved and never
+  /// more.
   double initial_threshold = 2.0;  ///< [m]
   double min_threshold = 0.1;      ///< [m]
   double min_motion = 0.1;         ///< scans moving less do not update the gate [m]
   int min_points = 100;            ///< fewer source points: the scan is skipped
-  /// A result further than this from the prediction is not trusted (skipped, counted).
+  /// A result further than this from the hypothesis it started from is not trusted (skipped,
+  /// counted).
   double max_jump_translation = 3.0;  ///< [m]
   double max_jump_rotation_deg = 15.0;
+  /// Scale awareness: a scan whose downsampled cloud keeps fewer than `target_source_points`
+  /// is downsampled again with smaller voxels (down to min_source_voxel), and the local map's
+  /// voxel follows the first scan's size (its median range / map_voxel_per_range, at most
+  /// map_voxel), so a 5k-point handheld scan needs no settings of its own; dense scans (KITTI)
+  /// keep source_voxel and map_voxel. Likewise min_range shrinks to a fraction of the median
+  /// range when it would drop more than half of the scan. false: the voxels and ranges as set.
+  bool adapt_to_scan = true;
+  int target_source_points = 1500;
+  double min_source_voxel = 0.2;        ///< [m]
+  double map_voxel_per_range = 10.0;    ///< median range / this = largest map voxel [m]
+  /// When the registration from the prediction fails, it is retried wider before the scan is
+  /// skipped: a doubled gate, from the last pose without motion, and a yaw search of
+  /// +-retry_yaw_step_deg multiples up to retry_yaw_max_deg about the sensor's z axis, each
+  /// refined at the normal gate; the hypothesis with the most inliers wins when its overlap is
+  /// at least retry_min_overlap.
+  bool retry = true;
+  double retry_yaw_step_deg = 10.0;
+  double retry_yaw_max_deg = 30.0;
+  double retry_min_overlap = 0.3;
+  /// After this many failed scans in a row the local map is started anew at the prediction (a
+  /// new segment; counted). 0: never.
+  int max_failures_before_reset = 3;
   RegistrationOptions registration;
   /// IMU use: rotation of the prediction and of the deskew from the gyro (samples passed to
   /// Process), carried into the lidar frame by T_b_l.
@@ -68,6 +94,7 @@ enum class ScanWarning {
   kStampNotIncreasing,   ///< t_ns not after the previous scan
   kRegistrationFailed,   ///< not converged / too few correspondences / non-finite
   kImplausibleJump,      ///< result too far from the prediction
+  kNewSegment,           ///< failed again: the local map starts anew from this scan's prediction
 };
 const char* ToString(ScanWarning w);
 
@@ -84,6 +111,9 @@ struct OdometryStep {
   size_t num_dropped = 0;    ///< non-finite or out of range
   size_t num_source = 0;     ///< registered (downsampled) points
   double threshold = 0.0;    ///< correspondence gate used [m]
+  double source_voxel = 0.0; ///< downsampling of the registered scan used [m]
+  bool retried = false;      ///< registered only by a wider retry
+  int segment = 0;           ///< local-map segment the scan belongs to
 };
 
 struct KeyFrame {
@@ -95,6 +125,9 @@ struct KeyFrame {
   /// relative pose T_prev_this (see RegistrationResult); zero for the first.
   Matrix6d information = Matrix6d::Zero();
   SE3 T_prev_this;  ///< odometry relative pose from the previous key frame
+  /// Segment of the local map (0 at the start); the first key frame of a later segment is placed
+  /// at the prediction only, its `information` a weak default (see kNewSegmentInformation).
+  int segment = 0;
 };
 
 struct OdometryWarnings {
@@ -104,10 +137,19 @@ struct OdometryWarnings {
   int registration_failed = 0;
   int implausible_jump = 0;
   size_t dropped_points = 0;  ///< non-finite or out-of-range points over all scans
+  int segments = 0;   ///< local maps started (1 + re-initialisations after repeated failures)
+  int recovered = 0;  ///< scans registered only by a wider retry
+  /// Scans skipped: the counts above (a scan that starts a new segment is counted as well:
+  /// its pose is only the prediction).
+  int new_segment = 0;
   int total() const {
     return no_finite_points + too_few_points + stamp_not_increasing + registration_failed +
-           implausible_jump;
+           implausible_jump + new_segment;
   }
+  /// (short key, count) for every reason, in ScanWarning order: "no_finite_points",
+  /// "too_few_points", "stamp_not_increasing", "registration_failed", "implausible_jump",
+  /// "new_segment".
+  std::vector<std::pair<std::string, int>> ByReason() const;
 };
 
 class LidarOdometry {
@@ -129,6 +171,16 @@ class LidarOdometry {
 
  private:
   double Threshold() const;
+  /// Downsampled source points (adaptive voxel when adapt_to_scan); sets step->source_voxel.
+  std::vector<Eigen::Vector3d> Source(const std::vector<Eigen::Vector3d>& pts, OdometryStep* step) const;
+  /// min_range for this scan (adapt_to_scan: shrunk when it would drop most of the scan).
+  double MinRange(const LidarScan& scan) const;
+  /// The registration from the prediction and, when it fails, the wider retries; the warning
+  /// when none is accepted (kNone otherwise).
+  ScanWarning Register(const std::vector<Eigen::Vector3d>& source, OdometryStep* step);
+  /// Starts a new local map at `T_w_l` with this scan's points as its first key frame.
+  void StartSegment(const std::vector<Eigen::Vector3d>& pts, const std::vector<float>& intensity,
+                    const SE3& T_w_l, int64_t t_ns, OdometryStep* step);
   void AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l, const std::vector<float>& intensity,
                    const SE3& T_w_l, int64_t t_ns, const Matrix6d& information);
 
@@ -145,8 +197,16 @@ class LidarOdometry {
   Eigen::Vector3d v_l_ = Eigen::Vector3d::Zero();      ///< lidar velocity in its own frame [m/s]
   Eigen::Vector3d omega_l_ = Eigen::Vector3d::Zero();  ///< [rad/s]
   bool has_velocity_ = false;
+  SE3 last_step_;  ///< motion of the last tracked scan from the scan before
   double deviation_sq_sum_ = 0.0;
   int deviation_count_ = 0;
+  double gate_range_ = 0.0;    ///< range the gate's rotation part is taken at [m]
+  int consecutive_failures_ = 0;
+  int segment_ = 0;
 };
+
+/// Information of the first key frame of a new segment relative to the previous key frame: the
+/// prediction only, 1 m and 5 deg (1 sigma) in [dp, dtheta].
+Matrix6d NewSegmentInformation();
 
 }  // namespace fusemap::frontend

@@ -36,6 +36,15 @@ struct OdometryConfig {
   double keyframe_distance_m = 2.0;
   double keyframe_angle_deg = 10.0;
   int local_map_keyframes = 20;
+  /// The options that decide whether a scan is skipped (see frontend::OdometryOptions).
+  double max_jump_translation_m = 3.0;  ///< result vs the hypothesis it started from
+  double max_jump_rotation_deg = 15.0;
+  int min_points = 100;              ///< fewer downsampled points: skipped
+  double initial_threshold_m = 2.0;  ///< correspondence gate until the motion model settles
+  double min_threshold_m = 0.1;      ///< the adaptive gate never goes below this
+  bool adapt_to_scan = true;         ///< voxels and min range follow the scan's size
+  bool retry = true;                 ///< a failed registration is retried wider before a skip
+  int max_failures_before_reset = 3;  ///< failed scans in a row before a new local map; 0 never
 };
 
 /// Which factor types enter the graph (all on by default).

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "fusemap/backend/factor_switches.h"
@@ -69,6 +70,10 @@ struct RunResult {
   std::string out_dir;
   size_t scans = 0;
   int skipped_scans = 0;
+  /// The front end's skipped scans by reason (short key, count), every reason listed.
+  std::vector<std::pair<std::string, int>> skipped_by_reason;
+  int segments = 0;         ///< local maps the front end started (1 when never lost)
+  int recovered_scans = 0;  ///< registered only by a wider retry
   int keyframes = 0;
   int loops = 0;
   int gnss_factors = 0;
@@ -88,6 +93,10 @@ struct RunResult {
   std::vector<SolveReport> solves;
   TrajectoryErrors keyframes_error;  ///< optimized key frames
   TrajectoryErrors odometry_error;   ///< lidar odometry, every scan
+  /// Map sharpness without ground truth (eval::ComputeMapSharpness over the key-frame clouds at
+  /// the optimized poses): mean plane thickness of the 0.5 m voxels [m], and their count.
+  double map_thickness_m = 0.0;
+  size_t map_thickness_voxels = 0;
   std::string gnss_source;           ///< "log", "truth" or "none"
   std::vector<AblationRow> ablation;  ///< empty unless RunOptions::ablation
   std::vector<std::string> notes;
