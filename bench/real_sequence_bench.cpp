@@ -132,12 +132,16 @@ int main(int argc, char** argv) {
     const frontend::OdometryStep s = odo.Process(scans[i], {}, use_prior ? &prior[i] : nullptr);
     if (verbose) {
       const SE3 rel = (i > 0 ? peer[i - 1].Inverse() * peer[i] : SE3());
+      if (s.status != frontend::ScanStatus::kSkipped && !used_est.empty()) {
+        const SE3 e = (used_peer.back().Inverse() * peer[i]).Inverse() * (used_est.back().Inverse() * s.T_w_l);
+        std::printf("    step error vs peer: %.3f m %.2f deg\n", e.p.norm(), so3::LogQ(e.q).norm() * 180.0 / M_PI);
+      }
       std::printf("%3zu st%d w%d src %5zu vox %.2f map %.2f gate %.2f inl %5d ov %.2f fit %.3f it %2d conv %d "
-                  "retry %d seg %d | peer step %.2f m %.1f deg dt %.2f s\n",
+                  "cond %.1e retry %d seg %d | peer step %.2f m %.1f deg dt %.2f s\n",
                   i, static_cast<int>(s.status), static_cast<int>(s.warning), s.num_source,
                   s.source_voxel, odo.local_map().options().voxel_size, s.threshold,
                   s.registration.num_inliers, s.registration.overlap, s.registration.fitness,
-                  s.registration.iterations, s.registration.converged ? 1 : 0, s.retried ? 1 : 0,
+                  s.registration.iterations, s.registration.converged ? 1 : 0, s.registration.conditioning, s.retried ? 1 : 0,
                   s.segment, rel.p.norm(), so3::LogQ(rel.q).norm() * 180.0 / M_PI,
                   i > 0 ? NsToSec(t_ns[i] - t_ns[i - 1]) : 0.0);
     }

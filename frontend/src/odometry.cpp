@@ -322,13 +322,18 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   step->threshold = gate;
   step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro);
   const ScanWarning first = Check(step->registration, step->T_pred, options_);
-  if (first == ScanWarning::kNone || !options_.retry) return first;
+  if (!options_.retry) return first;
+  // A result that holds with a good overlap is taken as it is; one with a poor overlap competes
+  // with the other hypotheses (a prediction far off can settle in a wrong minimum).
+  if (first == ScanWarning::kNone && step->registration.overlap >= options_.retry_below_overlap) {
+    return first;
+  }
 
   // Coarse to fine from each hypothesis: the prediction and (when it moved) the last pose, each
   // turned about the sensor's z axis; a wide gate first, then the normal one.
   // Key-frame logs (scans chosen by motion, irregular in time) move by about the same step per
   // scan rather than at a constant velocity: the last step repeated is a hypothesis too.
-  std::vector<SE3> starts{step->T_pred, T_last_, T_last_ * last_step_};
+  std::vector<SE3> starts{step->T_pred, T_last_ * last_step_, T_last_};
   for (size_t i = starts.size(); i-- > 1;) {
     for (size_t j = 0; j < i; ++j) {
       const SE3 d = starts[j].Inverse() * starts[i];
@@ -338,12 +343,33 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
       }
     }
   }
-  RegistrationOptions wide = ro;
+  // First the hypotheses as they are at the normal gate (twice the iterations), then, when
+  // none holds, each turned about the sensor's z axis with a wide gate and refined.
+  RegistrationOptions patient = ro;
+  patient.max_iterations = 2 * ro.max_iterations;
+  RegistrationOptions wide = patient;
   wide.max_correspondence_distance = std::max(options_.initial_threshold, 2.0 * gate);
   RegistrationResult best;
+  bool from_first = false;
+  // Later hypotheses must beat the earlier ones clearly: near-ties keep the nearer prediction.
+  auto consider = [&](const RegistrationResult& r, const SE3& T0) {
+    if (Check(r, T0, options_) != ScanWarning::kNone) return;
+    if (!best.usable || r.num_inliers > best.num_inliers + best.num_inliers / 20) {
+      best = r;
+      from_first = false;
+    }
+  };
+  if (first == ScanWarning::kNone) {
+    best = step->registration;
+    from_first = true;
+  }
+  for (size_t i = 0; i < starts.size(); ++i) {
+    if (i == 0 && step->registration.iterations < ro.max_iterations) continue;  // settled already
+    consider(RegisterPointToPlane(source, map_, starts[i], patient), starts[i]);
+  }
   const double step_rad = options_.retry_yaw_step_deg * M_PI / 180.0;
   const int turns = static_cast<int>(options_.retry_yaw_max_deg / options_.retry_yaw_step_deg);
-  for (int k = 0; k <= turns; ++k) {
+  for (int k = 0; k <= turns && !(best.usable && best.overlap >= options_.retry_below_overlap); ++k) {
     for (int sign : {1, -1}) {
       if (k == 0 && sign < 0) continue;
       const double yaw = sign * k * step_rad;
@@ -351,15 +377,12 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
         const SE3 T0 = start * SE3(so3::ExpQ(Eigen::Vector3d(0.0, 0.0, yaw)), Eigen::Vector3d::Zero());
         const RegistrationResult coarse = RegisterPointToPlane(source, map_, T0, wide);
         if (!coarse.usable) continue;
-        RegistrationResult fine = RegisterPointToPlane(source, map_, coarse.T_target_source, ro);
-        if (!fine.usable) fine = coarse;
-        if (Check(fine, T0, options_) != ScanWarning::kNone) continue;
-        if (fine.num_inliers > best.num_inliers) best = fine;
+        const RegistrationResult fine = RegisterPointToPlane(source, map_, coarse.T_target_source, patient);
+        consider(fine.usable ? fine : coarse, T0);
       }
     }
-    // The nearest hypotheses first: a good match there ends the search.
-    if (best.usable && best.overlap >= 2.0 * options_.retry_min_overlap) break;
   }
+  if (from_first) return ScanWarning::kNone;
   if (!best.usable || best.overlap < options_.retry_min_overlap) return first;
   step->registration = best;
   step->retried = true;
