@@ -28,3 +28,11 @@ endif()
 fusemap_bench(scan_folder_bench SOURCES scan_folder_bench.cpp DEPS fusemap::io)
 
 add_subdirectory(scale)
+
+# The front end and the pipeline's back end on a folder of real key-frame scans with a peer's
+# poses (the Livox and Ouster sets of the data folder); reaches into the pipeline's session.
+fusemap_bench(real_sequence_bench SOURCES real_sequence_bench.cpp
+  DEPS fusemap::pipeline fusemap::frontend fusemap::io fusemap::eval)
+if(TARGET real_sequence_bench)
+  target_include_directories(real_sequence_bench PRIVATE ${PROJECT_SOURCE_DIR}/pipeline/src)
+endif()
