@@ -1,11 +1,23 @@
 # fusemap: two commands for a fresh Debian 12 machine.
 #   make demo   installs the dependencies, builds, and runs the built-in demo
 #   make test   installs the dependencies, builds, and runs the test suite
+#   make fuzz   builds the libFuzzer targets with clang (build-fuzz/) and fuzzes each reader for
+#               FUZZ_SECONDS; `make fuzz-ci` runs each a few seconds on its corpus (fails on a
+#               crash); `make sanitize-readers` runs the readers' tests under ASan/UBSan
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps configure build test test-long demo bench format clean sanitize
+FUZZ_BUILD_DIR ?= build-fuzz
+FUZZ_SECONDS ?= 60
+FUZZ_CI_SECONDS ?= 4
+SANITIZE_READERS_DIR ?= build-asan-readers
+# The readers' test binaries (io and core) that `make sanitize-readers` builds and runs.
+READER_TESTS ?= core/test_core io/test_io_kitti io/test_io_readers imu_check/test_imu_check \
+  wheel/test_wheel_rosbag
+
+.PHONY: all deps configure build test test-long demo bench format clean sanitize \
+  fuzz-build fuzz fuzz-ci sanitize-readers
 
 all: build
 
@@ -33,6 +45,30 @@ bench: build
 
 sanitize:
 	@$(MAKE) test BUILD_DIR=build-asan CMAKE_FLAGS="-DFUSEMAP_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo"
+
+fuzz-build: deps
+	@CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD_DIR) -DCMAKE_BUILD_TYPE=Debug -DFUSEMAP_FUZZ=ON \
+	  -DFUSEMAP_BUILD_TESTS=OFF -DFUSEMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) \
+	  > $(FUZZ_BUILD_DIR).configure.log 2>&1 || (cat $(FUZZ_BUILD_DIR).configure.log; exit 1)
+	@cmake --build $(FUZZ_BUILD_DIR) -j $(JOBS) --target fusemap_fuzzers
+	@bash fuzz/seed_corpus.sh $(FUZZ_BUILD_DIR)
+
+fuzz: fuzz-build
+	@bash fuzz/run_fuzz.sh $(FUZZ_BUILD_DIR) $(FUZZ_SECONDS)
+
+fuzz-ci: fuzz-build
+	@bash fuzz/run_fuzz.sh $(FUZZ_BUILD_DIR) $(FUZZ_CI_SECONDS)
+
+# ASan + UBSan (GCC) on the readers only: io and core, their tests, no other layer.
+sanitize-readers: deps
+	@cmake -S . -B $(SANITIZE_READERS_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFUSEMAP_SANITIZE=ON \
+	  -DFUSEMAP_LAYERS=io -DFUSEMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) \
+	  > $(SANITIZE_READERS_DIR).configure.log 2>&1 || (cat $(SANITIZE_READERS_DIR).configure.log; exit 1)
+	@cmake --build $(SANITIZE_READERS_DIR) -j $(JOBS) --target $(notdir $(READER_TESTS))
+	@for t in $(READER_TESTS); do \
+	  echo "sanitize-readers: $$t"; \
+	  $(SANITIZE_READERS_DIR)/tests/$$t --gtest_brief=1 || exit 1; \
+	done
 
 format:
 	@find core preintegration factors backend frontend io sim eval pipeline apps tests bench \

@@ -6,6 +6,13 @@ function(fusemap_target_options target)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
+  if(FUSEMAP_FUZZ)
+    # Coverage for libFuzzer plus ASan/UBSan; UB aborts so that the fuzzer keeps the input. -O1
+    # follows the build type's flags and wins over them.
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined
+                                             -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
   if(FUSEMAP_NATIVE)
     # Debian's Ceres is built for 16-byte alignment; AVX code must agree with it or free() crashes.
     target_compile_options(${target} PRIVATE -march=native)

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Runs every fuzz target of BUILD_DIR for SECONDS each (one process, one job) on its corpus:
+# BUILD_DIR/fuzz-corpus/<target> (grows across runs, never committed), the generated seeds
+# BUILD_DIR/fuzz-seeds/<target> and the hand-written ones fuzz/seeds/<target>. Prints per target
+# the executions and the crashes (inputs saved under BUILD_DIR/fuzz-artifacts/); exits non-zero
+# when any target found one.
+#
+#   fuzz/run_fuzz.sh BUILD_DIR SECONDS [TARGET...]      (default: every fuzz_* of BUILD_DIR/fuzz)
+# FUZZ_TIMEOUT (s, default 10) is the per-input limit above which an input counts as a hang.
+set -uo pipefail
+build=${1:?usage: run_fuzz.sh BUILD_DIR SECONDS [TARGET...]}
+seconds=${2:?usage: run_fuzz.sh BUILD_DIR SECONDS [TARGET...]}
+shift 2
+root=$(cd "$(dirname "$0")/.." && pwd)
+timeout_s=${FUZZ_TIMEOUT:-10}
+
+targets=("$@")
+if [[ ${#targets[@]} -eq 0 ]]; then
+  for exe in "$build"/fuzz/fuzz_*; do
+    name=$(basename "$exe")
+    name=${name#fuzz_}
+    [[ -x $exe && $name != make_seed_bag ]] && targets+=("$name")
+  done
+fi
+if [[ ${#targets[@]} -eq 0 ]]; then
+  echo "run_fuzz: no fuzz targets in $build/fuzz" >&2
+  exit 1
+fi
+
+logs=$build/fuzz-logs
+mkdir -p "$logs"
+failed=0
+printf '%-18s %8s %12s %8s\n' target seconds executions crashes
+for name in "${targets[@]}"; do
+  exe=$build/fuzz/fuzz_$name
+  corpus=$build/fuzz-corpus/$name
+  artifacts=$build/fuzz-artifacts/$name
+  mkdir -p "$corpus" "$artifacts"
+  dirs=("$corpus")
+  [[ -d $build/fuzz-seeds/$name ]] && dirs+=("$build/fuzz-seeds/$name")
+  [[ -d $root/fuzz/seeds/$name ]] && dirs+=("$root/fuzz/seeds/$name")
+  before=$(find "$artifacts" -type f | wc -l)
+  # The outer timeout only guards against a target that ignores -max_total_time.
+  timeout $((seconds + 120)) "$exe" -max_total_time="$seconds" -timeout="$timeout_s" \
+    -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$artifacts/" "${dirs[@]}" \
+    > "$logs/$name.log" 2>&1
+  rc=$?
+  execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$logs/$name.log" | grep -o '[0-9]*$' | tail -1)
+  if [[ -z $execs ]]; then  # a crash ends the run before the final stats
+    execs=$(grep -oE '^#[0-9]+' "$logs/$name.log" | tr -d '#' | tail -1)
+  fi
+  crashes=$(( $(find "$artifacts" -type f | wc -l) - before ))
+  if [[ $rc -ne 0 && $crashes -eq 0 ]]; then crashes=1; fi
+  printf '%-18s %8s %12s %8s\n' "$name" "$seconds" "${execs:-0}" "$crashes"
+  if [[ $crashes -ne 0 ]]; then
+    failed=1
+    echo "  exit code $rc; log: $logs/$name.log; inputs: $artifacts/" >&2
+    grep -m 3 -E 'ERROR: |fuzz rule broken|runtime error' "$logs/$name.log" | sed 's/^/  /' >&2
+  fi
+done
+exit $failed
