@@ -94,7 +94,8 @@ std::vector<ImuSample> ReadEurocImu(const std::string& path, const EurocReadOpti
   ForEachRow(path, 7, [&](int line_no, int64_t t, const std::vector<double>& v) {
     if (!out.empty()) {
       CheckOrder(path, line_no, out.back().t_ns, t, true);
-      const double gap = NsToSec(t - out.back().t_ns);
+      // In double: the int64 difference of two far-apart stamps overflows.
+      const double gap = 1e-9 * (static_cast<double>(t) - static_cast<double>(out.back().t_ns));
       if (options.max_imu_gap_s > 0.0 && gap > options.max_imu_gap_s) {
         std::ostringstream os;
         os << "gap of " << gap << " s since the previous IMU sample exceeds the limit of "

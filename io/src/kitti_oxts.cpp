@@ -80,7 +80,8 @@ OxtsPacket ParseOxtsLine(std::string_view text, const std::string& file, int lin
                      &p.af,  &p.al,  &p.au,           &p.wx,          &p.wy,    &p.wz,  &p.wf,
                      &p.wl,  &p.wu,  &p.pos_accuracy, &p.vel_accuracy};
   for (int i = 0; i < 25; ++i) *dst[i] = v[i];
-  if (std::abs(p.lat) > 90.0 || std::abs(p.lon) > 180.0) {
+  // The poles are refused too: the devkit's Mercator projection is infinite at lat -90.
+  if (std::abs(p.lat) >= 90.0 || std::abs(p.lon) > 180.0) {
     throw InputError(
         file, line,
         "latitude/longitude out of range: " + std::to_string(p.lat) + ", " + std::to_string(p.lon));

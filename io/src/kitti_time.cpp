@@ -96,6 +96,8 @@ int64_t ParseKittiTimestamp(std::string_view text, const std::string& file, int 
     }
     for (; nd < 9; ++nd) frac_ns *= 10;
   }
+  // int64 nanoseconds since 1970 span 1677-09-21 .. 2262-04-11.
+  if (y < 1678 || y > 2261) throw bad("year out of range (1678-2261)");
   if (mo < 1 || mo > 12) throw bad("month out of range");
   if (d < 1 || d > DaysInMonth(y, static_cast<int>(mo))) throw bad("day out of range");
   if (h > 23 || mi > 59 || sec > 60) throw bad("time of day out of range");
@@ -170,6 +172,7 @@ int64_t ParseSecondsToNs(std::string_view text, const std::string& file, int lin
     if (nwhole >= 10) throw bad();  // > 9.999e9 s overflows int64 ns
     whole = whole * 10 + (s[i] - '0');
   }
+  if (whole > 9000000000) throw bad();  // the bound of the exponent form: ten digits overflow too
   bool round_up = false;
   if (i < s.size() && s[i] == '.') {
     for (++i; i < s.size() && s[i] >= '0' && s[i] <= '9'; ++i, ++nfrac) {

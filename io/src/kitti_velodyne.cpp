@@ -77,6 +77,9 @@ LidarScan ReadVelodyneTxt(const std::string& path) {
         break;
       }
       v[k] = static_cast<float>(kitti_detail::ParseDouble(t, path, line, "point coordinate"));
+      if (!std::isfinite(v[k])) {
+        throw InputError(path, line, "value '" + std::string(t) + "' is beyond float range");
+      }
     }
     if (!finite) continue;
     LidarPoint p;

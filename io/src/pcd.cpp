@@ -88,6 +88,9 @@ bool LzfDecompress(const unsigned char* in, size_t in_len, unsigned char* out, s
   return op == out_len;
 }
 
+// The densest LZF back-reference: 3 bytes for 264.
+constexpr uint64_t kLzfMaxRatio = 88;
+
 struct FieldSlot {
   int index = -1;   // field index in the header
   size_t offset = 0;  // byte offset within a packed record
@@ -163,11 +166,15 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
                            std::to_string(h.counts[f]));
     }
   }
-  if (h.points == 0) h.points = h.width * h.height;
-  if (h.points != h.width * h.height) {
+  size_t cells = 0;
+  if (__builtin_mul_overflow(h.width, h.height, &cells)) {
+    throw InputError(path, 0, "PCD WIDTH*HEIGHT overflows");
+  }
+  if (h.points == 0) h.points = cells;
+  if (h.points != cells) {
     throw InputError(path, 0,
                      "PCD POINTS " + std::to_string(h.points) + " != WIDTH*HEIGHT " +
-                         std::to_string(h.width * h.height));
+                         std::to_string(cells));
   }
   // Field slots in a packed record.
   std::vector<size_t> offsets(nf);
@@ -200,6 +207,24 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
   const FieldSlot ft_s = find({"time", "timestamp"});
   const FieldSlot ft_ns = find({"t"});
   const size_t n = h.points;
+  // A point count the rest of the file cannot hold is refused before anything is allocated: a
+  // point takes `record` bytes in binary, a character per value in ascii, and no less than
+  // 1/kLzfMaxRatio of its bytes compressed.
+  size_t values = 0;
+  for (const int c : h.counts) values += static_cast<size_t>(c);
+  size_t body_bytes = 0;
+  if (__builtin_mul_overflow(n, record, &body_bytes)) {
+    throw InputError(path, 0, "PCD body size overflows (" + std::to_string(n) + " points)");
+  }
+  const uint64_t remaining = detail::RemainingBytes(in);
+  const uint64_t least = h.data == "ascii"    ? n * values
+                         : h.data == "binary" ? body_bytes
+                                              : body_bytes / kLzfMaxRatio;
+  if (least > remaining) {
+    throw InputError(path, 0,
+                     "PCD header declares " + std::to_string(n) + " points, more than the " +
+                         std::to_string(remaining) + " bytes after the header can hold");
+  }
 
   // Bring the body into packed array-of-records form.
   std::vector<unsigned char> body;
@@ -221,6 +246,7 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
                        "PCD compressed body decompresses to " + std::to_string(sizes[1]) +
                            " bytes, header implies " + std::to_string(n * record));
     }
+    if (sizes[0] > remaining - 8) throw InputError(path, 0, "PCD compressed body truncated");
     std::vector<unsigned char> comp(sizes[0]);
     in.read(reinterpret_cast<char*>(comp.data()), sizes[0]);
     if (static_cast<uint32_t>(in.gcount()) != sizes[0]) {
@@ -270,6 +296,10 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
             std::memcpy(dst, &v, 8);
           } else {
             // Integers: store in the declared width (little endian).
+            if (!(std::abs(v) < 9.2e18)) {
+              throw InputError(path, line_no,
+                               "PCD ascii value '" + tok + "' does not fit an integer field");
+            }
             const int64_t iv = static_cast<int64_t>(v);
             std::memcpy(dst, &iv, static_cast<size_t>(h.sizes[f]));
           }
@@ -293,11 +323,23 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
     p.y = static_cast<float>(get(fy, k));
     p.z = static_cast<float>(get(fz, k));
     if (fi.index >= 0) p.intensity = static_cast<float>(get(fi, k));
-    if (fr.index >= 0) p.ring = static_cast<uint16_t>(get(fr, k));
+    if (fr.index >= 0) {
+      const double ring = get(fr, k);
+      if (!(ring >= 0.0 && ring <= 65535.0)) {
+        throw InputError(path, 0, "PCD ring of point " + std::to_string(k) + " is " +
+                                      std::to_string(ring) + ", not in 0..65535");
+      }
+      p.ring = static_cast<uint16_t>(ring);
+    }
     if (ft_s.index >= 0) {
       p.dt_s = static_cast<float>(get(ft_s, k));
     } else if (ft_ns.index >= 0) {
       p.dt_s = static_cast<float>(get(ft_ns, k) * 1e-9);
+    }
+    const bool finite_xyz = std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+    if (finite_xyz && !(std::isfinite(p.intensity) && std::isfinite(p.dt_s))) {
+      throw InputError(path, 0, "PCD point " + std::to_string(k) +
+                                    " has a non-finite intensity or time (or one beyond float)");
     }
   }
   if (header_out) *header_out = h;

@@ -1,5 +1,6 @@
 #include "fusemap/io/ply.h"
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -95,6 +96,24 @@ LidarScan ReadPly(const std::string& path) {
                                     "' is not float32");
     }
   }
+  // Refused before anything is allocated: more vertices than the rest of the file can hold
+  // (`record` bytes each in binary, a character per value in ascii).
+  const uint64_t remaining = detail::RemainingBytes(in);
+  size_t least = 0;
+  if (__builtin_mul_overflow(n, format == "ascii" ? props.size() : record, &least) ||
+      least > remaining) {
+    throw InputError(path, line_no,
+                     "PLY declares " + std::to_string(n) + " vertices, more than the " +
+                         std::to_string(remaining) + " bytes after the header hold");
+  }
+  // A vertex with a coordinate or intensity that is not a finite float is refused, naming it.
+  const auto check = [&](size_t k, const LidarPoint& p) {
+    if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) &&
+          std::isfinite(p.intensity))) {
+      throw InputError(path, 0, "PLY vertex " + std::to_string(k) +
+                                    " has a non-finite value (or one beyond float)");
+    }
+  };
   LidarScan scan;
   scan.points.resize(n);
   if (format == "ascii") {
@@ -111,6 +130,7 @@ LidarScan ReadPly(const std::string& path) {
       p.y = static_cast<float>(v[static_cast<size_t>(iy)]);
       p.z = static_cast<float>(v[static_cast<size_t>(iz)]);
       if (ii >= 0) p.intensity = static_cast<float>(v[static_cast<size_t>(ii)]);
+      check(k, p);
     }
     return scan;
   }
@@ -131,6 +151,7 @@ LidarScan ReadPly(const std::string& path) {
     p.y = getf(k, iy);
     p.z = getf(k, iz);
     if (ii >= 0) p.intensity = getf(k, ii);
+    check(k, p);
   }
   return scan;
 }

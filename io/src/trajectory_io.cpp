@@ -83,6 +83,10 @@ int64_t ParseStampNs(std::string_view tok, const std::string& file, int line) {
   }
   int64_t sec = 0;
   for (char c : int_part) sec = sec * 10 + (c - '0');
+  // Ten digits reach 9999999999 s, past int64 nanoseconds: the same bound as for exponents.
+  if (sec > 9200000000) {
+    throw InputError(file, line, "stamp '" + std::string(tok) + "' out of range");
+  }
   int64_t frac_ns = 0;
   for (size_t k = 0; k < 9; ++k)
     frac_ns = frac_ns * 10 + (k < frac_part.size() ? frac_part[k] - '0' : 0);

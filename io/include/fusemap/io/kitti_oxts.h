@@ -42,7 +42,8 @@ inline constexpr int kOxtsNavstatLocked = 4;
 
 /// Parses one packet line (30 numbers; the 5 status fields may be written as 4.000 etc. but must be
 /// integers). Throws InputError(file, line, ...) on a wrong field count, an unparsable or
-/// non-finite number, or a non-integer status field. t_ns is left 0.
+/// non-finite number, a latitude at or beyond a pole (|lat| >= 90) or a longitude beyond 180, or
+/// a non-integer status field. t_ns is left 0.
 OxtsPacket ParseOxtsLine(std::string_view text, const std::string& file, int line);
 
 /// Reads `oxts_dir/timestamps.txt` and one `data/%010d.txt` per stamp. When dataformat.txt is

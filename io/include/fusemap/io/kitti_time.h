@@ -11,8 +11,8 @@
 namespace fusemap {
 
 /// Parses one stamp. Throws InputError(file, line, ...) quoting the text when it is malformed or a
-/// field is out of range (month 1-12, day valid for the month, hour < 24, minute < 60, second <
-/// 61).
+/// field is out of range (year 1678-2261, the span of int64 nanoseconds; month 1-12, day valid for
+/// the month, hour < 24, minute < 60, second < 61).
 int64_t ParseKittiTimestamp(std::string_view text, const std::string& file = "", int line = 0);
 
 /// Formats nanoseconds since the epoch as a KITTI stamp with 9 fraction digits (the inverse).

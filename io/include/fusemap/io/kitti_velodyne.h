@@ -20,7 +20,8 @@ LidarScan ReadVelodyneBin(const std::string& path);
 LidarScan ReadVelodyneBin(const std::string& path, size_t* dropped_non_finite);
 
 /// The text form of the raw "extract" flavour: one `x y z intensity` line per point. Non-finite
-/// points are dropped as above; a line without 4 numbers is an InputError naming file and line.
+/// points are dropped as above; a line without 4 numbers (or with one beyond float range) is an
+/// InputError naming file and line.
 LidarScan ReadVelodyneTxt(const std::string& path);
 
 }  // namespace fusemap

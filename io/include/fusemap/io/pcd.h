@@ -25,7 +25,9 @@ struct PcdHeader {
 /// present: "time" / "timestamp" (seconds after the scan stamp) or "t" (uint32 ns after the
 /// sweep start). Non-finite points are kept as they are (organized clouds hold NaNs); the
 /// front end counts and drops them. Throws InputError naming the file and the offending line
-/// or field on a malformed header, a missing x/y/z field or a truncated body.
+/// or field on a malformed header, a missing x/y/z field, a truncated body (or a point count the
+/// file cannot hold), a ring outside 0..65535, or a point with finite x/y/z whose intensity or
+/// time is not finite.
 LidarScan ReadPcd(const std::string& path, PcdHeader* header = nullptr);
 
 /// Writes x y z intensity as float32 in a binary PCD (WIDTH = number of points, HEIGHT 1).

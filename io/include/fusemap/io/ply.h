@@ -14,6 +14,8 @@ void WritePlyBinary(const std::string& path, const std::vector<LidarPoint>& poin
 
 /// Reads a PLY written by WritePlyBinary (or any binary little-endian / ascii PLY whose vertex
 /// element has float x, y, z and optionally intensity; other vertex properties are skipped).
+/// Throws InputError naming the file on a malformed header, more vertices than the file holds,
+/// a truncated body, or a vertex whose x, y, z or intensity is not a finite float.
 LidarScan ReadPly(const std::string& path);
 
 }  // namespace fusemap

@@ -1,0 +1,1 @@
+odometry: {? [a, b] : 1}
