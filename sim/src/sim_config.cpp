@@ -79,7 +79,7 @@ class MapReader {
   void Finish() const {
     if (!node_ || !node_.IsMap()) return;
     for (const auto& kv : node_) {
-      const std::string k = kv.first.as<std::string>();
+      const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : YAML::Dump(kv.first);
       if (!used_.count(k)) throw ConfigError(Field(k), "unknown key");
     }
   }
