@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "fusemap/core/error.h"
@@ -297,6 +298,34 @@ TEST(Rosbag2BadInput, ZeroHeaderStampUnlessRecordStampsAreUsed) {
   const SensorLog log = ReadRosbag2(bag.string(), o);
   ASSERT_EQ(log.imu.size(), 3u);
   EXPECT_EQ(log.imu[1].t_ns, 101260000000);
+}
+
+// Overwritten bytes anywhere past the sqlite header: sqlite reports a corrupt page, the CDR
+// reader a cut or the decoders a bad value, or the damaged values read as other values (the
+// format carries no checksum). Either way an InputError naming the .db3 file or a log, never a
+// crash or another exception type.
+TEST(Rosbag2BadInput, CorruptStorageBytesGiveAnInputErrorOrAValidLog) {
+  const fs::path bag = WriteBag("corrupt_src");
+  const std::string bytes = Slurp(bag / "bag_0.db3");
+  std::mt19937 rng(7);
+  int errors = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    std::string b = bytes;
+    const size_t at = 100 + rng() % (b.size() - 100);
+    for (size_t i = 0; i < 64 && at + i < b.size(); ++i) b[at + i] = static_cast<char>(rng());
+    Spit(bag / "bag_0.db3", b);
+    try {
+      const SensorLog log = ReadRosbag2(bag.string(), AllTopics());
+      for (size_t i = 0; i < log.scans.size(); ++i) log.LoadScan(i);
+      ReadRosbag2Info(bag.string());
+    } catch (const InputError& e) {
+      ++errors;
+      EXPECT_EQ(e.file(), (bag / "bag_0.db3").string()) << e.what();
+    }
+  }
+  // Most of this small file is message values and unused page space, which read as other
+  // values; 3 of the 40 copies of this seed damage structure sqlite or the decoders detect.
+  EXPECT_GE(errors, 3);
 }
 
 }  // namespace
