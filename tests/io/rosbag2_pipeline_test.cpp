@@ -21,9 +21,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Unique per process (CTest runs each case in a process of its own); removed by each case.
+fs::path ProcessDir() {
+  return fs::temp_directory_path() / ("fusemap_rosbag2_pipeline_" + std::to_string(::getpid()));
+}
+
 fs::path TempDir(const std::string& name) {
-  const fs::path d =
-      fs::temp_directory_path() / ("fusemap_rosbag2_pipeline_" + std::to_string(::getpid())) / name;
+  const fs::path d = ProcessDir() / name;
   fs::remove_all(d);
   fs::create_directories(d.parent_path());
   return d;
@@ -142,7 +146,7 @@ TEST(Rosbag2Pipeline, SameTrajectoryAsTheRos1BagOfTheSameMessages) {
     EXPECT_FALSE(a.empty()) << f;
     EXPECT_TRUE(a == b) << f << " differs between the ROS 1 and the ROS 2 bag";
   }
-  for (const fs::path& p : {bags.ros1, bags.ros2, out1, out2}) fs::remove_all(p);
+  fs::remove_all(ProcessDir());
 }
 
 TEST(Rosbag2Pipeline, AFolderWithOnlyADb3SaysMetadataYamlIsMissing) {
@@ -162,6 +166,7 @@ TEST(Rosbag2Pipeline, AFolderWithOnlyADb3SaysMetadataYamlIsMissing) {
     EXPECT_NE(std::string(e.what()).find("metadata.yaml is missing"), std::string::npos)
         << e.what();
   }
+  fs::remove_all(ProcessDir());
 }
 
 }  // namespace
