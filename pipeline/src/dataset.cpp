@@ -71,8 +71,6 @@ DatasetKind DetectDatasetKind(const std::string& path) {
   if (IsDir(p)) {
     if (IsDir(p / "oxts")) return DatasetKind::kKittiRaw;
     if (IsFile(p / "metadata.yaml")) return DatasetKind::kRosbag2;
-    // .db3 files without metadata.yaml: the ROS 2 reader says what is missing.
-    if (HoldsDb3Files(p)) return DatasetKind::kRosbag2;
     if (IsDir(p / "velodyne") && IsFile(p / "times.txt") && IsFile(p / "calib.txt")) {
       return DatasetKind::kKittiOdometry;
     }
@@ -80,6 +78,8 @@ DatasetKind DetectDatasetKind(const std::string& path) {
       if (IsDir(p / sub) && HoldsScanFiles(p / sub)) return DatasetKind::kScanFolder;
     }
     if (HoldsScanFiles(p)) return DatasetKind::kScanFolder;
+    // .db3 files without metadata.yaml: the ROS 2 reader says what is missing.
+    if (HoldsDb3Files(p)) return DatasetKind::kRosbag2;
   } else if (IsFile(p) && p.extension() == ".bag") {
     return DatasetKind::kRosbag1;
   }
