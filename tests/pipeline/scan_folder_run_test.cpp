@@ -164,8 +164,10 @@ TEST(KittiSequenceRun, EvaluatedAgainstItsPosesAsWellAsTheRawDrive) {
   EXPECT_EQ(r.scans, 22u);
   EXPECT_EQ(r.evaluated_against, "ground truth");
   ASSERT_TRUE(r.keyframes_error.available && raw.keyframes_error.available);
-  std::printf("0048 as an odometry sequence: APE %.3f m (raw drive, same config: %.3f m)\n",
-              r.keyframes_error.ape_rmse_se3, raw.keyframes_error.ape_rmse_se3);
+  std::printf("0048 as an odometry sequence: %d key frames, APE %.3f m, %.1f s (raw drive, same "
+              "config: %d key frames, %.3f m)\n",
+              r.keyframes, r.keyframes_error.ape_rmse_se3, r.time_s, raw.keyframes,
+              raw.keyframes_error.ape_rmse_se3);
   // Same scans, same deskew, same settings; the frames differ (lidar here, IMU there), so the
   // figures differ a little: within 0.1 m of each other, and below 0.3 m.
   EXPECT_LT(r.keyframes_error.ape_rmse_se3, 0.3);
