@@ -120,9 +120,12 @@ class FolderScanLoader : public ScanLoader {
 
 const char* ScanFileFormatName(ScanFileFormat format) {
   switch (format) {
-    case ScanFileFormat::kPcd: return "pcd";
-    case ScanFileFormat::kPly: return "ply";
-    case ScanFileFormat::kKittiBin: return "bin";
+    case ScanFileFormat::kPcd:
+      return "pcd";
+    case ScanFileFormat::kPly:
+      return "ply";
+    case ScanFileFormat::kKittiBin:
+      return "bin";
   }
   return "unknown";
 }
@@ -193,9 +196,9 @@ std::vector<int64_t> ReadScanTimes(const std::string& path, size_t expected,
     const int line = static_cast<int>(i) + 1;
     const std::vector<std::string_view> tok = kitti_detail::SplitWs(lines[i]);
     if (tok.size() != 1) {
-      throw InputError(path, line,
-                       "expected one time [s] per line, found " + std::to_string(tok.size()) +
-                           " values");
+      throw InputError(
+          path, line,
+          "expected one time [s] per line, found " + std::to_string(tok.size()) + " values");
     }
     const int64_t ti = ParseSecondsToNs(tok[0], path, line);
     if (!t.empty() && ti <= t.back()) {

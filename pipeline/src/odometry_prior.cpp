@@ -99,8 +99,7 @@ void AddInputNotes(const PipelineConfig& config, DatasetKind kind, const Externa
   if (!reference_path.empty()) {
     notes->push_back("evaluated against " + reference_path + " (" + reference_format +
                      "): a reference, not ground truth" +
-                     (log_has_ground_truth ? "; the log's own ground truth is not evaluated"
-                                           : ""));
+                     (log_has_ground_truth ? "; the log's own ground truth is not evaluated" : ""));
   }
 }
 

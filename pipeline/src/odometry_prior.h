@@ -13,18 +13,18 @@
 #include <string>
 #include <vector>
 
+#include "dataset.h"
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
 #include "fusemap/io/sensor_log.h"
 #include "fusemap/pipeline/config.h"
-#include "dataset.h"
 
 namespace fusemap::pipeline {
 
 struct ExternalPoses {
   std::string path;
-  std::string format;       ///< "kitti" or "tum"
-  std::vector<SE3> T_w_l;   ///< --odometry: one per scan of the log, in scan order
+  std::string format;      ///< "kitti" or "tum"
+  std::vector<SE3> T_w_l;  ///< --odometry: one per scan of the log, in scan order
 };
 
 /// Reads an --odometry file for `log`. Throws InputError naming the file (and line) on a malformed

@@ -1,6 +1,8 @@
 // Scan folders and KITTI odometry sequence folders: which files are scans and in what order, where
 // the stamps come from (times.txt or numeric names, seconds or nanoseconds), the ground truth of a
 // sequence carried into the lidar frame, and one clear error naming the file for bad input.
+#include "fusemap/io/scan_folder.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -12,7 +14,6 @@
 #include "fusemap/io/kitti_sequence.h"
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/ply.h"
-#include "fusemap/io/scan_folder.h"
 
 namespace fusemap {
 namespace {
@@ -211,7 +212,8 @@ std::string Row3x4(const SE3& T) {
 TEST(KittiSequence, GroundTruthIsCarriedIntoTheLidarFrame) {
   const fs::path root = TempDir("kitti_seq");
   const fs::path seq = root / "sequences" / "07";
-  for (int i = 0; i < 3; ++i) WriteBin(seq / "velodyne" / ("00000" + std::to_string(i) + ".bin"), 1);
+  for (int i = 0; i < 3; ++i)
+    WriteBin(seq / "velodyne" / ("00000" + std::to_string(i) + ".bin"), 1);
   WriteFile(seq / "times.txt", "0.000000e+00\n1.036000e-01\n2.073000e-01\n");
   // KITTI's usual Tr: x_cam = -y_velo, y_cam = -z_velo, z_cam = x_velo, plus a lever arm.
   Eigen::Matrix3d R;

@@ -164,10 +164,11 @@ TEST(KittiSequenceRun, EvaluatedAgainstItsPosesAsWellAsTheRawDrive) {
   EXPECT_EQ(r.scans, 22u);
   EXPECT_EQ(r.evaluated_against, "ground truth");
   ASSERT_TRUE(r.keyframes_error.available && raw.keyframes_error.available);
-  std::printf("0048 as an odometry sequence: %d key frames, APE %.3f m, %.1f s (raw drive, same "
-              "config: %d key frames, %.3f m)\n",
-              r.keyframes, r.keyframes_error.ape_rmse_se3, r.time_s, raw.keyframes,
-              raw.keyframes_error.ape_rmse_se3);
+  std::printf(
+      "0048 as an odometry sequence: %d key frames, APE %.3f m, %.1f s (raw drive, same "
+      "config: %d key frames, %.3f m)\n",
+      r.keyframes, r.keyframes_error.ape_rmse_se3, r.time_s, raw.keyframes,
+      raw.keyframes_error.ape_rmse_se3);
   // Same scans, same deskew, same settings; the frames differ (lidar here, IMU there), so the
   // figures differ a little: within 0.1 m of each other, and below 0.3 m.
   EXPECT_LT(r.keyframes_error.ape_rmse_se3, 0.3);
@@ -195,7 +196,8 @@ TEST(ScanFolderRun, OdometryInKittiAndTumFormGiveTheSameRunAndBeatNone) {
   c.odometry_prior.sigma_translation_m = 0.02;
   c.odometry_prior.sigma_rotation_deg = 0.1;
   RunOptions none, kitti, tum;
-  none.reference_path = kitti.reference_path = tum.reference_path = (dir / "reference.txt").string();
+  none.reference_path = kitti.reference_path = tum.reference_path =
+      (dir / "reference.txt").string();
   kitti.odometry_path = (dir / "odom.kitti").string();
   tum.odometry_path = (dir / "odom.tum").string();
   const RunResult r0 = RunPipeline(c, dir.string(), TempDir("none").string(), {}, none);
@@ -206,10 +208,11 @@ TEST(ScanFolderRun, OdometryInKittiAndTumFormGiveTheSameRunAndBeatNone) {
   EXPECT_EQ(rk.odometry_factors, rk.keyframes - 1);
   ASSERT_TRUE(r0.keyframes_error.available && rk.keyframes_error.available &&
               rt.keyframes_error.available);
-  std::printf("0048 as a scan folder (not deskewed): APE %.3f m alone, %.3f m with its OXTS "
-              "poses as --odometry (KITTI form), %.3f m (TUM form)\n",
-              r0.keyframes_error.ape_rmse_se3, rk.keyframes_error.ape_rmse_se3,
-              rt.keyframes_error.ape_rmse_se3);
+  std::printf(
+      "0048 as a scan folder (not deskewed): APE %.3f m alone, %.3f m with its OXTS "
+      "poses as --odometry (KITTI form), %.3f m (TUM form)\n",
+      r0.keyframes_error.ape_rmse_se3, rk.keyframes_error.ape_rmse_se3,
+      rt.keyframes_error.ape_rmse_se3);
   // The two forms hold the same poses (TUM's quaternions to 17 digits): the same run to 1 mm.
   EXPECT_EQ(rk.keyframes, rt.keyframes);
   EXPECT_NEAR(rk.keyframes_error.ape_rmse_se3, rt.keyframes_error.ape_rmse_se3, 1e-3);
@@ -242,7 +245,8 @@ TEST(ScanFolderRun, ReferenceIsLabelledNotGroundTruthEverywhere) {
   EXPECT_FALSE(fs::exists(out / "ground_truth.tum"));
   bool noted = false;
   for (const auto& n : j.at("notes")) {
-    noted = noted || n.get<std::string>().find("a reference, not ground truth") != std::string::npos;
+    noted =
+        noted || n.get<std::string>().find("a reference, not ground truth") != std::string::npos;
   }
   EXPECT_TRUE(noted);
   // Without it the same folder has nothing to be evaluated against.

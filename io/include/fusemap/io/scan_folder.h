@@ -28,7 +28,7 @@ const char* ScanFileFormatName(ScanFileFormat format);
 
 /// The scan files of a folder, sorted.
 struct ScanFolderListing {
-  std::string scan_dir;            ///< where the files are (the folder or its subfolder)
+  std::string scan_dir;  ///< where the files are (the folder or its subfolder)
   ScanFileFormat format = ScanFileFormat::kPcd;
   std::vector<std::string> files;  ///< full paths, in scan order
 };
