@@ -14,9 +14,15 @@ EvalResult Evaluate(const Trajectory& ref, const Trajectory& est, const EvalOpti
   r.association = Associate(ref, est, options.max_diff_s, options.est_offset_s);
   r.ref = Subset(ref, r.association.ref_index);
   const Trajectory est_assoc = Subset(est, r.association.est_index);
-  r.alignment = ComputeAlignment(r.ref, est_assoc, options.align);
-  r.est_aligned = ApplyAlignment(est_assoc, r.alignment);
-  r.ape = ComputeApe(r.ref, r.est_aligned, options.relation);
+  try {
+    r.alignment = ComputeAlignment(r.ref, est_assoc, options.align);
+    r.est_aligned = ApplyAlignment(est_assoc, r.alignment);
+    r.ape = ComputeApe(r.ref, r.est_aligned, options.relation);
+  } catch (const NumericError& e) {
+    // Name the files: the figures of these two trajectories cannot be computed.
+    throw InputError(est.source, 0,
+                     std::string(e.what()) + " (against the reference '" + ref.source + "')");
+  }
   try {
     r.rpe = ComputeRpe(r.ref, r.est_aligned, options.relation, options.rpe);
   } catch (const NumericError& e) {

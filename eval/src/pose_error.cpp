@@ -137,8 +137,12 @@ std::vector<std::pair<size_t, size_t>> RpePairs(const Trajectory& traj, const Rp
       throw ConfigError("rpe_delta",
                         "must be a whole number of frames, got " + Num(options.delta));
     }
-    const auto step = static_cast<size_t>(options.delta);
-    for (size_t i = 0; i < traj.size(); i += step) ids.push_back(i);
+    // A step at or beyond the trajectory's length gives no pair; beyond 2^64 the conversion
+    // below would be undefined (it once gave a step of 0 and a loop without end).
+    if (options.delta < static_cast<double>(traj.size())) {
+      const auto step = static_cast<size_t>(options.delta);
+      for (size_t i = 0; i < traj.size(); i += step) ids.push_back(i);
+    }
   } else {
     double path = 0.0;
     for (size_t i = 0; i < traj.size(); ++i) {

@@ -1,6 +1,7 @@
 #include "fusemap/io/trajectory_io.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -11,6 +12,7 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
+#include "fusemap/core/unit_quaternion.h"
 
 namespace fusemap {
 namespace {
@@ -89,6 +91,20 @@ int64_t ParseStampNs(std::string_view tok, const std::string& file, int line) {
   if (frac_part.size() > 9 && frac_part[9] >= '5') ++frac_ns;  // round half up at 1 ns
   const int64_t ns = sec * 1000000000 + frac_ns;
   return negative ? -ns : ns;
+}
+
+/// Positions beyond kMaxPositionM (well past any Earth-centred coordinate) are no trajectory: their
+/// squares and differences overflow in the evaluation.
+constexpr double kMaxPositionM = 1e9;
+
+void CheckPosition(double x, double y, double z, const std::string& file, int line) {
+  const double m = std::max({std::abs(x), std::abs(y), std::abs(z)});
+  if (m > kMaxPositionM) {
+    char text[120];
+    std::snprintf(text, sizeof text, "position component %.6g m is beyond +-%g m", m,
+                  kMaxPositionM);
+    throw InputError(file, line, text);
+  }
 }
 
 struct DataLine {
@@ -173,11 +189,11 @@ Trajectory ReadTumTrajectory(const std::string& path) {
                        "stamp " + std::string(l.tokens[0]) + " is before the stamp of line " +
                            std::to_string(previous_line) + " (stamps must not decrease)");
     }
-    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);  // file order x y z w
-    const double norm = q.norm();
-    if (!(norm > 1e-9)) throw InputError(path, l.number, "quaternion is zero");
+    // File order x y z w.
+    const Eigen::Quaterniond q = UnitQuaternionFromFile(v[7], v[4], v[5], v[6], path, l.number);
+    CheckPosition(v[1], v[2], v[3], path, l.number);
     Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-    T.topLeftCorner<3, 3>() = q.normalized().toRotationMatrix();
+    T.topLeftCorner<3, 3>() = q.toRotationMatrix();
     T.topRightCorner<3, 1>() = Eigen::Vector3d(v[1], v[2], v[3]);
     traj.t_ns.push_back(t_ns);
     traj.T_w_b.push_back(T);
@@ -198,6 +214,7 @@ Trajectory ReadKittiTrajectory(const std::string& path) {
       T(static_cast<Eigen::Index>(k / 4), static_cast<Eigen::Index>(k % 4)) =
           ParseNumber(l.tokens[k], path, l.number, k);
     }
+    CheckPosition(T(0, 3), T(1, 3), T(2, 3), path, l.number);
     const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
     const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
     if (orth > 1e-2 || R.determinant() < 0.0) {

@@ -119,6 +119,11 @@ TEST(Rpe, PairsFollowEvo) {
   EXPECT_THROW(RpePairs(est, {1.5, DeltaUnit::kFrames, false}), ConfigError);
   EXPECT_THROW(RpePairs(est, {10.0, DeltaUnit::kFrames, false}), NumericError);
   EXPECT_THROW(RpePairs(est, {6.0, DeltaUnit::kMeters, false}), NumericError);
+  // Deltas beyond any index (1e18 fits a size_t, 2e19 and 1e308 do not): no pair, at once.
+  for (const double huge : {1e18, 2e19, 1e308}) {
+    EXPECT_THROW(RpePairs(est, {huge, DeltaUnit::kFrames, false}), NumericError) << huge;
+    EXPECT_THROW(RpePairs(est, {huge, DeltaUnit::kMeters, false}), NumericError) << huge;
+  }
 }
 
 TEST(Rpe, KnownDriftGivesItsRate) {

@@ -33,7 +33,7 @@ TEST(TrajectoryIo, ReadsTumWithCommentsBlanksCommasAndExactStamps) {
                 "\n"
                 "1311868164.363181 1 2 3 0 0 0 1\r\n"
                 "  1311868164.3997, 4, 5, 6, 0, 0, 0.7071067811865476, 0.7071067811865476\n"
-                "1311868165 0 0 0 0 0 0 2\n");
+                "1311868165 0 0 0 0 0 0 1.0004\n");
   const Trajectory t = ReadTumTrajectory(path);
   ASSERT_EQ(t.size(), 3u);
   ASSERT_TRUE(t.stamped());
@@ -44,7 +44,7 @@ TEST(TrajectoryIo, ReadsTumWithCommentsBlanksCommasAndExactStamps) {
   const Eigen::Matrix3d Rz90 =
       Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   EXPECT_LT((t.T_w_b[1].topLeftCorner<3, 3>() - Rz90).norm(), 1e-15);
-  // A quaternion of norm 2 is normalized (as evo does).
+  // A quaternion rounded off unit norm (within 1e-3) is normalized; norm 2 is refused (below).
   EXPECT_LT((t.T_w_b[2].topLeftCorner<3, 3>() - Eigen::Matrix3d::Identity()).norm(), 1e-15);
   EXPECT_EQ(t.source, path);
 }
@@ -89,6 +89,9 @@ TEST(TrajectoryIo, BadTumLinesNameFileAndLine) {
       {good + "2.0 0 nan 0 0 0 0 1\n", 2, "not finite"},
       {good + "2.0 0 0 inf 0 0 0 1\n", 2, "not finite"},
       {good + "2.0 0 0 0 0 0 0 0\n", 2, "quaternion is zero"},
+      {good + "2.0 0 0 0 1e200 1e200 0 0\n", 2, "quaternion norm"},
+      {good + "2.0 0 0 0 0 0 1e308 1\n", 2, "quaternion norm"},
+      {good + "2.0 0 0 0 0 0 0 1.01\n", 2, "accepted: 1 +- 0.001"},
       {good + "0.5 0 0 0 0 0 0 1\n", 2, "before the stamp of line 1"},
       {good + "1.0 0 0 0 0 0 0 1\n# c\n0.9 0 0 0 0 0 0 1\n", 4, "must not decrease"},
       {good + "2.0e 0 0 0 0 0 0 1\n", 2, "not a number"},

@@ -33,13 +33,15 @@ struct Trajectory {
 };
 
 /// Reads a TUM file. Blank lines and lines starting with '#' are skipped; every other line must
-/// hold 8 finite numbers (separated by blanks or commas) with a non-zero quaternion, which is
+/// hold 8 finite numbers (separated by blanks or commas) with positions within +-1e9 m and a
+/// quaternion of unit norm to within kUnitQuaternionTolerance (core/unit_quaternion.h), which is
 /// normalized. Throws InputError(file, line, reason) on a bad line, on a stamp smaller than the
 /// previous one, on a missing file and on a file without poses. Repeated stamps are kept (the
 /// TUM fr2/desk ground truth has one; association then takes the first of them, as evo does).
 Trajectory ReadTumTrajectory(const std::string& path);
 
-/// Reads a KITTI pose file: 12 finite numbers a line, whose 3x3 part must be a rotation to 1e-2
+/// Reads a KITTI pose file: 12 finite numbers a line (positions within +-1e9 m), whose 3x3 part
+/// must be a rotation to 1e-2
 /// (catches transposed or foreign files; the values themselves are kept as written).
 Trajectory ReadKittiTrajectory(const std::string& path);
 
