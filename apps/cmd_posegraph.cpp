@@ -2,16 +2,27 @@
 // EDGE_SE3:QUAT chi^2 and reports vertices, edges, iterations, chi^2 before and after, wall time.
 #include <cstdio>
 #include <iostream>
+#include <string>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/backend/pose_graph_solver.h"
+#include "fusemap/core/error.h"
 
 namespace fusemap::app {
 
 int RunPoseGraph(const PoseGraphOptions& options) {
   PoseGraph graph = ReadG2o(options.input);
+  // An empty graph or one without edges has nothing to optimize: no chi2, no convergence.
+  if (graph.vertices.empty()) {
+    throw InputError(options.input, 0, "no vertices (no VERTEX_SE3:QUAT line): nothing to optimize");
+  }
+  if (graph.edges.empty()) {
+    throw InputError(options.input, 0,
+                     "no edges (no EDGE_SE3:QUAT line) between its " +
+                         std::to_string(graph.vertices.size()) + " vertices: nothing to optimize");
+  }
   SolverSettings settings = PoseGraphSolverSettings();
   settings.max_iterations = options.max_iterations;
   settings.num_threads = options.threads;

@@ -6,6 +6,7 @@
 
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/core/error.h"
+#include "fusemap/core/unit_quaternion.h"
 #include "fusemap/factors/g2o_se3_factor.h"
 #include "fusemap/factors/sqrt_information.h"
 
@@ -50,9 +51,9 @@ int ReadId(std::istringstream& ss, const std::string& name, int line, const std:
 }
 
 SE3 PoseFromValues(const std::vector<double>& v, const std::string& name, int line, const std::string& what) {
-  const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
-  if (!(q.norm() > 1e-9)) throw InputError(name, line, what + ": quaternion has zero norm");
-  return {q.normalized(), Eigen::Vector3d(v[0], v[1], v[2])};
+  const Eigen::Quaterniond q = UnitQuaternionFromFile(v[6], v[3], v[4], v[5], name, line,
+                                                      what + ": quaternion");
+  return {q, Eigen::Vector3d(v[0], v[1], v[2])};
 }
 
 }  // namespace

@@ -109,6 +109,23 @@ TEST(G2oIo, InformationNotPositiveDefiniteIsRejected) {
   EXPECT_EQ(ErrorLine(text2), 7);
 }
 
+TEST(G2oIo, QuaternionsOffUnitLengthAreRefusedNamingTheLine) {
+  // Overflowing squares once normalized to 0 0 0 0 (written back, then unreadable).
+  std::string reason;
+  EXPECT_EQ(ErrorLine(Good() + "VERTEX_SE3:QUAT 2 0 0 0 1e200 1e200 0 0\n", &reason), 7);
+  EXPECT_NE(reason.find("norm"), std::string::npos) << reason;
+  EXPECT_EQ(ErrorLine(Good() + "VERTEX_SE3:QUAT 2 0 0 0 0 0 1e308 1\n", &reason), 7);
+  EXPECT_EQ(ErrorLine(Good() + "EDGE_SE3:QUAT 1 0 0 0 0 1e200 1e200 0 0 " + kInfo + "\n",
+                      &reason),
+            7);
+  EXPECT_NE(reason.find("EDGE_SE3:QUAT"), std::string::npos) << reason;
+  EXPECT_EQ(ErrorLine(Good() + "VERTEX_SE3:QUAT 2 0 0 0 0 0 0 2\n", &reason), 7);
+  EXPECT_NE(reason.find("accepted: 1 +- 0.001"), std::string::npos) << reason;
+  // Rounded to a few digits, as text files hold them: normalized.
+  const PoseGraph g = Parse(Good() + "VERTEX_SE3:QUAT 2 0 0 0 0 0 0.0998 0.9954\n");
+  EXPECT_NEAR(g.vertices.at(2).q.norm(), 1.0, 1e-15);
+}
+
 TEST(G2oIo, MissingFileIsAnInputError) {
   EXPECT_THROW(ReadG2o("/nonexistent/graph.g2o"), InputError);
 }
@@ -118,6 +135,17 @@ TEST(G2oIo, ReadsTheStandardBenchmarks) {
   const PoseGraph g = ReadG2o((test::DataDir() / "posegraph/parking-garage.g2o").string());
   EXPECT_EQ(g.vertices.size(), 1661u);
   EXPECT_EQ(g.edges.size(), 6275u);
+  // Every benchmark graph holds unit quaternions to within the accepted tolerance (measured: the
+  // largest | |q| - 1 | is 1.9e-6, in cubicle.g2o).
+  for (const char* name : {"cubicle", "sphere2500", "torus3D", "smallGrid3D", "tinyGrid3D"}) {
+    const auto path = test::DataDir() / "posegraph" / (std::string(name) + ".g2o");
+    if (!std::filesystem::exists(path)) continue;
+    try {
+      ReadG2o(path.string());
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.reason().find("quaternion"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
