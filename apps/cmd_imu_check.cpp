@@ -3,6 +3,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -16,9 +18,13 @@
 namespace fusemap::app {
 namespace {
 
+constexpr double kMaxDensity = 100.0;
+
 // Reads the four densities from a YAML file: EuRoC's sensor.yaml keys, or fusemap's
 // `imu: noise: {acc_white, gyro_white, acc_bias_rw, gyro_bias_rw}` (also accepted at top level).
 ImuNoise ReadNoiseYaml(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path, 0, "not a readable file");
   std::ifstream in(path);
   if (!in) throw InputError(path, 0, "cannot open file");
   std::stringstream text;
@@ -35,9 +41,14 @@ ImuNoise ReadNoiseYaml(const std::string& path) {
   } catch (const YAML::Exception& e) {
     throw InputError(path, e.mark.line + 1, "YAML: " + e.msg);
   }
+  if (!root.IsMap()) {
+    throw InputError(path, 0, "the top level must be a map of noise densities, not a " +
+                                  std::string(root.IsSequence() ? "list" : "scalar or nothing"));
+  }
   YAML::Node node = root;
-  if (root["imu"] && root["imu"]["noise"]) node = root["imu"]["noise"];
+  if (root["imu"] && root["imu"].IsMap() && root["imu"]["noise"]) node = root["imu"]["noise"];
   else if (root["noise"]) node = root["noise"];
+  if (!node.IsMap()) throw InputError(path, node.Mark().line + 1, "the noise section is not a map");
   const std::pair<const char*, const char*> keys[] = {
       {"acc_white", "accelerometer_noise_density"},
       {"gyro_white", "gyroscope_noise_density"},
@@ -57,7 +68,23 @@ ImuNoise ReadNoiseYaml(const std::string& path) {
                        std::string("noise density '") + keys[k].first + "' is not a number");
     }
   }
+  for (int k = 0; k < 4; ++k) {
+    if (!(values[k] > 0.0 && values[k] <= kMaxDensity)) {
+      const YAML::Node v = node[keys[k].first] ? node[keys[k].first] : node[keys[k].second];
+      throw InputError(path, v.Mark().line + 1,
+                       fmt::format("noise density '{}' must be in (0, {}], got {}",
+                                   keys[k].first, kMaxDensity, values[k]));
+    }
+  }
   return {values[0], values[1], values[2], values[3]};
+}
+
+// Densities as the pipeline configuration bounds them (noise.*): finite, in (0, 100].
+void CheckDensity(const std::string& field, double value) {
+  if (!(value > 0.0 && value <= kMaxDensity)) {
+    throw ConfigError(field, fmt::format("must be a noise density in (0, {}], got {}", kMaxDensity,
+                                         value));
+  }
 }
 
 }  // namespace
@@ -108,10 +135,22 @@ int RunImuCheckCommand(const ImuCheckCommandOptions& o) {
   ImuCheckOptions options;
   options.window_s = o.window_s;
   if (!o.noise_yaml.empty()) options.noise = ReadNoiseYaml(o.noise_yaml);
-  if (o.acc_white >= 0) options.noise.acc_white = o.acc_white;
-  if (o.gyro_white >= 0) options.noise.gyro_white = o.gyro_white;
-  if (o.acc_bias_rw >= 0) options.noise.acc_bias_rw = o.acc_bias_rw;
-  if (o.gyro_bias_rw >= 0) options.noise.gyro_bias_rw = o.gyro_bias_rw;
+  const std::pair<const char*, const std::optional<double>*> given[] = {
+      {"--acc-noise", &o.acc_white},
+      {"--gyro-noise", &o.gyro_white},
+      {"--acc-random-walk", &o.acc_bias_rw},
+      {"--gyro-random-walk", &o.gyro_bias_rw}};
+  double* const target[] = {&options.noise.acc_white, &options.noise.gyro_white,
+                            &options.noise.acc_bias_rw, &options.noise.gyro_bias_rw};
+  for (int k = 0; k < 4; ++k) {
+    if (!given[k].second->has_value()) continue;
+    CheckDensity(given[k].first, given[k].second->value());
+    *target[k] = given[k].second->value();
+  }
+  if (!(o.max_gap_s > 0.0) || !std::isfinite(o.max_gap_s)) {
+    throw ConfigError("--max-gap", "must be a finite number of seconds > 0, got " +
+                                       fmt::format("{}", o.max_gap_s));
+  }
   EurocReadOptions read;
   read.max_imu_gap_s = o.max_gap_s;
   const auto imu = ReadEurocImu(o.imu, read);

@@ -2,6 +2,7 @@
 // these structs and calls the Run* functions; each returns the process exit code.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,7 +30,8 @@ struct ImuCheckCommandOptions {
   std::string gt;    ///< EuRoC state_groundtruth_estimate0 form
   double window_s = 0.5;
   std::string noise_yaml;  ///< EuRoC sensor.yaml keys or fusemap's imu.noise keys
-  double acc_white = -1.0, gyro_white = -1.0, acc_bias_rw = -1.0, gyro_bias_rw = -1.0;  ///< < 0: unset
+  /// Densities given on the command line (over the YAML's and the defaults).
+  std::optional<double> acc_white, gyro_white, acc_bias_rw, gyro_bias_rw;
   double max_gap_s = 0.1;
   bool json = false;
 };

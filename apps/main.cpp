@@ -4,6 +4,7 @@
 #include <exception>
 #include <functional>
 #include <iostream>
+#include <string>
 
 #include "commands.h"
 #include "fusemap/core/error.h"
@@ -38,10 +39,13 @@ int main(int argc, char** argv) {
   imu_cmd->add_option("--window", imu_check.window_s, "Window length [s]")->capture_default_str();
   imu_cmd->add_option("--noise", imu_check.noise_yaml,
                       "YAML with the noise densities (EuRoC sensor.yaml keys or imu.noise.*)");
-  imu_cmd->add_option("--acc-noise", imu_check.acc_white, "Accelerometer white noise [m/s^2/sqrt(Hz)]");
-  imu_cmd->add_option("--gyro-noise", imu_check.gyro_white, "Gyro white noise [rad/s/sqrt(Hz)]");
-  imu_cmd->add_option("--acc-random-walk", imu_check.acc_bias_rw, "Accelerometer bias random walk [m/s^3/sqrt(Hz)]");
-  imu_cmd->add_option("--gyro-random-walk", imu_check.gyro_bias_rw, "Gyro bias random walk [rad/s^2/sqrt(Hz)]");
+  const auto density = [&](const char* name, std::optional<double>& value, const char* help) {
+    imu_cmd->add_option_function<double>(name, [&value](const double& v) { value = v; }, help);
+  };
+  density("--acc-noise", imu_check.acc_white, "Accelerometer white noise [m/s^2/sqrt(Hz)]");
+  density("--gyro-noise", imu_check.gyro_white, "Gyro white noise [rad/s/sqrt(Hz)]");
+  density("--acc-random-walk", imu_check.acc_bias_rw, "Accelerometer bias random walk [m/s^3/sqrt(Hz)]");
+  density("--gyro-random-walk", imu_check.gyro_bias_rw, "Gyro bias random walk [rad/s^2/sqrt(Hz)]");
   imu_cmd->add_option("--max-gap", imu_check.max_gap_s, "Largest accepted gap between IMU samples [s]")
       ->capture_default_str();
   imu_cmd->add_flag("--json", imu_check.json, "Print the figures as JSON");
@@ -109,8 +113,16 @@ int main(int argc, char** argv) {
 
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::Success& e) {  // --help
     return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // A bad command line is bad input like any other: one line and exit code 2.
+    std::string message = e.what();
+    for (char& c : message) {
+      if (c == '\n') c = ' ';
+    }
+    std::cerr << "fusemap: error: " << message << " (fusemap --help lists the options)\n";
+    return 2;
   }
   try {
     return action();

@@ -20,6 +20,11 @@ std::string_view Trim(std::string_view s) {
   return s.substr(b, e - b + 1);
 }
 
+// Far beyond what an IMU measures (tactical gyros saturate near 35 rad/s, high-g accelerometers
+// near 4000 m/s^2): values past these are corrupt, and their squares overflow the covariances.
+constexpr double kMaxGyroRadPerS = 1e3;
+constexpr double kMaxAccMPerS2 = 1e5;
+
 // Splits a comma-separated line into exactly `expected` numbers: the first as int64 (stamp), the
 // rest as finite doubles.
 void ParseLine(const std::string& path, int line_no, const std::string& line, size_t expected,
@@ -106,6 +111,13 @@ std::vector<ImuSample> ReadEurocImu(const std::string& path, const EurocReadOpti
     s.t_ns = t;
     s.gyro = Eigen::Vector3d(v[0], v[1], v[2]);
     s.acc = Eigen::Vector3d(v[3], v[4], v[5]);
+    if (s.gyro.cwiseAbs().maxCoeff() > kMaxGyroRadPerS ||
+        s.acc.cwiseAbs().maxCoeff() > kMaxAccMPerS2) {
+      std::ostringstream os;
+      os << "IMU sample beyond any sensor's range (|gyro| <= " << kMaxGyroRadPerS
+         << " rad/s, |acc| <= " << kMaxAccMPerS2 << " m/s^2 per axis)";
+      throw InputError(path, line_no, os.str());
+    }
     out.push_back(s);
   });
   if (out.empty()) throw InputError(path, 0, "no IMU samples");

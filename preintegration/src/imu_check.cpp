@@ -87,6 +87,11 @@ ImuCheckResult RunImuCheck(const std::vector<ImuSample>& imu, const std::vector<
   result.theta_deg = ComputePercentiles(et);
   result.v = ComputePercentiles(ev);
   result.mean_nees = nees / static_cast<double>(result.windows.size());
+  if (!std::isfinite(result.mean_nees)) {
+    // Overflowing samples or densities: a figure of NaN or infinity is no result.
+    throw NumericError("IMU check: the NEES is not finite (" + std::to_string(result.mean_nees) +
+                       "); the samples or the noise densities overflow the covariance");
+  }
   result.suggested_noise_scale = std::sqrt(result.mean_nees / 9.0);
   return result;
 }
