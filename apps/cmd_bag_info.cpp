@@ -5,12 +5,76 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "fusemap/core/error.h"
 #include "fusemap/io/rosbag_reader.h"
 
 namespace fusemap::app {
+namespace {
+
+// Whether `s` is well-formed UTF-8 (JSON text must be; a bag's strings need not be).
+bool IsUtf8(const std::string& s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    size_t extra = 0;
+    unsigned min = 0;
+    unsigned cp = 0;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    if ((c & 0xE0) == 0xC0) {
+      extra = 1;
+      min = 0x80;
+      cp = c & 0x1F;
+    } else if ((c & 0xF0) == 0xE0) {
+      extra = 2;
+      min = 0x800;
+      cp = c & 0x0F;
+    } else if ((c & 0xF8) == 0xF0) {
+      extra = 3;
+      min = 0x10000;
+      cp = c & 0x07;
+    } else {
+      return false;
+    }
+    for (size_t k = 1; k <= extra; ++k) {
+      if (i + k >= s.size()) return false;
+      const auto d = static_cast<unsigned char>(s[i + k]);
+      if ((d & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (d & 0x3F);
+    }
+    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += extra + 1;
+  }
+  return true;
+}
+
+// The string with every byte outside printable ASCII as \xNN, for a message.
+std::string Escaped(const std::string& s) {
+  std::string out;
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    out += (c >= 0x20 && c < 0x7F) ? std::string(1, ch) : fmt::format("\\x{:02X}", c);
+  }
+  return out;
+}
+
+}  // namespace
 
 int RunBagInfo(const BagInfoOptions& options) {
   const BagInfo info = ReadBagInfo(options.file);
+  if (options.json) {
+    for (const BagTopicInfo& t : info.topics) {
+      for (const std::string* s : {&t.topic, &t.type}) {
+        if (!IsUtf8(*s)) {
+          throw InputError(options.file, 0,
+                           "topic '" + Escaped(t.topic) + "' (type '" + Escaped(t.type) +
+                               "') is not valid UTF-8, so it cannot be written as JSON");
+        }
+      }
+    }
+  }
   const double duration = 1e-9 * static_cast<double>(info.t_end_ns - info.t_begin_ns);
   if (options.json) {
     nlohmann::json j;
@@ -29,7 +93,8 @@ int RunBagInfo(const BagInfoOptions& options) {
                              {"t_first_ns", t.t_first_ns},
                              {"t_last_ns", t.t_last_ns}});
     }
-    fmt::print("{}\n", j.dump(2));
+    // The path is the user's own spelling; a byte that is not UTF-8 in it is shown as U+FFFD.
+    fmt::print("{}\n", j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace));
     return 0;
   }
   fmt::print("{}\n", info.path);

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <limits>
@@ -10,6 +11,7 @@
 #include <sstream>
 
 #include "fusemap/core/error.h"
+#include "fusemap/core/yaml_document.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -214,12 +216,7 @@ void PipelineConfig::Validate() const {
 }
 
 PipelineConfig ParsePipelineConfig(const std::string& yaml_text) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError("<yaml>", std::string("not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = LoadOneYamlDocument(yaml_text);
   PipelineConfig config;
   if (!root || root.IsNull()) return config;
   if (!root.IsMap()) throw ConfigError("<yaml>", "the top level must be a map of sections");
@@ -241,6 +238,13 @@ PipelineConfig ParsePipelineConfig(const std::string& yaml_text) {
 }
 
 PipelineConfig LoadPipelineConfig(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw InputError(path, 0,
+                     std::filesystem::is_directory(path, ec)
+                         ? "is a folder, not a configuration file"
+                         : "cannot read the configuration file (no such file)");
+  }
   std::ifstream in(path);
   if (!in) throw InputError(path, 0, "cannot read the configuration file");
   std::stringstream s;

@@ -3,12 +3,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <set>
 #include <sstream>
 
 #include "fusemap/core/error.h"
+#include "fusemap/core/yaml_document.h"
 
 namespace fusemap::sim {
 namespace {
@@ -214,12 +216,7 @@ void SimConfig::Validate() const {
 }
 
 SimConfig ParseSimConfig(const std::string& yaml_text) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError("<yaml>", std::string("not valid YAML: ") + e.what());
-  }
+  const YAML::Node root = LoadOneYamlDocument(yaml_text);
   SimConfig c;
   MapReader r(root, "");
   r.Get("seed", &c.seed);
@@ -318,6 +315,13 @@ SimConfig ParseSimConfig(const std::string& yaml_text) {
 }
 
 SimConfig LoadSimConfig(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw InputError(path, 0,
+                     std::filesystem::is_directory(path, ec)
+                         ? "is a folder, not a simulator configuration"
+                         : "cannot open the simulator configuration (no such file)");
+  }
   std::ifstream in(path);
   if (!in) throw InputError(path, 0, "cannot open the simulator configuration");
   std::stringstream ss;
