@@ -16,7 +16,8 @@ struct EurocReadOptions {
 };
 
 /// IMU samples in file order. Throws InputError naming the file and line for a wrong field count,
-/// an unparsable or non-finite number, a repeated or backward timestamp, or a gap past the limit.
+/// an unparsable or non-finite number, a sample beyond any IMU's range (|gyro| > 1e3 rad/s or
+/// |acc| > 1e5 m/s^2 on an axis), a repeated or backward timestamp, or a gap past the limit.
 std::vector<ImuSample> ReadEurocImu(const std::string& path, const EurocReadOptions& options = {});
 
 /// Ground-truth states (p_w_b, q_w_b, v_w_b, biases), same checks as the IMU reader.
