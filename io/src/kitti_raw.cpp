@@ -50,7 +50,9 @@ std::vector<int64_t> OptionalStamps(const fs::path& file, size_t expected, const
   return t;
 }
 
-std::vector<ScanInfo> ReadVelodyneIndex(const fs::path& velo_dir) {
+// The scans of velodyne_points/, and in `missing` the frames that have a stamp but no file.
+std::vector<ScanInfo> ReadVelodyneIndex(const fs::path& velo_dir,
+                                        std::vector<size_t>* missing) {
   const fs::path data = velo_dir / "data";
   if (!fs::is_directory(data)) throw InputError(data.string(), 0, "Velodyne data folder not found");
   const fs::path ts_file = velo_dir / "timestamps.txt";
@@ -81,6 +83,9 @@ std::vector<ScanInfo> ReadVelodyneIndex(const fs::path& velo_dir) {
     }
   }
 
+  for (size_t k = 0; k < t.size(); ++k) {
+    if (!files.count(k)) missing->push_back(k);
+  }
   std::vector<ScanInfo> scans;
   scans.reserve(files.size());
   for (const auto& [k, path] : files) {
@@ -235,7 +240,20 @@ SensorLog ReadKittiRaw(const std::string& drive_dir, const KittiReadOptions& opt
     log.extrinsics.T_b_l = ReadKittiRigidCalib(imu_to_velo.string()).Inverse();
   }
   if (has_velo) {
-    log.scans = ReadVelodyneIndex(velo);
+    std::vector<size_t> missing;
+    log.scans = ReadVelodyneIndex(velo, &missing);
+    if (!missing.empty()) {
+      log.skipped_scans_by_reason["missing_file"] = missing.size();
+      std::string frames;
+      for (size_t i = 0; i < missing.size() && i < 10; ++i) {
+        frames += (i ? ", " : "") + std::to_string(missing[i]);
+      }
+      if (missing.size() > 10) frames += ", ...";
+      log.notes.push_back(std::to_string(missing.size()) + " of " +
+                          std::to_string(missing.size() + log.scans.size()) +
+                          " stamps in velodyne_points/timestamps.txt have no scan file (frames " +
+                          frames + "): those scans are skipped");
+    }
     log.loader = std::make_shared<KittiVelodyneLoader>();
   }
 

@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -63,6 +64,10 @@ struct SensorLog {
   bool gnss_independent = false;
   Extrinsics extrinsics;
   std::shared_ptr<const ScanLoader> loader;  ///< null when the log has no scans
+  /// Scans the reader left out of `scans`, by reason (e.g. "missing_file": a stamp without its
+  /// file), and what it has to say about them; the run reports both.
+  std::map<std::string, size_t> skipped_scans_by_reason;
+  std::vector<std::string> notes;
 
   /// All events merged by time (ties broken by SensorKind order, then index). Each sensor's own
   /// vector must already be in non-decreasing time order (the readers check it).
