@@ -92,7 +92,10 @@ void PrintAblationTable(std::FILE* out, const pipeline::RunResult& r) {
 
 nlohmann::json RunSummaryJson(const pipeline::RunResult& r) {
   nlohmann::json j = {{"out_dir", r.out_dir},
+                      {"run_id", r.run_id},
                       {"scans", r.scans},
+                      {"skipped_scans", r.skipped_scans},
+                      {"skipped_scans_by_reason", r.skipped_scans_by_reason},
                       {"keyframes", r.keyframes},
                       {"loops", r.loops},
                       {"time_s", r.time_s},

@@ -5,9 +5,11 @@
 
 reads the outputs of `fusemap run` in DIR (report.json, keyframes.tum, odometry.tum, map.pcd,
 graph.g2o, and when present timing.csv, errors/keyframes.csv and the ablation variants) and
-writes DIR/report.html with its plots in DIR/plots/*.png. Exit code 0 on success; 2 with one
-line on stderr naming the file when an input is missing or malformed; 3 when matplotlib or numpy
-is not installed. The output has no timestamps: the same run gives the same page.
+writes DIR/report.html with its plots in DIR/plots/*.png. Each input must be the file the run
+named by report.json's run_id wrote (size and CRC-32 in DIR/manifest.json, which the script then
+extends by the page and its plots). Exit code 0 on success; 2 with one line on stderr naming the
+file when an input is missing, malformed or from another run; 3 when matplotlib or numpy is not
+installed. The output has no timestamps: the same run gives the same page.
 """
 
 import html
@@ -15,6 +17,7 @@ import json
 import math
 import os
 import sys
+import zlib
 
 INSTALL_HINT = "install python3-matplotlib (scripts/install-deps.sh)"
 
@@ -70,14 +73,102 @@ class InputFault(Exception):
 # Readers. Each one raises InputFault naming the file (and line) on bad input.
 
 
-def read_text(path):
+def read_bytes(path):
     try:
-        with open(path, "r", encoding="utf-8") as f:
-            return f.read()
+        with open(path, "rb") as f:
+            data = f.read()
     except FileNotFoundError:
         raise InputFault(path, "missing")
-    except (OSError, UnicodeDecodeError) as e:
+    except OSError as e:
         raise InputFault(path, "cannot read (%s)" % e)
+    if RUN is not None:
+        RUN.check(path, data)
+    return data
+
+
+def read_text(path):
+    data = read_bytes(path)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise InputFault(path, "cannot read (%s)" % e)
+
+
+# ---------------------------------------------------------------------------------------------
+# The run the files belong to. `fusemap run` writes its run id into report.json and, in
+# manifest.json, the size and CRC-32 of every file it wrote: each file read here must be the one
+# that run wrote, so that a page never shows two runs.
+
+MANIFEST = "manifest.json"
+RUN = None  # the RunFiles of the folder being read, once report.json is read
+
+
+class RunFiles:
+    def __init__(self, out_dir, report, report_path):
+        self.out_dir = out_dir
+        self.run_id = report.get("run_id")
+        self.path = os.path.join(out_dir, MANIFEST)
+        self.files = None
+        manifest = self.read_manifest() if os.path.exists(self.path) else None
+        if self.run_id is None:
+            if manifest is not None:
+                raise InputFault(report_path, "has no run id but %s lists the files of run %s: "
+                                 "the folder mixes runs" % (MANIFEST, manifest.get("run_id")))
+            return  # a run of a fusemap that wrote no run ids: nothing to check against
+        if not isinstance(self.run_id, str):
+            raise InputFault(report_path, '"run_id" is not a string')
+        if manifest is None:
+            raise InputFault(self.path, "missing: cannot tell which files belong to run %s"
+                             % self.run_id)
+        if manifest.get("run_id") != self.run_id:
+            raise InputFault(self.path, "lists the files of run %s, but report.json is of run %s: "
+                             "the folder mixes runs" % (manifest.get("run_id"), self.run_id))
+        self.manifest = manifest
+        self.files = {}
+        for f in manifest.get("files", []):
+            if isinstance(f, dict) and isinstance(f.get("path"), str):
+                self.files[f["path"]] = (f.get("bytes"), f.get("crc32"))
+
+    def read_manifest(self):
+        try:
+            with open(self.path, "r", encoding="utf-8") as f:
+                m = json.load(f)
+        except (OSError, UnicodeDecodeError, ValueError) as e:
+            raise InputFault(self.path, "cannot read (%s)" % e)
+        if not isinstance(m, dict) or not isinstance(m.get("files"), list):
+            raise InputFault(self.path, 'not a manifest (no "files" list)')
+        return m
+
+    def relative(self, path):
+        return os.path.relpath(path, self.out_dir).replace(os.sep, "/")
+
+    def check(self, path, data):
+        if self.files is None:
+            return
+        entry = self.files.get(self.relative(path))
+        if entry is None:
+            raise InputFault(path, "is not among the files of run %s (%s): the folder mixes runs"
+                             % (self.run_id, MANIFEST))
+        if entry != (len(data), zlib.crc32(data)):
+            raise InputFault(path, "is not the file run %s wrote (its size or CRC-32 differs "
+                             "from %s): the folder mixes runs" % (self.run_id, MANIFEST))
+
+    def record(self, written, removed):
+        """Adds the report's own files to the manifest (so that the next run removes them)."""
+        if self.files is None:
+            return
+        keep = [f for f in self.manifest["files"] if isinstance(f, dict)
+                and f.get("path") not in set(written) | set(removed)]
+        for rel in written:
+            with open(os.path.join(self.out_dir, rel), "rb") as f:
+                data = f.read()
+            keep.append({"path": rel, "bytes": len(data), "crc32": zlib.crc32(data)})
+        keep.sort(key=lambda f: str(f.get("path")))
+        self.manifest["files"] = keep
+        tmp = self.path + ".tmp"
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(json.dumps(self.manifest, indent=1) + "\n")
+        os.replace(tmp, self.path)
 
 
 def read_report_json(path):
@@ -159,13 +250,7 @@ PCD_TYPES = {("F", 4): "<f4", ("F", 8): "<f8", ("I", 1): "<i1", ("I", 2): "<i2",
 
 def read_pcd(path):
     """x, y, z of a PCD (DATA binary or ascii) as an (N, 3) float array."""
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except FileNotFoundError:
-        raise InputFault(path, "missing")
-    except OSError as e:
-        raise InputFault(path, "cannot read (%s)" % e)
+    data = read_bytes(path)
     header = {}
     pos = 0
     line_no = 0
@@ -250,10 +335,14 @@ class Plots:
         return "plots/%s.png" % name
 
     def remove_stale(self):
+        """Removes the plots of an earlier report that this one has not made; returns them."""
+        removed = []
         for name in PLOT_NAMES:
             p = os.path.join(self.dir, name + ".png")
             if name not in self.written and os.path.exists(p):
                 os.remove(p)
+                removed.append("plots/%s.png" % name)
+        return removed
 
 
 def equal_axes(ax, xlabel="x [m]", ylabel="y [m]"):
@@ -586,8 +675,11 @@ figcaption{font-size:12px;color:#555}
 
 
 def build(out_dir):
+    global RUN
+    RUN = None
     report_path = os.path.join(out_dir, "report.json")
     report = read_report_json(report_path)
+    RUN = RunFiles(out_dir, report, report_path)
     kf = read_tum(os.path.join(out_dir, "keyframes.tum"))
     odom = read_tum(os.path.join(out_dir, "odometry.tum"))
     vertices, edges = read_g2o(os.path.join(out_dir, "graph.g2o"))
@@ -743,12 +835,13 @@ def build(out_dir):
             "<title>fusemap report: %s</title><style>%s</style></head><body>\n%s\n</body></html>\n"
             % (html.escape(os.path.basename(str(dataset).rstrip("/")) or "run"), CSS,
                "\n".join(body)))
-    plots.remove_stale()
+    removed = plots.remove_stale()
     out = os.path.join(out_dir, "report.html")
     tmp = out + ".tmp"
     with open(tmp, "w", encoding="utf-8") as f:
         f.write(page)
     os.replace(tmp, out)
+    RUN.record(["report.html"] + ["plots/%s.png" % n for n in plots.written], removed)
     return out
 
 

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -30,9 +31,11 @@
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/tiled_map.h"
 #include "fusemap/io/trajectory_io.h"
+#include "fusemap/pipeline/run_files.h"
 #include "bounded_queue.h"
 #include "dataset.h"
 #include "graph_session.h"
+#include "fusemap/pipeline/scan_check.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -167,9 +170,25 @@ fs::path PrepareOutput(const std::string& out_dir) {
   return partial;
 }
 
-// Moves every entry of the staging folder into out_dir, replacing what a previous run left, and
-// report.json last, so that its presence means a complete run.
+// Moves `from` to `to`; into an existing folder file by file, so that what else it holds stays.
+void MoveInto(const fs::path& from, const fs::path& to) {
+  std::error_code ec;
+  if (fs::is_directory(from) && fs::is_directory(to)) {
+    std::vector<fs::path> entries;  // listed first: the loop below empties the folder
+    for (const auto& e : fs::directory_iterator(from)) entries.push_back(e.path());
+    for (const fs::path& e : entries) MoveInto(e, to / e.filename());
+    return;
+  }
+  if (fs::is_directory(to)) fs::remove_all(to, ec);
+  fs::rename(from, to, ec);
+  if (ec) throw InputError(to.string(), 0, "cannot move into place: " + ec.message());
+}
+
+// Removes the files an earlier run left in out_dir (those its manifest.json lists; a folder of a
+// fusemap without manifests loses the folders this run writes again), then moves every entry of
+// the staging folder into place, report.json last, so that its presence means a complete run.
 void Commit(const fs::path& partial, const fs::path& out_dir) {
+  const bool had_manifest = RemovePreviousRun(out_dir.string());
   std::vector<fs::path> entries;
   for (const auto& e : fs::directory_iterator(partial)) {
     if (e.path().filename() != "report.json") entries.push_back(e.path());
@@ -179,9 +198,8 @@ void Commit(const fs::path& partial, const fs::path& out_dir) {
   for (const fs::path& from : entries) {
     const fs::path to = out_dir / from.filename();
     std::error_code ec;
-    if (fs::is_directory(to)) fs::remove_all(to, ec);
-    fs::rename(from, to, ec);
-    if (ec) throw InputError(to.string(), 0, "cannot move into place: " + ec.message());
+    if (!had_manifest && fs::is_directory(to)) fs::remove_all(to, ec);
+    MoveInto(from, to);
   }
   std::error_code ec;
   fs::remove_all(partial, ec);
@@ -245,6 +263,32 @@ std::string TimingCsv(const std::vector<double>& frontend_s, const std::vector<d
   return csv.str();
 }
 
+// The front end's reasons for skipping a scan, as report.json names them.
+const char* WarningName(frontend::ScanWarning w) {
+  switch (w) {
+    case frontend::ScanWarning::kNone: return "skipped";
+    case frontend::ScanWarning::kNoFinitePoints: return "no_points_in_range";
+    case frontend::ScanWarning::kTooFewPoints: return "too_few_points";
+    case frontend::ScanWarning::kStampNotIncreasing: return "stamp_not_increasing";
+    case frontend::ScanWarning::kRegistrationFailed: return "registration_failed";
+    case frontend::ScanWarning::kImplausibleJump: return "implausible_jump";
+  }
+  return "skipped";
+}
+
+// Skipped scans by reason: how many, and the first of each (for the note naming its file).
+struct SkippedScans {
+  std::map<std::string, int> count;
+  std::map<std::string, size_t> first_scan;
+  void Add(const std::string& reason, size_t scan) {
+    if (count[reason]++ == 0) first_scan[reason] = scan;
+  }
+  std::string Note(const std::string& reason, const std::string& first_file) const {
+    return std::to_string(count.at(reason)) + " scan(s) skipped: " + reason + " (first: scan " +
+           std::to_string(first_scan.at(reason)) + ", " + first_file + ")";
+  }
+};
+
 // Reads the scans ahead of the front end on a thread of its own, at most `depth` of them waiting,
 // so that reading a drive from disk overlaps registering the scans before. A scan that cannot be
 // read is reported, with the reader's own error, when the front end asks for it.
@@ -259,17 +303,19 @@ class ScanReader {
   ScanReader(const ScanReader&) = delete;
   ScanReader& operator=(const ScanReader&) = delete;
 
-  /// The next scan, in order.
-  LidarScan Next() {
+  /// The next scan, in order, and what CheckScan found wrong with it.
+  LidarScan Next(ScanFault* fault) {
     Item item;
     if (!queue_.Pop(&item)) throw Error("scan reader: asked past the last scan");
     if (item.error) std::rethrow_exception(item.error);
+    *fault = item.fault;
     return std::move(item.scan);
   }
 
  private:
   struct Item {
     LidarScan scan;
+    ScanFault fault = ScanFault::kNone;
     std::exception_ptr error;
   };
   void Loop() {
@@ -277,6 +323,7 @@ class ScanReader {
       Item item;
       try {
         item.scan = log_.LoadScan(i);
+        item.fault = CheckScan(item.scan);
       } catch (...) {
         item.error = std::current_exception();
       }
@@ -405,6 +452,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   config.Validate();
   const auto t_start = Clock::now();
   RunResult result;
+  result.run_id = NewRunId();
   result.dataset = dataset_path;
   result.out_dir = out_dir;
   const DatasetKind kind = DetectDatasetKind(dataset_path);
@@ -498,27 +546,34 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   // +27 % from the first to the last tenth). Always one core cost dense scans 40 % (KITTI 00
   // route). The loops' results do not depend on the arena, so neither does the run.
   tbb::task_arena one_core(1);
+  SkippedScans skipped;
   int64_t prev_scan_ns = log.scans.front().t_ns;
   for (size_t i = 0; i < n_scans; ++i) {
     const auto t_scan = Clock::now();
-    const LidarScan scan = reader.Next();
-    std::vector<ImuSample> imu;
-    if (oo.use_imu) {
-      const int64_t a = prev_scan_ns - SecToNs(0.02),
-                    b = std::max(scan.t_end_ns, scan.t_ns) + SecToNs(0.02);
-      auto it = std::lower_bound(log.imu.begin(), log.imu.end(), a,
-                                 [](const ImuSample& s, int64_t t) { return s.t_ns < t; });
-      for (; it != log.imu.end() && it->t_ns <= b; ++it) imu.push_back(*it);
-    }
-    prev_scan_ns = scan.t_ns;
-    frontend::OdometryStep step;
-    if (backend.busy()) {
-      one_core.execute([&] { step = odometry.Process(scan, imu); });
+    ScanFault fault = ScanFault::kNone;
+    const LidarScan scan = reader.Next(&fault);
+    frontend::OdometryStep step;  // skipped unless the front end takes the scan
+    if (fault == ScanFault::kNone) {
+      std::vector<ImuSample> imu;
+      if (oo.use_imu) {
+        const int64_t a = prev_scan_ns - SecToNs(0.02),
+                      b = std::max(scan.t_end_ns, scan.t_ns) + SecToNs(0.02);
+        auto it = std::lower_bound(log.imu.begin(), log.imu.end(), a,
+                                   [](const ImuSample& s, int64_t t) { return s.t_ns < t; });
+        for (; it != log.imu.end() && it->t_ns <= b; ++it) imu.push_back(*it);
+      }
+      prev_scan_ns = scan.t_ns;
+      if (backend.busy()) {
+        one_core.execute([&] { step = odometry.Process(scan, imu); });
+      } else {
+        step = odometry.Process(scan, imu);
+      }
     } else {
-      step = odometry.Process(scan, imu);
+      skipped.Add(ScanFaultName(fault), i);
     }
     if (step.status == frontend::ScanStatus::kSkipped) {
       ++result.skipped_scans;
+      if (fault == ScanFault::kNone) skipped.Add(WarningName(step.warning), i);
     } else {
       const SE3 T = step.T_w_l * T_l_b;
       odom_traj.push_back({step.t_ns, T.q, T.p});
@@ -560,11 +615,24 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   }
   const int n_kf = main.graph().NumKeyFrames();
   if (n_kf < 2) {
+    std::string why;
+    for (const auto& [reason, count] : skipped.count) {
+      why += (why.empty() ? " (skipped: " : ", ") + reason + " " + std::to_string(count);
+    }
+    if (!why.empty()) why += ")";
     throw Error("fusemap run: " + std::to_string(n_kf) + " key frame(s) from " +
-                std::to_string(n_scans) + " scans; nothing to map");
+                std::to_string(n_scans) + " scans" + why + "; nothing to map");
   }
   main.Finish();
   for (const std::string& n : main.notes()) result.notes.push_back(n);
+  for (const std::string& n : log.notes) result.notes.push_back(n);
+  for (const auto& [reason, count] : log.skipped_scans_by_reason) {
+    result.skipped_scans_by_reason[reason] += static_cast<int>(count);
+  }
+  for (const auto& [reason, first] : skipped.first_scan) {
+    result.skipped_scans_by_reason[reason] += skipped.count[reason];
+    result.notes.push_back(skipped.Note(reason, log.scans[first].path));
+  }
   result.scans = n_scans;
   result.keyframes = n_kf;
   result.loops = main.loops();
@@ -669,8 +737,10 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
 
   nlohmann::json j;
   j["complete"] = true;
+  j["run_id"] = result.run_id;
   j["dataset"] = result.dataset;
   j["dataset_kind"] = result.dataset_kind;
+  j["skipped_scans_by_reason"] = result.skipped_scans_by_reason;
   j["counts"] = {{"scans", result.scans},
                  {"skipped_scans", result.skipped_scans},
                  {"keyframes", result.keyframes},
@@ -734,7 +804,11 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   }
   j["notes"] = result.notes;
   WriteText(partial / "report.json", j.dump(2) + "\n");
+  // The manifest before the report step (which checks the files against it) and again after it,
+  // with what that step added (report.html, plots/).
+  WriteManifest(partial.string(), result.run_id);
   if (options.before_commit) options.before_commit(partial.string());
+  WriteManifest(partial.string(), result.run_id);
   Commit(partial, fs::path(out_dir));
   return result;
 }

@@ -1,1 +1,1 @@
-fusemap_test(test_report SOURCES report_test.cpp DEPS fusemap::io)
+fusemap_test(test_report SOURCES report_test.cpp DEPS fusemap::io fusemap::pipeline)

@@ -18,6 +18,7 @@
 
 #include "fusemap/core/types.h"
 #include "fusemap/io/pcd.h"
+#include "fusemap/pipeline/run_files.h"
 #include "test_support.h"
 
 namespace fusemap {
@@ -336,6 +337,69 @@ TEST(Report, BadInputExits2NamingTheFile) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("timing.csv:2"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(run / "report.html"));
+  if (!HasFailure()) fs::remove_all(scratch);  // kept for a look when something failed
+}
+
+// report.json with a run id, and the manifest of that run's files.
+void MarkRun(const fs::path& run, const std::string& id) {
+  std::string json = ReadAll(run / "report.json");
+  const std::string head = "{\"complete\": true,";
+  ASSERT_EQ(json.rfind(head, 0), 0u);
+  json.replace(0, head.size(), head + " \"run_id\": \"" + id + "\",");
+  std::ofstream(run / "report.json") << json;
+  pipeline::WriteManifest(run.string(), id);
+}
+
+TEST(Report, RefusesFilesOfAnotherRun) {
+  const fs::path scratch = Scratch("mixed");
+  const fs::path run = scratch / "run";
+  WriteRun(run, true);
+  MarkRun(run, "run-A");
+  Result r = FusemapReport(run, scratch);
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  // The page and its plots join the run's files (the next run into the folder removes them).
+  const std::string manifest = ReadAll(run / "manifest.json");
+  EXPECT_NE(manifest.find("\"report.html\""), std::string::npos) << manifest;
+  EXPECT_NE(manifest.find("\"plots/trajectory.png\""), std::string::npos) << manifest;
+  ASSERT_EQ(FusemapReport(run, scratch).code, 0);  // and a second report still matches
+
+  // A key-frame file of another run.
+  const std::string kf = ReadAll(run / "keyframes.tum");
+  std::ofstream(run / "keyframes.tum") << kf << "# another run\n";
+  r = FusemapReport(run, scratch);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(Lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("keyframes.tum: is not the file run run-A wrote"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("mixes runs"), std::string::npos) << r.err;
+  std::ofstream(run / "keyframes.tum") << kf;
+
+  // An older run's per-pose errors beside a report that lists none of its own.
+  std::ofstream(run / "errors" / "keyframes.csv", std::ios::app) << "\n";
+  r = FusemapReport(run, scratch);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("errors/keyframes.csv: is not the file"), std::string::npos) << r.err;
+
+  // The manifest of another run, and none at all.
+  WriteRun(run, true);
+  MarkRun(run, "run-A");
+  pipeline::WriteManifest(run.string(), "run-B");
+  r = FusemapReport(run, scratch);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("manifest.json: lists the files of run run-B, but report.json is of run "
+                       "run-A"),
+            std::string::npos)
+      << r.err;
+  fs::remove(run / "manifest.json");
+  r = FusemapReport(run, scratch);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("manifest.json: missing"), std::string::npos) << r.err;
+  // A report.json without a run id beside a manifest: also mixed.
+  WriteRun(run, true);
+  pipeline::WriteManifest(run.string(), "run-C");
+  r = FusemapReport(run, scratch);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("report.json: has no run id"), std::string::npos) << r.err;
   if (!HasFailure()) fs::remove_all(scratch);  // kept for a look when something failed
 }
 

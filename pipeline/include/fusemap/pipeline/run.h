@@ -7,11 +7,14 @@
 // poses), odometry.tum (lidar odometry, body frame, every scan), map.pcd, graph.g2o, timing.csv
 // (time per scan), with ground truth ground_truth.tum and errors/keyframes.csv, with the
 // ablation ablation/<variant>.tum and ablation/<variant>_errors.csv, and, last, report.json with
-// "complete": true. Everything is first written to out_dir/.partial and moved
-// into place at the end, so a failed run never leaves output that looks complete.
+// "complete": true, beside manifest.json (run_files.h: the run's id and files). Everything is
+// first written to out_dir/.partial and moved into place at the end, after the files of an
+// earlier run (those its manifest lists) are removed, so a failed run never leaves output that
+// looks complete and a folder never mixes two runs.
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -64,11 +67,16 @@ struct RunOptions {
 };
 
 struct RunResult {
+  std::string run_id;  ///< NewRunId(): in report.json and manifest.json (run_files.h)
   std::string dataset;
   std::string dataset_kind;  ///< "kitti_raw" or "rosbag"
   std::string out_dir;
   size_t scans = 0;
   int skipped_scans = 0;
+  /// Skipped scans by reason: the run's checks ("beyond_sensor_range", "all_at_one_point",
+  /// "non_physical_spread"), the front end's ("too_few_points", "registration_failed", ...) and
+  /// the reader's ("missing_file": a stamp without its file, not among `scans`).
+  std::map<std::string, int> skipped_scans_by_reason;
   int keyframes = 0;
   int loops = 0;
   int gnss_factors = 0;
