@@ -344,8 +344,12 @@ class ScanReader {
 // `threaded` false it is called in line (backend.threaded: false).
 class BackendThread {
  public:
-  BackendThread(GraphSession& session, size_t capacity, bool threaded)
-      : session_(session), threaded_(threaded), queue_(capacity) {
+  BackendThread(GraphSession& session, size_t capacity, bool threaded,
+                std::function<void(int)> before_keyframe)
+      : session_(session),
+        threaded_(threaded),
+        before_keyframe_(std::move(before_keyframe)),
+        queue_(capacity) {
     if (threaded_) thread_ = std::thread([this] { Loop(); });
   }
   ~BackendThread() {
@@ -407,6 +411,7 @@ class BackendThread {
     }
   }
   void Run(const KeyFrameInput& in) {
+    if (before_keyframe_) before_keyframe_(static_cast<int>(seconds_.size()));
     const auto t0 = Clock::now();
     session_.AddKeyFrame(in);
     seconds_.push_back(Seconds(t0));
@@ -415,6 +420,7 @@ class BackendThread {
 
   GraphSession& session_;
   const bool threaded_;
+  const std::function<void(int)> before_keyframe_;
   BoundedQueue<KeyFrameInput> queue_;
   std::exception_ptr error_;  // written by the back end before it closes the queue
   std::atomic<int> loops_{0};
@@ -536,7 +542,7 @@ RunResult RunPipeline(const PipelineConfig& config, const std::string& dataset_p
   std::vector<int> scan_keyframes;
   std::vector<size_t> keyframe_scan;  // the scan that made each key frame
   size_t odometry_from = 0;           // first odometry pose of the next key frame's slice
-  BackendThread backend(main, 64, config.backend.threaded);
+  BackendThread backend(main, 64, config.backend.threaded, options.before_backend_keyframe);
   ScanReader reader(log, n_scans, 8);
   // While the back end is busy on its thread, the front end keeps to one core (its parallel
   // loops in a one-slot arena); otherwise it has every core. Nice values do not shield a parallel

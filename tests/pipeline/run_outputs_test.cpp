@@ -11,6 +11,7 @@
 #include <set>
 #include <vector>
 
+#include "fusemap/core/error.h"
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/pipeline/run_files.h"
@@ -113,6 +114,32 @@ TEST(RunOutputs, ManifestEntriesOutsideTheFolderAreIgnored) {
   EXPECT_FALSE(fs::exists(out / "old.tum"));
   EXPECT_FALSE(fs::exists(out / kManifestName));
   EXPECT_FALSE(RemovePreviousRun(out.string()));  // no manifest: nothing to remove
+}
+
+TEST(RunOutputs, BackEndThrowingMidDriveFailsTheRunWithItsError) {
+  // The front end may be waiting on a full queue when the back end fails: it must be released,
+  // and the run must end with the back end's own error and no complete report.
+  for (const bool threaded : {true, false}) {
+    PipelineConfig c;
+    c.input.max_scans = 60;
+    c.backend.threaded = threaded;
+    RunOptions o;
+    int reached = -1;
+    o.before_backend_keyframe = [&reached](int k) {
+      reached = k;
+      if (k == 4) throw NumericError("back end failed at key frame 4");
+    };
+    const fs::path out = Fresh(threaded ? "backend_fails" : "backend_fails_inline");
+    try {
+      RunPipeline(c, Drive(), out.string(), {}, o);
+      ADD_FAILURE() << "no error, threaded " << threaded;
+    } catch (const NumericError& e) {
+      EXPECT_NE(std::string(e.what()).find("key frame 4"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(reached, 4);  // nothing after the failure
+    EXPECT_FALSE(fs::exists(out / "report.json"));
+    EXPECT_FALSE(fs::exists(out / "keyframes.tum"));
+  }
 }
 
 // A copy of the drive (with its date folder, which holds the calibration).

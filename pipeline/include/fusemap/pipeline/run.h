@@ -64,6 +64,9 @@ struct RunOptions {
   /// Called with the staging folder once every output but report.json is in it and report.json
   /// has been written there (e.g. to render report.html from it); an exception aborts the run.
   std::function<void(const std::string& staging_dir)> before_commit;
+  /// Called on the back end's thread (in line with backend.threaded false) with each key frame's
+  /// index before the main back end adds it; an exception aborts the run with that exception.
+  std::function<void(int keyframe)> before_backend_keyframe;
 };
 
 struct RunResult {
