@@ -46,8 +46,7 @@ std::string NewRunId() {
   gmtime_r(&now, &utc);
   char stamp[32];
   std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%SZ", &utc);
-  return std::string(stamp) + "-" + std::to_string(::getpid()) + "-" +
-         std::to_string(++counter);
+  return std::string(stamp) + "-" + std::to_string(::getpid()) + "-" + std::to_string(++counter);
 }
 
 uint32_t FileCrc32(const std::string& path) {
@@ -116,7 +115,8 @@ bool RemovePreviousRun(const std::string& out_dir) {
   }
   // Deepest first; a folder still holding something (a user's file) stays.
   for (auto it = parents.rbegin(); it != parents.rend(); ++it) {
-    if (fs::is_directory(root / *it, ec) && fs::is_empty(root / *it, ec)) fs::remove(root / *it, ec);
+    if (fs::is_directory(root / *it, ec) && fs::is_empty(root / *it, ec))
+      fs::remove(root / *it, ec);
   }
   fs::remove(manifest, ec);
   return true;

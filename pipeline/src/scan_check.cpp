@@ -8,10 +8,14 @@ namespace fusemap::pipeline {
 
 const char* ScanFaultName(ScanFault fault) {
   switch (fault) {
-    case ScanFault::kNone: return "";
-    case ScanFault::kBeyondRange: return "beyond_sensor_range";
-    case ScanFault::kSinglePoint: return "all_at_one_point";
-    case ScanFault::kNoSpread: return "non_physical_spread";
+    case ScanFault::kNone:
+      return "";
+    case ScanFault::kBeyondRange:
+      return "beyond_sensor_range";
+    case ScanFault::kSinglePoint:
+      return "all_at_one_point";
+    case ScanFault::kNoSpread:
+      return "non_physical_spread";
   }
   return "";
 }

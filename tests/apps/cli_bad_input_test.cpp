@@ -37,8 +37,8 @@ class Scratch {
  public:
   Scratch() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("fusemap_cli_" + std::string(info->name()) + "_" +
-                                        std::to_string(::getpid()));
+    dir_ = fs::temp_directory_path() /
+           ("fusemap_cli_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -79,8 +79,7 @@ void ExpectRefused(const CliRun& r, const std::string& says, const std::string& 
   EXPECT_NE(r.err.find(says), std::string::npos) << what << "\n" << r.err;
 }
 
-const char* kTum4 =
-    "1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n3.0 1 1 0 0 0 0 1\n4.0 0 1 1 0 0 0 1\n";
+const char* kTum4 = "1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n3.0 1 1 0 0 0 0 1\n4.0 0 1 1 0 0 0 1\n";
 
 TEST(CliBadInput, EvalHugeRpeDeltaIsRefusedAtOnce) {
   const Scratch s;
@@ -165,8 +164,8 @@ TEST(CliBadInput, FolderAsConfigIsRefused) {
   ExpectRefused(s.Fusemap("sim --out " + s.Path("sim").string() + " --config " + conf), conf,
                 "sim");
   EXPECT_FALSE(fs::exists(s.Path("sim")));
-  ExpectRefused(s.Fusemap("run " + s.Path("nothing").string() + " --out " +
-                          s.Path("run").string() + " --config " + conf + " --quiet"),
+  ExpectRefused(s.Fusemap("run " + s.Path("nothing").string() + " --out " + s.Path("run").string() +
+                          " --config " + conf + " --quiet"),
                 conf, "run");
   EXPECT_FALSE(fs::exists(s.Path("run")));
 }
@@ -185,8 +184,8 @@ TEST(CliBadInput, DuplicatedSectionsAndSecondDocumentsAreRefused) {
   ExpectRefused(s.Fusemap("sim --out " + s.Path("sim").string() + " --config " + sdup), "seed",
                 "sim duplicate");
   const std::string stwo = s.Write("stwo.yaml", "seed: 1\n---\nseed: 2\n");
-  ExpectRefused(s.Fusemap("sim --out " + s.Path("sim").string() + " --config " + stwo),
-                "document", "sim two documents");
+  ExpectRefused(s.Fusemap("sim --out " + s.Path("sim").string() + " --config " + stwo), "document",
+                "sim two documents");
 }
 
 TEST(CliBadInput, BagInfoWithAnInvalidUtf8TopicName) {

@@ -12,9 +12,9 @@ namespace fusemap::pipeline {
 
 enum class ScanFault {
   kNone,
-  kBeyondRange,   ///< more than max_far_fraction of the finite points beyond max_range_m
-  kSinglePoint,   ///< every finite point within min_extent_m of one place
-  kNoSpread,      ///< the points lie on one line or in a blob (second spread < min_spread_m)
+  kBeyondRange,  ///< more than max_far_fraction of the finite points beyond max_range_m
+  kSinglePoint,  ///< every finite point within min_extent_m of one place
+  kNoSpread,     ///< the points lie on one line or in a blob (second spread < min_spread_m)
 };
 
 /// The reason as report.json names it: "beyond_sensor_range", "all_at_one_point",
