@@ -16,7 +16,8 @@ int RunPoseGraph(const PoseGraphOptions& options) {
   PoseGraph graph = ReadG2o(options.input);
   // An empty graph or one without edges has nothing to optimize: no chi2, no convergence.
   if (graph.vertices.empty()) {
-    throw InputError(options.input, 0, "no vertices (no VERTEX_SE3:QUAT line): nothing to optimize");
+    throw InputError(options.input, 0,
+                     "no vertices (no VERTEX_SE3:QUAT line): nothing to optimize");
   }
   if (graph.edges.empty()) {
     throw InputError(options.input, 0,

@@ -44,7 +44,8 @@ int main(int argc, char** argv) {
   };
   density("--acc-noise", imu_check.acc_white, "Accelerometer white noise [m/s^2/sqrt(Hz)]");
   density("--gyro-noise", imu_check.gyro_white, "Gyro white noise [rad/s/sqrt(Hz)]");
-  density("--acc-random-walk", imu_check.acc_bias_rw, "Accelerometer bias random walk [m/s^3/sqrt(Hz)]");
+  density("--acc-random-walk", imu_check.acc_bias_rw,
+          "Accelerometer bias random walk [m/s^3/sqrt(Hz)]");
   density("--gyro-random-walk", imu_check.gyro_bias_rw, "Gyro bias random walk [rad/s^2/sqrt(Hz)]");
   imu_cmd->add_option("--max-gap", imu_check.max_gap_s, "Largest accepted gap between IMU samples [s]")
       ->capture_default_str();
