@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -90,8 +91,11 @@ struct SensorLog {
   Extrinsics extrinsics;
   StatedNoise stated_noise;
   std::shared_ptr<const ScanLoader> loader;  ///< null when the log has no scans
+  /// Scans the reader left out of `scans`, by reason (e.g. "missing_file": a stamp without its
+  /// file); the run reports them.
+  std::map<std::string, size_t> skipped_scans_by_reason;
   /// What the reader decided on its own (topics chosen by type, calibration found or not, no
-  /// per-point times), one sentence each, for the run's notes.
+  /// per-point times, scans it left out), one sentence each, for the run's notes.
   std::vector<std::string> notes;
 
   /// All events merged by time (ties broken by SensorKind order, then index). Each sensor's own
