@@ -18,6 +18,6 @@ fusemap_bench(sim_bench SOURCES sim_bench.cpp DEPS fusemap::sim TBB::tbb)
 fusemap_bench(posegraph_bench SOURCES posegraph_bench.cpp DEPS fusemap::backend)
 fusemap_bench(keyframe_graph_bench SOURCES keyframe_graph_bench.cpp DEPS fusemap::backend)
 fusemap_bench(frontend_bench SOURCES frontend_bench.cpp DEPS fusemap::frontend fusemap::io fusemap::sim)
-fusemap_bench(husky_bench SOURCES husky_bench.cpp DEPS fusemap::backend fusemap::io fusemap_rosbag fusemap_geographiclib)
+fusemap_bench(husky_bench SOURCES husky_bench.cpp DEPS fusemap::pipeline fusemap::io fusemap_rosbag)
 
 add_subdirectory(scale)
