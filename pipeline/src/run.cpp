@@ -232,12 +232,12 @@ void UseLogFixes(const PipelineConfig& config, const SensorLog& log, SessionCont
   ctx->gnss_source = GnssSource::kLog;
   char text[320];
   std::snprintf(text, sizeof(text),
-                "GNSS from the log's own receiver: %zu of %zu good fixes used%s, with their stated "
-                "covariance and a %s loss (scale %g), the latest since each key frame's "
-                "predecessor, at most %g Hz",
-                ctx->gnss_world.size(), ctx->gnss_good_world.size(),
-                config.gnss.use_until_s > 0 ? " (gnss.use_until_s)" : "",
-                config.gnss.loss.c_str(), config.gnss.loss_scale, config.gnss.rate_hz);
+                "GNSS from the log's own receiver: of %zu good fixes, %zu in use%s; the latest "
+                "since each key frame's predecessor, at most %g Hz, becomes a factor with its "
+                "stated covariance and a %s loss (scale %g)",
+                ctx->gnss_good_world.size(), ctx->gnss_world.size(),
+                config.gnss.use_until_s > 0 ? " (gnss.use_until_s)" : "", config.gnss.rate_hz,
+                config.gnss.loss.c_str(), config.gnss.loss_scale);
   notes->push_back(text);
 }
 
@@ -440,6 +440,41 @@ nlohmann::json FixDistances(const std::vector<StampedPose>& traj, const SessionC
   return j;
 }
 
+// report.json of a run without lidar.
+nlohmann::json MotionReport(const RunResult& result, const GraphSession& main,
+                            const SessionContext& ctx, const std::vector<StampedPose>& kf_traj,
+                            bool errors_csv) {
+  nlohmann::json j;
+  j["complete"] = true;
+  j["dataset"] = result.dataset;
+  j["dataset_kind"] = result.dataset_kind;
+  j["counts"] = {{"scans", 0},
+                 {"keyframes", result.keyframes},
+                 {"gnss_factors", result.gnss_factors},
+                 {"imu_factors", result.imu_factors},
+                 {"wheel_factors", result.wheel_factors},
+                 {"standstill_factors", main.standstill_factors()},
+                 {"map_points", 0}};
+  j["factors"] = ToJson(main.use());
+  j["gnss_source"] = result.gnss_source;
+  if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
+  j["timings_s"] = {{"total", result.time_s},
+                    {"read_log", result.read_time_s},
+                    {"backend", result.backend_time_s},
+                    {"outputs", result.output_time_s}};
+  j["ground_truth"] = ctx.has_gt ? "the log's ground truth" : "none";
+  j["evaluation"] = {{"keyframes_optimized", ToJson(result.keyframes_error)}};
+  if (errors_csv) j["errors_csv"] = "errors/keyframes.csv";
+  const nlohmann::json fixes = FixDistances(kf_traj, ctx);
+  if (!fixes.is_null()) j["gnss_fix_distance"] = fixes;
+  j["odometry"] = "odometry.tum: the IMU + wheel dead reckoning (no lidar)";
+  nlohmann::json solves = nlohmann::json::array();
+  for (const SolveReport& r : result.solves) solves.push_back(fusemap::ToJson(r));
+  j["solves"] = solves;
+  j["notes"] = result.notes;
+  return j;
+}
+
 // A log without lidar: key frames from the IMU + wheel dead reckoning (motion.*), the graph of
 // IMU, wheel and GNSS factors, the trajectory and the report; map.pcd is empty.
 RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
@@ -518,34 +553,7 @@ RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
   if (!kf_eval.table.empty()) WriteText(partial / "errors" / "keyframes.csv", kf_eval.table);
   result.time_s = Seconds(t_start);
 
-  nlohmann::json j;
-  j["complete"] = true;
-  j["dataset"] = result.dataset;
-  j["dataset_kind"] = result.dataset_kind;
-  j["counts"] = {{"scans", 0},
-                 {"keyframes", result.keyframes},
-                 {"gnss_factors", result.gnss_factors},
-                 {"imu_factors", result.imu_factors},
-                 {"wheel_factors", result.wheel_factors},
-                 {"standstill_factors", main.standstill_factors()},
-                 {"map_points", 0}};
-  j["factors"] = ToJson(main.use());
-  j["gnss_source"] = result.gnss_source;
-  if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
-  j["timings_s"] = {{"total", result.time_s},
-                    {"read_log", result.read_time_s},
-                    {"backend", result.backend_time_s},
-                    {"outputs", result.output_time_s}};
-  j["ground_truth"] = ctx.has_gt ? "the log's ground truth" : "none";
-  j["evaluation"] = {{"keyframes_optimized", ToJson(result.keyframes_error)}};
-  if (!kf_eval.table.empty()) j["errors_csv"] = "errors/keyframes.csv";
-  const nlohmann::json fixes = FixDistances(kf_traj, ctx);
-  if (!fixes.is_null()) j["gnss_fix_distance"] = fixes;
-  j["odometry"] = "odometry.tum: the IMU + wheel dead reckoning (no lidar)";
-  nlohmann::json solves = nlohmann::json::array();
-  for (const SolveReport& r : result.solves) solves.push_back(fusemap::ToJson(r));
-  j["solves"] = solves;
-  j["notes"] = result.notes;
+  const nlohmann::json j = MotionReport(result, main, ctx, kf_traj, !kf_eval.table.empty());
   WriteText(partial / "report.json", j.dump(2) + "\n");
   if (options.before_commit) options.before_commit(partial.string());
   Commit(partial, fs::path(out_dir));
