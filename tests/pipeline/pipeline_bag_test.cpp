@@ -4,9 +4,11 @@
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <sensor_msgs/Imu.h>
+#include <sensor_msgs/NavSatFix.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -95,10 +97,11 @@ struct SimBag {
   fs::path path;
   sim::SimResult sim;
 };
-SimBag WriteLidarImuBag(double length_m) {
+SimBag WriteLidarImuBag(double length_m, bool with_fixes = false) {
   sim::SimConfig c = sim::test::ShortDrive(11, length_m);
   c.city.stationary_start_s = 1.0;
-  SimBag out{TempDir("lidar_imu") / "drive.bag", sim::SimulateDrive(c)};
+  SimBag out{TempDir(with_fixes ? "lidar_imu_fix" : "lidar_imu") / "drive.bag",
+             sim::SimulateDrive(c)};
   rosbag::Bag bag(out.path.string(), rosbag::bagmode::Write);
   ros::Time t0;
   t0.fromNSec(static_cast<uint64_t>(out.sim.imu.front().t_ns));
@@ -116,6 +119,19 @@ SimBag WriteLidarImuBag(double length_m) {
     m.angular_velocity.y = s.gyro.y();
     m.angular_velocity.z = s.gyro.z();
     bag.write("/imu/data", m.header.stamp, m);
+  }
+  for (size_t k = 0; with_fixes && k < out.sim.gnss.size(); ++k) {
+    const GnssFix& f = out.sim.gnss[k].fix;
+    sensor_msgs::NavSatFix m;
+    m.header.stamp.fromNSec(static_cast<uint64_t>(f.t_ns));
+    m.header.frame_id = "imu_link";  // antenna at the IMU: p_b_a from /tf_static is zero
+    m.status.status = sensor_msgs::NavSatStatus::STATUS_FIX;
+    m.latitude = f.lat_deg;
+    m.longitude = f.lon_deg;
+    m.altitude = f.alt_m;
+    for (int i = 0; i < 9; ++i) m.position_covariance[i] = f.cov_enu(i / 3, i % 3);
+    m.position_covariance_type = sensor_msgs::NavSatFix::COVARIANCE_TYPE_KNOWN;
+    bag.write("/fix", m.header.stamp, m);
   }
   for (size_t k = 0; k < out.sim.sweeps.size(); ++k) {
     const sensor_msgs::PointCloud2 cloud = ToCloud(out.sim.Sweep(k).scan);
@@ -168,6 +184,34 @@ TEST(PipelineBag, LidarAndImuBagMapsWithTheDefaultConfig) {
   }
   EXPECT_GT(path, 80.0);
   EXPECT_LT(worst, 0.01 * path) << "worst " << worst << " m over " << path << " m";
+}
+
+// The same drive with its receiver's fixes: w is ENU at the first good fix and the start heading
+// (which the levelled start pose does not know) comes from the fixes with the odometry.
+TEST(PipelineBag, LidarImuGnssBagFindsTheHeading) {
+  const SimBag b = WriteLidarImuBag(120.0, /*with_fixes=*/true);
+  // The drive does not start facing east (the levelled start pose's yaw 0).
+  const Eigen::Vector3d x0 = b.sim.truth.front().q * Eigen::Vector3d::UnitX();
+  const double yaw0_deg = std::atan2(x0.y(), x0.x()) * 180.0 / M_PI;
+  ASSERT_GT(std::abs(yaw0_deg), 30.0) << "the drive must not start facing east";
+  const fs::path out = TempDir("lidar_imu_fix_out");
+  const RunResult r = RunPipeline(PipelineConfig{}, b.path.string(), out.string());
+  EXPECT_EQ(r.gnss_source, "log");
+  EXPECT_GT(r.gnss_factors, 5);
+  EXPECT_TRUE(HasNote(r, "world frame: ENU at the first good fix"));
+  // Unaligned against the truth, after moving the truth's ENU origin (the start) to the first
+  // fix's: within a few fix sigmas.
+  const sim::SimGnssFix& first = b.sim.gnss.front();
+  const Eigen::Vector3d offset = first.p_w_a_measured;
+  const Trajectory est = ReadTumTrajectory((out / "keyframes.tum").string());
+  double worst = 0.0;
+  for (size_t i = 0; i < est.size(); ++i) {
+    const auto it = std::lower_bound(b.sim.truth.begin(), b.sim.truth.end(), est.t_ns[i],
+                                     [](const NavState& s, int64_t x) { return s.t_ns < x; });
+    ASSERT_NE(it, b.sim.truth.end());
+    worst = std::max(worst, ((it->p - offset) - est.Position(i)).head<2>().norm());
+  }
+  EXPECT_LT(worst, 3.0 * b.sim.config.gnss.sigma_h_m + 1.0) << worst;
 }
 
 // ---- the Husky bag --------------------------------------------------------------------------
