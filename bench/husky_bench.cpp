@@ -62,8 +62,8 @@ Vector2d OdomAt(const std::vector<OdomPose>& v, int64_t t) {
                              [](const OdomPose& a, int64_t x) { return a.t_ns < x; });
   if (it == v.begin()) return v.front().p;
   if (it == v.end()) return v.back().p;
-  const double s = static_cast<double>(t - (it - 1)->t_ns) /
-                   static_cast<double>(it->t_ns - (it - 1)->t_ns);
+  const double s =
+      static_cast<double>(t - (it - 1)->t_ns) / static_cast<double>(it->t_ns - (it - 1)->t_ns);
   return (1.0 - s) * (it - 1)->p + s * it->p;
 }
 
@@ -118,19 +118,19 @@ nlohmann::json Run(const std::string& bag, const std::string& yaml, const std::s
 }
 
 int Main(int argc, char** argv) {
-  const std::string path = argc > 1 ? argv[1]
-                                    : std::string(FUSEMAP_DATA_DIR) +
-                                          "/rosbag/husky_outdoor_imu_wheel_gps.bag";
+  const std::string path =
+      argc > 1 ? argv[1]
+               : std::string(FUSEMAP_DATA_DIR) + "/rosbag/husky_outdoor_imu_wheel_gps.bag";
   std::printf("husky bench: %s\n", path.c_str());
   struct Case {
     const char* name;
     const char* yaml;
     const char* slug;
   };
-  const Case cases[] = {
-      {"(a) GNSS + IMU + wheel, every fix", "", "a"},
-      {"(b) GNSS 0-60 s, then IMU + wheel", "gnss:\n  use_until_s: 60\n", "b"},
-      {"(c) GNSS 0-60 s, then gyro + wheel, no IMU", "gnss:\n  use_until_s: 60\nfactors:\n  imu: false\n", "c"}};
+  const Case cases[] = {{"(a) GNSS + IMU + wheel, every fix", "", "a"},
+                        {"(b) GNSS 0-60 s, then IMU + wheel", "gnss:\n  use_until_s: 60\n", "b"},
+                        {"(c) GNSS 0-60 s, then gyro + wheel, no IMU",
+                         "gnss:\n  use_until_s: 60\nfactors:\n  imu: false\n", "c"}};
   double b_rms = 0.0;
   for (const Case& c : cases) {
     const nlohmann::json j = Run(path, c.yaml, c.slug);

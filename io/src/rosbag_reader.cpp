@@ -111,7 +111,8 @@ void CheckTopics(const RosbagTopics& t, const std::map<std::string, std::string>
     if (topic.empty()) continue;
     const auto it = types.find(topic);
     if (it == types.end()) {
-      throw InputError(path, 0, "configured topic " + topic + " is not in the bag; " + ListTopics(types));
+      throw InputError(path, 0,
+                       "configured topic " + topic + " is not in the bag; " + ListTopics(types));
     }
     if (std::find(accepted.begin(), accepted.end(), it->second) == accepted.end()) {
       std::string expected;

@@ -57,8 +57,8 @@ std::vector<StaticTransform> ToStaticTransforms(const TfMessage& msg) {
     Eigen::Quaterniond q(r.w, r.x, r.y, r.z);
     const Eigen::Vector3d v(p.x, p.y, p.z);
     if (!q.coeffs().allFinite() || !v.allFinite() || q.norm() < 1e-6) continue;
-    out.push_back({FrameName(t.header.frame_id), FrameName(t.child_frame_id),
-                   SE3(q.normalized(), v)});
+    out.push_back(
+        {FrameName(t.header.frame_id), FrameName(t.child_frame_id), SE3(q.normalized(), v)});
   }
   return out;
 }
@@ -112,9 +112,9 @@ void ApplyStaticTransforms(const std::vector<StaticTransform>& edges, bool has_t
       notes->push_back(std::string(what) + " from /tf_static (" + body + " <- " + f + ")");
       return true;
     }
-    const std::string why = body.empty()   ? "no IMU frame to refer it to"
-                            : has_tf       ? "/tf_static does not join " + body + " and " + f
-                                           : "the bag has no /tf_static";
+    const std::string why = body.empty() ? "no IMU frame to refer it to"
+                            : has_tf     ? "/tf_static does not join " + body + " and " + f
+                                         : "the bag has no /tf_static";
     notes->push_back(std::string(what) + " not in the bag (" + why + ")");
     return false;
   };

@@ -36,14 +36,14 @@ void CheckConfigured(const std::vector<BagTopicInfo>& topics, const BagSensorKin
   const auto it = std::find_if(topics.begin(), topics.end(),
                                [&](const BagTopicInfo& t) { return t.topic == name; });
   if (it == topics.end()) {
-    throw InputError(bag_path, 0, std::string("configured topic ") + name + " (" +
-                                      kind.config_key + ") is not in the bag; " +
-                                      ListTopics(topics));
+    throw InputError(bag_path, 0,
+                     std::string("configured topic ") + name + " (" + kind.config_key +
+                         ") is not in the bag; " + ListTopics(topics));
   }
   if (!Accepted(kind, it->type)) {
-    throw InputError(bag_path, 0, "topic " + name + " has type " + it->type +
-                                      ", which is not supported here (expected " +
-                                      JoinTypes(kind.types) + ")");
+    throw InputError(bag_path, 0,
+                     "topic " + name + " has type " + it->type +
+                         ", which is not supported here (expected " + JoinTypes(kind.types) + ")");
   }
 }
 
@@ -86,9 +86,9 @@ RosbagTopics SelectBagTopics(const std::vector<BagTopicInfo>& topics,
       for (const BagTopicInfo* t : candidates) {
         names += (names.empty() ? "" : ", ") + t->topic + " (" + t->type + ")";
       }
-      throw InputError(bag_path, 0, std::string("more than one ") + kind.name + " topic: " +
-                                        names + "; set " + kind.config_key +
-                                        " to the one to read");
+      throw InputError(bag_path, 0,
+                       std::string("more than one ") + kind.name + " topic: " + names + "; set " +
+                           kind.config_key + " to the one to read");
     }
     if (candidates.empty()) {
       said.push_back(std::string("no ") + kind.name + " topic (" + JoinTypes(kind.types) +
@@ -100,10 +100,11 @@ RosbagTopics SelectBagTopics(const std::vector<BagTopicInfo>& topics,
                    "), the bag's only topic of that type");
   }
   if (out.imu.empty() && out.wheel.empty() && out.gnss.empty() && out.lidar.empty()) {
-    throw InputError(bag_path, 0,
-                     "no topic fusemap reads (sensor_msgs/Imu, nav_msgs/Odometry, "
-                     "geometry_msgs/TwistStamped, sensor_msgs/NavSatFix, sensor_msgs/PointCloud2); " +
-                         ListTopics(topics));
+    throw InputError(
+        bag_path, 0,
+        "no topic fusemap reads (sensor_msgs/Imu, nav_msgs/Odometry, "
+        "geometry_msgs/TwistStamped, sensor_msgs/NavSatFix, sensor_msgs/PointCloud2); " +
+            ListTopics(topics));
   }
   if (notes) notes->insert(notes->end(), said.begin(), said.end());
   return out;

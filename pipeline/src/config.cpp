@@ -208,7 +208,8 @@ void PipelineConfig::Validate() const {
     throw ConfigError("gnss.source", "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");
   }
   if (gnss.loss != "huber" && gnss.loss != "cauchy" && gnss.loss != "none") {
-    throw ConfigError("gnss.loss", "expected \"huber\", \"cauchy\" or \"none\", got \"" + gnss.loss + "\"");
+    throw ConfigError("gnss.loss",
+                      "expected \"huber\", \"cauchy\" or \"none\", got \"" + gnss.loss + "\"");
   }
   const double per_tile = map.tile_size_m / map.overview_voxel_m;
   if (std::abs(per_tile - std::round(per_tile)) > 1e-6 * per_tile) {

@@ -51,9 +51,11 @@ Matrix6d HeadingFreeCovariance(const SE3& T_w_b, const Matrix6d& configured) {
   const Eigen::Vector3d up_b = T_w_b.q.conjugate() * Eigen::Vector3d::UnitZ();
   const double tilt_var = configured(3, 3);
   Matrix6d cov = Matrix6d::Zero();
-  cov.topLeftCorner<3, 3>() = Eigen::Matrix3d::Identity() * kLoosePositionSigma * kLoosePositionSigma;
-  cov.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * tilt_var +
-                                  (kLooseYawSigma * kLooseYawSigma - tilt_var) * up_b * up_b.transpose();
+  cov.topLeftCorner<3, 3>() =
+      Eigen::Matrix3d::Identity() * kLoosePositionSigma * kLoosePositionSigma;
+  cov.bottomRightCorner<3, 3>() =
+      Eigen::Matrix3d::Identity() * tilt_var +
+      (kLooseYawSigma * kLooseYawSigma - tilt_var) * up_b * up_b.transpose();
   return cov;
 }
 

@@ -20,8 +20,8 @@ using Eigen::Vector3d;
 // Linear interpolation of a stream's value at t (clamped at the ends).
 template <typename T, typename F>
 auto Interp(const std::vector<T>& v, int64_t t, F&& value) -> decltype(value(v[0])) {
-  auto it = std::lower_bound(v.begin(), v.end(), t,
-                             [](const T& a, int64_t x) { return a.t_ns < x; });
+  auto it =
+      std::lower_bound(v.begin(), v.end(), t, [](const T& a, int64_t x) { return a.t_ns < x; });
   if (it == v.begin()) return value(v.front());
   if (it == v.end()) return value(v.back());
   const T& b = *it;
@@ -106,8 +106,8 @@ SE3 EstimateWheelFrame(const SensorLog& log) {
     const double dt = NsToSec(log.wheel[k + 1].t_ns - log.wheel[k - 1].t_ns);
     if (!(dt > 0)) continue;
     const double a = (log.wheel[k + 1].speed - log.wheel[k - 1].speed) / dt;
-    const Vector3d f = Interp(log.imu, log.wheel[k].t_ns,
-                              [](const ImuSample& x) -> Vector3d { return x.acc; });
+    const Vector3d f =
+        Interp(log.imu, log.wheel[k].t_ns, [](const ImuSample& x) -> Vector3d { return x.acc; });
     fwd += a * (f - f.dot(up) * up);
   }
   fwd -= fwd.dot(up) * up;

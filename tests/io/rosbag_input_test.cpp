@@ -69,10 +69,9 @@ TEST(SelectBagTopics, Ros2TypeNamesAndTopicsWithoutMessages) {
 }
 
 TEST(SelectBagTopics, TwoTopicsOfATypeNameBothAndTheKey) {
-  const std::vector<BagTopicInfo> topics = {Topic("/imu/data", "sensor_msgs/Imu"),
-                                            Topic("/imu/raw", "sensor_msgs/Imu"),
-                                            Topic("/odom", "nav_msgs/Odometry"),
-                                            Topic("/cmd", "geometry_msgs/TwistStamped")};
+  const std::vector<BagTopicInfo> topics = {
+      Topic("/imu/data", "sensor_msgs/Imu"), Topic("/imu/raw", "sensor_msgs/Imu"),
+      Topic("/odom", "nav_msgs/Odometry"), Topic("/cmd", "geometry_msgs/TwistStamped")};
   try {
     SelectBagTopics(topics, {}, "two.bag", nullptr);
     FAIL() << "no InputError";
@@ -201,7 +200,8 @@ fs::path WriteDriverBag(Driver d, bool with_tf) {
   bag.write("/points", ros::Time(kStamp + 0.1), DriverCloud(d, "/velodyne"));
   if (with_tf) {
     rosbag_detail::TfMessage tf;
-    tf.transforms = {Tf("base_link", "imu_link", kBaseImu), Tf("base_link", "velodyne", kBaseLidar)};
+    tf.transforms = {Tf("base_link", "imu_link", kBaseImu),
+                     Tf("base_link", "velodyne", kBaseLidar)};
     bag.write("/tf_static", ros::Time(kStamp - 1.0), tf);
   }
   bag.close();
@@ -272,9 +272,8 @@ TEST(RosbagExtrinsics, TreeWalkedBothWays) {
   using rosbag_detail::StaticTransform;
   const SE3 a(Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY())),
               Eigen::Vector3d(1, 2, 3));
-  const std::vector<StaticTransform> edges = {{"base", "imu", kBaseImu},
-                                              {"base", "mount", kBaseLidar},
-                                              {"mount", "lidar", a}};
+  const std::vector<StaticTransform> edges = {
+      {"base", "imu", kBaseImu}, {"base", "mount", kBaseLidar}, {"mount", "lidar", a}};
   SE3 T;
   ASSERT_TRUE(ResolveTransform(edges, "imu", "lidar", &T));
   const SE3 want = kBaseImu.Inverse() * kBaseLidar * a;

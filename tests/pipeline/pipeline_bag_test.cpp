@@ -169,7 +169,8 @@ TEST(PipelineBag, LidarAndImuBagMapsWithTheDefaultConfig) {
     const auto it = std::lower_bound(b.sim.truth.begin(), b.sim.truth.end(), t,
                                      [](const NavState& s, int64_t x) { return s.t_ns < x; });
     ASSERT_NE(it, b.sim.truth.end());
-    const SE3 Tt(it->q, it->p), Te(Eigen::Matrix3d(est.T_w_b[i].topLeftCorner<3, 3>()), est.Position(i));
+    const SE3 Tt(it->q, it->p),
+        Te(Eigen::Matrix3d(est.T_w_b[i].topLeftCorner<3, 3>()), est.Position(i));
     if (first) {
       T0_true = Tt;
       T0_est = Te;

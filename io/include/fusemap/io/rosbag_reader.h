@@ -49,7 +49,8 @@ struct RosbagOptions {
 /// stamp from the first of `time` (Velodyne, float32 s), `t` (Ouster, uint32 ns), `offset_time`
 /// (Livox, uint32 ns) and `timestamp` (Hesai, float64 s): float fields are seconds after the
 /// stamp, or absolute seconds (or nanoseconds) when the value is nearer the stamp than zero;
-/// integer fields are nanoseconds after the stamp. A cloud without any of them is not deskewed (one note says so).
+/// integer fields are nanoseconds after the stamp. A cloud without any of them is not deskewed
+/// (one note says so).
 /// Non-finite points are dropped.
 ///
 /// Extrinsics: when the bag has /tf_static (tf2_msgs/TFMessage), the transforms between the IMU
