@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "fusemap/core/error.h"
+#include "fusemap/io/topic_select.h"
 #include "rosbag2_messages.h"
 #include "rosbag2_metadata.h"
 #include "rosbag2_storage.h"
@@ -220,7 +221,12 @@ bool LooksLikeRosbag2(const std::string& path) {
 }
 
 SensorLog ReadRosbag2(const std::string& path, const RosbagOptions& options) {
-  const RosbagTopics& t = options.topics;
+  RosbagTopics t = options.topics;
+  std::vector<std::string> notes;
+  if (options.select_by_type) {
+    // The same rule as a ROS 1 bag's: an empty name takes the bag's one topic of that type.
+    t = SelectBagTopics(ReadRosbag2Info(path).topics, options.topics, path, &notes);
+  }
   if (t.imu.empty() && t.wheel.empty() && t.gnss.empty() && t.lidar.empty()) {
     throw ConfigError("rosbag.topics", "no topic configured (imu, wheel, gnss, lidar all empty)");
   }
@@ -235,6 +241,7 @@ SensorLog ReadRosbag2(const std::string& path, const RosbagOptions& options) {
 
   SensorLog log;
   log.source = meta.folder;
+  log.notes = notes;
   log.extrinsics = options.extrinsics;
   const Reader reader{storage, options};
   std::vector<Rosbag2ScanLoader::Ref> refs;

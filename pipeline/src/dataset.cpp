@@ -108,6 +108,7 @@ SensorLog ReadDataset(const PipelineConfig& config, const std::string& path, Dat
       opt.topics.lidar = config.input.topic_lidar;
       opt.topics.gnss = config.input.topic_gnss;
       opt.topics.wheel = config.input.topic_wheel;
+      opt.select_by_type = true;
       return ReadRosbag2(path, opt);
     }
     case DatasetKind::kKittiOdometry:
