@@ -228,11 +228,12 @@ PipelineConfig ParsePipelineConfig(const std::string& yaml_text) {
   std::set<std::string> sections;
   for (const std::string& k : p.known) sections.insert(Section(k));
   for (const auto& s : root) {
-    const std::string name = s.first.as<std::string>();
+    const std::string name = s.first.IsScalar() ? s.first.Scalar() : YAML::Dump(s.first);
     if (!sections.count(name)) throw ConfigError(name, "unknown section");
     if (!s.second.IsMap()) throw ConfigError(name, "expected a map of keys");
     for (const auto& k : s.second) {
-      const std::string path = name + "." + k.first.as<std::string>();
+      const std::string path =
+          name + "." + (k.first.IsScalar() ? k.first.Scalar() : YAML::Dump(k.first));
       if (!p.known.count(path)) throw ConfigError(path, "unknown key");
     }
   }
