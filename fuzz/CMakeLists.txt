@@ -39,6 +39,8 @@ fusemap_fuzz_target(bag_read SOURCES fuzz_bag_read.cpp DEPS fusemap::io)
 fusemap_fuzz_target(pipeline_config SOURCES fuzz_pipeline_config.cpp ${src}/pipeline/src/config.cpp
   INCLUDES ${src}/pipeline/include ${src}/backend/include
   DEPS fusemap::preintegration yaml-cpp)
+# clang (not GCC) warns about config.cpp's unused kInf constant.
+target_compile_options(fuzz_pipeline_config PRIVATE -Wno-unused-const-variable)
 fusemap_fuzz_target(sim_config SOURCES fuzz_sim_config.cpp ${src}/sim/src/sim_config.cpp
   INCLUDES ${src}/sim/include DEPS fusemap::preintegration yaml-cpp)
 fusemap_fuzz_target(imu_noise_yaml SOURCES fuzz_imu_noise_yaml.cpp INCLUDES ${src}/apps

@@ -3,7 +3,8 @@
 # present are left alone, and apt is only asked when something is missing.
 #
 #   scripts/install-deps.sh            core set (build + tests + ROS bag input + plots + headless
-#                                      chromium for the HTML report test)
+#                                      chromium for the HTML report test + clang and its
+#                                      libFuzzer/ASan runtime for `make fuzz`)
 #   FUSEMAP_WITH_PCL=1 scripts/...     also PCL (optional baseline / reference PCD reader, ~1.3 GB)
 #
 # libopenblas0-serial becomes the system's libblas.so.3 (Debian's alternatives rank it above
@@ -22,6 +23,7 @@ packages=(
   librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
   python3-matplotlib python3-numpy
   chromium
+  clang libclang-rt-14-dev
 )
 if [[ "${FUSEMAP_WITH_PCL:-0}" == "1" ]]; then
   packages+=(libpcl-dev)

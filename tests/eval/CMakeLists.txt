@@ -4,6 +4,9 @@ fusemap_test(test_eval
   SOURCES trajectory_io_test.cpp association_test.cpp alignment_test.cpp pose_error_test.cpp
           kitti_metric_test.cpp reference_test.cpp
   DEPS fusemap::eval fusemap::io)
+if(NOT TARGET fusemap_eval)
+  return()  # a -DFUSEMAP_LAYERS subset without eval
+endif()
 target_compile_definitions(test_eval PRIVATE
   FUSEMAP_EVAL_REFERENCE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/evo_reference.py")
 
