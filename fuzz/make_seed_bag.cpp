@@ -1,7 +1,8 @@
 // Writes the small ROS1 bags of the fuzz seed corpus into the folder given as the argument:
 // /imu (sensor_msgs/Imu), /odom (nav_msgs/Odometry, or geometry_msgs/TwistStamped in the twist
 // bag), /fix (sensor_msgs/NavSatFix) and /points (sensor_msgs/PointCloud2 with x y z intensity
-// ring time), uncompressed, lz4 and bz2.
+// ring time), uncompressed, lz4 and bz2; and three one-cloud bags whose cloud has a value the
+// reader must refuse (a ring beyond uint16, a NaN intensity, a point time of 1e30 s).
 #include <geometry_msgs/TwistStamped.h>
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
@@ -9,6 +10,7 @@
 #include <sensor_msgs/NavSatFix.h>
 #include <sensor_msgs/PointCloud2.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -92,6 +94,31 @@ void Write(const std::string& path, rosbag::compression::CompressionType compres
 
 }  // namespace
 
+// One cloud of 3 points whose field `name` is re-typed to `datatype` and set to `value` in the
+// middle point.
+void WriteOddCloud(const std::string& path, const char* name, uint8_t datatype, double value) {
+  sensor_msgs::PointCloud2 c = Cloud(100.0, 3);
+  for (sensor_msgs::PointField& f : c.fields) {
+    if (f.name != name) continue;
+    f.datatype = datatype;
+    if (datatype == sensor_msgs::PointField::FLOAT32) {
+      const float v = static_cast<float>(value);
+      std::memcpy(&c.data[24 + f.offset], &v, 4);
+    } else {  // FLOAT64 at offset 16: ring and time swap places with the 8 bytes there
+      f.offset = 16;
+      std::memcpy(&c.data[24 + 16], &value, 8);
+    }
+  }
+  if (datatype == sensor_msgs::PointField::FLOAT64) {
+    for (sensor_msgs::PointField& f : c.fields) {
+      if (f.name != name && f.offset >= 16) f.name = std::string("unused_") + f.name;
+    }
+  }
+  rosbag::Bag bag(path, rosbag::bagmode::Write);
+  bag.write("/points", ros::Time(100.001), c);
+  bag.close();
+}
+
 int main(int argc, char** argv) {
   if (argc != 2) {
     std::fprintf(stderr, "usage: %s OUTPUT_FOLDER\n", argv[0]);
@@ -102,5 +129,8 @@ int main(int argc, char** argv) {
   Write(dir + "/twist.bag", rosbag::compression::Uncompressed, true);
   Write(dir + "/odometry_lz4.bag", rosbag::compression::LZ4, false);
   Write(dir + "/odometry_bz2.bag", rosbag::compression::BZ2, false);
+  WriteOddCloud(dir + "/ring_beyond_uint16.bag", "ring", sensor_msgs::PointField::FLOAT32, 1e9);
+  WriteOddCloud(dir + "/nan_intensity.bag", "intensity", sensor_msgs::PointField::FLOAT32, NAN);
+  WriteOddCloud(dir + "/far_point_time.bag", "time", sensor_msgs::PointField::FLOAT64, 1e30);
   return 0;
 }

@@ -105,7 +105,12 @@ LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_n
       pt.z = static_cast<float>(ReadAs(fz->datatype, p + fz->offset));
       if (!std::isfinite(pt.x) || !std::isfinite(pt.y) || !std::isfinite(pt.z)) continue;
       if (fi) pt.intensity = static_cast<float>(ReadAs(fi->datatype, p + fi->offset));
-      if (fr) pt.ring = static_cast<uint16_t>(ReadAs(fr->datatype, p + fr->offset));
+      if (!std::isfinite(pt.intensity)) fail("a point intensity is not finite (or beyond float)");
+      if (fr) {
+        const double ring = ReadAs(fr->datatype, p + fr->offset);
+        if (!(ring >= 0.0 && ring <= 65535.0)) fail("a point ring is not in 0..65535");
+        pt.ring = static_cast<uint16_t>(ring);
+      }
       if (ft) {
         double t = ReadAs(ft->datatype, p + ft->offset);
         if (IsFloat(ft->datatype)) {
@@ -113,7 +118,10 @@ LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_n
         } else {
           t *= 1e-9;  // integer nanoseconds after the stamp
         }
-        if (!std::isfinite(t)) fail("a point time is not finite");
+        // Beyond a day from the stamp is no sweep (and 1e30 s would overflow int64 nanoseconds).
+        if (!(std::abs(t) <= 86400.0)) {
+          fail("a point time is not finite or more than a day from the stamp");
+        }
         pt.dt_s = static_cast<float>(t);
         t_min = std::min(t_min, t);
         t_max = std::max(t_max, t);
