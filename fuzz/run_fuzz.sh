@@ -7,12 +7,19 @@
 #
 #   fuzz/run_fuzz.sh BUILD_DIR SECONDS [TARGET...]      (default: every fuzz_* of BUILD_DIR/fuzz)
 # FUZZ_TIMEOUT (s, default 10) is the per-input limit above which an input counts as a hang.
+# FUZZ_KEEP_GOING=1 runs each target in libFuzzer's fork mode, which goes on after a crash (and
+# counts every crashing input) instead of stopping at the first.
+# Each target process keeps its input files in a folder of its own under $TMPDIR (default
+# /dev/shm when writable, else /tmp).
 set -uo pipefail
 build=${1:?usage: run_fuzz.sh BUILD_DIR SECONDS [TARGET...]}
 seconds=${2:?usage: run_fuzz.sh BUILD_DIR SECONDS [TARGET...]}
 shift 2
 root=$(cd "$(dirname "$0")/.." && pwd)
 timeout_s=${FUZZ_TIMEOUT:-10}
+# The targets that take a path write every input to a file: in memory that is ~6x the
+# executions of a busy disk.
+if [[ -z ${TMPDIR:-} && -d /dev/shm && -w /dev/shm ]]; then export TMPDIR=/dev/shm; fi
 
 targets=("$@")
 if [[ ${#targets[@]} -eq 0 ]]; then
@@ -40,14 +47,16 @@ for name in "${targets[@]}"; do
   [[ -d $build/fuzz-seeds/$name ]] && dirs+=("$build/fuzz-seeds/$name")
   [[ -d $root/fuzz/seeds/$name ]] && dirs+=("$root/fuzz/seeds/$name")
   before=$(find "$artifacts" -type f | wc -l)
+  mode=()
+  [[ ${FUZZ_KEEP_GOING:-0} == 1 ]] && mode=(-fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1)
   # The outer timeout only guards against a target that ignores -max_total_time.
-  timeout $((seconds + 120)) "$exe" -max_total_time="$seconds" -timeout="$timeout_s" \
+  timeout $((seconds + 120)) "$exe" "${mode[@]}" -max_total_time="$seconds" -timeout="$timeout_s" \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$artifacts/" "${dirs[@]}" \
     > "$logs/$name.log" 2>&1
   rc=$?
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$logs/$name.log" | grep -o '[0-9]*$' | tail -1)
   if [[ -z $execs ]]; then  # a crash ends the run before the final stats
-    execs=$(grep -oE '^#[0-9]+' "$logs/$name.log" | tr -d '#' | tail -1)
+    execs=$(grep -oE '^#[0-9]+' "$logs/$name.log" | tr -d '#' | sort -n | tail -1)
   fi
   crashes=$(( $(find "$artifacts" -type f | wc -l) - before ))
   if [[ $rc -ne 0 && $crashes -eq 0 ]]; then crashes=1; fi
@@ -55,7 +64,7 @@ for name in "${targets[@]}"; do
   if [[ $crashes -ne 0 ]]; then
     failed=1
     echo "  exit code $rc; log: $logs/$name.log; inputs: $artifacts/" >&2
-    grep -m 3 -E 'ERROR: |fuzz rule broken|runtime error' "$logs/$name.log" | sed 's/^/  /' >&2
+    grep -m 3 -E '^==[0-9]+== ?ERROR|fuzz rule broken|runtime error:' "$logs/$name.log" | sed 's/^/  /' >&2
   fi
 done
 exit $failed
