@@ -3,7 +3,8 @@
 #   make test   installs the dependencies, builds, and runs the test suite
 #   make fuzz   builds the libFuzzer targets with clang (build-fuzz/) and fuzzes each reader for
 #               FUZZ_SECONDS; `make fuzz-ci` runs each a few seconds on its corpus (fails on a
-#               crash); `make sanitize-readers` runs the readers' tests under ASan/UBSan
+#               crash; FUZZ_KEEP_GOING=1 goes on after one); `make sanitize-readers` runs the
+#               readers' tests under ASan/UBSan
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
