@@ -3,8 +3,7 @@
 # present are left alone, and apt is only asked when something is missing.
 #
 #   scripts/install-deps.sh            core set (build + tests + ROS bag input + plots + headless
-#                                      chromium for the HTML report test + clang and its
-#                                      libFuzzer/ASan runtime for `make fuzz`)
+#                                      chromium for the HTML report test)
 #   FUSEMAP_WITH_PCL=1 scripts/...     also PCL (optional baseline / reference PCD reader, ~1.3 GB)
 #
 # libopenblas0-serial becomes the system's libblas.so.3 (Debian's alternatives rank it above
@@ -23,7 +22,7 @@ packages=(
   librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev
   python3-matplotlib python3-numpy
   chromium
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev  # make fuzz: clang with its libFuzzer and ASan/UBSan runtimes
 )
 if [[ "${FUSEMAP_WITH_PCL:-0}" == "1" ]]; then
   packages+=(libpcl-dev)
