@@ -3,7 +3,8 @@
 #   make test   installs the dependencies, builds, and runs the test suite
 #   make fuzz   builds the libFuzzer targets with clang (build-fuzz/) and fuzzes each reader for
 #               FUZZ_SECONDS; `make fuzz-ci` runs each a few seconds on its corpus (fails on a
-#               crash); `make sanitize-readers` runs the readers' tests under ASan/UBSan
+#               crash; FUZZ_KEEP_GOING=1 goes on after one); `make sanitize-readers` runs the
+#               readers' tests under ASan/UBSan
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
@@ -14,7 +15,7 @@ FUZZ_CI_SECONDS ?= 4
 SANITIZE_READERS_DIR ?= build-asan-readers
 # The readers' test binaries (io and core) that `make sanitize-readers` builds and runs.
 READER_TESTS ?= core/test_core io/test_io_kitti io/test_io_readers imu_check/test_imu_check \
-  wheel/test_wheel_rosbag
+  wheel/test_wheel_rosbag wheel/test_wheel_rosbag_regressions
 
 .PHONY: all deps configure build test test-long demo bench format clean sanitize \
   fuzz-build fuzz fuzz-ci sanitize-readers

@@ -23,6 +23,7 @@ packages=(
   libsqlite3-dev
   python3-matplotlib python3-numpy
   chromium
+  clang libclang-rt-14-dev  # make fuzz: clang with its libFuzzer and ASan/UBSan runtimes
 )
 if [[ "${FUSEMAP_WITH_PCL:-0}" == "1" ]]; then
   packages+=(libpcl-dev)
