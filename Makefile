@@ -10,6 +10,7 @@ JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
 FUZZ_BUILD_DIR ?= build-fuzz
+FUZZ_CI_RUNS ?= 300
 FUZZ_SECONDS ?= 60
 FUZZ_CI_SECONDS ?= 4
 SANITIZE_READERS_DIR ?= build-asan-readers
@@ -58,7 +59,7 @@ fuzz: fuzz-build
 	@bash fuzz/run_fuzz.sh $(FUZZ_BUILD_DIR) $(FUZZ_SECONDS)
 
 fuzz-ci: fuzz-build
-	@bash fuzz/run_fuzz.sh $(FUZZ_BUILD_DIR) $(FUZZ_CI_SECONDS)
+	@FUZZ_RUNS=$(FUZZ_CI_RUNS) bash fuzz/run_fuzz.sh $(FUZZ_BUILD_DIR) $(FUZZ_CI_SECONDS)
 
 # ASan + UBSan (GCC) on the readers only: io and core, their tests, no other layer.
 sanitize-readers: deps

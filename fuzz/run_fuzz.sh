@@ -9,6 +9,9 @@
 # FUZZ_TIMEOUT (s, default 10) is the per-input limit above which an input counts as a hang.
 # FUZZ_KEEP_GOING=1 runs each target in libFuzzer's fork mode, which goes on after a crash (and
 # counts every crashing input) instead of stopping at the first.
+# FUZZ_RUNS=N (CI): instead of SECONDS of fuzzing, every seed input replayed once and then N
+# mutations from libFuzzer's seed 1: the same executions on every machine, so a failure is a
+# regression of the code, not the luck of a slower or faster run.
 # Each target process keeps its input files in a folder of its own under $TMPDIR (default
 # /dev/shm when writable, else /tmp).
 set -uo pipefail
@@ -49,8 +52,15 @@ for name in "${targets[@]}"; do
   before=$(find "$artifacts" -type f | wc -l)
   mode=()
   [[ ${FUZZ_KEEP_GOING:-0} == 1 ]] && mode=(-fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1)
+  budget=(-max_total_time="$seconds")
+  if [[ -n ${FUZZ_RUNS:-} ]]; then
+    runs=$FUZZ_RUNS
+    # Each bag_read input opens a bag through rosbag_storage (about a second under load).
+    [[ $name == bag_read ]] && runs=$(( FUZZ_RUNS < 20 ? FUZZ_RUNS : 20 ))
+    budget=(-seed=1 -runs="$runs")
+  fi
   # The outer timeout only guards against a target that ignores -max_total_time.
-  timeout $((seconds + 120)) "$exe" "${mode[@]}" -max_total_time="$seconds" -timeout="$timeout_s" \
+  timeout $((seconds + 600)) "$exe" "${mode[@]}" "${budget[@]}" -timeout="$timeout_s" \
     -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$artifacts/" "${dirs[@]}" \
     > "$logs/$name.log" 2>&1
   rc=$?
