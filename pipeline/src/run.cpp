@@ -323,6 +323,7 @@ const char* WarningName(frontend::ScanWarning w) {
     case frontend::ScanWarning::kStampNotIncreasing: return "stamp_not_increasing";
     case frontend::ScanWarning::kRegistrationFailed: return "registration_failed";
     case frontend::ScanWarning::kImplausibleJump: return "implausible_jump";
+    case frontend::ScanWarning::kNewSegment: return "new_segment";
   }
   return "skipped";
 }
@@ -968,13 +969,13 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   const Evaluated kf_eval = Evaluate(truth, kf_traj, &result.notes, "keyframes");
   result.keyframes_error = kf_eval.errors;
   result.odometry_error = Evaluate(truth, odom_traj, &result.notes, "odometry").errors;
-  const ReferenceOutcome reference = CheckLogReference(log, &result.notes);
-  result.reference_checked = reference.checked;
-  result.reference_window_s = reference.window_s;
-  result.reference_check = reference.check;
-  if (reference.checked) {
+  const ReferenceOutcome ref_check = CheckLogReference(log, &result.notes);
+  result.reference_checked = ref_check.checked;
+  result.reference_window_s = ref_check.window_s;
+  result.reference_check = ref_check.check;
+  if (ref_check.checked) {
     result.keyframes_error_smoothed =
-        Evaluate(reference.smoothed, kf_traj, &result.notes, "keyframes vs smoothed reference")
+        Evaluate(ref_check.smoothed, kf_traj, &result.notes, "keyframes vs smoothed reference")
             .errors;
   }
   if (!truth.empty()) {
