@@ -5,17 +5,23 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "fusemap/backend/information_projection.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/backend/pose_graph_solver.h"
 
 namespace fusemap::app {
 
 int RunPoseGraph(const PoseGraphOptions& options) {
-  PoseGraph graph = ReadG2o(options.input);
-  SolverSettings settings = PoseGraphSolverSettings();
-  settings.max_iterations = options.max_iterations;
-  settings.num_threads = options.threads;
-  const PoseGraphResult r = SolvePoseGraph(graph, settings);
+  G2oReadOptions read;
+  read.strict_information = options.strict;
+  PoseGraph graph = ReadG2o(options.input, read);
+  PoseGraphSolveOptions solve;
+  solve.solver.max_iterations = options.max_iterations;
+  solve.solver.num_threads = options.threads;
+  solve.start = options.start == "given"     ? PoseGraphStart::kGiven
+                : options.start == "chordal" ? PoseGraphStart::kChordal
+                                             : PoseGraphStart::kAuto;
+  const PoseGraphResult r = SolvePoseGraph(graph, solve);
   if (!options.output.empty()) WriteG2o(options.output, graph);
 
   if (options.json) {
@@ -24,11 +30,18 @@ int RunPoseGraph(const PoseGraphOptions& options) {
                            {"vertices", r.num_vertices},
                            {"edges", r.num_edges},
                            {"fixed", r.num_fixed},
+                           {"projected_information", graph.projected_information},
+                           {"projected_information_lines", graph.projected_information_lines},
+                           {"information_eigenvalue_floor", kInformationEigenvalueFloor},
                            {"iterations", r.iterations},
                            {"initial_chi2", r.initial_chi2},
                            {"final_chi2", r.final_chi2},
                            {"wall_time_s", r.wall_time_s},
+                           {"start_time_s", r.start_time_s},
+                           {"gauss_newton_steps", r.gauss_newton_steps},
                            {"converged", r.converged},
+                           {"start", r.start},
+                           {"start_chi2", {{"given", r.given_chi2}, {"chordal", r.chordal_chi2}}},
                            {"termination", r.termination},
                            {"notes", r.notes}};
     std::cout << j.dump(2) << "\n";
@@ -37,6 +50,11 @@ int RunPoseGraph(const PoseGraphOptions& options) {
   std::printf("graph:        %s\n", options.input.c_str());
   std::printf("vertices:     %d (%d fixed)\n", r.num_vertices, r.num_fixed);
   std::printf("edges:        %d\n", r.num_edges);
+  if (graph.projected_information > 0) {
+    std::printf("projected:    %d information matrices not positive definite (eigenvalues clamped "
+                "at %g of the largest), first at line %d\n",
+                graph.projected_information, kInformationEigenvalueFloor, graph.projected_information_lines.front());
+  }
   std::printf("iterations:   %d (%s)\n", r.iterations, r.converged ? "converged" : "not converged");
   std::printf("initial chi2: %.6f\n", r.initial_chi2);
   std::printf("final chi2:   %.6f\n", r.final_chi2);

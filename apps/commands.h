@@ -20,6 +20,8 @@ struct PoseGraphOptions {
   int max_iterations = 100;
   int threads = 2;
   bool json = false;
+  bool strict = false;  ///< refuse information matrices that are not positive definite
+  std::string start = "auto";  ///< auto, given or chordal (PoseGraphStart)
 };
 int RunPoseGraph(const PoseGraphOptions& options);
 

@@ -27,6 +27,13 @@ int main(int argc, char** argv) {
   pg_cmd->add_option("--max-iterations", posegraph.max_iterations, "Iteration limit")->capture_default_str();
   pg_cmd->add_option("--threads", posegraph.threads, "Solver threads")->capture_default_str();
   pg_cmd->add_flag("--json", posegraph.json, "Print the figures as JSON");
+  pg_cmd->add_option("--start", posegraph.start,
+                     "Start: given poses, chordal initialization, or auto (the lower chi2)")
+      ->check(CLI::IsMember({"auto", "given", "chordal"}))
+      ->capture_default_str();
+  pg_cmd->add_flag("--strict", posegraph.strict,
+                   "Refuse information matrices that are not positive definite (default: project "
+                   "them, clamping eigenvalues at 1e-6 of the largest, and count them)");
   pg_cmd->callback([&] { action = [&] { return RunPoseGraph(posegraph); }; });
 
   ImuCheckCommandOptions imu_check;

@@ -16,8 +16,31 @@ endfunction()
 fusemap_bench(imu_bench SOURCES imu_bench.cpp DEPS fusemap::preintegration fusemap::factors)
 fusemap_bench(sim_bench SOURCES sim_bench.cpp DEPS fusemap::sim TBB::tbb)
 fusemap_bench(posegraph_bench SOURCES posegraph_bench.cpp DEPS fusemap::backend)
+fusemap_bench(noisy_posegraph SOURCES noisy_posegraph.cpp DEPS fusemap::backend)
+fusemap_bench(outlier_bench SOURCES outlier_bench.cpp DEPS fusemap::backend)
 fusemap_bench(keyframe_graph_bench SOURCES keyframe_graph_bench.cpp DEPS fusemap::backend)
 fusemap_bench(frontend_bench SOURCES frontend_bench.cpp DEPS fusemap::frontend fusemap::io fusemap::sim)
 fusemap_bench(husky_bench SOURCES husky_bench.cpp DEPS fusemap::backend fusemap::io fusemap_rosbag fusemap_geographiclib)
 
 add_subdirectory(scale)
+
+# PCL's NDT and GICP beside fusemap's registration: not part of the default build (PCL is an
+# optional 1.3 GB install: FUSEMAP_WITH_PCL=1 scripts/install-deps.sh), built only when asked
+# for and PCL is found. bench/pcl/run.sh installs, configures and runs it.
+option(FUSEMAP_PCL_BENCH "Build pcl_bench when PCL is found" OFF)
+if(FUSEMAP_PCL_BENCH)
+  find_package(PCL QUIET COMPONENTS common filters registration)
+  if(PCL_FOUND)
+    fusemap_bench(pcl_bench SOURCES pcl_bench.cpp DEPS fusemap::frontend fusemap::io)
+    if(TARGET pcl_bench)
+      target_include_directories(pcl_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+      target_link_libraries(pcl_bench PRIVATE ${PCL_LIBRARIES})
+      # GCC 12 reports false positives inside PCL's and Eigen's templates in this file only.
+      set_source_files_properties(pcl_bench.cpp PROPERTIES COMPILE_OPTIONS
+                                  "-Wno-array-bounds;-Wno-maybe-uninitialized")
+    endif()
+  else()
+    message(STATUS "fusemap: skipping pcl_bench: PCL not found "
+                   "(FUSEMAP_WITH_PCL=1 scripts/install-deps.sh)")
+  endif()
+endif()

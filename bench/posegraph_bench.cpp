@@ -9,6 +9,9 @@
 //   suite_sparse|eigen_sparse]
 //                   [--via-ceres] [file.g2o ...]   (default: the three benchmarks)
 // --via-ceres adds fusemap's factors solved by ceres::Solve (SolverSettings::solver = "ceres").
+// --large-noise [--seed S] solves, instead of each file, its large-noise version
+// (large_noise_graph.h: noisy measurements, start chained from the noisy odometry).
+// A file that cannot be read is reported and the others still run.
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/manifold.h>
 #include <ceres/problem.h>
@@ -25,10 +28,12 @@
 #include <string>
 #include <vector>
 
+#include "fusemap/backend/information_projection.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/backend/pose_graph_solver.h"
 #include "fusemap/factors/pose_manifold.h"
 #include "fusemap/factors/sqrt_information.h"
+#include "large_noise_graph.h"
 
 namespace {
 
@@ -57,12 +62,15 @@ struct G2oErrorFunctor {
 };
 
 struct Run {
-  double time_s;
-  int iterations;
-  double chi2;
+  double time_s = 0.0;
+  int iterations = 0;
+  double chi2 = 0.0;
   double cpu_s = 0.0;
   double linear_s = 0.0, eval_s = 0.0;
   int factorizations = 0, cg_iterations = 0;
+  std::string start;
+  double given_chi2 = 0.0, chordal_chi2 = 0.0, start_s = 0.0;
+  int gauss_newton_steps = 0;
 };
 
 double CpuSeconds() {
@@ -107,8 +115,12 @@ Run SolveAutodiff(const PoseGraph& graph, int threads) {
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
   const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return {t, static_cast<int>(summary.iterations.size()) - 1, 2.0 * summary.final_cost,
-          CpuSeconds() - c0};
+  Run run;
+  run.time_s = t;
+  run.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  run.chi2 = 2.0 * summary.final_cost;
+  run.cpu_s = CpuSeconds() - c0;
+  return run;
 }
 
 Run SolveFusemap(const PoseGraph& graph, int threads, const std::string& solver = "fusemap",
@@ -122,14 +134,21 @@ Run SolveFusemap(const PoseGraph& graph, int threads, const std::string& solver 
   const auto t0 = std::chrono::steady_clock::now();
   const fusemap::PoseGraphResult r = fusemap::SolvePoseGraph(g, settings);
   const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return {t,
-          r.iterations,
-          r.final_chi2,
-          CpuSeconds() - c0,
-          r.linear_solver_time_s,
-          r.evaluation_time_s,
-          r.factorizations,
-          r.cg_iterations};
+  Run run;
+  run.time_s = t;
+  run.iterations = r.iterations;
+  run.chi2 = r.final_chi2;
+  run.cpu_s = CpuSeconds() - c0;
+  run.linear_s = r.linear_solver_time_s;
+  run.eval_s = r.evaluation_time_s;
+  run.factorizations = r.factorizations;
+  run.cg_iterations = r.cg_iterations;
+  run.start = r.start;
+  run.given_chi2 = r.given_chi2;
+  run.chordal_chi2 = r.chordal_chi2;
+  run.start_s = r.start_time_s;
+  run.gauss_newton_steps = r.gauss_newton_steps;
+  return run;
 }
 
 double Median(std::vector<double> v) {
@@ -139,9 +158,57 @@ double Median(std::vector<double> v) {
 
 }  // namespace
 
+namespace {
+
+void RunGraph(const PoseGraph& graph, const std::string& name, int repeats, int threads,
+              int ceres_threads, bool via_ceres, const std::string& sparse) {
+  if (graph.projected_information > 0) {
+    std::printf("%-20s %d information matrices not positive definite: projected (eigenvalues "
+                "clamped at %g of the largest; both solvers get the projected ones)\n",
+                name.c_str(), graph.projected_information, fusemap::kInformationEigenvalueFloor);
+  }
+  std::vector<double> tf, ta, cf, ca, tv, cv;
+  Run rf{}, ra{}, rv{};
+  for (int k = 0; k < repeats; ++k) {  // interleaved, so load changes hit both alike
+    if (via_ceres) {
+      rv = SolveFusemap(graph, threads, "ceres", sparse);
+      tv.push_back(rv.time_s);
+      cv.push_back(rv.cpu_s);
+    }
+    rf = SolveFusemap(graph, threads, "fusemap", sparse);
+    tf.push_back(rf.time_s);
+    cf.push_back(rf.cpu_s);
+    ra = SolveAutodiff(graph, ceres_threads);
+    ta.push_back(ra.time_s);
+    ca.push_back(ra.cpu_s);
+  }
+  std::printf(
+      "%-20s %8zu %6zu | %7.3fs %7.3fs %4d %14.4f | %7.3fs %7.3fs %4d %14.4f | %.2fx / %.2fx\n",
+      name.c_str(), graph.vertices.size(), graph.edges.size(), Median(tf), Median(cf),
+      rf.iterations, rf.chi2, Median(ta), Median(ca), ra.iterations, ra.chi2,
+      Median(ta) / Median(tf), Median(ca) / Median(cf));
+  std::printf(
+      "%-20s %15s | of which linear solver %.3fs, evaluation %.3fs; %d factorizations, %d CG "
+      "iterations (last run)\n",
+      "", "", rf.linear_s, rf.eval_s, rf.factorizations, rf.cg_iterations);
+  std::printf(
+      "%-20s %15s | start %s (chi2 given %.6g, chordal %.6g; %.3fs), %d Gauss-Newton steps\n", "",
+      "", rf.start.c_str(), rf.given_chi2, rf.chordal_chi2, rf.start_s, rf.gauss_newton_steps);
+  if (via_ceres) {
+    std::printf(
+        "%-20s %15s | fusemap factors through ceres::Solve: %7.3fs %7.3fs %4d %14.4f, linear "
+        "%.3fs, eval %.3fs\n",
+        "", "", Median(tv), Median(cv), rv.iterations, rv.chi2, rv.linear_s, rv.eval_s);
+  }
+  std::fflush(stdout);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   int repeats = 5, threads = 2, ceres_threads = 1;
-  bool via_ceres = false;
+  bool via_ceres = false, large_noise = false;
+  fusemap::bench::LargeNoiseOptions noise;
   std::string sparse = "suite_sparse";
   std::vector<std::string> files;
   for (int a = 1; a < argc; ++a) {
@@ -149,6 +216,10 @@ int main(int argc, char** argv) {
       repeats = std::max(1, std::atoi(argv[++a]));
     } else if (!std::strcmp(argv[a], "--threads") && a + 1 < argc) {
       threads = std::max(1, std::atoi(argv[++a]));
+    } else if (!std::strcmp(argv[a], "--large-noise")) {
+      large_noise = true;
+    } else if (!std::strcmp(argv[a], "--seed") && a + 1 < argc) {
+      noise.seed = static_cast<unsigned>(std::atoi(argv[++a]));
     } else if (!std::strcmp(argv[a], "--via-ceres")) {
       via_ceres = true;
     } else if (!std::strcmp(argv[a], "--sparse") && a + 1 < argc) {
@@ -168,37 +239,16 @@ int main(int argc, char** argv) {
               "fusemap analytic: wall  cpu  it  chi2", "ceres autodiff: wall  cpu  it  chi2",
               "speed-up wall / cpu");
   for (const std::string& file : files) {
-    const PoseGraph graph = fusemap::ReadG2o(file);
-    std::vector<double> tf, ta, cf, ca, tv, cv;
-    Run rf{}, ra{}, rv{};
-    for (int k = 0; k < repeats; ++k) {  // interleaved, so load changes hit both alike
-      if (via_ceres) {
-        rv = SolveFusemap(graph, threads, "ceres", sparse);
-        tv.push_back(rv.time_s);
-        cv.push_back(rv.cpu_s);
+    std::string name = file.substr(file.find_last_of('/') + 1);
+    try {
+      PoseGraph graph = fusemap::ReadG2o(file);
+      if (large_noise) {
+        graph = fusemap::bench::MakeLargeNoiseGraph(graph, noise);
+        name = name.substr(0, name.find_last_of('.')) + "-large-noise";
       }
-      rf = SolveFusemap(graph, threads, "fusemap", sparse);
-      tf.push_back(rf.time_s);
-      cf.push_back(rf.cpu_s);
-      ra = SolveAutodiff(graph, ceres_threads);
-      ta.push_back(ra.time_s);
-      ca.push_back(ra.cpu_s);
-    }
-    const std::string name = file.substr(file.find_last_of('/') + 1);
-    std::printf(
-        "%-20s %8zu %6zu | %7.3fs %7.3fs %4d %14.4f | %7.3fs %7.3fs %4d %14.4f | %.2fx / %.2fx\n",
-        name.c_str(), graph.vertices.size(), graph.edges.size(), Median(tf), Median(cf),
-        rf.iterations, rf.chi2, Median(ta), Median(ca), ra.iterations, ra.chi2,
-        Median(ta) / Median(tf), Median(ca) / Median(cf));
-    std::printf(
-        "%-20s %15s | of which linear solver %.3fs, evaluation %.3fs; %d factorizations, %d CG "
-        "iterations (last run)\n",
-        "", "", rf.linear_s, rf.eval_s, rf.factorizations, rf.cg_iterations);
-    if (via_ceres) {
-      std::printf(
-          "%-20s %15s | fusemap factors through ceres::Solve: %7.3fs %7.3fs %4d %14.4f, linear "
-          "%.3fs, eval %.3fs\n",
-          "", "", Median(tv), Median(cv), rv.iterations, rv.chi2, rv.linear_s, rv.eval_s);
+      RunGraph(graph, name, repeats, threads, ceres_threads, via_ceres, sparse);
+    } catch (const std::exception& e) {  // bad input is reported, the other files still run
+      std::printf("%-20s failed: %s\n", name.c_str(), e.what());
     }
     std::fflush(stdout);
   }

@@ -4,6 +4,7 @@
 #include <limits>
 #include <sstream>
 
+#include "fusemap/backend/information_projection.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/core/error.h"
 #include "fusemap/factors/g2o_se3_factor.h"
@@ -57,7 +58,7 @@ SE3 PoseFromValues(const std::vector<double>& v, const std::string& name, int li
 
 }  // namespace
 
-PoseGraph ParseG2o(std::istream& in, const std::string& name) {
+PoseGraph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptions& options) {
   PoseGraph graph;
   std::string text;
   int line = 0;
@@ -91,8 +92,14 @@ PoseGraph ParseG2o(std::istream& in, const std::string& name) {
         }
       }
       if (!IsPositiveDefinite<6>(e.information)) {
-        throw InputError(name, line, "information matrix of edge " + std::to_string(e.from) + " -> " +
-                                         std::to_string(e.to) + " is not positive definite");
+        const std::string edge = "information matrix of edge " + std::to_string(e.from) + " -> " +
+                                 std::to_string(e.to);
+        if (options.strict_information) throw InputError(name, line, edge + " is not positive definite");
+        if (ProjectInformation(e.information) != InformationCheck::kProjected) {
+          throw InputError(name, line, edge + " has no positive eigenvalue to keep");
+        }
+        e.information_projected = true;
+        if (graph.projected_information++ < 10) graph.projected_information_lines.push_back(line);
       }
       graph.edges.push_back(e);
     } else if (tag == kFixTag) {
@@ -130,10 +137,10 @@ PoseGraph ParseG2o(std::istream& in, const std::string& name) {
   return graph;
 }
 
-PoseGraph ReadG2o(const std::string& path) {
+PoseGraph ReadG2o(const std::string& path, const G2oReadOptions& options) {
   std::ifstream in(path);
   if (!in) throw InputError(path, 0, "cannot open file");
-  return ParseG2o(in, path);
+  return ParseG2o(in, path, options);
 }
 
 void WriteG2o(std::ostream& out, const PoseGraph& graph) {

@@ -1,12 +1,17 @@
 #include "fusemap/backend/pose_graph_solver.h"
 
+#include <ceres/loss_function.h>
 #include <ceres/problem.h>
 
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <memory>
+#include <set>
 
+#include "fusemap/backend/chordal_initialization.h"
 #include "fusemap/backend/sparse_lm.h"
 #include "fusemap/core/error.h"
 #include "fusemap/factors/g2o_se3_factor.h"
@@ -16,10 +21,186 @@
 namespace fusemap {
 namespace {
 
+using Clock = std::chrono::steady_clock;
+
 std::string EdgeName(const PoseGraphEdge& e) {
   std::string s = "EDGE_SE3:QUAT " + std::to_string(e.from) + " -> " + std::to_string(e.to);
   if (e.line > 0) s += " (line " + std::to_string(e.line) + ")";
   return s;
+}
+
+bool IsLoop(const PoseGraphEdge& e) { return std::abs(e.to - e.from) != 1; }
+
+/// The problem's pieces: parameter blocks in id order, one factor (and loss) per edge.
+struct Problem {
+  std::vector<std::array<double, 7>> blocks;
+  std::map<int, int> index;
+  std::vector<std::unique_ptr<G2oSe3Factor>> factors;
+  std::vector<const ceres::LossFunction*> losses;
+  std::unique_ptr<ceres::CauchyLoss> cauchy;
+  std::vector<char> used, constant;
+
+  void SetPoses(const std::map<int, SE3>& poses) {
+    for (const auto& [id, T] : poses) PoseToArray(T, blocks[index.at(id)].data());
+  }
+  std::array<const double*, 2> Params(const PoseGraphEdge& e) const {
+    return {blocks[index.at(e.from)].data(), blocks[index.at(e.to)].data()};
+  }
+  /// 2 x the solver's cost at the current blocks; infinity when a residual is not finite.
+  double Chi2(const PoseGraph& graph) const {
+    double chi2 = 0.0;
+    for (size_t k = 0; k < graph.edges.size(); ++k) {
+      const std::array<const double*, 2> p = Params(graph.edges[k]);
+      Vector6d r;
+      if (!factors[k]->Evaluate(p.data(), r.data(), nullptr) || !r.allFinite())
+        return std::numeric_limits<double>::infinity();
+      double rho[3] = {r.squaredNorm(), 1.0, 0.0};
+      if (losses[k]) losses[k]->Evaluate(rho[0], rho);
+      chi2 += rho[0];
+    }
+    return chi2;
+  }
+};
+
+void BuildProblem(const PoseGraph& graph, const PoseGraphSolveOptions& options, Problem& pb,
+                  PoseGraphResult& result) {
+  pb.blocks.reserve(graph.vertices.size());
+  for (const auto& [id, T] : graph.vertices) {
+    pb.index[id] = static_cast<int>(pb.blocks.size());
+    pb.blocks.emplace_back();
+    PoseToArray(T, pb.blocks.back().data());
+  }
+  if (options.loop_cauchy_scale > 0.0)
+    pb.cauchy = std::make_unique<ceres::CauchyLoss>(options.loop_cauchy_scale);
+  pb.factors.reserve(graph.edges.size());
+  for (const PoseGraphEdge& e : graph.edges) {
+    const Matrix6d L = SqrtInformationFromInformation<6>(e.information, EdgeName(e));
+    pb.factors.push_back(std::make_unique<G2oSe3Factor>(e.T_from_to, L));
+    pb.losses.push_back(IsLoop(e) ? pb.cauchy.get() : nullptr);
+    const std::array<const double*, 2> params = pb.Params(e);
+    Vector6d r;
+    if (!pb.factors.back()->Evaluate(params.data(), r.data(), nullptr) || !r.allFinite()) {
+      throw NumericError(EdgeName(e) + ": residual is not finite at the initial poses");
+    }
+  }
+  // Blocks that carry an edge; FIX vertices, or else the first vertex, are held constant.
+  pb.used.assign(pb.blocks.size(), 0);
+  for (const PoseGraphEdge& e : graph.edges) pb.used[pb.index.at(e.from)] = pb.used[pb.index.at(e.to)] = 1;
+  pb.constant.assign(pb.blocks.size(), 0);
+  for (const int id : graph.fixed) pb.constant[pb.index.at(id)] = 1;
+  result.num_fixed = static_cast<int>(graph.fixed.size());
+  if (graph.fixed.empty() && !graph.vertices.empty()) {
+    pb.constant[0] = 1;
+    result.num_fixed = 1;
+    result.notes.push_back("no FIX vertex: gauge fixed at vertex " +
+                           std::to_string(graph.vertices.begin()->first));
+  }
+}
+
+/// Sets the blocks to the start the options ask for (kAuto: the lower cost of the two).
+void ChooseStart(const PoseGraph& graph, const PoseGraphSolveOptions& options, Problem& pb,
+                 PoseGraphResult& result) {
+  const auto t0 = Clock::now();
+  result.given_chi2 = pb.Chi2(graph);
+  // kAuto: a given start whose chi^2 is within kPoorStart times its expectation (6 per edge) is
+  // consistent with the noise, and Gauss-Newton converges from it in a few steps: kept without
+  // computing the chordal one.
+  constexpr double kPoorStart = 10.0;
+  const bool poor = result.given_chi2 > kPoorStart * 6.0 * static_cast<double>(graph.edges.size());
+  if (options.start == PoseGraphStart::kChordal || (options.start == PoseGraphStart::kAuto && poor)) {
+    std::set<int> held;
+    for (const auto& [id, k] : pb.index) {
+      if (pb.constant[k]) held.insert(id);
+    }
+    pb.SetPoses(ChordalInitialization(graph, held));
+    result.chordal_chi2 = pb.Chi2(graph);
+    if (options.start == PoseGraphStart::kChordal || result.chordal_chi2 < result.given_chi2) {
+      result.start = "chordal";
+    } else {
+      pb.SetPoses(graph.vertices);
+    }
+    char note[160];
+    std::snprintf(note, sizeof(note), "start: %s (chi2 %.6g given, %.6g chordal)",
+                  result.start.c_str(), result.given_chi2, result.chordal_chi2);
+    result.notes.emplace_back(note);
+  }
+  result.start_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void SolveWithCeres(const PoseGraph& graph, const SolverSettings& settings, Problem& pb,
+                    PoseGraphResult& result) {
+  PoseManifold manifold;
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  for (size_t k = 0; k < graph.edges.size(); ++k) {
+    const PoseGraphEdge& e = graph.edges[k];
+    problem.AddResidualBlock(pb.factors[k].get(), const_cast<ceres::LossFunction*>(pb.losses[k]),
+                             pb.blocks[pb.index.at(e.from)].data(),
+                             pb.blocks[pb.index.at(e.to)].data());
+  }
+  for (size_t b = 0; b < pb.blocks.size(); ++b) {
+    if (!pb.used[b]) continue;
+    problem.SetManifold(pb.blocks[b].data(), &manifold);
+    if (pb.constant[b]) problem.SetParameterBlockConstant(pb.blocks[b].data());
+  }
+  ceres::Solver::Summary summary;
+  ceres::Solve(MakeSolverOptions(settings), &problem, &summary);
+  result.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  result.initial_chi2 = 2.0 * summary.initial_cost;
+  result.final_chi2 = 2.0 * summary.final_cost;
+  result.converged = summary.termination_type == ceres::CONVERGENCE;
+  result.termination = summary.message;
+  result.linear_solver_time_s = summary.linear_solver_time_in_seconds;
+  result.evaluation_time_s =
+      summary.residual_evaluation_time_in_seconds + summary.jacobian_evaluation_time_in_seconds;
+  if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost)) {
+    throw NumericError("pose-graph solve failed: " + summary.message);
+  }
+}
+
+void SolveWithSparseLm(const PoseGraph& graph, const SolverSettings& settings, Problem& pb,
+                       PoseGraphResult& result) {
+  PoseManifold manifold;
+  SparseLm lm;
+  for (size_t b = 0; b < pb.blocks.size(); ++b) {
+    lm.AddParameterBlock(pb.blocks[b].data(), 7, &manifold);
+    if (pb.constant[b]) lm.SetParameterBlockConstant(static_cast<int>(b));
+  }
+  for (size_t k = 0; k < graph.edges.size(); ++k) {
+    const PoseGraphEdge& e = graph.edges[k];
+    lm.AddResidualBlock(pb.factors[k].get(), pb.losses[k], {pb.index.at(e.from), pb.index.at(e.to)});
+  }
+  // Pose graphs converge linearly in their tail, where H changes little from one iteration to
+  // the next: the step comes from a few conjugate-gradient iterations preconditioned with an
+  // earlier factorization, and H is factored anew only when those do not reach 1e-2.
+  SparseLmOptions options = MakeSparseLmOptions(settings);
+  options.reuse_factorization = true;
+  options.pcg_tolerance = 1e-2;
+  // Undamped steps until one is rejected, and the last decrease kept (pose_graph_bench).
+  options.gauss_newton_min_quality = 0.0;
+  options.keep_last_decrease = true;
+  const SparseLmSummary summary = lm.Solve(options);
+  if (summary.failed_residual >= 0) {
+    throw NumericError(EdgeName(graph.edges[static_cast<size_t>(summary.failed_residual)]) +
+                       ": residual is not finite during the solve");
+  }
+  if (summary.termination == SparseLmSummary::Termination::kFailure ||
+      !std::isfinite(summary.final_cost)) {
+    throw NumericError("pose-graph solve failed: " + summary.message);
+  }
+  result.iterations = summary.iterations;
+  result.initial_chi2 = 2.0 * summary.initial_cost;
+  result.final_chi2 = 2.0 * summary.final_cost;
+  result.converged = summary.termination == SparseLmSummary::Termination::kConvergence;
+  result.termination = summary.message;
+  result.linear_solver_time_s = summary.linear_solver_time_s;
+  result.evaluation_time_s = summary.evaluation_time_s;
+  result.factorizations = summary.factorizations;
+  result.cg_iterations = summary.pcg_iterations;
+  result.gauss_newton_steps = summary.gauss_newton_steps;
 }
 
 }  // namespace
@@ -31,116 +212,34 @@ SolverSettings PoseGraphSolverSettings() {
 }
 
 PoseGraphResult SolvePoseGraph(PoseGraph& graph, const SolverSettings& settings) {
-  settings.Validate("posegraph");
-  const auto t0 = std::chrono::steady_clock::now();
+  PoseGraphSolveOptions options;
+  options.solver = settings;
+  return SolvePoseGraph(graph, options);
+}
+
+PoseGraphResult SolvePoseGraph(PoseGraph& graph, const PoseGraphSolveOptions& options) {
+  options.solver.Validate("posegraph");
+  if (options.loop_cauchy_scale < 0.0 || !std::isfinite(options.loop_cauchy_scale))
+    throw ConfigError("posegraph.loop_cauchy_scale", "must be finite and >= 0");
+  const auto t0 = Clock::now();
   PoseGraphResult result;
   result.num_vertices = static_cast<int>(graph.vertices.size());
   result.num_edges = static_cast<int>(graph.edges.size());
-
-  // Parameter blocks in id order; an index from id to block.
-  std::vector<std::array<double, 7>> blocks;
-  std::map<int, int> index;
-  blocks.reserve(graph.vertices.size());
-  for (const auto& [id, T] : graph.vertices) {
-    index[id] = static_cast<int>(blocks.size());
-    blocks.emplace_back();
-    PoseToArray(T, blocks.back().data());
-  }
-
-  PoseManifold manifold;
-  std::vector<std::unique_ptr<G2oSe3Factor>> factors;
-  factors.reserve(graph.edges.size());
-  for (const PoseGraphEdge& e : graph.edges) {
-    const Matrix6d L = SqrtInformationFromInformation<6>(e.information, EdgeName(e));
-    factors.push_back(std::make_unique<G2oSe3Factor>(e.T_from_to, L));
-    const double* params[2] = {blocks[index.at(e.from)].data(), blocks[index.at(e.to)].data()};
-    Vector6d r;
-    if (!factors.back()->Evaluate(params, r.data(), nullptr) || !r.allFinite()) {
-      throw NumericError(EdgeName(e) + ": residual is not finite at the initial poses");
-    }
-  }
-  // Blocks that carry an edge; FIX vertices, or else the first vertex, are held constant.
-  std::vector<char> used(blocks.size(), 0);
-  for (const PoseGraphEdge& e : graph.edges) used[index.at(e.from)] = used[index.at(e.to)] = 1;
-  std::vector<char> constant(blocks.size(), 0);
-  for (const int id : graph.fixed) constant[index.at(id)] = 1;
-  result.num_fixed = static_cast<int>(graph.fixed.size());
-  if (graph.fixed.empty() && !graph.vertices.empty()) {
-    constant[0] = 1;
-    result.num_fixed = 1;
-    result.notes.push_back("no FIX vertex: gauge fixed at vertex " +
-                           std::to_string(graph.vertices.begin()->first));
-  }
-
+  Problem pb;
+  BuildProblem(graph, options, pb, result);
   if (graph.edges.empty()) {
     result.converged = true;
     result.termination = "no edges";
-  } else if (settings.solver == "ceres") {
-    ceres::Problem::Options problem_options;
-    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    ceres::Problem problem(problem_options);
-    for (size_t k = 0; k < graph.edges.size(); ++k) {
-      const PoseGraphEdge& e = graph.edges[k];
-      problem.AddResidualBlock(factors[k].get(), nullptr, blocks[index.at(e.from)].data(),
-                               blocks[index.at(e.to)].data());
-    }
-    for (size_t b = 0; b < blocks.size(); ++b) {
-      if (!used[b]) continue;
-      problem.SetManifold(blocks[b].data(), &manifold);
-      if (constant[b]) problem.SetParameterBlockConstant(blocks[b].data());
-    }
-    ceres::Solver::Summary summary;
-    ceres::Solve(MakeSolverOptions(settings), &problem, &summary);
-    result.iterations = static_cast<int>(summary.iterations.size()) - 1;
-    result.initial_chi2 = 2.0 * summary.initial_cost;
-    result.final_chi2 = 2.0 * summary.final_cost;
-    result.converged = summary.termination_type == ceres::CONVERGENCE;
-    result.termination = summary.message;
-    result.linear_solver_time_s = summary.linear_solver_time_in_seconds;
-    result.evaluation_time_s =
-        summary.residual_evaluation_time_in_seconds + summary.jacobian_evaluation_time_in_seconds;
-    if (summary.termination_type == ceres::FAILURE || !std::isfinite(summary.final_cost)) {
-      throw NumericError("pose-graph solve failed: " + summary.message);
-    }
   } else {
-    SparseLm lm;
-    for (size_t b = 0; b < blocks.size(); ++b) {
-      lm.AddParameterBlock(blocks[b].data(), 7, &manifold);
-      if (constant[b]) lm.SetParameterBlockConstant(static_cast<int>(b));
+    ChooseStart(graph, options, pb, result);
+    if (options.solver.solver == "ceres") {
+      SolveWithCeres(graph, options.solver, pb, result);
+    } else {
+      SolveWithSparseLm(graph, options.solver, pb, result);
     }
-    for (size_t k = 0; k < graph.edges.size(); ++k) {
-      const PoseGraphEdge& e = graph.edges[k];
-      lm.AddResidualBlock(factors[k].get(), nullptr, {index.at(e.from), index.at(e.to)});
-    }
-    // Pose graphs converge linearly in their tail, where H changes little from one iteration to
-    // the next: the step comes from a few conjugate-gradient iterations preconditioned with an
-    // earlier factorization, and H is factored anew only when those do not reach 1e-2.
-    SparseLmOptions options = MakeSparseLmOptions(settings);
-    options.reuse_factorization = true;
-    options.pcg_tolerance = 1e-2;
-    const SparseLmSummary summary = lm.Solve(options);
-    if (summary.failed_residual >= 0) {
-      throw NumericError(EdgeName(graph.edges[static_cast<size_t>(summary.failed_residual)]) +
-                         ": residual is not finite during the solve");
-    }
-    if (summary.termination == SparseLmSummary::Termination::kFailure ||
-        !std::isfinite(summary.final_cost)) {
-      throw NumericError("pose-graph solve failed: " + summary.message);
-    }
-    result.iterations = summary.iterations;
-    result.initial_chi2 = 2.0 * summary.initial_cost;
-    result.final_chi2 = 2.0 * summary.final_cost;
-    result.converged = summary.termination == SparseLmSummary::Termination::kConvergence;
-    result.termination = summary.message;
-    result.linear_solver_time_s = summary.linear_solver_time_s;
-    result.evaluation_time_s = summary.evaluation_time_s;
-    result.factorizations = summary.factorizations;
-    result.cg_iterations = summary.pcg_iterations;
   }
-
-  for (const auto& [id, k] : index) graph.vertices[id] = PoseFromArray(blocks[k].data());
-  result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (const auto& [id, k] : pb.index) graph.vertices[id] = PoseFromArray(pb.blocks[k].data());
+  result.wall_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
   return result;
 }
 

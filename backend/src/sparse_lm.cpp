@@ -956,6 +956,12 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
     }
     const double cost_change = cost - candidate_cost;
     if (std::abs(cost_change) <= options.function_tolerance * cost) {
+      // The last step's point is kept when it is lower (Ceres keeps the point before it): its
+      // cost is known already.
+      if (options.keep_last_decrease && candidate_cost < cost) {
+        m.x.swap(m.candidate);
+        cost = candidate_cost;
+      }
       return finish(SparseLmSummary::Termination::kConvergence, "function tolerance reached", cost);
     }
     if (quality > options.min_relative_decrease) {
@@ -972,7 +978,8 @@ SparseLmSummary SparseLm::Solve(const SparseLmOptions& options) {
                       "residual block " + std::to_string(failed) + " is not finite", cost);
       }
       ++summary.successful_steps;
-      if (gauss_newton && quality < 0.1) {
+      if (gauss_newton) ++summary.gauss_newton_steps;
+      if (gauss_newton && quality < options.gauss_newton_min_quality) {
         gauss_newton = false;
         radius = options.initial_trust_region_radius;
       } else {

@@ -27,9 +27,11 @@ PoseGraph Parse(const std::string& text) {
 }
 
 /// The InputError's line of parsing `text`, or -1 when it parses.
-int ErrorLine(const std::string& text, std::string* reason = nullptr) {
+int ErrorLine(const std::string& text, std::string* reason = nullptr,
+              const G2oReadOptions& options = {}) {
   try {
-    Parse(text);
+    std::istringstream in(text);
+    ParseG2o(in, "test.g2o", options);
   } catch (const InputError& e) {
     EXPECT_EQ(e.file(), "test.g2o");
     if (reason) *reason = e.reason();
@@ -96,17 +98,20 @@ TEST(G2oIo, EdgeToAMissingVertexNamesTheEdgeLine) {
   EXPECT_NE(reason.find("to itself"), std::string::npos) << reason;
 }
 
-TEST(G2oIo, InformationNotPositiveDefiniteIsRejected) {
+TEST(G2oIo, InformationNotPositiveDefiniteIsRejectedWhenStrict) {
   std::string reason;
+  G2oReadOptions strict;
+  strict.strict_information = true;
   // Last diagonal entry negative.
   const std::string text =
       Good() + "EDGE_SE3:QUAT 1 0 1 0 0 0 0 0 1 1 0 0 0 0 0 1 0 0 0 0 1 0 0 0 4 0 0 4 0 -4\n";
-  EXPECT_EQ(ErrorLine(text, &reason), 7);
+  EXPECT_EQ(ErrorLine(text, &reason, strict), 7);
   EXPECT_NE(reason.find("not positive definite"), std::string::npos) << reason;
   // Positive diagonal but indefinite (off-diagonal larger than the diagonal).
   const std::string text2 =
       Good() + "EDGE_SE3:QUAT 1 0 1 0 0 0 0 0 1 1 5 0 0 0 0 1 0 0 0 0 1 0 0 0 4 0 0 4 0 4\n";
-  EXPECT_EQ(ErrorLine(text2), 7);
+  EXPECT_EQ(ErrorLine(text2, nullptr, strict), 7);
+  EXPECT_EQ(ErrorLine(text2), -1);  // projected by default
 }
 
 TEST(G2oIo, MissingFileIsAnInputError) {

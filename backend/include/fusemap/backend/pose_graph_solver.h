@@ -23,6 +23,11 @@ struct PoseGraphResult {
   int factorizations = 0;          ///< numeric Cholesky factorizations (fusemap's solver)
   int cg_iterations = 0;           ///< preconditioned CG iterations between them
   bool converged = false;
+  std::string start = "given";     ///< "given" (the graph's poses) or "chordal"
+  double given_chi2 = 0.0;         ///< cost x 2 at the graph's poses (robust loss applied)
+  double chordal_chi2 = 0.0;       ///< the same at the chordal start (0 when not computed)
+  double start_time_s = 0.0;       ///< chordal initialization and the comparison
+  int gauss_newton_steps = 0;      ///< undamped steps of fusemap's solver
   std::string termination;         ///< the solver's message
   std::vector<std::string> notes;  ///< e.g. the automatic gauge fix
 };
@@ -32,9 +37,24 @@ struct PoseGraphResult {
 /// 1e-5 relative decrease leaves chi^2 within ~0.01% of the fully converged value.
 SolverSettings PoseGraphSolverSettings();
 
+/// Where the solve starts. kAuto: when the given poses' chi^2 exceeds 10 times its expectation
+/// (60 per edge), the chordal start (ChordalInitialization) is computed and whichever of the two
+/// has the lower cost is kept; otherwise the given poses are.
+enum class PoseGraphStart { kAuto, kGiven, kChordal };
+
+struct PoseGraphSolveOptions {
+  SolverSettings solver = PoseGraphSolverSettings();
+  PoseGraphStart start = PoseGraphStart::kAuto;
+  /// Cauchy loss on loop edges (those whose vertex ids are not consecutive), scale in units of
+  /// the whitened residual; 0: none (g2o's plain chi^2).
+  double loop_cauchy_scale = 0.0;
+};
+
 /// Optimizes `graph` in place (its vertices get the solution). FIX vertices are held constant;
 /// when there is none, the vertex with the smallest id is held constant and a note says so.
 /// Throws NumericError naming the edge (ids and line) when a residual is not finite.
+PoseGraphResult SolvePoseGraph(PoseGraph& graph, const PoseGraphSolveOptions& options);
+/// The same with `settings` and the other options at their defaults.
 PoseGraphResult SolvePoseGraph(PoseGraph& graph,
                                const SolverSettings& settings = PoseGraphSolverSettings());
 

@@ -72,9 +72,15 @@ struct SparseLmOptions {
   double step_extension_quality = 1.25;
   /// Start at max_trust_region_radius (Gauss-Newton steps) and drop to
   /// initial_trust_region_radius, continuing as Ceres does, at the first step whose relative
-  /// decrease is below 0.1 (or that is rejected). Good initial guesses then converge in a few
-  /// undamped steps.
+  /// decrease is below gauss_newton_min_quality (or that is rejected). Good initial guesses then
+  /// converge in a few undamped steps.
   bool gauss_newton_first = false;
+  /// 0.1: a poorly predicted step ends the undamped phase even when it lowered the cost. 0
+  /// (pose graphs): only a rejected or invalid step does, i.e. damping only when it must.
+  double gauss_newton_min_quality = 0.1;
+  /// At the function tolerance, end at the last trial point when it is lower than the current
+  /// one (its cost is known); Ceres ends at the current one.
+  bool keep_last_decrease = false;
   double max_step_extension = 64.0;
 };
 
@@ -84,6 +90,7 @@ struct SparseLmSummary {
   std::string message;
   int iterations = 0;  ///< successful and unsuccessful, as Ceres counts them
   int successful_steps = 0;
+  int gauss_newton_steps = 0;  ///< accepted steps taken undamped (gauss_newton_first)
   double initial_cost = 0.0;  ///< 1/2 sum rho(|r|^2)
   double final_cost = 0.0;
   double linear_solver_time_s = 0.0;  ///< damping, factorization and back-substitution

@@ -1,0 +1,202 @@
+// How many false loop closures the back end survives. A rising share of false loops (1, 5, 10,
+// 20 % of the true loops, seeded) is added
+//  1. to a simulated drive's key-frame graph (KeyFrameGraph: lidar odometry, IMU and loops, GNSS
+//     off so that the loops carry the drift correction), whose loops have the configured robust
+//     loss; APE against the simulation's truth;
+//  2. to standard pose graphs (SolvePoseGraph with and without a Cauchy loss on loop edges); APE
+//     against the solution of the clean graph.
+// A false loop joins two places at least 50 key frames / vertex ids apart with a measurement a
+// place recognizer could return for a look-alike place: a relative pose within 3 m and 20 deg
+// (the truth is far from it). "accepted" counts the false loops whose whitened residual at the
+// solution is below the 99 % chi-square bound for 6 dof (16.81), i.e. the solution agrees with
+// them.
+//
+//   outlier_bench [--keyframes N] [file.g2o ...]   (default: sphere2500 and parking-garage)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "fusemap/backend/keyframe_graph.h"
+#include "fusemap/backend/pose_graph.h"
+#include "fusemap/backend/pose_graph_solver.h"
+#include "fusemap/backend/simulated_drive.h"
+#include "fusemap/core/so3.h"
+#include "fusemap/factors/g2o_se3_factor.h"
+#include "fusemap/factors/relative_pose_factor.h"
+
+using namespace fusemap;
+
+namespace {
+
+constexpr double kInlierChi2 = 16.81;  // chi-square, 6 dof, 99 %
+const double kShares[] = {0.0, 0.01, 0.05, 0.10, 0.20};
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// A look-alike place's measurement: within 3 m and 20 deg of the identity.
+SE3 FalseMeasurement(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::Vector3d p(u(rng), u(rng), 0.2 * u(rng));
+  p *= 3.0 * std::abs(u(rng)) / std::max(p.norm(), 1e-9);
+  const double yaw = 20.0 * M_PI / 180.0 * u(rng);
+  return {so3::ExpQ(Eigen::Vector3d(0.0, 0.0, yaw)), p};
+}
+
+std::vector<std::pair<int, int>> FalsePairs(int n_vertices, int count, std::mt19937& rng) {
+  std::uniform_int_distribution<int> pick(0, n_vertices - 1);
+  std::vector<std::pair<int, int>> pairs;
+  while (static_cast<int>(pairs.size()) < count) {
+    int i = pick(rng), j = pick(rng);
+    if (i > j) std::swap(i, j);
+    if (j - i >= 50) pairs.emplace_back(i, j);
+  }
+  return pairs;
+}
+
+// ---- 1. key-frame graph ----
+
+void KeyFrameGraphRow(const SimulatedDriveOptions& o, double share, RobustLoss loss,
+                      const char* loss_name) {
+  SimulatedDrive d = SimulateDrive(o);
+  KeyFrameGraphConfig c;
+  c.T_b_l = d.options.T_b_l;
+  c.p_b_a = d.options.p_b_a;
+  c.use.gnss = false;
+  c.loop_loss = loss;
+  KeyFrameGraph g(c);
+  for (int k = 0; k < o.num_keyframes; ++k) AddToGraph(d, k, g);
+  std::mt19937 rng(100 + static_cast<unsigned>(share * 1000));
+  const int n_false = static_cast<int>(std::lround(share * static_cast<double>(d.loops.size())));
+  const Matrix6d cov = d.loops.empty() ? Matrix6d::Identity() : d.loops.front().covariance;
+  std::vector<std::pair<std::pair<int, int>, SE3>> added;
+  for (const auto& ij : FalsePairs(o.num_keyframes, n_false, rng)) {
+    const SE3 T = FalseMeasurement(rng);
+    g.AddLoopClosure(ij.first, ij.second, {T, cov});
+    added.push_back({ij, T});
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const SolveReport r = g.Optimize(SolveKind::kBatch);
+  const double t = Seconds(t0);
+  double sq = 0.0;
+  for (int k = 0; k < o.num_keyframes; ++k) sq += (g.Pose(k).p - d.truth[k].p).squaredNorm();
+  int accepted = 0;
+  for (const auto& [ij, T] : added) {
+    const RelativePoseFactor f(RelativePoseMeasurement{T, cov});
+    std::array<double, 7> a{}, b{};
+    PoseToArray(g.Pose(ij.first), a.data());
+    PoseToArray(g.Pose(ij.second), b.data());
+    const double* p[2] = {a.data(), b.data()};
+    Vector6d res;
+    f.Evaluate(p, res.data(), nullptr);
+    if (res.squaredNorm() < kInlierChi2) ++accepted;
+  }
+  std::printf("key-frame graph  %-7s %5.0f %% %4d false / %3zu true loops | APE %8.3f m | "
+              "accepted %3d | %2d it %6.3f s\n",
+              loss_name, 100.0 * share, n_false, d.loops.size(),
+              std::sqrt(sq / o.num_keyframes), accepted, r.iterations, t);
+  std::fflush(stdout);
+}
+
+// ---- 2. standard pose graphs ----
+
+struct Variant {
+  const char* name;
+  double cauchy;
+  PoseGraphStart start;
+};
+
+void PoseGraphRows(const std::string& file) {
+  const PoseGraph clean = ReadG2o(file);
+  PoseGraph reference = clean;
+  SolvePoseGraph(reference);
+  std::vector<Matrix6d> loop_info;
+  int loops = 0;
+  for (const PoseGraphEdge& e : clean.edges) {
+    if (std::abs(e.to - e.from) != 1) {
+      ++loops;
+      loop_info.push_back(e.information);
+    }
+  }
+  const Matrix6d info = loop_info.empty() ? Matrix6d::Identity() : loop_info[loop_info.size() / 2];
+  const std::string name = file.substr(file.find_last_of('/') + 1);
+  const Variant variants[] = {{"plain", 0.0, PoseGraphStart::kAuto},
+                              {"cauchy", 1.0, PoseGraphStart::kGiven},
+                              {"cauchy+", 1.0, PoseGraphStart::kAuto}};
+  for (const double share : kShares) {
+    PoseGraph noisy = clean;
+    std::mt19937 rng(200 + static_cast<unsigned>(share * 1000));
+    const int n_false = static_cast<int>(std::lround(share * loops));
+    const size_t first_false = noisy.edges.size();
+    for (const auto& ij : FalsePairs(static_cast<int>(clean.vertices.size()), n_false, rng)) {
+      PoseGraphEdge e;
+      e.from = std::next(clean.vertices.begin(), ij.first)->first;
+      e.to = std::next(clean.vertices.begin(), ij.second)->first;
+      e.T_from_to = FalseMeasurement(rng);
+      e.information = info;
+      noisy.edges.push_back(e);
+    }
+    for (const Variant& v : variants) {
+      PoseGraph g = noisy;
+      PoseGraphSolveOptions so;
+      so.loop_cauchy_scale = v.cauchy;
+      so.start = v.start;
+      const auto t0 = std::chrono::steady_clock::now();
+      const PoseGraphResult r = SolvePoseGraph(g, so);
+      const double t = Seconds(t0);
+      double sq = 0.0;
+      for (const auto& [id, T] : reference.vertices) sq += (g.vertices.at(id).p - T.p).squaredNorm();
+      int accepted = 0;
+      for (size_t k = first_false; k < g.edges.size(); ++k) {
+        const PoseGraphEdge& e = g.edges[k];
+        const Vector6d err = G2oSe3Factor(e.T_from_to, Matrix6d::Identity())
+                                 .Error(g.vertices.at(e.from), g.vertices.at(e.to));
+        if (err.dot(e.information * err) < kInlierChi2) ++accepted;
+      }
+      std::printf("%-16s %-7s %5.0f %% %4d false / %4d true loops | APE %8.3f m | accepted %3d | "
+                  "%2d it %6.3f s, start %s\n",
+                  name.c_str(), v.name, 100.0 * share, n_false, loops,
+                  std::sqrt(sq / static_cast<double>(reference.vertices.size())), accepted,
+                  r.iterations, t, r.start.c_str());
+      std::fflush(stdout);
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  SimulatedDriveOptions o;
+  o.num_keyframes = 1000;
+  o.loop_every = 10;
+  std::vector<std::string> files;
+  for (int a = 1; a < argc; ++a) {
+    if (!std::strcmp(argv[a], "--keyframes") && a + 1 < argc) {
+      o.num_keyframes = std::max(400, std::atoi(argv[++a]));
+    } else {
+      files.emplace_back(argv[a]);
+    }
+  }
+  if (files.empty()) {
+    for (const char* n : {"sphere2500", "parking-garage"})
+      files.push_back(std::string(FUSEMAP_DATA_DIR) + "/posegraph/" + n + ".g2o");
+  }
+  try {
+    for (const double share : kShares) {
+      KeyFrameGraphRow(o, share, RobustLoss::kNone, "plain");
+      KeyFrameGraphRow(o, share, RobustLoss::kCauchy, "cauchy");
+    }
+    for (const std::string& f : files) PoseGraphRows(f);
+  } catch (const std::exception& e) {
+    std::printf("outlier_bench: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,255 @@
+// fusemap's point-to-plane registration (VoxelPlaneMap target, coarse-to-fine gates) beside PCL's
+// NDT (resolution 1.0 m) and GICP on the same real scan pairs, time and error against a reference:
+//   KITTI 2011_09_26_drive_0048 consecutive pairs (OXTS poses as the reference), the HDL pair
+//   (relative.txt), the Ouster riverside key frames (consecutive pairs; optimized_poses.txt's
+//   relative motion as the reference, odom_poses.txt's as the initial guess; KITTI and HDL start
+//   from the identity).
+// Each method's time covers its target structure (plane map, NDT grid, GICP covariances), the
+// source downsampling and the alignment. Built only with -DFUSEMAP_PCL_BENCH=ON and PCL found.
+//
+//   pcl_bench [data_dir] [--ouster-every N] [--no-gicp]
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/gicp.h>
+#include <pcl/registration/ndt.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "fusemap/core/so3.h"
+#include "fusemap/frontend/registration.h"
+#include "fusemap/frontend/voxel.h"
+#include "fusemap/frontend/voxel_plane_map.h"
+#include "fusemap/io/kitti_odometry.h"
+#include "fusemap/io/kitti_raw.h"
+#include "fusemap/io/pcd.h"
+
+using namespace fusemap;
+using Points = std::vector<Eigen::Vector3d>;
+using Cloud = pcl::PointCloud<pcl::PointXYZ>;
+
+namespace {
+
+constexpr double kSourceVoxel = 0.5;  // [m], every method's source
+
+struct Pair {
+  Points target, source;
+  SE3 init, reference;  // T_target_source
+};
+
+struct Outcome {
+  double wall_s = 0.0, cpu_s = 0.0, err_m = 0.0, err_deg = 0.0;
+};
+
+double CpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+Points Xyz(const LidarScan& s, double min_range) {
+  Points out;
+  out.reserve(s.points.size());
+  for (const LidarPoint& p : s.points) {
+    const Eigen::Vector3d v(p.x, p.y, p.z);
+    if (v.allFinite() && v.norm() > min_range) out.push_back(v);
+  }
+  return out;
+}
+
+Cloud::Ptr ToCloud(const Points& pts) {
+  Cloud::Ptr c(new Cloud);
+  c->reserve(pts.size());
+  for (const Eigen::Vector3d& p : pts)
+    c->push_back(pcl::PointXYZ(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                               static_cast<float>(p.z())));
+  return c;
+}
+
+Cloud::Ptr Downsample(const Cloud::Ptr& in, double leaf) {
+  Cloud::Ptr out(new Cloud);
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  grid.setLeafSize(static_cast<float>(leaf), static_cast<float>(leaf), static_cast<float>(leaf));
+  grid.setInputCloud(in);
+  grid.filter(*out);
+  return out;
+}
+
+SE3 FusemapRegister(const Pair& p) {
+  frontend::VoxelPlaneMapOptions mo;
+  mo.voxel_size = 1.0;
+  frontend::VoxelPlaneMap map(mo);
+  map.Insert(p.target);
+  const Points source = frontend::VoxelDownsample(p.source, kSourceVoxel);
+  frontend::RegistrationOptions ro;
+  SE3 T = p.init;
+  for (const double gate : {2.0, 1.0, 0.5, 0.2}) {
+    ro.max_correspondence_distance = gate;
+    T = frontend::RegisterPointToPlane(source, map, T, ro).T_target_source;
+  }
+  return T;
+}
+
+SE3 NdtRegister(const Pair& p) {
+  pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ> ndt;
+  ndt.setResolution(1.0f);
+  ndt.setStepSize(0.1);
+  ndt.setTransformationEpsilon(0.01);
+  ndt.setMaximumIterations(35);
+  ndt.setInputTarget(ToCloud(p.target));
+  ndt.setInputSource(Downsample(ToCloud(p.source), kSourceVoxel));
+  Cloud aligned;
+  ndt.align(aligned, p.init.Matrix().cast<float>());
+  return SE3::FromMatrix(ndt.getFinalTransformation().cast<double>());
+}
+
+SE3 GicpRegister(const Pair& p) {
+  pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
+  gicp.setMaxCorrespondenceDistance(1.0);
+  gicp.setMaximumIterations(50);
+  gicp.setTransformationEpsilon(1e-6);
+  gicp.setInputTarget(Downsample(ToCloud(p.target), kSourceVoxel));
+  gicp.setInputSource(Downsample(ToCloud(p.source), kSourceVoxel));
+  Cloud aligned;
+  gicp.align(aligned, p.init.Matrix().cast<float>());
+  return SE3::FromMatrix(gicp.getFinalTransformation().cast<double>());
+}
+
+Outcome Measure(const Pair& p, const std::function<SE3(const Pair&)>& method) {
+  const double c0 = CpuSeconds();
+  const auto t0 = std::chrono::steady_clock::now();
+  const SE3 T = method(p);
+  Outcome o;
+  o.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  o.cpu_s = CpuSeconds() - c0;
+  const SE3 E = p.reference.Inverse() * T;
+  o.err_m = E.p.norm();
+  o.err_deg = so3::LogQ(E.q).norm() * 180.0 / M_PI;
+  return o;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+std::vector<Pair> KittiPairs(const std::string& data) {
+  const SensorLog log = ReadKittiRaw(data + "/kitti/2011_09_26/2011_09_26_drive_0048_sync");
+  const SE3 T_b_l = log.extrinsics.T_b_l;
+  std::vector<Pair> pairs;
+  if (log.ground_truth.size() != log.scans.size()) return pairs;
+  std::vector<Points> scans;
+  for (size_t i = 0; i < log.scans.size(); ++i) scans.push_back(Xyz(log.LoadScan(i), 3.0));
+  for (size_t i = 0; i + 1 < scans.size(); ++i) {
+    const StampedPose& a = log.ground_truth[i];
+    const StampedPose& b = log.ground_truth[i + 1];
+    const SE3 T_w_li = SE3(a.q, a.p) * T_b_l, T_w_lj = SE3(b.q, b.p) * T_b_l;
+    pairs.push_back({scans[i], scans[i + 1], SE3::Identity(), T_w_li.Inverse() * T_w_lj});
+  }
+  return pairs;
+}
+
+std::vector<Pair> HdlPairs(const std::string& data) {
+  const std::string dir = data + "/lidar/scan_pair_hdl/";
+  Eigen::Matrix4d ref;
+  std::ifstream f(dir + "relative.txt");
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) f >> ref(r, c);
+  if (!f) return {};
+  return {{Xyz(ReadPcd(dir + "251370668.pcd"), 1.0), Xyz(ReadPcd(dir + "251371071.pcd"), 1.0),
+           SE3::Identity(), SE3::FromMatrix(ref)}};
+}
+
+std::vector<Pair> OusterPairs(const std::string& data, int every) {
+  const std::string dir = data + "/real/ouster_riverside02_kf281/";
+  const std::vector<SE3> odom = ReadKittiPoses(dir + "odom_poses.txt");
+  const std::vector<SE3> opt = ReadKittiPoses(dir + "optimized_poses.txt");
+  std::vector<Pair> pairs;
+  char name[32];
+  Points previous;
+  for (size_t i = 0; i + 1 < opt.size() && i + 1 < odom.size(); i += static_cast<size_t>(every)) {
+    std::snprintf(name, sizeof(name), "Scans/%06zu.pcd", i);
+    const Points target = Xyz(ReadPcd(dir + name), 1.0);
+    std::snprintf(name, sizeof(name), "Scans/%06zu.pcd", i + 1);
+    pairs.push_back({target, Xyz(ReadPcd(dir + name), 1.0), odom[i].Inverse() * odom[i + 1],
+                     opt[i].Inverse() * opt[i + 1]});
+  }
+  return pairs;
+}
+
+void Report(const char* set, const std::vector<Pair>& pairs, bool gicp) {
+  if (pairs.empty()) {
+    std::printf("%-8s skipped: data not found\n", set);
+    return;
+  }
+  std::vector<Outcome> fm, ndt, gi;
+  int fusemap_worse = 0;
+  for (const Pair& p : pairs) {
+    fm.push_back(Measure(p, FusemapRegister));
+    ndt.push_back(Measure(p, NdtRegister));
+    if (gicp) gi.push_back(Measure(p, GicpRegister));
+    // Worse: by more than 1 mm in translation or 0.01 deg in rotation.
+    if (fm.back().err_m > ndt.back().err_m + 1e-3 || fm.back().err_deg > ndt.back().err_deg + 1e-2)
+      ++fusemap_worse;
+  }
+  auto line = [&](const char* method, const std::vector<Outcome>& o) {
+    if (o.empty()) return;
+    std::vector<double> w, c, em, ed;
+    for (const Outcome& x : o) {
+      w.push_back(x.wall_s);
+      c.push_back(x.cpu_s);
+      em.push_back(x.err_m);
+      ed.push_back(x.err_deg);
+    }
+    std::printf("%-8s %-8s %4zu pairs | wall %8.1f ms  cpu %8.1f ms | error median %6.3f m %6.3f "
+                "deg, max %7.3f m %7.3f deg\n",
+                set, method, o.size(), 1e3 * Median(w), 1e3 * Median(c), Median(em), Median(ed),
+                *std::max_element(em.begin(), em.end()), *std::max_element(ed.begin(), ed.end()));
+  };
+  line("fusemap", fm);
+  line("PCL NDT", ndt);
+  line("PCL GICP", gi);
+  std::vector<double> ratio;
+  for (size_t k = 0; k < fm.size(); ++k) ratio.push_back(ndt[k].wall_s / fm[k].wall_s);
+  std::printf("%-8s NDT / fusemap wall time: median %.1fx, smallest %.1fx; fusemap's error worse "
+              "than NDT's (> 1 mm or 0.01 deg) on %d of %zu pairs\n",
+              set, Median(ratio), *std::min_element(ratio.begin(), ratio.end()), fusemap_worse,
+              pairs.size());
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string data = FUSEMAP_DATA_DIR;
+  int ouster_every = 1;
+  bool gicp = true;
+  for (int a = 1; a < argc; ++a) {
+    if (!std::strcmp(argv[a], "--ouster-every") && a + 1 < argc) {
+      ouster_every = std::max(1, std::atoi(argv[++a]));
+    } else if (!std::strcmp(argv[a], "--no-gicp")) {
+      gicp = false;
+    } else {
+      data = argv[a];
+    }
+  }
+  try {
+    Report("KITTI", KittiPairs(data), gicp);
+    Report("HDL", HdlPairs(data), gicp);
+    Report("Ouster", OusterPairs(data, ouster_every), gicp);
+  } catch (const std::exception& e) {
+    std::printf("pcl_bench: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
