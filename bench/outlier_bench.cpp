@@ -127,9 +127,10 @@ void PoseGraphRows(const std::string& file) {
   }
   const Matrix6d info = loop_info.empty() ? Matrix6d::Identity() : loop_info[loop_info.size() / 2];
   const std::string name = file.substr(file.find_last_of('/') + 1);
+  // Plain least squares only for the clean graph and at 10 % (capped at 30 iterations: it
+  // does not converge with false loops), Cauchy on every share.
   const Variant variants[] = {{"plain", 0.0, PoseGraphStart::kAuto},
-                              {"cauchy", 1.0, PoseGraphStart::kGiven},
-                              {"cauchy+", 1.0, PoseGraphStart::kAuto}};
+                              {"cauchy", 1.0, PoseGraphStart::kAuto}};
   for (const double share : kShares) {
     PoseGraph noisy = clean;
     std::mt19937 rng(200 + static_cast<unsigned>(share * 1000));
@@ -144,8 +145,10 @@ void PoseGraphRows(const std::string& file) {
       noisy.edges.push_back(e);
     }
     for (const Variant& v : variants) {
+      if (v.cauchy == 0.0 && share != 0.0 && share != 0.10) continue;
       PoseGraph g = noisy;
       PoseGraphSolveOptions so;
+      if (v.cauchy == 0.0) so.solver.max_iterations = 30;
       so.loop_cauchy_scale = v.cauchy;
       so.start = v.start;
       const auto t0 = std::chrono::steady_clock::now();

@@ -101,10 +101,12 @@ SE3 FusemapRegister(const Pair& p) {
 
 SE3 NdtRegister(const Pair& p) {
   pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ> ndt;
+  // PCL's tutorial settings (step 0.1 m, epsilon 0.01, 35 iterations) stop NDT after a few
+  // short steps on these pairs (0.74 m median error on KITTI); these let it converge.
   ndt.setResolution(1.0f);
-  ndt.setStepSize(0.1);
-  ndt.setTransformationEpsilon(0.01);
-  ndt.setMaximumIterations(35);
+  ndt.setStepSize(0.5);
+  ndt.setTransformationEpsilon(1e-4);
+  ndt.setMaximumIterations(100);
   ndt.setInputTarget(ToCloud(p.target));
   ndt.setInputSource(Downsample(ToCloud(p.source), kSourceVoxel));
   Cloud aligned;
