@@ -627,6 +627,16 @@ def build(out_dir):
                    esc(report.get("ground_truth", "-"))))
     if "wheel_scale" in report:
         body.append("<p>Estimated wheel-encoder scale: %s.</p>" % esc(report["wheel_scale"], 5))
+    skipped = report.get("skipped_scans_by_reason")
+    if isinstance(skipped, dict) and skipped:
+        body.append(table(["skipped scans by reason", "scans"],
+                          [[html.escape(str(k)), esc(skipped[k])] for k in skipped]))
+    sharpness = report.get("map_sharpness")
+    if isinstance(sharpness, dict) and "mean_plane_thickness_m" in sharpness:
+        body.append("<p>Map sharpness (no ground truth needed): mean plane thickness %s m over "
+                    "%s voxels of %s m.</p>"
+                    % (esc(sharpness.get("mean_plane_thickness_m"), 4),
+                       esc(sharpness.get("voxels", "-")), esc(sharpness.get("voxel_m", "-"))))
 
     # Accuracy.
     body.append("<h2>Accuracy</h2>")

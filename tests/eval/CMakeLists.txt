@@ -2,7 +2,7 @@
 # run by reference_test when /usr/bin/python3 with numpy is present.
 fusemap_test(test_eval
   SOURCES trajectory_io_test.cpp association_test.cpp alignment_test.cpp pose_error_test.cpp
-          kitti_metric_test.cpp reference_test.cpp
+          kitti_metric_test.cpp reference_test.cpp map_sharpness_test.cpp
   DEPS fusemap::eval fusemap::io)
 target_compile_definitions(test_eval PRIVATE
   FUSEMAP_EVAL_REFERENCE_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/evo_reference.py")
