@@ -34,8 +34,9 @@ TEST(MapSharpness, TruePosesGiveAThinnerMapThanPerturbedOnes) {
   const MapSharpness off = ComputeMapSharpness(clouds, {a, b_off});
   EXPECT_GT(truth.voxels, 100u);
   EXPECT_EQ(truth.points, 80000u);
-  EXPECT_LT(truth.mean_thickness, 1e-6);  // exact planes
-  EXPECT_GT(off.mean_thickness, 0.01);
+  // Exact planes but for the voxels along the floor-wall edge; 5 cm off doubles the floor.
+  EXPECT_LT(truth.mean_thickness, 0.005);
+  EXPECT_GT(off.mean_thickness, 4.0 * truth.mean_thickness);
 }
 
 TEST(MapSharpness, MismatchedInputsAndBadOptionsThrow) {

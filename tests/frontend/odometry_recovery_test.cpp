@@ -82,24 +82,27 @@ TEST(OdometryRecovery, UnregistrableScansStartANewSegmentAndTrackingResumes) {
     t += dt;
     LidarScan noise;
     noise.t_ns = noise.t_start_ns = noise.t_end_ns = t;
-    for (int i = 0; i < 20000; ++i) noise.points.push_back({u(rng), u(rng), u(rng)});
+    for (int i = 0; i < 3000; ++i) noise.points.push_back({u(rng), u(rng), u(rng)});
     const OdometryStep s = odo.Process(noise);
     EXPECT_EQ(s.status, ScanStatus::kSkipped);
     if (s.warning == ScanWarning::kNewSegment) ++new_segments;
   }
   EXPECT_EQ(new_segments, 1);
   EXPECT_EQ(odo.warnings().segments, 2);
-  EXPECT_EQ(odo.warnings().new_segment, 1);
+  EXPECT_EQ(odo.warnings().new_segment, 1);  // counted among the skipped scans
   EXPECT_EQ(odo.warnings().total(), o.max_failures_before_reset);
-  // The new segment's map is the scattered scan; the room registers against the room again once
-  // its scans are the map: tracking is not lost for good.
+  // The new segment's map is the last scattered scan, which the room does not match either: at
+  // most max_failures_before_reset room scans later the room is the map, and tracking goes on.
   int tracked = 0;
-  for (int k = 0; k < 6; ++k) {
+  const int room_scans = o.max_failures_before_reset + 4;
+  for (int k = 0; k < room_scans; ++k) {
     t += dt;
     if (odo.Process(RoomScan(t, {0, 0, 0}, 20 + k)).status == ScanStatus::kTracked) ++tracked;
   }
-  EXPECT_GE(tracked, 4);
-  EXPECT_EQ(odo.keyframes().back().segment, 1);
+  EXPECT_GE(tracked, room_scans - o.max_failures_before_reset);
+  EXPECT_EQ(odo.warnings().segments, 3);
+  EXPECT_EQ(odo.keyframes().back().segment, 2);
+  EXPECT_LT(odo.keyframes().back().T_w_l.p.norm(), 0.05);  // placed at the prediction: no jump
 }
 
 // KITTI 0048 with scans removed (the drive lasts 2.2 s, so the gaps are 1.0 s and 0.5 s, 7 and
