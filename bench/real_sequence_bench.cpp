@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: real_sequence_bench FOLDER [--prior] [--no-backend]\n");
     return 2;
   }
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures survive an interrupted run
   const std::string dir = argv[1];
   bool use_prior = false, backend_on = true, verbose = false;
   for (int i = 2; i < argc; ++i) {
@@ -151,6 +152,9 @@ int main(int argc, char** argv) {
       used_t.push_back(s.t_ns);
       used_est.push_back(s.T_w_l);
       used_peer.push_back(peer[i]);
+    }
+    if (!verbose && (i + 1) % 50 == 0) {
+      std::printf("  %zu scans, %zu used\n", i + 1, used_t.size());
     }
     if (s.keyframe) {
       const frontend::KeyFrame& kf = odo.keyframes().back();

@@ -231,8 +231,9 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
 
   if (!initialized_) {
     initialized_ = true;
-    if (options_.adapt_to_scan) {
-      // The local map's voxel and the gate's lever arm follow the size of the scene.
+    if (options_.adapt_to_scan && step.source_voxel < options_.source_voxel) {
+      // A small scan (its source voxel had to shrink): the local map's voxel and the gate's
+      // lever arm follow the size of the scene. Dense scans keep map_voxel and max_range.
       const double median = MedianRange(pts);
       VoxelPlaneMapOptions mo = map_.options();
       mo.voxel_size = std::min(options_.map_voxel,
@@ -323,10 +324,14 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro);
   const ScanWarning first = Check(step->registration, step->T_pred, options_);
   if (!options_.retry) return first;
-  // A result that holds with a good overlap is taken as it is; one with a poor overlap competes
-  // with the other hypotheses (a prediction far off can settle in a wrong minimum).
-  if (first == ScanWarning::kNone && step->registration.overlap >= options_.retry_below_overlap) {
-    return first;
+  // A result that holds is taken as it is unless it overlaps poorly and moved far (a third of
+  // the jump gates) from the prediction: then it competes with the other hypotheses (a
+  // prediction far off can settle in a wrong minimum).
+  if (first == ScanWarning::kNone) {
+    const SE3 dev = step->T_pred.Inverse() * step->registration.T_target_source;
+    const bool far = 3.0 * dev.p.norm() > options_.max_jump_translation ||
+                     3.0 * so3::LogQ(dev.q).norm() > options_.max_jump_rotation_deg * M_PI / 180.0;
+    if (!far || step->registration.overlap >= options_.retry_below_overlap) return first;
   }
 
   // Coarse to fine from each hypothesis: the prediction and (when it moved) the last pose, each

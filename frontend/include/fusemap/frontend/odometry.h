@@ -70,8 +70,9 @@ struct OdometryOptions {
   double retry_yaw_step_deg = 10.0;
   double retry_yaw_max_deg = 30.0;
   double retry_min_overlap = 0.3;
-  /// A registration from the prediction that holds but overlaps less than this also competes
-  /// with the other hypotheses (kept when none has clearly more inliers).
+  /// A registration from the prediction that holds but overlaps less than this and moved more
+  /// than a third of the jump gates from the prediction also competes with the other hypotheses
+  /// (kept when none has clearly more inliers).
   double retry_below_overlap = 0.5;
   /// After this many failed scans in a row the local map is started anew at the prediction (a
   /// new segment; counted). 0: never.
