@@ -127,7 +127,10 @@ std::vector<Eigen::Vector3d> LidarOdometry::Source(const std::vector<Eigen::Vect
                                                    OdometryStep* step) const {
   double voxel = options_.source_voxel;
   std::vector<Eigen::Vector3d> source = VoxelDownsample(pts, voxel);
-  while (options_.adapt_to_scan && static_cast<int>(source.size()) < options_.target_source_points &&
+  // Only sparse scans (fewer than 10x the target in all) adapt; dense ones keep source_voxel.
+  const bool sparse = pts.size() < 10 * static_cast<size_t>(std::max(0, options_.target_source_points));
+  while (options_.adapt_to_scan && sparse &&
+         static_cast<int>(source.size()) < options_.target_source_points &&
          source.size() < pts.size() && voxel > options_.min_source_voxel) {
     voxel = std::max(options_.min_source_voxel, voxel / 1.5);
     source = VoxelDownsample(pts, voxel);

@@ -51,7 +51,8 @@ struct OdometryOptions {
   /// counted).
   double max_jump_translation = 3.0;  ///< [m]
   double max_jump_rotation_deg = 15.0;
-  /// Scale awareness: a scan whose downsampled cloud keeps fewer than `target_source_points`
+  /// Scale awareness: a sparse scan (fewer than 10 x target_source_points valid points) whose
+  /// downsampled cloud keeps fewer than `target_source_points`
   /// is downsampled again with smaller voxels (down to min_source_voxel), and the local map's
   /// voxel follows the first scan's size (its median range / map_voxel_per_range, at most
   /// map_voxel), so a 5k-point handheld scan needs no settings of its own; dense scans (KITTI)
