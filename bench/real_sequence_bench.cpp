@@ -63,7 +63,8 @@ double Ape(const std::vector<int64_t>& t_ns, const std::vector<SE3>& ref,
 std::vector<Eigen::Vector3d> Xyz(const LidarScan& s) {
   std::vector<Eigen::Vector3d> out;
   for (const LidarPoint& p : s.points) {
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) out.emplace_back(p.x, p.y, p.z);
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))
+      out.emplace_back(p.x, p.y, p.z);
   }
   return out;
 }
@@ -134,17 +135,21 @@ int main(int argc, char** argv) {
     if (verbose) {
       const SE3 rel = (i > 0 ? peer[i - 1].Inverse() * peer[i] : SE3());
       if (s.status != frontend::ScanStatus::kSkipped && !used_est.empty()) {
-        const SE3 e = (used_peer.back().Inverse() * peer[i]).Inverse() * (used_est.back().Inverse() * s.T_w_l);
-        std::printf("    step error vs peer: %.3f m %.2f deg\n", e.p.norm(), so3::LogQ(e.q).norm() * 180.0 / M_PI);
+        const SE3 e = (used_peer.back().Inverse() * peer[i]).Inverse() *
+                      (used_est.back().Inverse() * s.T_w_l);
+        std::printf("    step error vs peer: %.3f m %.2f deg\n", e.p.norm(),
+                    so3::LogQ(e.q).norm() * 180.0 / M_PI);
       }
-      std::printf("%3zu st%d w%d src %5zu vox %.2f map %.2f gate %.2f inl %5d ov %.2f fit %.3f it %2d conv %d "
-                  "cond %.1e retry %d seg %d | peer step %.2f m %.1f deg dt %.2f s\n",
-                  i, static_cast<int>(s.status), static_cast<int>(s.warning), s.num_source,
-                  s.source_voxel, odo.local_map().options().voxel_size, s.threshold,
-                  s.registration.num_inliers, s.registration.overlap, s.registration.fitness,
-                  s.registration.iterations, s.registration.converged ? 1 : 0, s.registration.conditioning, s.retried ? 1 : 0,
-                  s.segment, rel.p.norm(), so3::LogQ(rel.q).norm() * 180.0 / M_PI,
-                  i > 0 ? NsToSec(t_ns[i] - t_ns[i - 1]) : 0.0);
+      std::printf(
+          "%3zu st%d w%d src %5zu vox %.2f map %.2f gate %.2f inl %5d ov %.2f fit %.3f it %2d conv "
+          "%d "
+          "cond %.1e retry %d seg %d | peer step %.2f m %.1f deg dt %.2f s\n",
+          i, static_cast<int>(s.status), static_cast<int>(s.warning), s.num_source, s.source_voxel,
+          odo.local_map().options().voxel_size, s.threshold, s.registration.num_inliers,
+          s.registration.overlap, s.registration.fitness, s.registration.iterations,
+          s.registration.converged ? 1 : 0, s.registration.conditioning, s.retried ? 1 : 0,
+          s.segment, rel.p.norm(), so3::LogQ(rel.q).norm() * 180.0 / M_PI,
+          i > 0 ? NsToSec(t_ns[i] - t_ns[i - 1]) : 0.0);
     }
     if (s.status == frontend::ScanStatus::kSkipped) {
       ++reasons[frontend::ToString(s.warning)];
@@ -175,15 +180,16 @@ int main(int argc, char** argv) {
               w.segments);
   for (const auto& [why, count] : reasons) std::printf("  skipped: %4d  %s\n", count, why.c_str());
   std::printf("  retries that rescued a scan: %d\n", w.recovered);
-  std::printf("odometry APE vs peer optimized (SE(3)-aligned, %zu poses): %.3f m\n",
-              used_t.size(), Ape(used_t, used_peer, used_est));
+  std::printf("odometry APE vs peer optimized (SE(3)-aligned, %zu poses): %.3f m\n", used_t.size(),
+              Ape(used_t, used_peer, used_est));
 
   std::vector<SE3> kf_est, kf_peer;
   std::vector<int64_t> kf_t;
   if (backend_on && session.graph().NumKeyFrames() >= 2) {
     session.Finish();
     for (const StampedPose& p : session.Trajectory()) kf_est.emplace_back(p.q, p.p);
-    std::printf("back end: %d loops (%d candidates)\n", session.loops(), session.loop_stats().candidates);
+    std::printf("back end: %d loops (%d candidates)\n", session.loops(),
+                session.loop_stats().candidates);
   } else {
     for (const frontend::KeyFrame& kf : odo.keyframes()) kf_est.push_back(kf.T_w_l);
   }
@@ -196,7 +202,8 @@ int main(int argc, char** argv) {
                 Ape(kf_t, kf_peer, kf_est));
     std::printf("first to last key frame: fusemap %.3f m, peer %.3f m (scans %zu and %zu)\n",
                 (kf_est.front().Inverse() * kf_est.back()).p.norm(),
-                (kf_peer.front().Inverse() * kf_peer.back()).p.norm(), kf_scan.front(), kf_scan.back());
+                (kf_peer.front().Inverse() * kf_peer.back()).p.norm(), kf_scan.front(),
+                kf_scan.back());
     std::vector<std::vector<Eigen::Vector3d>> clouds;
     for (size_t k : kf_scan) clouds.push_back(Xyz(scans[k]));
     for (double voxel : {0.5, 1.0}) {
@@ -204,9 +211,10 @@ int main(int argc, char** argv) {
       mo.voxel_size = voxel;
       const eval::MapSharpness a = eval::ComputeMapSharpness(clouds, kf_est, mo);
       const eval::MapSharpness b = eval::ComputeMapSharpness(clouds, kf_peer, mo);
-      std::printf("map sharpness, %zu key-frame scans, %.1f m voxels: fusemap %.4f m (%zu voxels), "
-                  "peer %.4f m (%zu voxels)\n",
-                  clouds.size(), voxel, a.mean_thickness, a.voxels, b.mean_thickness, b.voxels);
+      std::printf(
+          "map sharpness, %zu key-frame scans, %.1f m voxels: fusemap %.4f m (%zu voxels), "
+          "peer %.4f m (%zu voxels)\n",
+          clouds.size(), voxel, a.mean_thickness, a.voxels, b.mean_thickness, b.voxels);
     }
   }
   return 0;

@@ -20,7 +20,9 @@ struct Moments {
 
 uint64_t Key(const Eigen::Vector3d& p, double inv) {
   constexpr uint64_t kMask = (uint64_t{1} << 21) - 1;
-  const auto c = [&](double v) { return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v * inv))) & kMask; };
+  const auto c = [&](double v) {
+    return static_cast<uint64_t>(static_cast<int64_t>(std::floor(v * inv))) & kMask;
+  };
   return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
 }
 

@@ -16,24 +16,29 @@ namespace fusemap::frontend {
 
 const char* ToString(ScanWarning w) {
   switch (w) {
-    case ScanWarning::kNone: return "none";
-    case ScanWarning::kNoFinitePoints: return "scan has no finite points within range";
-    case ScanWarning::kTooFewPoints: return "too few points to register";
-    case ScanWarning::kStampNotIncreasing: return "scan stamp not after the previous scan";
-    case ScanWarning::kRegistrationFailed: return "registration failed";
-    case ScanWarning::kImplausibleJump: return "registration result too far from the prediction";
-    case ScanWarning::kNewSegment: return "failed again: new local map started at the prediction";
+    case ScanWarning::kNone:
+      return "none";
+    case ScanWarning::kNoFinitePoints:
+      return "scan has no finite points within range";
+    case ScanWarning::kTooFewPoints:
+      return "too few points to register";
+    case ScanWarning::kStampNotIncreasing:
+      return "scan stamp not after the previous scan";
+    case ScanWarning::kRegistrationFailed:
+      return "registration failed";
+    case ScanWarning::kImplausibleJump:
+      return "registration result too far from the prediction";
+    case ScanWarning::kNewSegment:
+      return "failed again: new local map started at the prediction";
   }
   return "?";
 }
 
 std::vector<std::pair<std::string, int>> OdometryWarnings::ByReason() const {
-  return {{"no_finite_points", no_finite_points},
-          {"too_few_points", too_few_points},
-          {"stamp_not_increasing", stamp_not_increasing},
-          {"registration_failed", registration_failed},
-          {"implausible_jump", implausible_jump},
-          {"new_segment", new_segment}};
+  return {
+      {"no_finite_points", no_finite_points},         {"too_few_points", too_few_points},
+      {"stamp_not_increasing", stamp_not_increasing}, {"registration_failed", registration_failed},
+      {"implausible_jump", implausible_jump},         {"new_segment", new_segment}};
 }
 
 namespace {
@@ -95,7 +100,8 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
                       "must be >= 0, got " + std::to_string(options.max_failures_before_reset));
   }
   if (options.min_range < 0.0 || options.min_range >= options.max_range) {
-    throw ConfigError("min_range", "must be in [0, max_range), got " + std::to_string(options.min_range));
+    throw ConfigError("min_range",
+                      "must be in [0, max_range), got " + std::to_string(options.min_range));
   }
 }
 
@@ -128,7 +134,8 @@ std::vector<Eigen::Vector3d> LidarOdometry::Source(const std::vector<Eigen::Vect
   double voxel = options_.source_voxel;
   std::vector<Eigen::Vector3d> source = VoxelDownsample(pts, voxel);
   // Only sparse scans (fewer than 10x the target in all) adapt; dense ones keep source_voxel.
-  const bool sparse = pts.size() < 10 * static_cast<size_t>(std::max(0, options_.target_source_points));
+  const bool sparse =
+      pts.size() < 10 * static_cast<size_t>(std::max(0, options_.target_source_points));
   while (options_.adapt_to_scan && sparse &&
          static_cast<int>(source.size()) < options_.target_source_points &&
          source.size() < pts.size() && voxel > options_.min_source_voxel) {
@@ -140,7 +147,7 @@ std::vector<Eigen::Vector3d> LidarOdometry::Source(const std::vector<Eigen::Vect
 }
 
 OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<ImuSample>& imu,
-                                   const SE3* T_prior_l) {
+                                    const SE3* T_prior_l) {
   OdometryStep step;
   step.t_ns = scan.t_ns;
   step.segment = segment_;
@@ -182,26 +189,28 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   const double rmax2 = options_.max_range * options_.max_range;
   const bool have_times = scan.has_point_times;
   const bool derive_times = !have_times && options_.azimuth_times;
-  const double az_scale = (options_.clockwise ? -1.0 : 1.0) * options_.sweep_period_s / (2.0 * M_PI);
+  const double az_scale =
+      (options_.clockwise ? -1.0 : 1.0) * options_.sweep_period_s / (2.0 * M_PI);
   // Validity and times in parallel, then an in-order compaction.
   const size_t n_in = scan.points.size();
   std::vector<uint8_t> keep(n_in, 0);
   std::vector<float> t_all(n_in, 0.f);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n_in, 8192), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i < r.end(); ++i) {
-      const LidarPoint& p = scan.points[i];
-      const double x = p.x, y = p.y, z = p.z;
-      const double r2 = x * x + y * y + z * z;
-      if (!std::isfinite(r2) || r2 < rmin2 || r2 > rmax2) continue;
-      if (have_times) {
-        if (!std::isfinite(p.dt_s)) continue;
-        t_all[i] = p.dt_s;
-      } else if (derive_times) {
-        t_all[i] = static_cast<float>(az_scale * std::atan2(y, x));
-      }
-      keep[i] = 1;
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n_in, 8192),
+                    [&](const tbb::blocked_range<size_t>& r) {
+                      for (size_t i = r.begin(); i < r.end(); ++i) {
+                        const LidarPoint& p = scan.points[i];
+                        const double x = p.x, y = p.y, z = p.z;
+                        const double r2 = x * x + y * y + z * z;
+                        if (!std::isfinite(r2) || r2 < rmin2 || r2 > rmax2) continue;
+                        if (have_times) {
+                          if (!std::isfinite(p.dt_s)) continue;
+                          t_all[i] = p.dt_s;
+                        } else if (derive_times) {
+                          t_all[i] = static_cast<float>(az_scale * std::atan2(y, x));
+                        }
+                        keep[i] = 1;
+                      }
+                    });
   for (size_t i = 0; i < n_in; ++i) {
     if (!keep[i]) continue;
     const LidarPoint& p = scan.points[i];
@@ -220,9 +229,10 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
       tmin = std::min(tmin, t);
       tmax = std::max(tmax, t);
     }
-    const SweepMotion motion =
-        imu_on ? SweepMotion::FromImu(imu, scan.t_ns, tmin, tmax, options_.T_b_l, v_l_, options_.gyro_bias)
-               : SweepMotion::ConstantVelocity(v_l_, omega_l_, tmin, tmax);
+    const SweepMotion motion = imu_on
+                                   ? SweepMotion::FromImu(imu, scan.t_ns, tmin, tmax,
+                                                          options_.T_b_l, v_l_, options_.gyro_bias)
+                                   : SweepMotion::ConstantVelocity(v_l_, omega_l_, tmin, tmax);
     DeskewPoints(pts, times, motion);
   }
 
@@ -239,8 +249,8 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
       // lever arm follow the size of the scene. Dense scans keep map_voxel and max_range.
       const double median = MedianRange(pts);
       VoxelPlaneMapOptions mo = map_.options();
-      mo.voxel_size = std::min(options_.map_voxel,
-                               std::max(0.25, median / options_.map_voxel_per_range));
+      mo.voxel_size =
+          std::min(options_.map_voxel, std::max(0.25, median / options_.map_voxel_per_range));
       map_ = VoxelPlaneMap(mo);
       gate_range_ = std::min(options_.max_range, options_.map_voxel_per_range * median);
     }
@@ -269,7 +279,7 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
       return step;
     }
     return skip(failed, failed == ScanWarning::kImplausibleJump ? warnings_.implausible_jump
-                                                               : warnings_.registration_failed);
+                                                                : warnings_.registration_failed);
   }
   consecutive_failures_ = 0;
   if (step.retried) ++warnings_.recovered;
@@ -319,7 +329,8 @@ ScanWarning Check(const RegistrationResult& r, const SE3& T_start, const Odometr
 }
 }  // namespace
 
-ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, OdometryStep* step) {
+ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
+                                    OdometryStep* step) {
   RegistrationOptions ro = options_.registration;
   const double gate = Threshold();
   ro.max_correspondence_distance = gate;
@@ -377,15 +388,18 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   }
   const double step_rad = options_.retry_yaw_step_deg * M_PI / 180.0;
   const int turns = static_cast<int>(options_.retry_yaw_max_deg / options_.retry_yaw_step_deg);
-  for (int k = 0; k <= turns && !(best.usable && best.overlap >= options_.retry_below_overlap); ++k) {
+  for (int k = 0; k <= turns && !(best.usable && best.overlap >= options_.retry_below_overlap);
+       ++k) {
     for (int sign : {1, -1}) {
       if (k == 0 && sign < 0) continue;
       const double yaw = sign * k * step_rad;
       for (const SE3& start : starts) {
-        const SE3 T0 = start * SE3(so3::ExpQ(Eigen::Vector3d(0.0, 0.0, yaw)), Eigen::Vector3d::Zero());
+        const SE3 T0 =
+            start * SE3(so3::ExpQ(Eigen::Vector3d(0.0, 0.0, yaw)), Eigen::Vector3d::Zero());
         const RegistrationResult coarse = RegisterPointToPlane(source, map_, T0, wide);
         if (!coarse.usable) continue;
-        const RegistrationResult fine = RegisterPointToPlane(source, map_, coarse.T_target_source, patient);
+        const RegistrationResult fine =
+            RegisterPointToPlane(source, map_, coarse.T_target_source, patient);
         consider(fine.usable ? fine : coarse, T0);
       }
     }
@@ -417,8 +431,8 @@ void LidarOdometry::StartSegment(const std::vector<Eigen::Vector3d>& pts,
 }
 
 void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
-                                const std::vector<float>& intensity, const SE3& T_w_l,
-                                int64_t t_ns, const Matrix6d& information) {
+                                const std::vector<float>& intensity, const SE3& T_w_l, int64_t t_ns,
+                                const Matrix6d& information) {
   KeyFrame kf;
   kf.id = static_cast<int>(keyframes_.size());
   kf.t_ns = t_ns;

@@ -29,7 +29,8 @@ TEST(MapSharpness, TruePosesGiveAThinnerMapThanPerturbedOnes) {
   const SE3 a(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.0, 1.0));
   const SE3 b(so3::ExpQ(Eigen::Vector3d(0.0, 0.0, 0.3)), Eigen::Vector3d(1.0, 0.5, 1.0));
   const std::vector<std::vector<Eigen::Vector3d>> clouds = {Scan(a, 1), Scan(b, 2)};
-  const SE3 b_off = b * SE3(so3::ExpQ(Eigen::Vector3d(0.0, 0.02, 0.0)), Eigen::Vector3d(0.05, 0.0, 0.05));
+  const SE3 b_off =
+      b * SE3(so3::ExpQ(Eigen::Vector3d(0.0, 0.02, 0.0)), Eigen::Vector3d(0.05, 0.0, 0.05));
   const MapSharpness truth = ComputeMapSharpness(clouds, {a, b});
   const MapSharpness off = ComputeMapSharpness(clouds, {a, b_off});
   EXPECT_GT(truth.voxels, 100u);

@@ -23,8 +23,8 @@ LidarScan RoomScan(int64_t t_ns, const Eigen::Vector3d& offset, uint32_t seed) {
   s.t_ns = s.t_start_ns = s.t_end_ns = t_ns;
   auto add = [&](const Eigen::Vector3d& p_w) {
     const Eigen::Vector3d p = p_w - offset;
-    s.points.push_back({static_cast<float>(p.x()), static_cast<float>(p.y()),
-                        static_cast<float>(p.z())});
+    s.points.push_back(
+        {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
   };
   for (int i = 0; i < 6000; ++i) {
     add({10.0 * u(rng), 8.0 * u(rng), -2.0});
@@ -114,7 +114,8 @@ struct GapRun {
 };
 
 GapRun RunWithGaps(const std::vector<size_t>& dropped, bool retry) {
-  const SensorLog log = ReadKittiRaw((test::DataDir() / "kitti/2011_09_26/2011_09_26_drive_0048_sync").string());
+  const SensorLog log =
+      ReadKittiRaw((test::DataDir() / "kitti/2011_09_26/2011_09_26_drive_0048_sync").string());
   OdometryOptions o;
   o.retry = retry;
   LidarOdometry odo(o);

@@ -26,19 +26,19 @@ struct OdometryOptions {
   bool azimuth_times = true;
   bool clockwise = true;
   double sweep_period_s = 0.1;
-  double min_range = 3.0;    ///< [m] drops the vehicle's own returns
-  double max_range = 100.0;  ///< [m]
-  double map_voxel = 1.0;     ///< voxel size of the local map [m]
-  double source_voxel = 1.5;  ///< downsampling of the registered scan [m]
-  double keyframe_voxel = 0.5;  ///< downsampling of the points kept with a key frame [m]
-  double keyframe_distance = 2.0;   ///< [m]
-  double keyframe_angle_deg = 10.0; ///< [deg]
-  int local_map_keyframes = 20;     ///< key frames in the local map
+  double min_range = 3.0;            ///< [m] drops the vehicle's own returns
+  double max_range = 100.0;          ///< [m]
+  double map_voxel = 1.0;            ///< voxel size of the local map [m]
+  double source_voxel = 1.5;         ///< downsampling of the registered scan [m]
+  double keyframe_voxel = 0.5;       ///< downsampling of the points kept with a key frame [m]
+  double keyframe_distance = 2.0;    ///< [m]
+  double keyframe_angle_deg = 10.0;  ///< [deg]
+  int local_map_keyframes = 20;      ///< key frames in the local map
   /// false: only the newest key frame keeps its points (hand them on, e.g. to a
   /// KeyFrameCloudStore, right after the step that made it); older key frames keep pose,
   /// information and stamp, so memory no longer grows with the clouds of the drive.
   bool keep_keyframe_points = true;
-  int map_min_points = 5;           ///< points a map voxel needs to become a plane
+  int map_min_points = 5;  ///< points a map voxel needs to become a plane
   /// Adaptive correspondence gate: 3 sigma of the model deviation (prediction vs result, as a
   /// point displacement at max_range, or at map_voxel_per_range x the first scan's median range
   /// when smaller and adapt_to_scan), `initial_threshold` until a few scans have moved and never
@@ -60,8 +60,8 @@ struct OdometryOptions {
   /// range when it would drop more than half of the scan. false: the voxels and ranges as set.
   bool adapt_to_scan = true;
   int target_source_points = 1500;
-  double min_source_voxel = 0.2;        ///< [m]
-  double map_voxel_per_range = 10.0;    ///< median range / this = largest map voxel [m]
+  double min_source_voxel = 0.2;      ///< [m]
+  double map_voxel_per_range = 10.0;  ///< median range / this = largest map voxel [m]
   /// When the registration from the prediction fails, it is retried wider before the scan is
   /// skipped: a doubled gate, from the last pose without motion, and a yaw search of
   /// +-retry_yaw_step_deg multiples up to retry_yaw_max_deg about the sensor's z axis, each
@@ -94,12 +94,12 @@ enum class ScanStatus {
 
 enum class ScanWarning {
   kNone,
-  kNoFinitePoints,       ///< empty or all non-finite / out of range
-  kTooFewPoints,         ///< fewer than min_points after downsampling
-  kStampNotIncreasing,   ///< t_ns not after the previous scan
-  kRegistrationFailed,   ///< not converged / too few correspondences / non-finite
-  kImplausibleJump,      ///< result too far from the prediction
-  kNewSegment,           ///< failed again: the local map starts anew from this scan's prediction
+  kNoFinitePoints,      ///< empty or all non-finite / out of range
+  kTooFewPoints,        ///< fewer than min_points after downsampling
+  kStampNotIncreasing,  ///< t_ns not after the previous scan
+  kRegistrationFailed,  ///< not converged / too few correspondences / non-finite
+  kImplausibleJump,     ///< result too far from the prediction
+  kNewSegment,          ///< failed again: the local map starts anew from this scan's prediction
 };
 const char* ToString(ScanWarning w);
 
@@ -107,25 +107,25 @@ struct OdometryStep {
   ScanStatus status = ScanStatus::kSkipped;
   ScanWarning warning = ScanWarning::kNone;
   int64_t t_ns = 0;
-  SE3 T_w_l;     ///< the estimate (the prediction when skipped)
-  SE3 T_pred;    ///< the prediction it started from
+  SE3 T_w_l;   ///< the estimate (the prediction when skipped)
+  SE3 T_pred;  ///< the prediction it started from
   RegistrationResult registration;
   bool keyframe = false;
   int keyframe_id = -1;
-  size_t num_input = 0;      ///< points in the scan
-  size_t num_dropped = 0;    ///< non-finite or out of range
-  size_t num_source = 0;     ///< registered (downsampled) points
-  double threshold = 0.0;    ///< correspondence gate used [m]
-  double source_voxel = 0.0; ///< downsampling of the registered scan used [m]
-  bool retried = false;      ///< registered only by a wider retry
-  int segment = 0;           ///< local-map segment the scan belongs to
+  size_t num_input = 0;       ///< points in the scan
+  size_t num_dropped = 0;     ///< non-finite or out of range
+  size_t num_source = 0;      ///< registered (downsampled) points
+  double threshold = 0.0;     ///< correspondence gate used [m]
+  double source_voxel = 0.0;  ///< downsampling of the registered scan used [m]
+  bool retried = false;       ///< registered only by a wider retry
+  int segment = 0;            ///< local-map segment the scan belongs to
 };
 
 struct KeyFrame {
   int id = 0;
   int64_t t_ns = 0;
-  SE3 T_w_l;                        ///< odometry estimate
-  std::vector<LidarPoint> points;   ///< deskewed, lidar frame, keyframe_voxel-downsampled
+  SE3 T_w_l;                       ///< odometry estimate
+  std::vector<LidarPoint> points;  ///< deskewed, lidar frame, keyframe_voxel-downsampled
   /// Registration information of this key frame against the local map, in the tangent of the
   /// relative pose T_prev_this (see RegistrationResult); zero for the first.
   Matrix6d information = Matrix6d::Zero();
@@ -177,7 +177,8 @@ class LidarOdometry {
  private:
   double Threshold() const;
   /// Downsampled source points (adaptive voxel when adapt_to_scan); sets step->source_voxel.
-  std::vector<Eigen::Vector3d> Source(const std::vector<Eigen::Vector3d>& pts, OdometryStep* step) const;
+  std::vector<Eigen::Vector3d> Source(const std::vector<Eigen::Vector3d>& pts,
+                                      OdometryStep* step) const;
   /// min_range for this scan (adapt_to_scan: shrunk when it would drop most of the scan).
   double MinRange(const LidarScan& scan) const;
   /// The registration from the prediction and, when it fails, the wider retries; the warning
@@ -186,8 +187,9 @@ class LidarOdometry {
   /// Starts a new local map at `T_w_l` with this scan's points as its first key frame.
   void StartSegment(const std::vector<Eigen::Vector3d>& pts, const std::vector<float>& intensity,
                     const SE3& T_w_l, int64_t t_ns, OdometryStep* step);
-  void AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l, const std::vector<float>& intensity,
-                   const SE3& T_w_l, int64_t t_ns, const Matrix6d& information);
+  void AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
+                   const std::vector<float>& intensity, const SE3& T_w_l, int64_t t_ns,
+                   const Matrix6d& information);
 
   OdometryOptions options_;
   SE3 T_w_l0_;
@@ -205,7 +207,7 @@ class LidarOdometry {
   SE3 last_step_;  ///< motion of the last tracked scan from the scan before
   double deviation_sq_sum_ = 0.0;
   int deviation_count_ = 0;
-  double gate_range_ = 0.0;    ///< range the gate's rotation part is taken at [m]
+  double gate_range_ = 0.0;  ///< range the gate's rotation part is taken at [m]
   int consecutive_failures_ = 0;
   int segment_ = 0;
 };
