@@ -58,7 +58,7 @@ void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
                r.backend_time_s);
   if (r.skipped_scans > 0) {
     std::string why;
-    for (const auto& [reason, count] : r.skipped_by_reason) {
+    for (const auto& [reason, count] : r.skipped_scans_by_reason) {
       if (count > 0) why += (why.empty() ? "" : ", ") + reason + " " + std::to_string(count);
     }
     std::fprintf(out, "skipped scans by reason: %s; %d segment(s), %d scan(s) kept by a retry\n",

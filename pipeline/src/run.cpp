@@ -318,7 +318,7 @@ std::string TimingCsv(const std::vector<double>& frontend_s, const std::vector<d
 const char* WarningName(frontend::ScanWarning w) {
   switch (w) {
     case frontend::ScanWarning::kNone: return "skipped";
-    case frontend::ScanWarning::kNoFinitePoints: return "no_points_in_range";
+    case frontend::ScanWarning::kNoFinitePoints: return "no_finite_points";
     case frontend::ScanWarning::kTooFewPoints: return "too_few_points";
     case frontend::ScanWarning::kStampNotIncreasing: return "stamp_not_increasing";
     case frontend::ScanWarning::kRegistrationFailed: return "registration_failed";
@@ -326,6 +326,14 @@ const char* WarningName(frontend::ScanWarning w) {
     case frontend::ScanWarning::kNewSegment: return "new_segment";
   }
   return "skipped";
+}
+
+// Whether a skip reason is the run's own scan check (scan_check.h) rather than the front end's.
+bool ScanFaultReason(const std::string& reason) {
+  for (const auto& [name, count] : frontend::OdometryWarnings().ByReason()) {
+    if (name == reason) return false;
+  }
+  return true;
 }
 
 // Skipped scans by reason: how many, and the first of each (for the note naming its file).
@@ -880,20 +888,23 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   }
   main.Finish();
   for (const std::string& n : main.notes()) result.notes.push_back(n);
+  // Every front-end reason (zeros included), then the run's own checks and the reader's.
+  for (const auto& [reason, count] : odometry.warnings().ByReason()) {
+    result.skipped_scans_by_reason[reason] = count;
+  }
   for (const auto& [reason, count] : log.skipped_scans_by_reason) {
     result.skipped_scans_by_reason[reason] += static_cast<int>(count);
   }
   for (const auto& [reason, first] : skipped.first_scan) {
-    result.skipped_scans_by_reason[reason] += skipped.count[reason];
+    if (ScanFaultReason(reason)) result.skipped_scans_by_reason[reason] += skipped.count[reason];
     result.notes.push_back(skipped.Note(reason, log.scans[first].path));
   }
   result.scans = n_scans;
-  result.skipped_by_reason = odometry.warnings().ByReason();
   result.segments = odometry.warnings().segments;
   result.recovered_scans = odometry.warnings().recovered;
   if (result.skipped_scans * 20 > static_cast<int>(n_scans)) {
     std::string why;
-    for (const auto& [reason, count] : result.skipped_by_reason) {
+    for (const auto& [reason, count] : result.skipped_scans_by_reason) {
       if (count > 0) why += (why.empty() ? "" : ", ") + reason + " " + std::to_string(count);
     }
     result.notes.push_back("the front end skipped " + std::to_string(result.skipped_scans) +
@@ -1052,11 +1063,6 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
                             {"spilled_frames", st.spilled_frames},
                             {"bytes_written", st.bytes_written},
                             {"loads", st.loads}};
-  }
-  {
-    nlohmann::json by_reason = nlohmann::json::object();
-    for (const auto& [reason, count] : result.skipped_by_reason) by_reason[reason] = count;
-    j["skipped_scans_by_reason"] = by_reason;
   }
   j["map_sharpness"] = {{"mean_plane_thickness_m", result.map_thickness_m},
                         {"voxels", result.map_thickness_voxels},

@@ -84,12 +84,11 @@ struct RunResult {
   std::string out_dir;
   size_t scans = 0;
   int skipped_scans = 0;
-  /// The front end's skipped scans by reason (short key, count), every reason listed.
-  std::vector<std::pair<std::string, int>> skipped_by_reason;
   int segments = 0;         ///< local maps the front end started (1 when never lost)
   int recovered_scans = 0;  ///< registered only by a wider retry
-  /// Skipped scans by reason: the run's checks ("beyond_sensor_range", "all_at_one_point",
-  /// "non_physical_spread"), the front end's ("too_few_points", "registration_failed", ...) and
+  /// Skipped scans by reason: the front end's (every reason, zeros included: "too_few_points",
+  /// "registration_failed", "new_segment", ...), the run's checks ("beyond_sensor_range",
+  /// "all_at_one_point", "non_physical_spread") and
   /// the reader's ("missing_file": a stamp without its file, not among `scans`).
   std::map<std::string, int> skipped_scans_by_reason;
   int keyframes = 0;
