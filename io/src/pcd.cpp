@@ -330,6 +330,10 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
       std::memcpy(&p.y, r + fy.offset, 4);
       std::memcpy(&p.z, r + fz.offset, 4);
       if (fi.index >= 0) std::memcpy(&p.intensity, r + fi.offset, 4);
+      if (!std::isfinite(p.intensity) && std::isfinite(p.x) && std::isfinite(p.y) &&
+          std::isfinite(p.z)) {
+        throw InputError(path, 0, "PCD point " + std::to_string(k) + " has a non-finite intensity");
+      }
     }
     if (header_out) *header_out = h;
     return scan;
