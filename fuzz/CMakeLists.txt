@@ -22,6 +22,7 @@ endfunction()
 
 set(src ${CMAKE_SOURCE_DIR})
 fusemap_fuzz_target(g2o SOURCES fuzz_g2o.cpp ${src}/backend/src/g2o_io.cpp
+                                ${src}/backend/src/information_projection.cpp
                                 ${src}/factors/src/g2o_se3_factor.cpp
   INCLUDES ${src}/backend/include ${src}/factors/include DEPS fusemap::core Ceres::ceres)
 fusemap_fuzz_target(tum SOURCES fuzz_tum.cpp DEPS fusemap::io)
