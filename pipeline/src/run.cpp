@@ -36,6 +36,8 @@
 #include "fusemap/io/trajectory_io.h"
 #include "fusemap/pipeline/run_files.h"
 #include "bounded_queue.h"
+#include "cloud_store.h"
+#include "output_stage.h"
 #include "dataset.h"
 #include "reference_eval.h"
 #include "graph_session.h"
@@ -148,72 +150,6 @@ nlohmann::json ToJson(const FactorSwitches& u) {
           {"odometry", u.odometry}};
 }
 
-void WriteText(const fs::path& path, const std::string& text) {
-  std::error_code ec;
-  fs::create_directories(path.parent_path(), ec);
-  std::ofstream out(path);
-  out << text;
-  out.close();
-  if (!out) throw InputError(path.string(), 0, "cannot write the file");
-}
-
-// The output folder: a fresh out_dir/.partial that takes every file until the run is complete.
-fs::path PrepareOutput(const std::string& out_dir) {
-  std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec || !fs::is_directory(out_dir)) {
-    throw InputError(out_dir, 0,
-                     "cannot create the output folder" + (ec ? ": " + ec.message() : ""));
-  }
-  const fs::path partial = fs::path(out_dir) / ".partial";
-  fs::remove_all(partial, ec);
-  fs::remove_all(fs::path(out_dir) / ".clouds", ec);   // key-frame clouds of an aborted run
-  fs::remove(fs::path(out_dir) / "report.json", ec);  // a stale report must not look current
-  fs::create_directories(partial, ec);
-  const fs::path probe = partial / ".write_test";
-  std::ofstream test(probe);
-  test << "x";
-  test.close();
-  if (ec || !test) throw InputError(out_dir, 0, "the output folder is not writable");
-  fs::remove(probe, ec);
-  return partial;
-}
-
-// Moves `from` to `to`; into an existing folder file by file, so that what else it holds stays.
-void MoveInto(const fs::path& from, const fs::path& to) {
-  std::error_code ec;
-  if (fs::is_directory(from) && fs::is_directory(to)) {
-    std::vector<fs::path> entries;  // listed first: the loop below empties the folder
-    for (const auto& e : fs::directory_iterator(from)) entries.push_back(e.path());
-    for (const fs::path& e : entries) MoveInto(e, to / e.filename());
-    return;
-  }
-  if (fs::is_directory(to)) fs::remove_all(to, ec);
-  fs::rename(from, to, ec);
-  if (ec) throw InputError(to.string(), 0, "cannot move into place: " + ec.message());
-}
-
-// Removes the files an earlier run left in out_dir (those its manifest.json lists; a folder of a
-// fusemap without manifests loses the folders this run writes again), then moves every entry of
-// the staging folder into place, report.json last, so that its presence means a complete run.
-void Commit(const fs::path& partial, const fs::path& out_dir) {
-  const bool had_manifest = RemovePreviousRun(out_dir.string());
-  std::vector<fs::path> entries;
-  for (const auto& e : fs::directory_iterator(partial)) {
-    if (e.path().filename() != "report.json") entries.push_back(e.path());
-  }
-  std::sort(entries.begin(), entries.end());
-  entries.push_back(partial / "report.json");
-  for (const fs::path& from : entries) {
-    const fs::path to = out_dir / from.filename();
-    std::error_code ec;
-    if (!had_manifest && fs::is_directory(to)) fs::remove_all(to, ec);
-    MoveInto(from, to);
-  }
-  std::error_code ec;
-  fs::remove_all(partial, ec);
-}
-
 // A fix the graph can use: a fix status and a finite, positive covariance.
 bool GoodFix(const GnssFix& f) {
   return f.status >= 1 && f.cov_enu.allFinite() && (f.cov_enu.diagonal().array() > 0.0).all();
@@ -302,16 +238,6 @@ void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContex
                 config.gnss.rate_hz, config.gnss.sigma_h_m, config.gnss.sigma_v_m,
                 static_cast<unsigned long long>(config.gnss.seed));
   notes->push_back(text);
-}
-
-std::string TimingCsv(const std::vector<double>& frontend_s, const std::vector<double>& backend_s,
-                      const std::vector<int>& keyframes) {
-  std::ostringstream csv;
-  csv << "scan,keyframes,frontend_s,backend_s\n" << std::setprecision(6);
-  for (size_t i = 0; i < frontend_s.size(); ++i) {
-    csv << i << ',' << keyframes[i] << ',' << frontend_s[i] << ',' << backend_s[i] << '\n';
-  }
-  return csv.str();
 }
 
 // The front end's reasons for skipping a scan, as report.json names them.
@@ -769,12 +695,8 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   frontend::KeyFrameStoreOptions so;
   so.memory_budget_bytes = static_cast<size_t>(config.map.cloud_memory_mib * 1024.0 * 1024.0);
   so.scratch_dir = (fs::path(out_dir) / ".clouds").string();
-  frontend::KeyFrameCloudStore store(so);
-  std::mutex store_mutex;  // the front end puts clouds while the back end's loop closure reads
-  ctx.cloud_xyz = [&store, &store_mutex](int k) {
-    std::lock_guard<std::mutex> lock(store_mutex);
-    return store.GetXyz(k);
-  };
+  SharedCloudStore store(so);
+  ctx.cloud_xyz = [&store](int k) { return store.GetXyz(k); };
   GraphSession main(ctx, requested);
 
   // The front end, feeding the main back end (on its own thread) key frame by key frame.
@@ -841,10 +763,7 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
       in.odometry.assign(odom_traj.begin() + static_cast<std::ptrdiff_t>(odometry_from),
                          odom_traj.end());
       odometry_from = odom_traj.empty() ? 0 : odom_traj.size() - 1;
-      {
-        std::lock_guard<std::mutex> lock(store_mutex);
-        store.Put(static_cast<int>(kf_inputs.size()), kf.points);
-      }
+      store.Put(static_cast<int>(kf_inputs.size()), kf.points);
       kf_inputs.push_back(in);
       keyframe_scan.push_back(i);
       backend.Push(std::move(in));
@@ -927,54 +846,8 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   // Outputs.
   const auto t_outputs = Clock::now();
   const std::vector<StampedPose> kf_traj = main.Trajectory();
-  const Trajectory kf_trajectory = TrajectoryFromStampedPoses(kf_traj, "keyframes");
-  WriteTumTrajectory((partial / "keyframes.tum").string(), kf_trajectory);
-  WriteKittiTrajectory((partial / "keyframes.kitti").string(), kf_trajectory);
-  WriteTumTrajectory((partial / "odometry.tum").string(),
-                     TrajectoryFromStampedPoses(odom_traj, "odometry"));
-  MapClouds clouds;
-  clouds.count = kf_traj.size();
-  clouds.load = [&store, &store_mutex](size_t k) {
-    std::lock_guard<std::mutex> lock(store_mutex);
-    return store.Get(static_cast<int>(k));
-  };
-  for (size_t k = 0; k < kf_traj.size(); ++k) {
-    clouds.T_w_l.push_back(SE3(kf_traj[k].q, kf_traj[k].p) * T_b_l);
-    clouds.bounds_l.push_back(store.Bounds(static_cast<int>(k)));
-  }
-  if (config.map.tiled) {
-    TiledMapOptions to;
-    to.tile_size_m = config.map.tile_size_m;
-    to.tile_voxel_m = config.map.voxel_m;
-    to.overview_voxel_m = config.map.overview_voxel_m;
-    to.threads = 2;  // the store reads under its mutex; transforming and voxelizing run in parallel
-    const TiledMapSummary tiles = WriteTiledMap(partial.string(), clouds, to);
-    result.map_points = tiles.overview_points;
-    result.map_tiles = tiles.tiles.size();
-    result.map_tile_points = tiles.tile_points;
-  } else {
-    std::vector<std::vector<LidarPoint>> loaded;
-    std::vector<const std::vector<LidarPoint>*> ptrs;
-    loaded.reserve(clouds.count);
-    for (size_t k = 0; k < clouds.count; ++k) loaded.push_back(clouds.load(k));
-    for (const auto& c : loaded) ptrs.push_back(&c);
-    const std::vector<LidarPoint> map = frontend::BuildMap(ptrs, clouds.T_w_l, config.map.voxel_m);
-    result.map_points = map.size();
-    WritePcdBinary((partial / "map.pcd").string(), map);
-  }
-  WriteG2o((partial / "graph.g2o").string(), main.g2o());
-  WriteText(partial / "timing.csv", TimingCsv(scan_frontend_s, scan_backend_s, scan_keyframes));
-
-  {
-    // Map sharpness: the key-frame clouds at the optimized poses (comparable between runs and
-    // trajectories over the same scans, needs no ground truth).
-    std::vector<std::vector<Eigen::Vector3d>> xyz;
-    xyz.reserve(clouds.count);
-    for (size_t k = 0; k < clouds.count; ++k) xyz.push_back(ctx.cloud_xyz(static_cast<int>(k)));
-    const eval::MapSharpness ms = eval::ComputeMapSharpness(xyz, clouds.T_w_l);
-    result.map_thickness_m = ms.mean_thickness;
-    result.map_thickness_voxels = ms.voxels;
-  }
+  WriteRunFiles(partial, config, kf_traj, odom_traj, T_b_l, store, main.g2o(),
+                TimingCsv(scan_frontend_s, scan_backend_s, scan_keyframes), &result);
   result.output_time_s = Seconds(t_outputs);
   const auto t_evaluation = Clock::now();
   const Evaluated kf_eval = Evaluate(truth, kf_traj, &result.notes, "keyframes");
