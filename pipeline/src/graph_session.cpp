@@ -73,21 +73,6 @@ bool AtRest(const std::vector<WheelSpeed>& wheel, int64_t t_i, int64_t t_j) {
 
 }  // namespace
 
-bool PoseAt(const std::vector<StampedPose>& poses, int64_t t_ns, SE3* out) {
-  if (poses.empty() || t_ns < poses.front().t_ns || t_ns > poses.back().t_ns) return false;
-  auto it = std::lower_bound(poses.begin(), poses.end(), t_ns,
-                             [](const StampedPose& s, int64_t t) { return s.t_ns < t; });
-  if (it == poses.begin() || it->t_ns == t_ns) {
-    *out = SE3(it->q, it->p);
-    return true;
-  }
-  const StampedPose& b = *it;
-  const StampedPose& a = *(it - 1);
-  const double u = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-  *out = SE3(a.q.slerp(u, b.q), (1.0 - u) * a.p + u * b.p);
-  return true;
-}
-
 bool SameFactors(const FactorSwitches& a, const FactorSwitches& b) {
   return a.prior == b.prior && a.lidar == b.lidar && a.gnss == b.gnss && a.imu == b.imu &&
          a.loop == b.loop && a.wheel == b.wheel && a.odometry == b.odometry;

@@ -18,6 +18,7 @@
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/preintegration/odometer_preintegration.h"
+#include "pose_at.h"
 
 namespace fusemap::pipeline {
 
@@ -136,8 +137,5 @@ class GraphSession {
   double time_s_ = 0.0;
   std::vector<std::string> notes_;
 };
-
-/// Ground truth T_w_b at t (linear / slerp between the samples); false outside the span.
-bool PoseAt(const std::vector<StampedPose>& poses, int64_t t_ns, SE3* out);
 
 }  // namespace fusemap::pipeline

@@ -37,6 +37,7 @@
 #include "fusemap/pipeline/run_files.h"
 #include "bounded_queue.h"
 #include "cloud_store.h"
+#include "evaluation_stage.h"
 #include "output_stage.h"
 #include "dataset.h"
 #include "reference_eval.h"
@@ -70,65 +71,6 @@ SE3 LevelledStart(const std::vector<ImuSample>& imu) {
   // R_w_b maps the measured "up" (specific force direction at rest) onto +z.
   return SE3(Eigen::Quaterniond::FromTwoVectors(f.normalized(), Eigen::Vector3d::UnitZ()),
              Eigen::Vector3d::Zero());
-}
-
-// One trajectory evaluated against the ground truth: the figures, and the per-pose table
-// (SE(3)-aligned estimate, reference, error) for errors/*.csv.
-struct Evaluated {
-  TrajectoryErrors errors;
-  std::string table;  ///< CSV text, empty when not evaluated
-};
-
-Evaluated Evaluate(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
-                   std::vector<std::string>* notes, const std::string& what) {
-  Evaluated out;
-  if (gt.empty()) return out;
-  std::vector<StampedPose> ref, kept;
-  for (const StampedPose& s : est) {
-    SE3 T;
-    if (!PoseAt(gt, s.t_ns, &T)) continue;
-    StampedPose r = s;
-    r.q = T.q;
-    r.p = T.p;
-    ref.push_back(r);
-    kept.push_back(s);
-  }
-  if (kept.size() < 3) {
-    notes->push_back(what +
-                     ": fewer than 3 poses within the span of the ground truth (or reference), "
-                     "not evaluated");
-    return out;
-  }
-  const Trajectory tr = TrajectoryFromStampedPoses(ref, "ground truth");
-  const Trajectory te = TrajectoryFromStampedPoses(kept, what);
-  eval::EvalOptions opt;
-  opt.kitti_metric = false;
-  opt.max_diff_s = 1e-6;
-  try {
-    const eval::EvalResult aligned = eval::Evaluate(tr, te, opt);
-    opt.align = eval::AlignMode::kNone;
-    const eval::EvalResult raw = eval::Evaluate(tr, te, opt);
-    TrajectoryErrors& e = out.errors;
-    e.available = true;
-    e.poses = kept.size();
-    e.ape_rmse_se3 = aligned.ape.stats.rmse;
-    e.ape_max_se3 = aligned.ape.stats.max;
-    e.rpe_rmse = aligned.rpe.stats.rmse;
-    e.ape_rmse_none = raw.ape.stats.rmse;
-    std::ostringstream csv;
-    csv << "t_s,x,y,z,gt_x,gt_y,gt_z,ape_m\n" << std::fixed;
-    for (size_t n = 0; n < aligned.ape.errors.size(); ++n) {
-      const size_t i = aligned.ape.index[n];
-      const Eigen::Vector3d p = aligned.est_aligned.Position(i), g = aligned.ref.Position(i);
-      csv << std::setprecision(6) << NsToSec(aligned.ref.t_ns[i]) << std::setprecision(4) << ','
-          << p.x() << ',' << p.y() << ',' << p.z() << ',' << g.x() << ',' << g.y() << ','
-          << g.z() << ',' << aligned.ape.errors[n] << '\n';
-    }
-    out.table = csv.str();
-  } catch (const Error& ex) {
-    notes->push_back(what + ": not evaluated (" + std::string(ex.what()) + ")");
-  }
-  return out;
 }
 
 nlohmann::json ToJson(const TrajectoryErrors& e) {
@@ -414,26 +356,6 @@ class BackendThread {
   std::vector<double> seconds_;
   std::thread thread_;  // started in the constructor body, once the members above exist
 };
-
-nlohmann::json ToJson(const FixDistance& d) {
-  return {{"fixes", d.fixes}, {"rms_m", d.rms_m}, {"mean_m", d.mean_m}, {"max_m", d.max_m}};
-}
-
-// The horizontal distance of the key frames to the log's own fixes: to the used ones, and to
-// those after gnss.use_until_s, which the graph did not see.
-nlohmann::json FixDistances(const std::vector<StampedPose>& traj, const SessionContext& ctx) {
-  nlohmann::json j;
-  if (ctx.gnss_source != GnssSource::kLog || ctx.gnss_good_world.empty()) return j;
-  const int64_t lo = std::numeric_limits<int64_t>::min(), hi = std::numeric_limits<int64_t>::max();
-  j["all_good_fixes"] = ToJson(HorizontalDistanceToFixes(traj, ctx, lo, hi));
-  if (ctx.gnss_world.size() < ctx.gnss_good_world.size()) {
-    const int64_t last_used =
-        ctx.gnss_world.empty() ? lo : ctx.log->gnss[ctx.gnss_index.back()].t_ns;
-    j["unused_fixes"] = ToJson(HorizontalDistanceToFixes(traj, ctx, last_used + 1, hi));
-  }
-  j["relation"] = "horizontal distance of the interpolated key-frame antenna position [m]";
-  return j;
-}
 
 // report.json of a run without lidar.
 nlohmann::json MotionReport(const RunResult& result, const GraphSession& main,
@@ -850,28 +772,7 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
                 TimingCsv(scan_frontend_s, scan_backend_s, scan_keyframes), &result);
   result.output_time_s = Seconds(t_outputs);
   const auto t_evaluation = Clock::now();
-  const Evaluated kf_eval = Evaluate(truth, kf_traj, &result.notes, "keyframes");
-  result.keyframes_error = kf_eval.errors;
-  result.odometry_error = Evaluate(truth, odom_traj, &result.notes, "odometry").errors;
-  const ReferenceOutcome ref_check = CheckLogReference(log, &result.notes);
-  result.reference_checked = ref_check.checked;
-  result.reference_window_s = ref_check.window_s;
-  result.reference_check = ref_check.check;
-  if (ref_check.checked) {
-    result.keyframes_error_smoothed =
-        Evaluate(ref_check.smoothed, kf_traj, &result.notes, "keyframes vs smoothed reference")
-            .errors;
-  }
-  if (!truth.empty()) {
-    std::vector<StampedPose> gt_at_kf;
-    for (const StampedPose& s : kf_traj) {
-      SE3 T;
-      if (PoseAt(truth, s.t_ns, &T)) gt_at_kf.push_back({s.t_ns, T.q, T.p});
-    }
-    WriteTumTrajectory((partial / (reference.empty() ? "ground_truth.tum" : "reference.tum")).string(),
-                       TrajectoryFromStampedPoses(gt_at_kf, result.evaluated_against));
-  }
-  if (!kf_eval.table.empty()) WriteText(partial / "errors" / "keyframes.csv", kf_eval.table);
+  EvaluateRun(log, truth, !reference.empty(), kf_traj, odom_traj, partial, &result);
 
   result.evaluation_time_s = Seconds(t_evaluation);
   // The ablation: the same key frames replayed into one back end per factor subset.
@@ -988,7 +889,7 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
                    {"vertical_m", c.worst.vertical_m},
                    {"allowed_vertical_m", c.worst.allowed_v_m}}}};
   }
-  if (!kf_eval.table.empty()) j["errors_csv"] = "errors/keyframes.csv";
+  if (result.keyframes_error.available) j["errors_csv"] = "errors/keyframes.csv";
   nlohmann::json solves = nlohmann::json::array();
   for (const SolveReport& r : result.solves) solves.push_back(fusemap::ToJson(r));
   j["solves"] = solves;
