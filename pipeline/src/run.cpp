@@ -36,11 +36,13 @@
 #include "fusemap/io/trajectory_io.h"
 #include "fusemap/pipeline/run_files.h"
 #include "bounded_queue.h"
+#include "ablation_stage.h"
 #include "cloud_store.h"
 #include "evaluation_stage.h"
 #include "output_stage.h"
 #include "dataset.h"
 #include "reference_eval.h"
+#include "report_json.h"
 #include "graph_session.h"
 #include "odometry_prior.h"
 #include "motion_run.h"
@@ -71,25 +73,6 @@ SE3 LevelledStart(const std::vector<ImuSample>& imu) {
   // R_w_b maps the measured "up" (specific force direction at rest) onto +z.
   return SE3(Eigen::Quaterniond::FromTwoVectors(f.normalized(), Eigen::Vector3d::UnitZ()),
              Eigen::Vector3d::Zero());
-}
-
-nlohmann::json ToJson(const TrajectoryErrors& e) {
-  nlohmann::json j;
-  j["available"] = e.available;
-  if (!e.available) return j;
-  j["poses"] = e.poses;
-  j["relation"] = "translation [m]";
-  j["ape_rmse_se3_aligned"] = e.ape_rmse_se3;
-  j["ape_max_se3_aligned"] = e.ape_max_se3;
-  j["ape_rmse_unaligned"] = e.ape_rmse_none;
-  j["rpe_rmse_consecutive_se3_aligned"] = e.rpe_rmse;
-  return j;
-}
-
-nlohmann::json ToJson(const FactorSwitches& u) {
-  return {{"prior", u.prior}, {"lidar", u.lidar}, {"gnss", u.gnss},
-          {"imu", u.imu},     {"loop", u.loop},   {"wheel", u.wheel},
-          {"odometry", u.odometry}};
 }
 
 // A fix the graph can use: a fix status and a finite, positive covariance.
@@ -357,41 +340,6 @@ class BackendThread {
   std::thread thread_;  // started in the constructor body, once the members above exist
 };
 
-// report.json of a run without lidar.
-nlohmann::json MotionReport(const RunResult& result, const GraphSession& main,
-                            const SessionContext& ctx, const std::vector<StampedPose>& kf_traj,
-                            bool errors_csv) {
-  nlohmann::json j;
-  j["complete"] = true;
-  j["dataset"] = result.dataset;
-  j["dataset_kind"] = result.dataset_kind;
-  j["counts"] = {{"scans", 0},
-                 {"keyframes", result.keyframes},
-                 {"gnss_factors", result.gnss_factors},
-                 {"imu_factors", result.imu_factors},
-                 {"wheel_factors", result.wheel_factors},
-                 {"standstill_factors", main.standstill_factors()},
-                 {"map_points", 0}};
-  j["factors"] = ToJson(main.use());
-  j["gnss_source"] = result.gnss_source;
-  if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
-  j["timings_s"] = {{"total", result.time_s},
-                    {"read_log", result.read_time_s},
-                    {"backend", result.backend_time_s},
-                    {"outputs", result.output_time_s}};
-  j["ground_truth"] = ctx.has_gt ? "the log's ground truth" : "none";
-  j["evaluation"] = {{"keyframes_optimized", ToJson(result.keyframes_error)}};
-  if (errors_csv) j["errors_csv"] = "errors/keyframes.csv";
-  const nlohmann::json fixes = FixDistances(kf_traj, ctx);
-  if (!fixes.is_null()) j["gnss_fix_distance"] = fixes;
-  j["odometry"] = "odometry.tum: the IMU + wheel dead reckoning (no lidar)";
-  nlohmann::json solves = nlohmann::json::array();
-  for (const SolveReport& r : result.solves) solves.push_back(fusemap::ToJson(r));
-  j["solves"] = solves;
-  j["notes"] = result.notes;
-  return j;
-}
-
 // A log without lidar: key frames from the IMU + wheel dead reckoning (motion.*), the graph of
 // IMU, wheel and GNSS factors, the trajectory and the report; map.pcd is empty.
 RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
@@ -478,27 +426,6 @@ RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
 }
 
 }  // namespace
-
-std::vector<AblationRow> AblationVariants() {
-  auto row = [](const char* name, const char* slug, bool loop, bool imu, bool wheel, bool gnss) {
-    AblationRow r;
-    r.name = name;
-    r.slug = slug;
-    r.requested.prior = true;
-    r.requested.lidar = true;
-    r.requested.loop = loop;
-    r.requested.imu = imu;
-    r.requested.wheel = wheel;
-    r.requested.gnss = gnss;
-    return r;
-  };
-  return {row("lidar odometry", "lidar", false, false, false, false),
-          row("+ loops", "loops", true, false, false, false),
-          row("+ IMU", "imu", true, true, false, false),
-          row("+ IMU + encoder", "imu_encoder", true, true, true, false),
-          row("+ GNSS", "gnss", true, false, false, true),
-          row("all", "all", true, true, true, true)};
-}
 
 RunResult RunPipeline(const PipelineConfig& config_in, const std::string& dataset_path,
                       const std::string& out_dir, const ProgressCallback& progress,
@@ -777,145 +704,13 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   result.evaluation_time_s = Seconds(t_evaluation);
   // The ablation: the same key frames replayed into one back end per factor subset.
   if (options.ablation) {
-    const FactorSwitches main_used = main.use();
-    fs::create_directories(partial / "ablation");
-    for (AblationRow row : AblationVariants()) {
-      row.used = ctx.Available(row.requested);
-      std::vector<StampedPose> traj;
-      std::vector<std::string> notes;
-      if (SameFactors(row.used, main_used)) {
-        traj = kf_traj;
-        row.loops = main.loops();
-        row.solves = static_cast<int>(main.solves().size());
-        row.time_s = main.time_s();
-      } else {
-        GraphSession s(ctx, row.requested);
-        for (const KeyFrameInput& in : kf_inputs) s.AddKeyFrame(in);
-        s.Finish();
-        traj = s.Trajectory();
-        row.loops = s.loops();
-        row.solves = static_cast<int>(s.solves().size());
-        row.time_s = s.time_s();
-      }
-      WriteTumTrajectory((partial / "ablation" / (row.slug + ".tum")).string(),
-                         TrajectoryFromStampedPoses(traj, row.slug));
-      const Evaluated ev = Evaluate(truth, traj, &notes, "ablation " + row.name);
-      row.keyframes_error = ev.errors;
-      if (!ev.table.empty()) {
-        WriteText(partial / "ablation" / (row.slug + "_errors.csv"), ev.table);
-      }
-      result.ablation.push_back(row);
-    }
+    result.ablation = RunAblation(ctx, main, kf_traj, kf_inputs, truth, partial);
   }
   result.time_s = Seconds(t_start);
   for (const double t : scan_frontend_s) result.frontend_time_s += t;
 
-  nlohmann::json j;
-  j["complete"] = true;
-  j["run_id"] = result.run_id;
-  j["dataset"] = result.dataset;
-  j["dataset_kind"] = result.dataset_kind;
-  j["skipped_scans_by_reason"] = result.skipped_scans_by_reason;
-  j["counts"] = {{"scans", result.scans},
-                 {"skipped_scans", result.skipped_scans},
-                 {"segments", result.segments},
-                 {"recovered_scans", result.recovered_scans},
-                 {"keyframes", result.keyframes},
-                 {"loops", result.loops},
-                 {"gnss_factors", result.gnss_factors},
-                 {"imu_factors", result.imu_factors},
-                 {"wheel_factors", result.wheel_factors},
-                 {"odometry_factors", result.odometry_factors},
-                 {"map_points", result.map_points},
-                 {"map_tiles", result.map_tiles},
-                 {"map_tile_points", result.map_tile_points}};
-  {
-    const frontend::KeyFrameStoreStats& st = store.stats();
-    j["keyframe_clouds"] = {{"frames", st.frames},
-                            {"points", st.points},
-                            {"peak_resident_bytes", st.peak_resident_bytes},
-                            {"spilled_frames", st.spilled_frames},
-                            {"bytes_written", st.bytes_written},
-                            {"loads", st.loads}};
-  }
-  j["map_sharpness"] = {{"mean_plane_thickness_m", result.map_thickness_m},
-                        {"voxels", result.map_thickness_voxels},
-                        {"voxel_m", eval::MapSharpnessOptions().voxel_size},
-                        {"min_points", eval::MapSharpnessOptions().min_points}};
-  j["factors"] = ToJson(main.use());
-  j["gnss_source"] = result.gnss_source;
-  if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
-  j["timings_s"] = {{"total", result.time_s},
-                    {"read_log", result.read_time_s},
-                    {"frontend", result.frontend_time_s},
-                    {"backend", result.backend_time_s},
-                    {"outputs", result.output_time_s},
-                    {"evaluation", result.evaluation_time_s}};
-  j["timing_per_scan_csv"] = "timing.csv";
-  j["ground_truth"] =
-      ctx.has_gt ? (result.dataset_kind == "kitti_raw" ? "the log's ground truth (OXTS or simulator)"
-                                                       : "the log's ground truth")
-                 : "none";
-  if (!reference.empty()) {
-    j["reference"] = {{"file", options.reference_path},
-                      {"format", reference_format},
-                      {"label", result.evaluated_against},
-                      {"trajectory", "reference.tum"}};
-  }
-  j["evaluation"] = {{"against", result.evaluated_against},
-                     {"keyframes_optimized", ToJson(result.keyframes_error)},
-                     {"odometry", ToJson(result.odometry_error)}};
-  if (result.reference_checked) {
-    const eval::ReferenceCheck& c = result.reference_check;
-    j["evaluation"]["keyframes_optimized_vs_smoothed_reference"] =
-        ToJson(result.keyframes_error_smoothed);
-    j["evaluation"]["references"] = {
-        {"keyframes_optimized", "the reference's positions as recorded"},
-        {"keyframes_optimized_vs_smoothed_reference",
-         "the reference's positions smoothed with its own velocities (RTS)"}};
-    j["reference_check"] = {
-        {"window_s", result.reference_window_s},
-        {"windows", c.windows},
-        {"windows_beyond", c.windows_beyond},
-        {"consistent", c.consistent()},
-        {"median_horizontal_m", c.median_horizontal_m},
-        {"max_horizontal_m", c.max_horizontal_m},
-        {"median_vertical_m", c.median_vertical_m},
-        {"max_vertical_m", c.max_vertical_m},
-        {"worst", {{"t_start_ns", c.worst.t_start_ns},
-                   {"t_end_ns", c.worst.t_end_ns},
-                   {"horizontal_m", c.worst.horizontal_m},
-                   {"allowed_horizontal_m", c.worst.allowed_h_m},
-                   {"vertical_m", c.worst.vertical_m},
-                   {"allowed_vertical_m", c.worst.allowed_v_m}}}};
-  }
-  if (result.keyframes_error.available) j["errors_csv"] = "errors/keyframes.csv";
-  nlohmann::json solves = nlohmann::json::array();
-  for (const SolveReport& r : result.solves) solves.push_back(fusemap::ToJson(r));
-  j["solves"] = solves;
-  const frontend::LoopStats& ls = main.loop_stats();
-  j["loop_candidates"] = {{"candidates", ls.candidates},
-                          {"accepted", ls.accepted},
-                          {"rejected_registration", ls.rejected_registration},
-                          {"rejected_fitness", ls.rejected_fitness},
-                          {"rejected_overlap", ls.rejected_overlap},
-                          {"rejected_drift", ls.rejected_drift}};
-  if (options.ablation) {
-    nlohmann::json rows = nlohmann::json::array();
-    for (const AblationRow& r : result.ablation) {
-      nlohmann::json row = {{"name", r.name},
-                            {"factors", ToJson(r.used)},
-                            {"loops", r.loops},
-                            {"solves", r.solves},
-                            {"time_s", r.time_s},
-                            {"keyframes_error", ToJson(r.keyframes_error)},
-                            {"trajectory", "ablation/" + r.slug + ".tum"}};
-      if (r.keyframes_error.available) row["errors_csv"] = "ablation/" + r.slug + "_errors.csv";
-      rows.push_back(row);
-    }
-    j["ablation"] = rows;
-  }
-  j["notes"] = result.notes;
+  const nlohmann::json j =
+      RunReport(result, main, store.stats(), ctx.has_gt, reference_format, options.ablation);
   WriteText(partial / "report.json", j.dump(2) + "\n");
   // The manifest before the report step (which checks the files against it) and again after it,
   // with what that step added (report.html, plots/).

@@ -1,0 +1,188 @@
+#include "report_json.h"
+
+#include "fusemap/eval/map_sharpness.h"
+#include "evaluation_stage.h"
+
+namespace fusemap::pipeline {
+namespace {
+
+nlohmann::json Counts(const RunResult& result) {
+  return {{"scans", result.scans},
+          {"skipped_scans", result.skipped_scans},
+          {"segments", result.segments},
+          {"recovered_scans", result.recovered_scans},
+          {"keyframes", result.keyframes},
+          {"loops", result.loops},
+          {"gnss_factors", result.gnss_factors},
+          {"imu_factors", result.imu_factors},
+          {"wheel_factors", result.wheel_factors},
+          {"odometry_factors", result.odometry_factors},
+          {"map_points", result.map_points},
+          {"map_tiles", result.map_tiles},
+          {"map_tile_points", result.map_tile_points}};
+}
+
+nlohmann::json ReferenceCheckJson(const RunResult& result) {
+  const eval::ReferenceCheck& c = result.reference_check;
+  return {{"window_s", result.reference_window_s},
+          {"windows", c.windows},
+          {"windows_beyond", c.windows_beyond},
+          {"consistent", c.consistent()},
+          {"median_horizontal_m", c.median_horizontal_m},
+          {"max_horizontal_m", c.max_horizontal_m},
+          {"median_vertical_m", c.median_vertical_m},
+          {"max_vertical_m", c.max_vertical_m},
+          {"worst", {{"t_start_ns", c.worst.t_start_ns},
+                     {"t_end_ns", c.worst.t_end_ns},
+                     {"horizontal_m", c.worst.horizontal_m},
+                     {"allowed_horizontal_m", c.worst.allowed_h_m},
+                     {"vertical_m", c.worst.vertical_m},
+                     {"allowed_vertical_m", c.worst.allowed_v_m}}}};
+}
+
+nlohmann::json AblationJson(const std::vector<AblationRow>& ablation) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const AblationRow& r : ablation) {
+    nlohmann::json row = {{"name", r.name},
+                          {"factors", ToJson(r.used)},
+                          {"loops", r.loops},
+                          {"solves", r.solves},
+                          {"time_s", r.time_s},
+                          {"keyframes_error", ToJson(r.keyframes_error)},
+                          {"trajectory", "ablation/" + r.slug + ".tum"}};
+    if (r.keyframes_error.available) row["errors_csv"] = "ablation/" + r.slug + "_errors.csv";
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+nlohmann::json Solves(const std::vector<SolveReport>& reports) {
+  nlohmann::json solves = nlohmann::json::array();
+  for (const SolveReport& r : reports) solves.push_back(fusemap::ToJson(r));
+  return solves;
+}
+
+// The evaluation block, and the reference check when the log's reference was checked.
+void AddEvaluation(const RunResult& result, nlohmann::json* j) {
+  (*j)["evaluation"] = {{"against", result.evaluated_against},
+                        {"keyframes_optimized", ToJson(result.keyframes_error)},
+                        {"odometry", ToJson(result.odometry_error)}};
+  if (!result.reference_checked) return;
+  (*j)["evaluation"]["keyframes_optimized_vs_smoothed_reference"] =
+      ToJson(result.keyframes_error_smoothed);
+  (*j)["evaluation"]["references"] = {
+      {"keyframes_optimized", "the reference's positions as recorded"},
+      {"keyframes_optimized_vs_smoothed_reference",
+       "the reference's positions smoothed with its own velocities (RTS)"}};
+  (*j)["reference_check"] = ReferenceCheckJson(result);
+}
+
+}  // namespace
+
+nlohmann::json ToJson(const TrajectoryErrors& e) {
+  nlohmann::json j;
+  j["available"] = e.available;
+  if (!e.available) return j;
+  j["poses"] = e.poses;
+  j["relation"] = "translation [m]";
+  j["ape_rmse_se3_aligned"] = e.ape_rmse_se3;
+  j["ape_max_se3_aligned"] = e.ape_max_se3;
+  j["ape_rmse_unaligned"] = e.ape_rmse_none;
+  j["rpe_rmse_consecutive_se3_aligned"] = e.rpe_rmse;
+  return j;
+}
+
+nlohmann::json ToJson(const FactorSwitches& u) {
+  return {{"prior", u.prior}, {"lidar", u.lidar}, {"gnss", u.gnss},
+          {"imu", u.imu},     {"loop", u.loop},   {"wheel", u.wheel},
+          {"odometry", u.odometry}};
+}
+
+nlohmann::json RunReport(const RunResult& result, const GraphSession& main,
+                         const frontend::KeyFrameStoreStats& st, bool has_gt,
+                         const std::string& reference_format, bool ablation) {
+  nlohmann::json j;
+  j["complete"] = true;
+  j["run_id"] = result.run_id;
+  j["dataset"] = result.dataset;
+  j["dataset_kind"] = result.dataset_kind;
+  j["skipped_scans_by_reason"] = result.skipped_scans_by_reason;
+  j["counts"] = Counts(result);
+  j["keyframe_clouds"] = {{"frames", st.frames},
+                          {"points", st.points},
+                          {"peak_resident_bytes", st.peak_resident_bytes},
+                          {"spilled_frames", st.spilled_frames},
+                          {"bytes_written", st.bytes_written},
+                          {"loads", st.loads}};
+  j["map_sharpness"] = {{"mean_plane_thickness_m", result.map_thickness_m},
+                        {"voxels", result.map_thickness_voxels},
+                        {"voxel_m", eval::MapSharpnessOptions().voxel_size},
+                        {"min_points", eval::MapSharpnessOptions().min_points}};
+  j["factors"] = ToJson(main.use());
+  j["gnss_source"] = result.gnss_source;
+  if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
+  j["timings_s"] = {{"total", result.time_s},
+                    {"read_log", result.read_time_s},
+                    {"frontend", result.frontend_time_s},
+                    {"backend", result.backend_time_s},
+                    {"outputs", result.output_time_s},
+                    {"evaluation", result.evaluation_time_s}};
+  j["timing_per_scan_csv"] = "timing.csv";
+  j["ground_truth"] =
+      has_gt ? (result.dataset_kind == "kitti_raw" ? "the log's ground truth (OXTS or simulator)"
+                                                   : "the log's ground truth")
+             : "none";
+  if (result.evaluated_against == "reference, not ground truth") {
+    j["reference"] = {{"file", result.reference_path},
+                      {"format", reference_format},
+                      {"label", result.evaluated_against},
+                      {"trajectory", "reference.tum"}};
+  }
+  AddEvaluation(result, &j);
+  if (result.keyframes_error.available) j["errors_csv"] = "errors/keyframes.csv";
+  j["solves"] = Solves(result.solves);
+  const frontend::LoopStats& ls = main.loop_stats();
+  j["loop_candidates"] = {{"candidates", ls.candidates},
+                          {"accepted", ls.accepted},
+                          {"rejected_registration", ls.rejected_registration},
+                          {"rejected_fitness", ls.rejected_fitness},
+                          {"rejected_overlap", ls.rejected_overlap},
+                          {"rejected_drift", ls.rejected_drift}};
+  if (ablation) j["ablation"] = AblationJson(result.ablation);
+  j["notes"] = result.notes;
+  return j;
+}
+
+nlohmann::json MotionReport(const RunResult& result, const GraphSession& main,
+                            const SessionContext& ctx, const std::vector<StampedPose>& kf_traj,
+                            bool errors_csv) {
+  nlohmann::json j;
+  j["complete"] = true;
+  j["dataset"] = result.dataset;
+  j["dataset_kind"] = result.dataset_kind;
+  j["counts"] = {{"scans", 0},
+                 {"keyframes", result.keyframes},
+                 {"gnss_factors", result.gnss_factors},
+                 {"imu_factors", result.imu_factors},
+                 {"wheel_factors", result.wheel_factors},
+                 {"standstill_factors", main.standstill_factors()},
+                 {"map_points", 0}};
+  j["factors"] = ToJson(main.use());
+  j["gnss_source"] = result.gnss_source;
+  if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
+  j["timings_s"] = {{"total", result.time_s},
+                    {"read_log", result.read_time_s},
+                    {"backend", result.backend_time_s},
+                    {"outputs", result.output_time_s}};
+  j["ground_truth"] = ctx.has_gt ? "the log's ground truth" : "none";
+  j["evaluation"] = {{"keyframes_optimized", ToJson(result.keyframes_error)}};
+  if (errors_csv) j["errors_csv"] = "errors/keyframes.csv";
+  const nlohmann::json fixes = FixDistances(kf_traj, ctx);
+  if (!fixes.is_null()) j["gnss_fix_distance"] = fixes;
+  j["odometry"] = "odometry.tum: the IMU + wheel dead reckoning (no lidar)";
+  j["solves"] = Solves(result.solves);
+  j["notes"] = result.notes;
+  return j;
+}
+
+}  // namespace fusemap::pipeline
