@@ -43,6 +43,8 @@
 #include "dataset.h"
 #include "reference_eval.h"
 #include "report_json.h"
+#include "run_setup.h"
+#include "motion_stage.h"
 #include "graph_session.h"
 #include "odometry_prior.h"
 #include "motion_run.h"
@@ -52,118 +54,7 @@ namespace fusemap::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
 constexpr double kDegToRad = M_PI / 180.0;
-
-double Seconds(Clock::time_point a) {
-  return std::chrono::duration<double>(Clock::now() - a).count();
-}
-
-// Roll and pitch from the mean specific force of the first second (yaw 0): the start pose when
-// the log has no ground truth.
-SE3 LevelledStart(const std::vector<ImuSample>& imu) {
-  Eigen::Vector3d f = Eigen::Vector3d::Zero();
-  int n = 0;
-  for (const ImuSample& s : imu) {
-    if (s.t_ns > imu.front().t_ns + SecToNs(1.0)) break;
-    f += s.acc;
-    ++n;
-  }
-  if (n == 0 || f.norm() < 1e-6) return SE3();
-  // R_w_b maps the measured "up" (specific force direction at rest) onto +z.
-  return SE3(Eigen::Quaterniond::FromTwoVectors(f.normalized(), Eigen::Vector3d::UnitZ()),
-             Eigen::Vector3d::Zero());
-}
-
-// A fix the graph can use: a fix status and a finite, positive covariance.
-bool GoodFix(const GnssFix& f) {
-  return f.status >= 1 && f.cov_enu.allFinite() && (f.cov_enu.diagonal().array() > 0.0).all();
-}
-
-// The log's own fixes in w (ENU at the log's origin, else at its first good fix), the used ones
-// those of the first gnss.use_until_s seconds.
-void UseLogFixes(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
-                 std::vector<std::string>* notes) {
-  const auto first = std::find_if(log.gnss.begin(), log.gnss.end(), GoodFix);
-  if (first == log.gnss.end()) {
-    notes->push_back("gnss factors off: the log has no fix with a status and a finite covariance");
-    return;
-  }
-  Geodetic origin{first->lat_deg, first->lon_deg, first->alt_m};
-  if (log.world_origin) {
-    origin = *log.world_origin;
-  } else {
-    ctx->heading_from_gnss = true;
-    char text[256];
-    std::snprintf(text, sizeof(text),
-                  "world frame: ENU at the first good fix (%.7f, %.7f, %.2f m, %.2f s into the "
-                  "log); start heading unknown, estimated with the fixes",
-                  origin.lat_deg, origin.lon_deg, origin.alt_m,
-                  NsToSec(first->t_ns - log.gnss.front().t_ns));
-    notes->push_back(text);
-  }
-  const int64_t until = config.gnss.use_until_s > 0
-                            ? first->t_ns + SecToNs(config.gnss.use_until_s)
-                            : std::numeric_limits<int64_t>::max();
-  for (size_t i = 0; i < log.gnss.size(); ++i) {
-    const GnssFix& f = log.gnss[i];
-    if (!GoodFix(f)) continue;
-    const Eigen::Vector3d p = GeodeticToEnu(origin, Geodetic{f.lat_deg, f.lon_deg, f.alt_m});
-    ctx->gnss_good_world.push_back(p);
-    ctx->gnss_good_index.push_back(i);
-    if (f.t_ns > until) continue;
-    ctx->gnss_world.push_back(p);
-    ctx->gnss_index.push_back(i);
-  }
-  ctx->gnss_source = GnssSource::kLog;
-  char text[320];
-  std::snprintf(text, sizeof(text),
-                "GNSS from the log's own receiver: of %zu good fixes, %zu in use%s; the latest "
-                "since each key frame's predecessor, at most %g Hz, becomes a factor with its "
-                "stated covariance and a %s loss (scale %g)",
-                ctx->gnss_good_world.size(), ctx->gnss_world.size(),
-                config.gnss.use_until_s > 0 ? " (gnss.use_until_s)" : "", config.gnss.rate_hz,
-                config.gnss.loss.c_str(), config.gnss.loss_scale);
-  notes->push_back(text);
-}
-
-// Where the GNSS factors come from, and the log's fixes in the world frame when they are used.
-void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
-               std::vector<std::string>* notes) {
-  ctx->gnss_source = GnssSource::kNone;
-  if (!config.factors.gnss) return;
-  // A log without ground truth and without a geodetic origin (a bag): w becomes ENU at the first
-  // good fix, with the start heading unknown.
-  const bool log_usable =
-      log.gnss_independent && !log.gnss.empty() && (log.world_origin || !ctx->has_gt);
-  const std::string& want = config.gnss.source;
-  if (want == "log" || (want == "auto" && log_usable)) {
-    if (!log.gnss_independent || log.gnss.empty()) {
-      throw ConfigError("gnss.source",
-                        "\"log\" but the log has no GNSS fixes independent of its ground truth");
-    }
-    if (!log.world_origin && ctx->has_gt) {
-      notes->push_back(
-          "gnss factors off: the log's world frame has no geodetic origin (it starts at a "
-          "levelled first pose with unknown heading), so its fixes cannot be placed in it");
-      return;
-    }
-    UseLogFixes(config, log, ctx, notes);
-    return;
-  }
-  if (!ctx->has_gt) {
-    notes->push_back("gnss factors off: the log has no independent fixes and no ground truth");
-    return;
-  }
-  ctx->gnss_source = GnssSource::kTruth;
-  char text[256];
-  std::snprintf(text, sizeof(text),
-                "GNSS is the ground-truth position degraded (at most %g Hz on key frames, sigma "
-                "%g m horizontal / %g m vertical, seed %llu): the reference is also its source",
-                config.gnss.rate_hz, config.gnss.sigma_h_m, config.gnss.sigma_v_m,
-                static_cast<unsigned long long>(config.gnss.seed));
-  notes->push_back(text);
-}
 
 // The front end's reasons for skipping a scan, as report.json names them.
 const char* WarningName(frontend::ScanWarning w) {
@@ -339,91 +230,6 @@ class BackendThread {
   std::vector<double> seconds_;
   std::thread thread_;  // started in the constructor body, once the members above exist
 };
-
-// A log without lidar: key frames from the IMU + wheel dead reckoning (motion.*), the graph of
-// IMU, wheel and GNSS factors, the trajectory and the report; map.pcd is empty.
-RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
-                          RunResult result, const std::string& out_dir, const RunOptions& options,
-                          Clock::time_point t_start) {
-  if (log.imu.size() < 2 || log.wheel.size() < 2) {
-    throw InputError(result.dataset, 0,
-                     "the dataset has no lidar scans, and not both IMU samples and wheel speeds: "
-                     "nothing to map");
-  }
-  const fs::path partial = PrepareOutput(out_dir);
-  WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
-  if (bag && !log.extrinsics.has_T_b_o) {
-    log.extrinsics.T_b_o = EstimateWheelFrame(log);
-    const Eigen::Matrix3d R = log.extrinsics.T_b_o.q.toRotationMatrix();
-    char text[256];
-    std::snprintf(text, sizeof(text),
-                  "wheel frame from the data (the log gives none): forward x_o = (%.3f %.3f %.3f), "
-                  "up z_o = (%.3f %.3f %.3f) in the IMU frame, lever arm 0",
-                  R(0, 0), R(1, 0), R(2, 0), R(0, 2), R(1, 2), R(2, 2));
-    result.notes.push_back(text);
-  }
-  SessionContext ctx;
-  ctx.config = &config;
-  ctx.log = &log;
-  ctx.T_b_l = log.extrinsics.T_b_l;
-  ctx.has_gt = !log.ground_truth.empty();
-  ctx.has_imu = true;
-  ctx.has_wheel = true;
-  SetUpGnss(config, log, &ctx, &result.notes);
-  result.gnss_source = ctx.gnss_source == GnssSource::kLog     ? "log"
-                       : ctx.gnss_source == GnssSource::kTruth ? "truth"
-                                                               : "none";
-  FactorSwitches requested = config.factors;
-  requested.lidar = requested.loop = false;
-  SE3 T_w_b0 = LevelledStart(log.imu);
-  MotionFrames frames = DeadReckon(config.motion, log, T_w_b0, Eigen::Vector3d::Zero());
-  if (ctx.has_gt && PoseAt(log.ground_truth, frames.dead_reckoning.front().t_ns, &T_w_b0)) {
-    frames = DeadReckon(config.motion, log, T_w_b0, Eigen::Vector3d::Zero());
-  }
-  char text[256];
-  std::snprintf(text, sizeof(text),
-                "no lidar: %zu key frames from the IMU + wheel dead reckoning (one per %g m of "
-                "encoder distance or %g s; %.1f m driven)",
-                frames.keyframes.size(), config.motion.keyframe_distance_m,
-                config.motion.keyframe_interval_s, frames.distance_m);
-  result.notes.push_back(text);
-  if (ctx.heading_from_gnss && ctx.gnss_source == GnssSource::kLog) {
-    std::string note;
-    AlignToFixes(ctx, &frames, &note);
-    result.notes.push_back(note);
-  }
-  GraphSession main(ctx, requested);
-  for (const KeyFrameInput& in : frames.keyframes) main.AddKeyFrame(in);
-  main.Finish();
-  for (const std::string& n : main.notes()) result.notes.push_back(n);
-  result.keyframes = main.graph().NumKeyFrames();
-  result.gnss_factors = main.gnss_factors();
-  result.imu_factors = main.imu_factors();
-  result.wheel_factors = main.wheel_factors();
-  result.solves = main.solves();
-  result.backend_time_s = main.time_s();
-
-  const auto t_outputs = Clock::now();
-  const std::vector<StampedPose> kf_traj = main.Trajectory();
-  const Trajectory kf_trajectory = TrajectoryFromStampedPoses(kf_traj, "keyframes");
-  WriteTumTrajectory((partial / "keyframes.tum").string(), kf_trajectory);
-  WriteKittiTrajectory((partial / "keyframes.kitti").string(), kf_trajectory);
-  WriteTumTrajectory((partial / "odometry.tum").string(),
-                     TrajectoryFromStampedPoses(frames.dead_reckoning, "dead reckoning"));
-  WritePcdBinary((partial / "map.pcd").string(), std::vector<LidarPoint>{});
-  WriteG2o((partial / "graph.g2o").string(), main.g2o());
-  result.output_time_s = Seconds(t_outputs);
-  const Evaluated kf_eval = Evaluate(log.ground_truth, kf_traj, &result.notes, "keyframes");
-  result.keyframes_error = kf_eval.errors;
-  if (!kf_eval.table.empty()) WriteText(partial / "errors" / "keyframes.csv", kf_eval.table);
-  result.time_s = Seconds(t_start);
-
-  const nlohmann::json j = MotionReport(result, main, ctx, kf_traj, !kf_eval.table.empty());
-  WriteText(partial / "report.json", j.dump(2) + "\n");
-  if (options.before_commit) options.before_commit(partial.string());
-  Commit(partial, fs::path(out_dir));
-  return result;
-}
 
 }  // namespace
 

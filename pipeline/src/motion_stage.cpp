@@ -1,0 +1,105 @@
+#include "motion_stage.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "fusemap/core/error.h"
+#include "fusemap/io/pcd.h"
+#include "fusemap/io/trajectory_io.h"
+#include "evaluation_stage.h"
+#include "graph_session.h"
+#include "motion_run.h"
+#include "output_stage.h"
+#include "report_json.h"
+
+namespace fusemap::pipeline {
+
+namespace fs = std::filesystem;
+
+// A log without lidar: key frames from the IMU + wheel dead reckoning (motion.*), the graph of
+// IMU, wheel and GNSS factors, the trajectory and the report; map.pcd is empty.
+RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
+                          RunResult result, const std::string& out_dir, const RunOptions& options,
+                          Clock::time_point t_start) {
+  if (log.imu.size() < 2 || log.wheel.size() < 2) {
+    throw InputError(result.dataset, 0,
+                     "the dataset has no lidar scans, and not both IMU samples and wheel speeds: "
+                     "nothing to map");
+  }
+  const fs::path partial = PrepareOutput(out_dir);
+  WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
+  if (bag && !log.extrinsics.has_T_b_o) {
+    log.extrinsics.T_b_o = EstimateWheelFrame(log);
+    const Eigen::Matrix3d R = log.extrinsics.T_b_o.q.toRotationMatrix();
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "wheel frame from the data (the log gives none): forward x_o = (%.3f %.3f %.3f), "
+                  "up z_o = (%.3f %.3f %.3f) in the IMU frame, lever arm 0",
+                  R(0, 0), R(1, 0), R(2, 0), R(0, 2), R(1, 2), R(2, 2));
+    result.notes.push_back(text);
+  }
+  SessionContext ctx;
+  ctx.config = &config;
+  ctx.log = &log;
+  ctx.T_b_l = log.extrinsics.T_b_l;
+  ctx.has_gt = !log.ground_truth.empty();
+  ctx.has_imu = true;
+  ctx.has_wheel = true;
+  SetUpGnss(config, log, &ctx, &result.notes);
+  result.gnss_source = ctx.gnss_source == GnssSource::kLog     ? "log"
+                       : ctx.gnss_source == GnssSource::kTruth ? "truth"
+                                                               : "none";
+  FactorSwitches requested = config.factors;
+  requested.lidar = requested.loop = false;
+  SE3 T_w_b0 = LevelledStart(log.imu);
+  MotionFrames frames = DeadReckon(config.motion, log, T_w_b0, Eigen::Vector3d::Zero());
+  if (ctx.has_gt && PoseAt(log.ground_truth, frames.dead_reckoning.front().t_ns, &T_w_b0)) {
+    frames = DeadReckon(config.motion, log, T_w_b0, Eigen::Vector3d::Zero());
+  }
+  char text[256];
+  std::snprintf(text, sizeof(text),
+                "no lidar: %zu key frames from the IMU + wheel dead reckoning (one per %g m of "
+                "encoder distance or %g s; %.1f m driven)",
+                frames.keyframes.size(), config.motion.keyframe_distance_m,
+                config.motion.keyframe_interval_s, frames.distance_m);
+  result.notes.push_back(text);
+  if (ctx.heading_from_gnss && ctx.gnss_source == GnssSource::kLog) {
+    std::string note;
+    AlignToFixes(ctx, &frames, &note);
+    result.notes.push_back(note);
+  }
+  GraphSession main(ctx, requested);
+  for (const KeyFrameInput& in : frames.keyframes) main.AddKeyFrame(in);
+  main.Finish();
+  for (const std::string& n : main.notes()) result.notes.push_back(n);
+  result.keyframes = main.graph().NumKeyFrames();
+  result.gnss_factors = main.gnss_factors();
+  result.imu_factors = main.imu_factors();
+  result.wheel_factors = main.wheel_factors();
+  result.solves = main.solves();
+  result.backend_time_s = main.time_s();
+
+  const auto t_outputs = Clock::now();
+  const std::vector<StampedPose> kf_traj = main.Trajectory();
+  const Trajectory kf_trajectory = TrajectoryFromStampedPoses(kf_traj, "keyframes");
+  WriteTumTrajectory((partial / "keyframes.tum").string(), kf_trajectory);
+  WriteKittiTrajectory((partial / "keyframes.kitti").string(), kf_trajectory);
+  WriteTumTrajectory((partial / "odometry.tum").string(),
+                     TrajectoryFromStampedPoses(frames.dead_reckoning, "dead reckoning"));
+  WritePcdBinary((partial / "map.pcd").string(), std::vector<LidarPoint>{});
+  WriteG2o((partial / "graph.g2o").string(), main.g2o());
+  result.output_time_s = Seconds(t_outputs);
+  const Evaluated kf_eval = Evaluate(log.ground_truth, kf_traj, &result.notes, "keyframes");
+  result.keyframes_error = kf_eval.errors;
+  if (!kf_eval.table.empty()) WriteText(partial / "errors" / "keyframes.csv", kf_eval.table);
+  result.time_s = Seconds(t_start);
+
+  const nlohmann::json j = MotionReport(result, main, ctx, kf_traj, !kf_eval.table.empty());
+  WriteText(partial / "report.json", j.dump(2) + "\n");
+  if (options.before_commit) options.before_commit(partial.string());
+  Commit(partial, fs::path(out_dir));
+  return result;
+}
+
+}  // namespace fusemap::pipeline

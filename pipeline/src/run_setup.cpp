@@ -1,0 +1,126 @@
+#include "run_setup.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <limits>
+
+#include "fusemap/core/conventions.h"
+#include "fusemap/core/error.h"
+#include "fusemap/io/geodetic.h"
+
+namespace fusemap::pipeline {
+namespace {
+
+// A fix the graph can use: a fix status and a finite, positive covariance.
+bool GoodFix(const GnssFix& f) {
+  return f.status >= 1 && f.cov_enu.allFinite() && (f.cov_enu.diagonal().array() > 0.0).all();
+}
+
+// The log's own fixes in w (ENU at the log's origin, else at its first good fix), the used ones
+// those of the first gnss.use_until_s seconds.
+void UseLogFixes(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
+                 std::vector<std::string>* notes) {
+  const auto first = std::find_if(log.gnss.begin(), log.gnss.end(), GoodFix);
+  if (first == log.gnss.end()) {
+    notes->push_back("gnss factors off: the log has no fix with a status and a finite covariance");
+    return;
+  }
+  Geodetic origin{first->lat_deg, first->lon_deg, first->alt_m};
+  if (log.world_origin) {
+    origin = *log.world_origin;
+  } else {
+    ctx->heading_from_gnss = true;
+    char text[256];
+    std::snprintf(text, sizeof(text),
+                  "world frame: ENU at the first good fix (%.7f, %.7f, %.2f m, %.2f s into the "
+                  "log); start heading unknown, estimated with the fixes",
+                  origin.lat_deg, origin.lon_deg, origin.alt_m,
+                  NsToSec(first->t_ns - log.gnss.front().t_ns));
+    notes->push_back(text);
+  }
+  const int64_t until = config.gnss.use_until_s > 0
+                            ? first->t_ns + SecToNs(config.gnss.use_until_s)
+                            : std::numeric_limits<int64_t>::max();
+  for (size_t i = 0; i < log.gnss.size(); ++i) {
+    const GnssFix& f = log.gnss[i];
+    if (!GoodFix(f)) continue;
+    const Eigen::Vector3d p = GeodeticToEnu(origin, Geodetic{f.lat_deg, f.lon_deg, f.alt_m});
+    ctx->gnss_good_world.push_back(p);
+    ctx->gnss_good_index.push_back(i);
+    if (f.t_ns > until) continue;
+    ctx->gnss_world.push_back(p);
+    ctx->gnss_index.push_back(i);
+  }
+  ctx->gnss_source = GnssSource::kLog;
+  char text[320];
+  std::snprintf(text, sizeof(text),
+                "GNSS from the log's own receiver: of %zu good fixes, %zu in use%s; the latest "
+                "since each key frame's predecessor, at most %g Hz, becomes a factor with its "
+                "stated covariance and a %s loss (scale %g)",
+                ctx->gnss_good_world.size(), ctx->gnss_world.size(),
+                config.gnss.use_until_s > 0 ? " (gnss.use_until_s)" : "", config.gnss.rate_hz,
+                config.gnss.loss.c_str(), config.gnss.loss_scale);
+  notes->push_back(text);
+}
+
+}  // namespace
+
+double Seconds(Clock::time_point a) {
+  return std::chrono::duration<double>(Clock::now() - a).count();
+}
+
+// Roll and pitch from the mean specific force of the first second (yaw 0): the start pose when
+// the log has no ground truth.
+SE3 LevelledStart(const std::vector<ImuSample>& imu) {
+  Eigen::Vector3d f = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (const ImuSample& s : imu) {
+    if (s.t_ns > imu.front().t_ns + SecToNs(1.0)) break;
+    f += s.acc;
+    ++n;
+  }
+  if (n == 0 || f.norm() < 1e-6) return SE3();
+  // R_w_b maps the measured "up" (specific force direction at rest) onto +z.
+  return SE3(Eigen::Quaterniond::FromTwoVectors(f.normalized(), Eigen::Vector3d::UnitZ()),
+             Eigen::Vector3d::Zero());
+}
+
+// Where the GNSS factors come from, and the log's fixes in the world frame when they are used.
+void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
+               std::vector<std::string>* notes) {
+  ctx->gnss_source = GnssSource::kNone;
+  if (!config.factors.gnss) return;
+  // A log without ground truth and without a geodetic origin (a bag): w becomes ENU at the first
+  // good fix, with the start heading unknown.
+  const bool log_usable =
+      log.gnss_independent && !log.gnss.empty() && (log.world_origin || !ctx->has_gt);
+  const std::string& want = config.gnss.source;
+  if (want == "log" || (want == "auto" && log_usable)) {
+    if (!log.gnss_independent || log.gnss.empty()) {
+      throw ConfigError("gnss.source",
+                        "\"log\" but the log has no GNSS fixes independent of its ground truth");
+    }
+    if (!log.world_origin && ctx->has_gt) {
+      notes->push_back(
+          "gnss factors off: the log's world frame has no geodetic origin (it starts at a "
+          "levelled first pose with unknown heading), so its fixes cannot be placed in it");
+      return;
+    }
+    UseLogFixes(config, log, ctx, notes);
+    return;
+  }
+  if (!ctx->has_gt) {
+    notes->push_back("gnss factors off: the log has no independent fixes and no ground truth");
+    return;
+  }
+  ctx->gnss_source = GnssSource::kTruth;
+  char text[256];
+  std::snprintf(text, sizeof(text),
+                "GNSS is the ground-truth position degraded (at most %g Hz on key frames, sigma "
+                "%g m horizontal / %g m vertical, seed %llu): the reference is also its source",
+                config.gnss.rate_hz, config.gnss.sigma_h_m, config.gnss.sigma_v_m,
+                static_cast<unsigned long long>(config.gnss.seed));
+  notes->push_back(text);
+}
+
+}  // namespace fusemap::pipeline
