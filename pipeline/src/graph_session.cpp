@@ -9,7 +9,6 @@
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/factors/odometer_factor.h"
-#include "fusemap/preintegration/imu_samples.h"
 #include "standstill_factor.h"
 
 namespace fusemap::pipeline {
@@ -59,16 +58,12 @@ Matrix6d HeadingFreeCovariance(const SE3& T_w_b, const Matrix6d& configured) {
   return cov;
 }
 
-// Every encoder speed within [t_i, t_j] at rest (at least three): the vehicle stood.
-bool AtRest(const std::vector<WheelSpeed>& wheel, int64_t t_i, int64_t t_j) {
-  auto it = std::lower_bound(wheel.begin(), wheel.end(), t_i,
-                             [](const WheelSpeed& w, int64_t t) { return w.t_ns < t; });
-  size_t n = 0;
-  for (; it != wheel.end() && it->t_ns <= t_j; ++it) {
-    if (std::abs(it->speed) > kRestSpeedMps) return false;
-    ++n;
+// Every encoder speed of the key frame's span at rest (at least three): the vehicle stood.
+bool AtRest(const std::vector<WheelSpeed>& wheel) {
+  for (const WheelSpeed& w : wheel) {
+    if (std::abs(w.speed) > kRestSpeedMps) return false;
   }
-  return n >= 3;
+  return wheel.size() >= 3;
 }
 
 }  // namespace
@@ -160,35 +155,31 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
   const auto t0 = Clock::now();
   const PipelineConfig& c = *ctx_.config;
   const int k = graph_.NumKeyFrames();
+  if (kf.id >= 0 && kf.id != k) {
+    throw Error("GraphSession: key frame " + std::to_string(kf.id) + " arrived as number " +
+                std::to_string(k));
+  }
   NavState init;
   init.t_ns = kf.t_ns;
   const SE3 guess = correction_ * kf.odo_body;
   init.p = guess.p;
   init.q = guess.q;
   std::shared_ptr<ImuPreintegration> imu;
+  KeyFrameSlices cut_here;  // only when the key frame comes without its slices
+  const KeyFrameSlices* sensors = nullptr;  // k > 0: from the previous key frame to this one
   if (k == 0 && ctx_.has_gt) {
-    // The start velocity, with the start pose: the ground truth's mean velocity over 0.1 s around
-    // the key frame, one-sided where the ground truth begins (or ends) within 0.05 s of it. KITTI
-    // sync drives stamp their first scan with the first OXTS packet: a centred window there found
-    // no pose before it and left the velocity at 0, which the first IMU factors then weighed at
-    // thousands of sigmas (first solve of 2011_09_26_drive_0048 at a cost of 1.2e8).
-    const std::vector<StampedPose>& gt = ctx_.log->ground_truth;
-    const int64_t a = std::max(kf.t_ns - SecToNs(0.05), gt.front().t_ns);
-    const int64_t b = std::min(kf.t_ns + SecToNs(0.05), gt.back().t_ns);
-    SE3 before, after;
-    if (b > a && PoseAt(gt, a, &before) && PoseAt(gt, b, &after)) {
-      init.v = (after.p - before.p) / NsToSec(b - a);
-    }
+    init.v = StartVelocity(kf.t_ns);
   } else if (k > 0) {
     // Velocity and biases continue the previous key frame's estimate: through the IMU when it is
     // on (so the new IMU factor starts near zero), else the mean velocity of the lidar guess.
     const NavState prev = graph_.State(k - 1);
+    sensors = &SlicesOf(kf, prev.t_ns, &cut_here);
     init.ba = prev.ba;
     init.bg = prev.bg;
     const double dt = NsToSec(kf.t_ns - prev.t_ns);
     if (dt > 0) init.v = (guess.p - est_body_.back().p) / dt;
     if (use_.imu) {
-      imu = MakeImu(k, prev, kf.t_ns);
+      imu = MakeImu(k, prev, *sensors);
       if (imu) init.v = imu->Predict(prev).v;
     }
     path_length_ += (kf.odo_body.p - odo_body_.back().p).norm();
@@ -212,7 +203,7 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
     const RelativePoseMeasurement m =
         RelativePoseMeasurement::FromLidar(kf.T_prev_this, cov, ctx_.T_b_l);
     g2o_.edges.push_back({k - 1, k, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});
-    if (use_.wheel) AddWheel(k, graph_.State(k - 1), kf.t_ns);
+    if (use_.wheel) AddWheel(k, graph_.State(k - 1), *sensors);
     if (use_.odometry) AddOdometryPrior(k, kf);
     if (imu) {
       graph_.AddImu(k - 1, k, imu);
@@ -221,17 +212,47 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
   }
   last_prior_T_w_l_ = kf.prior_T_w_l;
   if (use_.gnss) AddGnss(k, kf);
-  if (use_.loop) DetectLoops(k);
+  if (use_.loop) DetectLoops(k, kf);
   if (graph_.OptimizationDue()) Optimize();
   time_s_ += Seconds(t0);
 }
 
-void GraphSession::AddWheel(int k, const NavState& prev, int64_t tj) {
+Eigen::Vector3d GraphSession::StartVelocity(int64_t t_ns) const {
+  // The start velocity, with the start pose: the ground truth's mean velocity over 0.1 s around
+  // the key frame, one-sided where the ground truth begins (or ends) within 0.05 s of it. KITTI
+  // sync drives stamp their first scan with the first OXTS packet: a centred window there found
+  // no pose before it and left the velocity at 0, which the first IMU factors then weighed at
+  // thousands of sigmas (first solve of 2011_09_26_drive_0048 at a cost of 1.2e8).
+  const std::vector<StampedPose>& gt = ctx_.log->ground_truth;
+  const int64_t a = std::max(t_ns - SecToNs(0.05), gt.front().t_ns);
+  const int64_t b = std::min(t_ns + SecToNs(0.05), gt.back().t_ns);
+  SE3 before, after;
+  if (b > a && PoseAt(gt, a, &before) && PoseAt(gt, b, &after)) {
+    return (after.p - before.p) / NsToSec(b - a);
+  }
+  return Eigen::Vector3d::Zero();
+}
+
+const KeyFrameSlices& GraphSession::SlicesOf(const KeyFrameInput& kf, int64_t t_prev_ns,
+                                             KeyFrameSlices* cut_here) const {
+  if (!kf.sensors.cut) {
+    *cut_here = CutKeyFrameSlices(*ctx_.log, ctx_.has_imu, ctx_.has_imu && ctx_.has_wheel,
+                                  t_prev_ns, kf.t_ns);
+    return *cut_here;
+  }
+  if (kf.sensors.t_prev_ns != t_prev_ns) {
+    throw Error("GraphSession: key frame " + std::to_string(kf.id) +
+                " carries slices from another predecessor");
+  }
+  return kf.sensors;
+}
+
+void GraphSession::AddWheel(int k, const NavState& prev, const KeyFrameSlices& slices) {
   const PipelineConfig& c = *ctx_.config;
   try {
+    if (!slices.odometer_error.empty()) throw Error(slices.odometer_error);
     auto pre = std::make_shared<OdometerPreintegration>(OdometerPreintegration::FromSamples(
-        SliceOdometer(ctx_.log->imu, ctx_.log->wheel, prev.t_ns, tj), odo_noise_,
-        ctx_.log->extrinsics.T_b_o, prev.bg, 1.0));
+        slices.odometer, odo_noise_, ctx_.log->extrinsics.T_b_o, prev.bg, 1.0));
     auto factor = std::make_unique<OdometerFactor>(
         pre, use_.imu ? OdometerFactor::Mode::kPositionOnly : OdometerFactor::Mode::kFull,
         c.noise.wheel_estimate_scale);
@@ -240,7 +261,7 @@ void GraphSession::AddWheel(int k, const NavState& prev, int64_t tj) {
       return raw->RelinearizeIfNeeded(sb, sc);
     });
     ++wheel_factors_;
-    if (AtRest(ctx_.log->wheel, prev.t_ns, tj)) {
+    if (AtRest(slices.wheel)) {
       graph_.AddWheelFactor(k - 1, k, MakeStandstillFactor());
       ++standstill_factors_;
     }
@@ -250,11 +271,12 @@ void GraphSession::AddWheel(int k, const NavState& prev, int64_t tj) {
 }
 
 std::shared_ptr<ImuPreintegration> GraphSession::MakeImu(int k, const NavState& prev,
-                                                         int64_t tj) {
+                                                         const KeyFrameSlices& slices) {
   const PipelineConfig& c = *ctx_.config;
   try {
-    return std::make_shared<ImuPreintegration>(ImuPreintegration::FromSamples(
-        SliceImu(ctx_.log->imu, prev.t_ns, tj), c.noise.imu, prev.ba, prev.bg));
+    if (!slices.imu_error.empty()) throw Error(slices.imu_error);
+    return std::make_shared<ImuPreintegration>(
+        ImuPreintegration::FromSamples(slices.imu, c.noise.imu, prev.ba, prev.bg));
   } catch (const Error& e) {
     notes_.push_back("key frame " + std::to_string(k) + ": no IMU factor (" + e.what() + ")");
   }
@@ -305,9 +327,10 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
   any_fix_ = true;
 }
 
-void GraphSession::DetectLoops(int k) {
+void GraphSession::DetectLoops(int k, const KeyFrameInput& kf) {
   const PipelineConfig& c = *ctx_.config;
-  closer_.AddKeyFrame(k, ctx_.cloud_xyz(k), path_length_);
+  if (!kf.cloud) throw Error("GraphSession: loop closure needs the key frame's cloud");
+  closer_.AddKeyFrame(k, kf.cloud.Xyz(), path_length_);
   if (path_length_ - path_at_loop_ < c.loop.min_interval_m) return;
   for (const frontend::LoopClosure& lc : closer_.Detect(k, est_lidar_)) {
     const Matrix6d cov = CovarianceFromInformation(lc.information, c.noise.lidar_covariance_scale);

@@ -18,12 +18,17 @@
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/preintegration/odometer_preintegration.h"
+#include "cloud_store.h"
 #include "pose_at.h"
+#include "sensor_slices.h"
 
 namespace fusemap::pipeline {
 
 /// What the front end hands over for each key frame.
 struct KeyFrameInput {
+  /// The key frame's number: the front end's, the cloud store's and the graph's (0, 1, ...).
+  /// -1 (key frames cut from the dead reckoning): the next one in the session.
+  int id = -1;
   int64_t t_ns = 0;
   SE3 odo_body;                                    ///< lidar-odometry body pose T_w_b
   SE3 T_prev_this;                                 ///< lidar frame, previous key frame -> this
@@ -33,6 +38,10 @@ struct KeyFrameInput {
   std::vector<StampedPose> odometry;
   /// The external odometry's lidar pose of this key frame's scan (`--odometry`), when given.
   std::optional<SE3> prior_T_w_l;
+  /// The IMU and wheel data since the previous key frame, cut by the front end. Not cut: the
+  /// session cuts them from SessionContext::log itself (the motion stage's key frames).
+  KeyFrameSlices sensors;
+  CloudHandle cloud;  ///< this key frame's cloud (loop closure); none without lidar
 };
 
 enum class GnssSource { kNone, kLog, kTruth };
@@ -96,11 +105,18 @@ class GraphSession {
   /// from the estimate once backend.global_every_keyframes have passed; else a window solve.
   void Optimize(bool final_solve = false);
   void AddGnss(int k, const KeyFrameInput& kf);
-  void AddWheel(int k, const NavState& prev, int64_t tj);
-  /// The IMU pre-integration from key frame k-1 (state `prev`) to tj, linearized at its biases;
-  /// null (with a note) when the IMU does not cover the interval.
-  std::shared_ptr<ImuPreintegration> MakeImu(int k, const NavState& prev, int64_t tj);
-  void DetectLoops(int k);
+  /// The ground truth's mean velocity over 0.1 s around t_ns (zero when it has none there).
+  Eigen::Vector3d StartVelocity(int64_t t_ns) const;
+  /// The key frame's slices from t_prev_ns (the previous key frame) on: those it carries, else
+  /// cut from the log into *cut_here.
+  const KeyFrameSlices& SlicesOf(const KeyFrameInput& kf, int64_t t_prev_ns,
+                                 KeyFrameSlices* cut_here) const;
+  void AddWheel(int k, const NavState& prev, const KeyFrameSlices& slices);
+  /// The IMU pre-integration from key frame k-1 (state `prev`) over the key frame's slice,
+  /// linearized at its biases; null (with a note) when the IMU does not cover the interval.
+  std::shared_ptr<ImuPreintegration> MakeImu(int k, const NavState& prev,
+                                             const KeyFrameSlices& slices);
+  void DetectLoops(int k, const KeyFrameInput& kf);
   /// The external odometry's relative pose from key frame k-1 to k (odometry_prior.cpp).
   void AddOdometryPrior(int k, const KeyFrameInput& kf);
 

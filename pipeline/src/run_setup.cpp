@@ -1,6 +1,7 @@
 #include "run_setup.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <limits>
 
@@ -10,6 +11,9 @@
 
 namespace fusemap::pipeline {
 namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+
 
 // A fix the graph can use: a fix status and a finite, positive covariance.
 bool GoodFix(const GnssFix& f) {
@@ -121,6 +125,73 @@ void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContex
                 config.gnss.rate_hz, config.gnss.sigma_h_m, config.gnss.sigma_v_m,
                 static_cast<unsigned long long>(config.gnss.seed));
   notes->push_back(text);
+}
+
+LidarRunInputs ReadLidarRunInputs(const PipelineConfig& config, const SensorLog& log,
+                                  const RunOptions& options, RunResult* result) {
+  LidarRunInputs in;
+  in.T_b_l = log.extrinsics.T_b_l;
+  if (config.extrinsics.override_T_b_l) {
+    const Eigen::Vector3d r = config.extrinsics.rpy_b_l_deg * kDegToRad;
+    const Eigen::Quaterniond q = Eigen::AngleAxisd(r.z(), Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(r.y(), Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(r.x(), Eigen::Vector3d::UnitX());
+    in.T_b_l = SE3(q, config.extrinsics.t_b_l);
+  }
+  if (!options.odometry_path.empty()) in.prior = ReadOdometryPrior(options.odometry_path, log);
+  if (!options.reference_path.empty()) {
+    in.reference =
+        ReadReferencePoses(options.reference_path, log, in.T_b_l, &in.reference_format);
+    result->reference_path = options.reference_path;
+  }
+  result->evaluated_against = !in.reference.empty()        ? "reference, not ground truth"
+                              : !log.ground_truth.empty() ? "ground truth"
+                                                          : "none";
+  return in;
+}
+
+SessionContext LidarSessionContext(const PipelineConfig& config, const SensorLog& log,
+                                   DatasetKind kind, const LidarRunInputs& in,
+                                   const RunOptions& options, RunResult* result) {
+  SessionContext ctx;
+  ctx.config = &config;
+  ctx.log = &log;
+  ctx.T_b_l = in.T_b_l;
+  ctx.has_gt = !log.ground_truth.empty();
+  ctx.has_imu = log.imu.size() >= 2;
+  ctx.has_wheel = log.wheel.size() >= 2;
+  ctx.has_odometry_prior = in.prior.has_value();
+  AddInputNotes(config, kind, in.prior ? &*in.prior : nullptr, options.reference_path,
+                in.reference_format, !log.ground_truth.empty(), &result->notes);
+  SetUpGnss(config, log, &ctx, &result->notes);
+  result->gnss_source = ctx.gnss_source == GnssSource::kLog     ? "log"
+                        : ctx.gnss_source == GnssSource::kTruth ? "truth"
+                                                                : "none";
+  if (config.factors.imu && !ctx.has_imu) {
+    result->notes.push_back("imu factors off: the log has no IMU samples");
+  }
+  if (config.factors.wheel && !ctx.Available(config.factors).wheel) {
+    result->notes.push_back("wheel factors off: the log has no wheel speeds or no gyro");
+  }
+  return ctx;
+}
+
+SE3 LidarStartPose(const SensorLog& log, const SessionContext& ctx, const LidarRunInputs& in,
+                   std::vector<std::string>* notes) {
+  SE3 T_w_b0;
+  if (ctx.has_gt && PoseAt(log.ground_truth, log.scans.front().t_ns, &T_w_b0)) {
+    notes->push_back("start pose from the ground truth at the first scan");
+  } else if (in.prior) {
+    T_w_b0 = in.prior->T_w_l.front() * in.T_b_l.Inverse();
+    notes->push_back("start pose from the --odometry file's first pose (its world frame)");
+  } else {
+    T_w_b0 = ctx.has_imu ? LevelledStart(log.imu) : SE3();
+    notes->push_back(ctx.has_imu ? "start pose levelled from the accelerometer (no ground "
+                                   "truth at the first scan)"
+                                 : "start pose: the first scan's frame (no ground truth, "
+                                   "no IMU)");
+  }
+  return T_w_b0;
 }
 
 }  // namespace fusemap::pipeline

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <chrono>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,7 +11,9 @@
 #include "fusemap/core/types.h"
 #include "fusemap/io/sensor_log.h"
 #include "fusemap/pipeline/config.h"
+#include "dataset.h"
 #include "graph_session.h"
+#include "odometry_prior.h"
 
 namespace fusemap::pipeline {
 
@@ -28,5 +31,33 @@ SE3 LevelledStart(const std::vector<ImuSample>& imu);
 /// without independent fixes.
 void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
                std::vector<std::string>* notes);
+
+/// A lidar run's inputs beside the log: the lidar extrinsics and the --odometry / --reference
+/// poses, read before any output exists.
+struct LidarRunInputs {
+  SE3 T_b_l;  ///< the log's, or extrinsics.rpy_b_l_deg / t_b_l with extrinsics.override_T_b_l
+  std::optional<ExternalPoses> prior;    ///< --odometry
+  std::vector<StampedPose> reference;    ///< --reference (body poses)
+  std::string reference_format;
+  /// What the run is scored against: the reference when given, else the log's ground truth.
+  const std::vector<StampedPose>& Truth(const SensorLog& log) const {
+    return reference.empty() ? log.ground_truth : reference;
+  }
+};
+
+/// Reads the lidar run's inputs; sets result->reference_path and result->evaluated_against.
+LidarRunInputs ReadLidarRunInputs(const PipelineConfig& config, const SensorLog& log,
+                                  const RunOptions& options, RunResult* result);
+
+/// The sessions' context of a lidar run (the cloud source is the front end's to set), with the
+/// notes on the inputs, the GNSS source and the factors the log cannot feed.
+SessionContext LidarSessionContext(const PipelineConfig& config, const SensorLog& log,
+                                   DatasetKind kind, const LidarRunInputs& in,
+                                   const RunOptions& options, RunResult* result);
+
+/// The body's start pose T_w_b0: the ground truth at the first scan, else the --odometry file's
+/// first pose, else levelled from the accelerometer (else identity); a note says which.
+SE3 LidarStartPose(const SensorLog& log, const SessionContext& ctx, const LidarRunInputs& in,
+                   std::vector<std::string>* notes);
 
 }  // namespace fusemap::pipeline
