@@ -11,8 +11,8 @@
 #include <thread>
 #include <vector>
 
-#include "fusemap/pipeline/run.h"
 #include "bounded_queue.h"
+#include "fusemap/pipeline/run.h"
 #include "graph_session.h"
 
 namespace fusemap::pipeline {

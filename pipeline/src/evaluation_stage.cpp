@@ -64,8 +64,8 @@ Evaluated Evaluate(const std::vector<StampedPose>& gt, const std::vector<Stamped
       const size_t i = aligned.ape.index[n];
       const Eigen::Vector3d p = aligned.est_aligned.Position(i), g = aligned.ref.Position(i);
       csv << std::setprecision(6) << NsToSec(aligned.ref.t_ns[i]) << std::setprecision(4) << ','
-          << p.x() << ',' << p.y() << ',' << p.z() << ',' << g.x() << ',' << g.y() << ','
-          << g.z() << ',' << aligned.ape.errors[n] << '\n';
+          << p.x() << ',' << p.y() << ',' << p.z() << ',' << g.x() << ',' << g.y() << ',' << g.z()
+          << ',' << aligned.ape.errors[n] << '\n';
     }
     out.table = csv.str();
   } catch (const Error& ex) {

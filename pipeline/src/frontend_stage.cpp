@@ -1,15 +1,14 @@
 #include "frontend_stage.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
 #include <thread>
 
+#include "bounded_queue.h"
 #include "fusemap/core/conventions.h"
 #include "fusemap/pipeline/scan_check.h"
-#include "bounded_queue.h"
 #include "sensor_slices.h"
 
 namespace fusemap::pipeline {
@@ -65,20 +64,23 @@ class ScanReader {
 
 namespace {
 
-double SecondsSince(std::chrono::steady_clock::time_point a) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
-}
-
 // The front end's reasons for skipping a scan, as report.json names them.
 const char* WarningName(frontend::ScanWarning w) {
   switch (w) {
-    case frontend::ScanWarning::kNone: return "skipped";
-    case frontend::ScanWarning::kNoFinitePoints: return "no_finite_points";
-    case frontend::ScanWarning::kTooFewPoints: return "too_few_points";
-    case frontend::ScanWarning::kStampNotIncreasing: return "stamp_not_increasing";
-    case frontend::ScanWarning::kRegistrationFailed: return "registration_failed";
-    case frontend::ScanWarning::kImplausibleJump: return "implausible_jump";
-    case frontend::ScanWarning::kNewSegment: return "new_segment";
+    case frontend::ScanWarning::kNone:
+      return "skipped";
+    case frontend::ScanWarning::kNoFinitePoints:
+      return "no_finite_points";
+    case frontend::ScanWarning::kTooFewPoints:
+      return "too_few_points";
+    case frontend::ScanWarning::kStampNotIncreasing:
+      return "stamp_not_increasing";
+    case frontend::ScanWarning::kRegistrationFailed:
+      return "registration_failed";
+    case frontend::ScanWarning::kImplausibleJump:
+      return "implausible_jump";
+    case frontend::ScanWarning::kNewSegment:
+      return "new_segment";
   }
   return "skipped";
 }
@@ -149,7 +151,7 @@ std::function<std::vector<Eigen::Vector3d>(int k)> FrontEnd::CloudSource() {
 }
 
 std::optional<KeyFrameInput> FrontEnd::Step(size_t i, bool back_end_busy) {
-  const auto t_scan = std::chrono::steady_clock::now();
+  const auto t_scan = Clock::now();
   ScanFault fault = ScanFault::kNone;
   const LidarScan scan = reader_->Next(&fault);
   frontend::OdometryStep step;  // skipped unless the front end takes the scan
@@ -187,7 +189,7 @@ std::optional<KeyFrameInput> FrontEnd::Step(size_t i, bool back_end_busy) {
     const SE3 T = step.T_w_l * T_l_b_;
     odom_traj_.push_back({step.t_ns, T.q, T.p});
   }
-  scan_s_.push_back(SecondsSince(t_scan));
+  scan_s_.push_back(Seconds(t_scan));
   std::optional<KeyFrameInput> out;
   if (step.keyframe) out = MakeKeyFrame(step, i);
   scan_keyframes_.push_back(keyframes());
@@ -211,8 +213,8 @@ KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t 
                      odom_traj_.end());
   odometry_from_ = odom_traj_.empty() ? 0 : odom_traj_.size() - 1;
   if (in.id > 0) {
-    in.sensors = CutKeyFrameSlices(log_, has_imu_, has_imu_ && has_wheel_, prev_keyframe_ns_,
-                                   in.t_ns);
+    in.sensors =
+        CutKeyFrameSlices(log_, has_imu_, has_imu_ && has_wheel_, prev_keyframe_ns_, in.t_ns);
   }
   prev_keyframe_ns_ = in.t_ns;
   clouds_->Put(in.id, kf.points);
@@ -255,8 +257,8 @@ void FrontEnd::Summarize(RunResult* result) const {
   }
   for (const auto& [reason, first] : skip_first_) {
     if (ScanFaultReason(reason)) result->skipped_scans_by_reason[reason] += skip_count_.at(reason);
-    result->notes.push_back(std::to_string(skip_count_.at(reason)) + " scan(s) skipped: " +
-                            reason + " (first: scan " + std::to_string(first) + ", " +
+    result->notes.push_back(std::to_string(skip_count_.at(reason)) + " scan(s) skipped: " + reason +
+                            " (first: scan " + std::to_string(first) + ", " +
                             log_.scans[first].path + ")");
   }
   result->scans = n_scans_;

@@ -3,21 +3,22 @@
 // (in the run's cloud store), its IMU and wheel slices and the odometry since the one before.
 #pragma once
 
+#include <tbb/task_arena.h>
+
 #include <cstddef>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
-#include <tbb/task_arena.h>
 #include <vector>
 
+#include "cloud_store.h"
+#include "dataset.h"
 #include "fusemap/core/error.h"
 #include "fusemap/frontend/odometry.h"
 #include "fusemap/io/sensor_log.h"
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
-#include "cloud_store.h"
-#include "dataset.h"
 #include "graph_session.h"
 #include "run_setup.h"
 
@@ -48,7 +49,7 @@ class FrontEnd {
   std::function<std::vector<Eigen::Vector3d>(int k)> CloudSource();
   /// The odometry's body pose T_w_b of every scan it placed (odometry.tum).
   const std::vector<StampedPose>& odometry() const { return odom_traj_; }
-  const std::vector<double>& seconds() const { return scan_s_; }       ///< per scan
+  const std::vector<double>& seconds() const { return scan_s_; }                ///< per scan
   const std::vector<int>& keyframes_so_far() const { return scan_keyframes_; }  ///< per scan
   const std::vector<size_t>& keyframe_scans() const { return keyframe_scan_; }  ///< per key frame
 

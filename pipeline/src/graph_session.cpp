@@ -329,8 +329,8 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
 
 void GraphSession::DetectLoops(int k, const KeyFrameInput& kf) {
   const PipelineConfig& c = *ctx_.config;
-  if (!kf.cloud) throw Error("GraphSession: loop closure needs the key frame's cloud");
-  closer_.AddKeyFrame(k, kf.cloud.Xyz(), path_length_);
+  // The key frame's own cloud; one fed without a handle (a bench's) is found by its number.
+  closer_.AddKeyFrame(k, kf.cloud ? kf.cloud.Xyz() : ctx_.cloud_xyz(k), path_length_);
   if (path_length_ - path_at_loop_ < c.loop.min_interval_m) return;
   for (const frontend::LoopClosure& lc : closer_.Detect(k, est_lidar_)) {
     const Matrix6d cov = CovarianceFromInformation(lc.information, c.noise.lidar_covariance_scale);

@@ -41,7 +41,8 @@ struct KeyFrameInput {
   /// The IMU and wheel data since the previous key frame, cut by the front end. Not cut: the
   /// session cuts them from SessionContext::log itself (the motion stage's key frames).
   KeyFrameSlices sensors;
-  CloudHandle cloud;  ///< this key frame's cloud (loop closure); none without lidar
+  /// This key frame's cloud, for loop closure (without one: SessionContext::cloud_xyz(k)).
+  CloudHandle cloud;
 };
 
 enum class GnssSource { kNone, kLog, kTruth };
@@ -49,6 +50,8 @@ enum class GnssSource { kNone, kLog, kTruth };
 /// Everything the sessions of one run share.
 struct SessionContext {
   const PipelineConfig* config = nullptr;
+  /// The log: its extrinsics, ground truth and GNSS fixes; its IMU and wheel streams only for
+  /// key frames that come without their slices (KeyFrameInput::sensors).
   const SensorLog* log = nullptr;
   SE3 T_b_l;
   bool has_gt = false;

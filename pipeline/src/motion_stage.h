@@ -13,8 +13,8 @@ namespace fusemap::pipeline {
 
 /// `bag`: the log is a ROS bag (its wheel frame may be estimated from the data). `result` holds
 /// what RunPipeline filled in before it found no scans; `t_start` is the run's start.
-RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
-                          RunResult result, const std::string& out_dir, const RunOptions& options,
+RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log, RunResult result,
+                          const std::string& out_dir, const RunOptions& options,
                           Clock::time_point t_start);
 
 }  // namespace fusemap::pipeline

@@ -89,7 +89,7 @@ fs::path PrepareOutput(const std::string& out_dir) {
   }
   const fs::path partial = fs::path(out_dir) / ".partial";
   fs::remove_all(partial, ec);
-  fs::remove_all(fs::path(out_dir) / ".clouds", ec);   // key-frame clouds of an aborted run
+  fs::remove_all(fs::path(out_dir) / ".clouds", ec);  // key-frame clouds of an aborted run
   fs::remove(fs::path(out_dir) / "report.json", ec);  // a stale report must not look current
   fs::create_directories(partial, ec);
   const fs::path probe = partial / ".write_test";

@@ -6,12 +6,12 @@
 #include <string>
 #include <vector>
 
+#include "cloud_store.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
-#include "cloud_store.h"
 
 namespace fusemap::pipeline {
 

@@ -1,7 +1,7 @@
 #include "report_json.h"
 
-#include "fusemap/eval/map_sharpness.h"
 #include "evaluation_stage.h"
+#include "fusemap/eval/map_sharpness.h"
 
 namespace fusemap::pipeline {
 namespace {
@@ -32,12 +32,13 @@ nlohmann::json ReferenceCheckJson(const RunResult& result) {
           {"max_horizontal_m", c.max_horizontal_m},
           {"median_vertical_m", c.median_vertical_m},
           {"max_vertical_m", c.max_vertical_m},
-          {"worst", {{"t_start_ns", c.worst.t_start_ns},
-                     {"t_end_ns", c.worst.t_end_ns},
-                     {"horizontal_m", c.worst.horizontal_m},
-                     {"allowed_horizontal_m", c.worst.allowed_h_m},
-                     {"vertical_m", c.worst.vertical_m},
-                     {"allowed_vertical_m", c.worst.allowed_v_m}}}};
+          {"worst",
+           {{"t_start_ns", c.worst.t_start_ns},
+            {"t_end_ns", c.worst.t_end_ns},
+            {"horizontal_m", c.worst.horizontal_m},
+            {"allowed_horizontal_m", c.worst.allowed_h_m},
+            {"vertical_m", c.worst.vertical_m},
+            {"allowed_vertical_m", c.worst.allowed_v_m}}}};
 }
 
 nlohmann::json AblationJson(const std::vector<AblationRow>& ablation) {
@@ -93,9 +94,8 @@ nlohmann::json ToJson(const TrajectoryErrors& e) {
 }
 
 nlohmann::json ToJson(const FactorSwitches& u) {
-  return {{"prior", u.prior}, {"lidar", u.lidar}, {"gnss", u.gnss},
-          {"imu", u.imu},     {"loop", u.loop},   {"wheel", u.wheel},
-          {"odometry", u.odometry}};
+  return {{"prior", u.prior}, {"lidar", u.lidar}, {"gnss", u.gnss},        {"imu", u.imu},
+          {"loop", u.loop},   {"wheel", u.wheel}, {"odometry", u.odometry}};
 }
 
 nlohmann::json RunReport(const RunResult& result, const GraphSession& main,

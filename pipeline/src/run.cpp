@@ -10,12 +10,12 @@
 #include <optional>
 #include <utility>
 
-#include "fusemap/pipeline/run_files.h"
 #include "ablation_stage.h"
 #include "backend_stage.h"
 #include "dataset.h"
 #include "evaluation_stage.h"
 #include "frontend_stage.h"
+#include "fusemap/pipeline/run_files.h"
 #include "graph_session.h"
 #include "motion_run.h"
 #include "motion_stage.h"

@@ -14,7 +14,6 @@ namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
 
-
 // A fix the graph can use: a fix status and a finite, positive covariance.
 bool GoodFix(const GnssFix& f) {
   return f.status >= 1 && f.cov_enu.allFinite() && (f.cov_enu.diagonal().array() > 0.0).all();
@@ -42,9 +41,8 @@ void UseLogFixes(const PipelineConfig& config, const SensorLog& log, SessionCont
                   NsToSec(first->t_ns - log.gnss.front().t_ns));
     notes->push_back(text);
   }
-  const int64_t until = config.gnss.use_until_s > 0
-                            ? first->t_ns + SecToNs(config.gnss.use_until_s)
-                            : std::numeric_limits<int64_t>::max();
+  const int64_t until = config.gnss.use_until_s > 0 ? first->t_ns + SecToNs(config.gnss.use_until_s)
+                                                    : std::numeric_limits<int64_t>::max();
   for (size_t i = 0; i < log.gnss.size(); ++i) {
     const GnssFix& f = log.gnss[i];
     if (!GoodFix(f)) continue;
@@ -140,11 +138,10 @@ LidarRunInputs ReadLidarRunInputs(const PipelineConfig& config, const SensorLog&
   }
   if (!options.odometry_path.empty()) in.prior = ReadOdometryPrior(options.odometry_path, log);
   if (!options.reference_path.empty()) {
-    in.reference =
-        ReadReferencePoses(options.reference_path, log, in.T_b_l, &in.reference_format);
+    in.reference = ReadReferencePoses(options.reference_path, log, in.T_b_l, &in.reference_format);
     result->reference_path = options.reference_path;
   }
-  result->evaluated_against = !in.reference.empty()        ? "reference, not ground truth"
+  result->evaluated_against = !in.reference.empty()       ? "reference, not ground truth"
                               : !log.ground_truth.empty() ? "ground truth"
                                                           : "none";
   return in;

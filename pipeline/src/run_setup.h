@@ -7,11 +7,11 @@
 #include <string>
 #include <vector>
 
+#include "dataset.h"
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
 #include "fusemap/io/sensor_log.h"
 #include "fusemap/pipeline/config.h"
-#include "dataset.h"
 #include "graph_session.h"
 #include "odometry_prior.h"
 
@@ -36,8 +36,8 @@ void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContex
 /// poses, read before any output exists.
 struct LidarRunInputs {
   SE3 T_b_l;  ///< the log's, or extrinsics.rpy_b_l_deg / t_b_l with extrinsics.override_T_b_l
-  std::optional<ExternalPoses> prior;    ///< --odometry
-  std::vector<StampedPose> reference;    ///< --reference (body poses)
+  std::optional<ExternalPoses> prior;  ///< --odometry
+  std::vector<StampedPose> reference;  ///< --reference (body poses)
   std::string reference_format;
   /// What the run is scored against: the reference when given, else the log's ground truth.
   const std::vector<StampedPose>& Truth(const SensorLog& log) const {
