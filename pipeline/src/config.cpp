@@ -59,6 +59,8 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.gyro_white", c.noise.imu.gyro_white, kTiny, 100.0);
   v("noise.acc_bias_rw", c.noise.imu.acc_bias_rw, kTiny, 100.0);
   v("noise.gyro_bias_rw", c.noise.imu.gyro_bias_rw, kTiny, 100.0);
+  v("noise.acc_white_xyz", c.noise.imu.acc_white_xyz, 0.0, 100.0);
+  v("noise.gyro_white_xyz", c.noise.imu.gyro_white_xyz, 0.0, 100.0);
   v("noise.lidar_covariance_scale", c.noise.lidar_covariance_scale, kTiny, 1e12);
   v("noise.prior_position_sigma_m", c.noise.prior_position_sigma_m, kTiny, 1e6);
   v("noise.prior_rotation_sigma_deg", c.noise.prior_rotation_sigma_deg, kTiny, 180.0);
@@ -70,6 +72,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.wheel_vertical", c.noise.wheel_vertical, kTiny, 100.0);
   v("noise.wheel_estimate_scale", c.noise.wheel_estimate_scale);
   v("noise.from_log", c.noise.from_log);
+  v("noise.from_rest", c.noise.from_rest);
   v("backend.optimize_every", c.backend.optimize_every, 1, 1000000);
   v("backend.max_iterations", c.backend.max_iterations, 1, 10000);
   v("backend.window_keyframes", c.backend.window_keyframes, 0, 100000000);
@@ -217,6 +220,7 @@ struct Writer {
 void PipelineConfig::Validate() const {
   Checker c;
   VisitFields(*this, c);
+  noise.imu.Validate("noise");
   if (gnss.source != "auto" && gnss.source != "log" && gnss.source != "truth") {
     throw ConfigError("gnss.source", "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");
   }

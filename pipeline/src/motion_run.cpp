@@ -8,6 +8,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
 #include "fusemap/preintegration/odometer_preintegration.h"
+#include "fusemap/preintegration/rest_noise.h"
 #include "standstill_factor.h"
 
 namespace fusemap::pipeline {
@@ -221,6 +222,34 @@ void ApplyStatedNoise(const SensorLog& log, PipelineConfig* config,
   if (used.empty()) return;
   notes->push_back("noise from the log (noise.from_log): " + used + "; " + s.source +
                    "; the bias random walks are the configured ones");
+  if (config->noise.from_rest && (s.gyro_white > 0 || s.acc_white > 0)) {
+    ApplyRestNoise(log, config, notes);
+  }
+}
+
+void ApplyRestNoise(const SensorLog& log, PipelineConfig* config,
+                    std::vector<std::string>* notes) {
+  RestNoiseOptions options;
+  options.rest_speed_mps = kRestSpeedMps;
+  const RestNoise r = EstimateRestNoise(log.imu, log.wheel, options);
+  if (!r.found) {
+    notes->push_back("noise.from_rest: no standstill of 5 s or more (wheel speeds at rest): the "
+                     "stated IMU densities apply to every axis");
+    return;
+  }
+  config->noise.imu.gyro_white_xyz = r.gyro_white;
+  config->noise.imu.acc_white_xyz = r.acc_white;
+  const int64_t t0 = log.imu.front().t_ns;
+  char text[400];
+  std::snprintf(text, sizeof(text),
+                "noise.from_rest: per-axis IMU densities from the standstill %.1f-%.1f s (%zu "
+                "samples): gyro_white_xyz (%.3g %.3g %.3g) rad/s/sqrt(Hz), acc_white_xyz (%.3g "
+                "%.3g %.3g) m/s^2/sqrt(Hz); gyro mean there (%.3g %.3g %.3g) rad/s",
+                NsToSec(r.t_start_ns - t0), NsToSec(r.t_end_ns - t0), r.samples,
+                r.gyro_white.x(), r.gyro_white.y(), r.gyro_white.z(), r.acc_white.x(),
+                r.acc_white.y(), r.acc_white.z(), r.gyro_mean.x(), r.gyro_mean.y(),
+                r.gyro_mean.z());
+  notes->push_back(text);
 }
 
 }  // namespace fusemap::pipeline

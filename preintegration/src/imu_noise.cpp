@@ -19,6 +19,16 @@ void ImuNoise::Validate(const std::string& prefix) const {
       throw ConfigError(prefix + "." + name, os.str());
     }
   }
+  const std::pair<const char*, const Eigen::Vector3d*> axes[] = {
+      {"acc_white_xyz", &acc_white_xyz}, {"gyro_white_xyz", &gyro_white_xyz}};
+  for (const auto& [name, xyz] : axes) {
+    if (xyz->isZero(0.0)) continue;
+    if (!xyz->allFinite() || xyz->minCoeff() <= 0.0) {
+      std::ostringstream os;
+      os << "must be three finite densities > 0 (or all 0: the scalar), got " << xyz->transpose();
+      throw ConfigError(prefix + "." + name, os.str());
+    }
+  }
 }
 
 }  // namespace fusemap

@@ -187,15 +187,29 @@ void ImuPreintegration::IntegrateStep(const ImuSample& a, const ImuSample& b) {
   // mid-point steps with weight 1/2, so with per-sample variance sigma^2 / dt the per-step noises
   // must carry 2 sigma^2 / dt for the sum over an interval to have the continuous-time variance
   // (sigma^2 T for the rotation); math.md's sigma^2 / dt gives half.
-  const double qa = 2.0 * noise_.acc_white * noise_.acc_white / dt;
-  const double qg = 2.0 * noise_.gyro_white * noise_.gyro_white / dt;
-  const Matrix3d N = H * H.transpose();
+  // Per-axis densities (ImuNoise::*_white_xyz) replace q I by the diagonal Q of the IMU frame:
+  // H Q_g H^T for the gyro, and R_k Q_a R_k^T + R_k1 Q_a R_k1^T (each sample with its own
+  // rotation) for the accelerometer. Equal axes keep the scalar expressions below, bit for bit.
+  const Eigen::Vector3d sa = noise_.AccWhite(), sg = noise_.GyroWhite();
+  const bool iso_a = sa.x() == sa.y() && sa.y() == sa.z();
+  const bool iso_g = sg.x() == sg.y() && sg.y() == sg.z();
+  const double qa = 2.0 * sa.x() * sa.x() / dt;
+  const double qg = 2.0 * sg.x() * sg.x() / dt;
+  const Matrix3d N = iso_g ? Matrix3d(H * H.transpose())
+                           : Matrix3d(H * (2.0 * sg.cwiseAbs2() / dt).asDiagonal() * H.transpose());
+  const double wg = iso_g ? qg : 1.0;  // N already carries Q_g when the axes differ
   const Matrix3d UN = SkewTimes(u_k1, N);     // [u]x H H^T
   const Matrix3d UNU = -TimesSkew(UN, u_k1);  // [u]x H H^T [u]x^T
-  Pn.pp += (qg * dt2 / 2.0) * N;
-  Pn.pb += (-qg * dt2 * dt / 4.0) * UN.transpose();
-  Pn.bb.diagonal().array() += qa * dt2 / 2.0;
-  Pn.bb += (qg * dt2 * dt2 / 8.0) * UNU;
+  Pn.pp += (wg * dt2 / 2.0) * N;
+  Pn.pb += (-wg * dt2 * dt / 4.0) * UN.transpose();
+  if (iso_a) {
+    Pn.bb.diagonal().array() += qa * dt2 / 2.0;
+  } else {
+    const Eigen::Vector3d q_axes = 2.0 * sa.cwiseAbs2() / dt;
+    Pn.bb += (dt2 / 4.0) * (R_k * q_axes.asDiagonal() * R_k.transpose() +
+                            R_k1 * q_axes.asDiagonal() * R_k1.transpose());
+  }
+  Pn.bb += (wg * dt2 * dt2 / 8.0) * UNU;
   P_ = Pn;
   h_last_ = h;
 

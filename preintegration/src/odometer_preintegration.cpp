@@ -40,6 +40,9 @@ void OdometerNoise::Validate(const std::string& prefix) const {
   CheckDensity(vertical, prefix + ".vertical");
   CheckDensity(gyro_white, prefix + ".gyro_white");
   CheckDensity(gyro_bias_rw, prefix + ".gyro_bias_rw");
+  if (!gyro_white_xyz.isZero(0.0)) {
+    for (int i = 0; i < 3; ++i) CheckDensity(gyro_white_xyz[i], prefix + ".gyro_white_xyz");
+  }
 }
 
 std::vector<OdometerSample> SliceOdometer(const std::vector<ImuSample>& imu,
@@ -212,7 +215,9 @@ void OdometerPreintegration::IntegrateStep(const OdometerSample& a, const Odomet
   Eigen::Matrix<double, 12, 1> q;
   const Vector3d qv(noise_.speed * noise_.speed, noise_.lateral * noise_.lateral,
                     noise_.vertical * noise_.vertical);
-  const Vector3d qg = Vector3d::Constant(noise_.gyro_white * noise_.gyro_white);
+  const Vector3d qg = noise_.gyro_white_xyz.isZero(0.0)
+                          ? Vector3d::Constant(noise_.gyro_white * noise_.gyro_white)
+                          : Vector3d(noise_.gyro_white_xyz.cwiseAbs2());
   q << qv, qg, qv, qg;
   q *= 2.0 / dt;
   cov_ = F * cov_ * F.transpose() + B * q.asDiagonal() * B.transpose();

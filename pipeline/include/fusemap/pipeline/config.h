@@ -67,6 +67,10 @@ struct NoiseConfig {
   /// true: the white-noise densities the log states for its sensors (a bag's IMU and odometry
   /// message covariances, SensorLog::stated_noise) replace acc_white, gyro_white and wheel_*.
   bool from_log = true;
+  /// With from_log, when the log states IMU noise and has a standstill of at least 5 s (wheel
+  /// speeds at rest): per-axis densities measured there (EstimateRestNoise) become
+  /// imu.acc_white_xyz and imu.gyro_white_xyz.
+  bool from_rest = true;
 };
 
 /// Key frames of a log without lidar (IMU + wheel, optionally GNSS): the first where both

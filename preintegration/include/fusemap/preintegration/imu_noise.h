@@ -1,6 +1,7 @@
 // IMU noise as datasheet continuous-time densities.
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 
 namespace fusemap {
@@ -10,12 +11,27 @@ struct ImuNoise {
   double gyro_white = 1.7e-4;  ///< sigma_g  [rad/s/sqrt(Hz)] gyro white noise
   double acc_bias_rw = 3.0e-3;   ///< sigma_ba [m/s^3/sqrt(Hz)] accelerometer bias random walk
   double gyro_bias_rw = 2.0e-5;  ///< sigma_bg [rad/s^2/sqrt(Hz)] gyro bias random walk
+  /// Per-axis white-noise densities (x, y, z of the IMU frame, same units as above); all zero:
+  /// acc_white / gyro_white on every axis. Three equal values give exactly the scalar result.
+  Eigen::Vector3d acc_white_xyz = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gyro_white_xyz = Eigen::Vector3d::Zero();
 
-  /// Throws ConfigError naming the field when a density is not finite and positive.
+  /// The density of each axis: the *_xyz value when set, else the scalar.
+  Eigen::Vector3d AccWhite() const { return PerAxis(acc_white_xyz, acc_white); }
+  Eigen::Vector3d GyroWhite() const { return PerAxis(gyro_white_xyz, gyro_white); }
+
+  /// Throws ConfigError naming the field when a density is not finite and positive (a *_xyz
+  /// triple may also be all zero).
   void Validate(const std::string& prefix = "imu.noise") const;
   /// Every density multiplied by s (the noise scale `imu-check` suggests).
   ImuNoise Scaled(double s) const {
-    return {acc_white * s, gyro_white * s, acc_bias_rw * s, gyro_bias_rw * s};
+    return {acc_white * s,       gyro_white * s,     acc_bias_rw * s,
+            gyro_bias_rw * s,    acc_white_xyz * s,  gyro_white_xyz * s};
+  }
+
+ private:
+  static Eigen::Vector3d PerAxis(const Eigen::Vector3d& xyz, double scalar) {
+    return xyz.isZero(0.0) ? Eigen::Vector3d::Constant(scalar) : xyz;
   }
 };
 

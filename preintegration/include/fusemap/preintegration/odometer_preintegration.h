@@ -43,6 +43,8 @@ struct OdometerNoise {
   double vertical = 0.005;       ///< sigma_vz [m/s/sqrt(Hz)] vertical motion (vehicle constraint)
   double gyro_white = 1.7e-4;    ///< sigma_g  [rad/s/sqrt(Hz)]
   double gyro_bias_rw = 2.0e-5;  ///< sigma_bg [rad/s^2/sqrt(Hz)]
+  /// Per-axis gyro white noise (x, y, z of b); all zero: gyro_white on every axis.
+  Eigen::Vector3d gyro_white_xyz = Eigen::Vector3d::Zero();
 
   /// Throws ConfigError naming the field when a density is not finite and positive.
   void Validate(const std::string& prefix = "wheel.noise") const;
