@@ -1,5 +1,7 @@
 #include "run_summary.h"
 
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 namespace fusemap::app {
@@ -25,6 +27,24 @@ std::string FactorList(const FactorSwitches& u) {
   add(u.gnss, "gnss");
   add(u.odometry, "odometry");
   return s;
+}
+
+// The run's report.json `gnss_fix_distance` (runs without lidar on a log with fixes), or null.
+nlohmann::json FixDistance(const pipeline::RunResult& r) {
+  const std::filesystem::path path = std::filesystem::path(r.out_dir) / "report.json";
+  std::ifstream in(path);
+  if (r.out_dir.empty() || !in) return nullptr;
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("gnss_fix_distance")) return nullptr;
+  return j["gnss_fix_distance"];
+}
+
+// "all 989 good fixes: rms 1.93 m, mean 1.60 m, max 5.92 m".
+void PrintFixLine(std::FILE* out, const char* what, const nlohmann::json& d) {
+  if (!d.is_object()) return;
+  std::fprintf(out, "%-22s %s %d fixes: rms %.2f m, mean %.2f m, max %.2f m\n", "", what,
+               d.value("fixes", 0), d.value("rms_m", 0.0), d.value("mean_m", 0.0),
+               d.value("max_m", 0.0));
 }
 
 }  // namespace
@@ -97,6 +117,14 @@ void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
                  name, e.ape_rmse_se3, e.ape_rmse_none, e.rpe_rmse, e.poses, vs.c_str());
   };
   line("optimized key frames:", r.keyframes_error);
+  const nlohmann::json fixes = FixDistance(r);
+  if (!fixes.is_null()) {
+    std::fprintf(out, "%-22s horizontal distance of the key frames to the log's own fixes:\n",
+                 "fix distance:");
+    PrintFixLine(out, "all", fixes.value("all_good_fixes", nlohmann::json()));
+    PrintFixLine(out, "after the last used fix (not in the graph),",
+                 fixes.value("unused_fixes", nlohmann::json()));
+  }
   line("lidar odometry:", r.odometry_error);
   if (r.reference_checked) {
     const eval::ReferenceCheck& c = r.reference_check;
@@ -142,6 +170,8 @@ nlohmann::json RunSummaryJson(const pipeline::RunResult& r) {
                       {"evaluated_against", r.evaluated_against},
                       {"keyframes_error", ErrorsJson(r.keyframes_error)},
                       {"odometry_error", ErrorsJson(r.odometry_error)}};
+  const nlohmann::json fixes = FixDistance(r);
+  if (!fixes.is_null()) j["gnss_fix_distance"] = fixes;
   if (!r.ablation.empty()) {
     nlohmann::json rows = nlohmann::json::array();
     for (const pipeline::AblationRow& a : r.ablation) {
