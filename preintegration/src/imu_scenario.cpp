@@ -92,8 +92,8 @@ std::vector<ImuSample> SimulateImu(const ImuScenario& scenario, double t0, doubl
     s.gyro = scenario.BodyRate(t) + bg;
     if (options.add_noise) {
       const double sq = std::sqrt(period);
-      s.acc += gauss3() * (options.noise.acc_white / sq);
-      s.gyro += gauss3() * (options.noise.gyro_white / sq);
+      s.acc += gauss3().cwiseProduct(options.noise.AccWhite() / sq);  // per axis
+      s.gyro += gauss3().cwiseProduct(options.noise.GyroWhite() / sq);
     }
     out.push_back(s);
     if (true_ba) true_ba->push_back(ba);
