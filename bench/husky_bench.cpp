@@ -1,12 +1,14 @@
 // The Husky bag (IMU 30 Hz, wheel odometry 10 Hz, GPS 2.5 Hz, 395 s, no lidar) through
-// `fusemap run` (RunPipeline) with its default configuration, which reads every noise density
-// from the bag's own message covariances:
+// `fusemap run` (RunPipeline) with its default configuration, which reads the noise densities
+// from the bag's own message covariances and the per-axis IMU densities from its standstill
+// (noise.from_rest):
 //   (a) every fix;
 //   (b) gnss.use_until_s: 60, the fixes of the first 60 s only, then IMU + wheel alone;
 //   (c) as (b) without the IMU factor (wheel + gyro, factors.imu: false);
-// next to the bag's own wheel odometry (its integrated pose), aligned to the fixes of the same
-// first 60 s. Prints the horizontal distance to the fixes: (a) over all of them, the others over
-// those after 60 s, which (b) and (c) did not see.
+// the same three with the stated densities on every axis (noise.from_rest: false), and the bag's
+// own wheel odometry (its integrated pose), aligned to the fixes of the same first 60 s. Prints
+// the horizontal distance to the fixes: (a) over all of them, the others over those after 60 s,
+// which (b) and (c) did not see; then the IMU noise the bag shows at rest and while driving.
 //
 //   husky_bench [BAG]      (default: <data>/rosbag/husky_outdoor_imu_wheel_gps.bag)
 #include <nav_msgs/Odometry.h>
@@ -30,6 +32,7 @@
 #include "fusemap/io/rosbag_reader.h"
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
+#include "fusemap/preintegration/rest_noise.h"
 
 namespace fusemap {
 namespace {
@@ -117,6 +120,40 @@ nlohmann::json Run(const std::string& bag, const std::string& yaml, const std::s
   return j;
 }
 
+// The IMU noise of the bag: the standstill's per-axis densities (what noise.from_rest takes),
+// and the white part at rest and while driving from second differences, which cancel a signal
+// that is smooth over 3 samples (var(x[k+1] - 2 x[k] + x[k-1]) = 6 sigma^2 for white noise).
+void PrintImuNoise(const SensorLog& log) {
+  const RestNoise r = EstimateRestNoise(log.imu, log.wheel);
+  if (!r.found) {
+    std::printf("no standstill of 5 s or more\n");
+    return;
+  }
+  const int64_t t0 = log.imu.front().t_ns;
+  std::printf("standstill %.1f-%.1f s, %zu samples: gyro density %.3g %.3g %.3g rad/s/sqrt(Hz), "
+              "acc density %.3g %.3g %.3g m/s^2/sqrt(Hz) (x y z); gyro mean %.3g %.3g %.3g rad/s\n",
+              NsToSec(r.t_start_ns - t0), NsToSec(r.t_end_ns - t0), r.samples, r.gyro_white.x(),
+              r.gyro_white.y(), r.gyro_white.z(), r.acc_white.x(), r.acc_white.y(),
+              r.acc_white.z(), r.gyro_mean.x(), r.gyro_mean.y(), r.gyro_mean.z());
+  for (int rest = 1; rest >= 0; --rest) {
+    Eigen::Vector3d g = Eigen::Vector3d::Zero(), a = Eigen::Vector3d::Zero();
+    size_t n = 0;
+    for (size_t k = 1; k + 1 < log.imu.size(); ++k) {
+      const int64_t t = log.imu[k].t_ns;
+      if ((t >= r.t_start_ns && t <= r.t_end_ns) != (rest == 1)) continue;
+      g += (log.imu[k + 1].gyro - 2.0 * log.imu[k].gyro + log.imu[k - 1].gyro).cwiseAbs2();
+      a += (log.imu[k + 1].acc - 2.0 * log.imu[k].acc + log.imu[k - 1].acc).cwiseAbs2();
+      ++n;
+    }
+    g = (g / (6.0 * static_cast<double>(n))).cwiseSqrt();
+    a = (a / (6.0 * static_cast<double>(n))).cwiseSqrt();
+    std::printf("white part per sample %s: gyro %.4f %.4f %.4f rad/s, acc %.4f %.4f %.4f m/s^2 "
+                "(%zu samples)\n",
+                rest ? "at rest      " : "while driving", g.x(), g.y(), g.z(), a.x(), a.y(),
+                a.z(), n);
+  }
+}
+
 int Main(int argc, char** argv) {
   const std::string path =
       argc > 1 ? argv[1]
@@ -127,13 +164,19 @@ int Main(int argc, char** argv) {
     const char* yaml;
     const char* slug;
   };
-  const Case cases[] = {{"(a) GNSS + IMU + wheel, every fix", "", "a"},
-                        {"(b) GNSS 0-60 s, then IMU + wheel", "gnss:\n  use_until_s: 60\n", "b"},
-                        {"(c) GNSS 0-60 s, then gyro + wheel, no IMU",
-                         "gnss:\n  use_until_s: 60\nfactors:\n  imu: false\n", "c"}};
-  double b_rms = 0.0;
+  const Case cases[] = {
+      {"(a) GNSS + IMU + wheel, every fix", "", "a"},
+      {"(b) GNSS 0-60 s, then IMU + wheel", "gnss:\n  use_until_s: 60\n", "b"},
+      {"(c) GNSS 0-60 s, then gyro + wheel, no IMU",
+       "gnss:\n  use_until_s: 60\nfactors:\n  imu: false\n", "c"},
+      {"(a') as (a), stated noise on every axis", "noise:\n  from_rest: false\n", "a'"},
+      {"(b') as (b), stated noise on every axis",
+       "noise:\n  from_rest: false\ngnss:\n  use_until_s: 60\n", "b'"},
+      {"(c') as (c), stated noise on every axis",
+       "noise:\n  from_rest: false\ngnss:\n  use_until_s: 60\nfactors:\n  imu: false\n", "c'"}};
+  double b_rms = 0.0, c_rms = 0.0;
   for (const Case& c : cases) {
-    const nlohmann::json j = Run(path, c.yaml, c.slug);
+    const nlohmann::json j = Run(path, c.yaml, c.slug[1] ? std::string(c.slug, 1) + "s" : c.slug);
     const nlohmann::json& d = j["gnss_fix_distance"];
     const Figures f = FromJson(c.slug[0] == 'a' ? d["all_good_fixes"] : d["unused_fixes"]);
     char extra[160];
@@ -141,7 +184,8 @@ int Main(int argc, char** argv) {
                   j["counts"]["keyframes"].get<int>(), j["counts"]["gnss_factors"].get<int>(),
                   j.value("wheel_scale", 1.0));
     Print(c.name, f, extra);
-    if (c.slug[0] == 'b') b_rms = f.rms;
+    if (std::string(c.slug) == "b") b_rms = f.rms;
+    if (std::string(c.slug) == "c") c_rms = f.rms;
   }
 
   // The bag's own wheel odometry, aligned on the fixes of the first 60 s.
@@ -177,6 +221,9 @@ int Main(int argc, char** argv) {
   Print("bag wheel odometry (aligned on 0-60 s)", w);
   std::printf("(b) beats the bag's wheel odometry (rms): %s (%.2f vs %.2f m)\n",
               b_rms < w.rms ? "yes" : "NO", b_rms, w.rms);
+  std::printf("(b) no worse than (c), wheel + gyro (rms): %s (%.2f vs %.2f m)\n",
+              b_rms <= c_rms ? "yes" : "NO", b_rms, c_rms);
+  PrintImuNoise(log);
   return 0;
 }
 

@@ -225,15 +225,52 @@ nlohmann::json RunHusky(const std::string& name, const PipelineConfig& config) {
   return ReadJson(out / "report.json");
 }
 
-TEST(PipelineBag, HuskyWithoutConfigFollowsTheFixes) {
+PipelineConfig StatedNoiseOnly() {
+  PipelineConfig c;
+  c.noise.from_rest = false;
+  return c;
+}
+
+PipelineConfig FixesUntil60s(bool from_rest, bool imu) {
+  PipelineConfig c;
+  c.noise.from_rest = from_rest;
+  c.factors.imu = imu;
+  c.gnss.use_until_s = 60.0;
+  return c;
+}
+
+double Rms(const nlohmann::json& j, const char* which) {
+  return j["gnss_fix_distance"][which]["rms_m"].get<double>();
+}
+
+// With the bag's stated noise alone (one gyro density for all three axes).
+TEST(PipelineBag, HuskyWithTheStatedNoiseFollowsTheFixes) {
   FUSEMAP_REQUIRE_DATA(kHusky);
-  const nlohmann::json j = RunHusky("husky_all", PipelineConfig{});
+  const nlohmann::json j = RunHusky("husky_all", StatedNoiseOnly());
   EXPECT_TRUE(j["complete"].get<bool>());
   EXPECT_EQ(j["counts"]["scans"], 0);
   EXPECT_GT(j["counts"]["keyframes"].get<int>(), 300);
-  const double rms = j["gnss_fix_distance"]["all_good_fixes"]["rms_m"].get<double>();
-  EXPECT_LE(rms, 2.0);
+  EXPECT_LE(Rms(j, "all_good_fixes"), 2.0);
   EXPECT_EQ(j["gnss_fix_distance"]["all_good_fixes"]["fixes"], 989);
+}
+
+// Without configuration the per-axis densities of the bag's standstill (noise.from_rest) apply.
+// After the fixes end at 60 s, IMU + wheel then beat wheel + gyro without the IMU factor, and
+// beat IMU + wheel with the stated density on every axis by more than half; with every fix the
+// stiffer heading follows the fixes' correlated errors less closely, by at most 0.4 m rms.
+TEST(PipelineBag, HuskyStandstillNoiseHelpsOnceTheFixesEnd) {
+  FUSEMAP_REQUIRE_DATA(kHusky);
+  const nlohmann::json all = RunHusky("husky_rest_all", PipelineConfig{});
+  const nlohmann::json all_stated = RunHusky("husky_stated_all", StatedNoiseOnly());
+  const double imu_wheel = Rms(RunHusky("husky_rest_b", FixesUntil60s(true, true)), "unused_fixes");
+  const double gyro_wheel = Rms(RunHusky("husky_rest_c", FixesUntil60s(true, false)), "unused_fixes");
+  const double stated = Rms(RunHusky("husky_stated_b", FixesUntil60s(false, true)), "unused_fixes");
+  EXPECT_LT(imu_wheel, gyro_wheel);
+  EXPECT_LT(imu_wheel, 0.5 * stated);
+  EXPECT_LT(Rms(all, "all_good_fixes"), Rms(all_stated, "all_good_fixes") + 0.4);
+  bool noted = false;
+  for (const auto& n : all["notes"]) noted |= n.get<std::string>().rfind("noise.from_rest:", 0) == 0;
+  EXPECT_TRUE(noted);
 }
 
 }  // namespace
