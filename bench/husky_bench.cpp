@@ -130,11 +130,12 @@ void PrintImuNoise(const SensorLog& log) {
     return;
   }
   const int64_t t0 = log.imu.front().t_ns;
-  std::printf("standstill %.1f-%.1f s, %zu samples: gyro density %.3g %.3g %.3g rad/s/sqrt(Hz), "
-              "acc density %.3g %.3g %.3g m/s^2/sqrt(Hz) (x y z); gyro mean %.3g %.3g %.3g rad/s\n",
-              NsToSec(r.t_start_ns - t0), NsToSec(r.t_end_ns - t0), r.samples, r.gyro_white.x(),
-              r.gyro_white.y(), r.gyro_white.z(), r.acc_white.x(), r.acc_white.y(),
-              r.acc_white.z(), r.gyro_mean.x(), r.gyro_mean.y(), r.gyro_mean.z());
+  std::printf(
+      "standstill %.1f-%.1f s, %zu samples: gyro density %.3g %.3g %.3g rad/s/sqrt(Hz), "
+      "acc density %.3g %.3g %.3g m/s^2/sqrt(Hz) (x y z); gyro mean %.3g %.3g %.3g rad/s\n",
+      NsToSec(r.t_start_ns - t0), NsToSec(r.t_end_ns - t0), r.samples, r.gyro_white.x(),
+      r.gyro_white.y(), r.gyro_white.z(), r.acc_white.x(), r.acc_white.y(), r.acc_white.z(),
+      r.gyro_mean.x(), r.gyro_mean.y(), r.gyro_mean.z());
   for (int rest = 1; rest >= 0; --rest) {
     Eigen::Vector3d g = Eigen::Vector3d::Zero(), a = Eigen::Vector3d::Zero();
     size_t n = 0;
@@ -147,10 +148,10 @@ void PrintImuNoise(const SensorLog& log) {
     }
     g = (g / (6.0 * static_cast<double>(n))).cwiseSqrt();
     a = (a / (6.0 * static_cast<double>(n))).cwiseSqrt();
-    std::printf("white part per sample %s: gyro %.4f %.4f %.4f rad/s, acc %.4f %.4f %.4f m/s^2 "
-                "(%zu samples)\n",
-                rest ? "at rest      " : "while driving", g.x(), g.y(), g.z(), a.x(), a.y(),
-                a.z(), n);
+    std::printf(
+        "white part per sample %s: gyro %.4f %.4f %.4f rad/s, acc %.4f %.4f %.4f m/s^2 "
+        "(%zu samples)\n",
+        rest ? "at rest      " : "while driving", g.x(), g.y(), g.z(), a.x(), a.y(), a.z(), n);
   }
 }
 

@@ -227,14 +227,14 @@ void ApplyStatedNoise(const SensorLog& log, PipelineConfig* config,
   }
 }
 
-void ApplyRestNoise(const SensorLog& log, PipelineConfig* config,
-                    std::vector<std::string>* notes) {
+void ApplyRestNoise(const SensorLog& log, PipelineConfig* config, std::vector<std::string>* notes) {
   RestNoiseOptions options;
   options.rest_speed_mps = kRestSpeedMps;
   const RestNoise r = EstimateRestNoise(log.imu, log.wheel, options);
   if (!r.found) {
-    notes->push_back("noise.from_rest: no standstill of 5 s or more (wheel speeds at rest): the "
-                     "stated IMU densities apply to every axis");
+    notes->push_back(
+        "noise.from_rest: no standstill of 5 s or more (wheel speeds at rest): the "
+        "stated IMU densities apply to every axis");
     return;
   }
   config->noise.imu.gyro_white_xyz = r.gyro_white;
@@ -245,10 +245,9 @@ void ApplyRestNoise(const SensorLog& log, PipelineConfig* config,
                 "noise.from_rest: per-axis IMU densities from the standstill %.1f-%.1f s (%zu "
                 "samples): gyro_white_xyz (%.3g %.3g %.3g) rad/s/sqrt(Hz), acc_white_xyz (%.3g "
                 "%.3g %.3g) m/s^2/sqrt(Hz); gyro mean there (%.3g %.3g %.3g) rad/s",
-                NsToSec(r.t_start_ns - t0), NsToSec(r.t_end_ns - t0), r.samples,
-                r.gyro_white.x(), r.gyro_white.y(), r.gyro_white.z(), r.acc_white.x(),
-                r.acc_white.y(), r.acc_white.z(), r.gyro_mean.x(), r.gyro_mean.y(),
-                r.gyro_mean.z());
+                NsToSec(r.t_start_ns - t0), NsToSec(r.t_end_ns - t0), r.samples, r.gyro_white.x(),
+                r.gyro_white.y(), r.gyro_white.z(), r.acc_white.x(), r.acc_white.y(),
+                r.acc_white.z(), r.gyro_mean.x(), r.gyro_mean.y(), r.gyro_mean.z());
   notes->push_back(text);
 }
 

@@ -58,7 +58,6 @@ void ApplyStatedNoise(const SensorLog& log, PipelineConfig* config,
 /// noise.from_rest: the per-axis IMU densities of the log's longest standstill (at least 5 s of
 /// wheel speeds at rest, EstimateRestNoise) become noise.imu.*_white_xyz, with a note; a note
 /// says so when there is none. ApplyStatedNoise calls it when the log states IMU noise.
-void ApplyRestNoise(const SensorLog& log, PipelineConfig* config,
-                    std::vector<std::string>* notes);
+void ApplyRestNoise(const SensorLog& log, PipelineConfig* config, std::vector<std::string>* notes);
 
 }  // namespace fusemap::pipeline

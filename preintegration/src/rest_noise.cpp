@@ -33,8 +33,7 @@ Span LongestRest(const std::vector<WheelSpeed>& wheel, double rest_speed) {
 
 }  // namespace
 
-RestNoise EstimateRestNoise(const std::vector<ImuSample>& imu,
-                            const std::vector<WheelSpeed>& wheel,
+RestNoise EstimateRestNoise(const std::vector<ImuSample>& imu, const std::vector<WheelSpeed>& wheel,
                             const RestNoiseOptions& options) {
   RestNoise out;
   const Span rest = LongestRest(wheel, options.rest_speed_mps);

@@ -263,13 +263,15 @@ TEST(PipelineBag, HuskyStandstillNoiseHelpsOnceTheFixesEnd) {
   const nlohmann::json all = RunHusky("husky_rest_all", PipelineConfig{});
   const nlohmann::json all_stated = RunHusky("husky_stated_all", StatedNoiseOnly());
   const double imu_wheel = Rms(RunHusky("husky_rest_b", FixesUntil60s(true, true)), "unused_fixes");
-  const double gyro_wheel = Rms(RunHusky("husky_rest_c", FixesUntil60s(true, false)), "unused_fixes");
+  const double gyro_wheel =
+      Rms(RunHusky("husky_rest_c", FixesUntil60s(true, false)), "unused_fixes");
   const double stated = Rms(RunHusky("husky_stated_b", FixesUntil60s(false, true)), "unused_fixes");
   EXPECT_LT(imu_wheel, gyro_wheel);
   EXPECT_LT(imu_wheel, 0.5 * stated);
   EXPECT_LT(Rms(all, "all_good_fixes"), Rms(all_stated, "all_good_fixes") + 0.4);
   bool noted = false;
-  for (const auto& n : all["notes"]) noted |= n.get<std::string>().rfind("noise.from_rest:", 0) == 0;
+  for (const auto& n : all["notes"])
+    noted |= n.get<std::string>().rfind("noise.from_rest:", 0) == 0;
   EXPECT_TRUE(noted);
 }
 

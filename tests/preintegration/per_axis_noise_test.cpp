@@ -7,7 +7,6 @@
 #include <cmath>
 
 #include "fusemap/core/error.h"
-
 #include "fusemap/core/so3.h"
 #include "fusemap/preintegration/imu_preintegration.h"
 #include "fusemap/preintegration/imu_scenario.h"
@@ -20,10 +19,9 @@ namespace {
 using Eigen::Vector3d;
 
 ImuScenario Rotating() {
-  return ImuScenario::ConstantRateAndAcceleration(so3::ExpQ(Vector3d(0.3, 0.0, 0.5)),
-                                                  Vector3d::Zero(), Vector3d(1, 2, 0),
-                                                  Vector3d(0.5, -0.8, 1.5),
-                                                  Vector3d(2.0, -1.0, 0.5));
+  return ImuScenario::ConstantRateAndAcceleration(
+      so3::ExpQ(Vector3d(0.3, 0.0, 0.5)), Vector3d::Zero(), Vector3d(1, 2, 0),
+      Vector3d(0.5, -0.8, 1.5), Vector3d(2.0, -1.0, 0.5));
 }
 
 ImuNoise Mems() {
@@ -41,7 +39,8 @@ TEST(PerAxisImuNoise, EqualAxesAreBitIdenticalToTheScalar) {
   ImuNoise axes = scalar;
   axes.acc_white_xyz = Vector3d::Constant(scalar.acc_white);
   axes.gyro_white_xyz = Vector3d::Constant(scalar.gyro_white);
-  const auto a = ImuPreintegration::FromSamples(samples, scalar, Vector3d::Zero(), Vector3d::Zero());
+  const auto a =
+      ImuPreintegration::FromSamples(samples, scalar, Vector3d::Zero(), Vector3d::Zero());
   const auto b = ImuPreintegration::FromSamples(samples, axes, Vector3d::Zero(), Vector3d::Zero());
   EXPECT_TRUE((a.covariance().array() == b.covariance().array()).all());
   // The simulator's noise too: the same draws times the same densities.
@@ -178,7 +177,8 @@ TEST(RestNoise, StandstillGivesTheSimulatedDensities) {
     EXPECT_NEAR(r.acc_white[i] / o.noise.acc_white_xyz[i], 1.0, 0.08) << i;
   }
   // Too short a standstill (4 s after the trim): none.
-  for (WheelSpeed& w : wheel) w.speed = NsToSec(w.t_ns) < 10.0 || NsToSec(w.t_ns) > 15.0 ? 1.0 : 0.0;
+  for (WheelSpeed& w : wheel)
+    w.speed = NsToSec(w.t_ns) < 10.0 || NsToSec(w.t_ns) > 15.0 ? 1.0 : 0.0;
   EXPECT_FALSE(EstimateRestNoise(imu, wheel).found);
 }
 

@@ -17,7 +17,7 @@ namespace fusemap {
 struct RestNoise {
   bool found = false;  ///< false: no standstill of the required length
   int64_t t_start_ns = 0, t_end_ns = 0;
-  size_t samples = 0;                                  ///< IMU samples used
+  size_t samples = 0;                                    ///< IMU samples used
   Eigen::Vector3d gyro_white = Eigen::Vector3d::Zero();  ///< [rad/s/sqrt(Hz)] per axis
   Eigen::Vector3d acc_white = Eigen::Vector3d::Zero();   ///< [m/s^2/sqrt(Hz)] per axis
   Eigen::Vector3d gyro_mean = Eigen::Vector3d::Zero();   ///< [rad/s]
@@ -33,8 +33,7 @@ struct RestNoiseOptions {
 
 /// The longest standstill's densities. Both streams strictly increasing in time. A density of 0
 /// (a constant axis) is not a measurement: such a result is returned with found = false.
-RestNoise EstimateRestNoise(const std::vector<ImuSample>& imu,
-                            const std::vector<WheelSpeed>& wheel,
+RestNoise EstimateRestNoise(const std::vector<ImuSample>& imu, const std::vector<WheelSpeed>& wheel,
                             const RestNoiseOptions& options = {});
 
 }  // namespace fusemap
