@@ -301,8 +301,8 @@ void SimConfig::Validate() const {
   Checker check;
   VisitFields(*this, check);
   if (city.lane_offset_m >= 0.8 * city.corner_radius_m) {
-    throw ConfigError("city.lane_offset_m", "must be below 0.8 * city.corner_radius_m, got " +
-                                                Num(city.lane_offset_m));
+    throw ConfigError("city.lane_offset_m",
+                      "must be below 0.8 * city.corner_radius_m, got " + Num(city.lane_offset_m));
   }
   const double slope = 2.0 * M_PI * city.terrain_amplitude_m / city.terrain_wavelength_m;
   if (slope > 0.12) {
