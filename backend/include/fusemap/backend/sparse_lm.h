@@ -30,6 +30,9 @@
 #include <vector>
 
 namespace fusemap {
+namespace sparse_lm {
+struct BlockSystem;  // backend/src/sparse_lm_system.h
+}
 
 enum class SparseFactorization {
   kCholmodAuto,        ///< CHOLMOD, supernodal when the factor is dense enough (its own rule)
@@ -91,7 +94,7 @@ struct SparseLmSummary {
   int iterations = 0;  ///< successful and unsuccessful, as Ceres counts them
   int successful_steps = 0;
   int gauss_newton_steps = 0;  ///< accepted steps taken undamped (gauss_newton_first)
-  double initial_cost = 0.0;  ///< 1/2 sum rho(|r|^2)
+  double initial_cost = 0.0;   ///< 1/2 sum rho(|r|^2)
   double final_cost = 0.0;
   double linear_solver_time_s = 0.0;  ///< damping, factorization and back-substitution
   double evaluation_time_s = 0.0;     ///< residuals, Jacobians and assembly of H and g
@@ -132,8 +135,7 @@ class SparseLm {
   SparseLmSummary Solve(const SparseLmOptions& options);
 
  private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
+  std::unique_ptr<sparse_lm::BlockSystem> impl_;
 };
 
 }  // namespace fusemap
