@@ -30,6 +30,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "fusemap/backend/factor_switches.h"
@@ -44,7 +45,6 @@
 #include "fusemap/preintegration/imu_preintegration.h"
 
 namespace fusemap {
-
 
 enum class RobustLoss { kNone, kHuber, kCauchy };
 
@@ -144,9 +144,10 @@ class KeyFrameGraph {
     std::unique_ptr<ceres::CostFunction> cost;
     std::unique_ptr<ceres::LossFunction> loss;
     std::vector<bool> is_speed_bias;  // per block
-    ImuFactor* imu = nullptr;         // cost, when it is an IMU factor
-    Relinearize relinearize;          // wheel factors
-    bool needs_imu = false;           // the speed-bias prior: only meaningful with the IMU on
+    /// Pre-integrated factors (IMU, wheel): re-integrates at the current bias (and scale) when
+    /// it moved too far from the linearization point; true when it did.
+    Relinearize relinearize;
+    bool needs_imu = false;  // the speed-bias prior: only meaningful with the IMU on
     bool in_problem = false;
   };
 
@@ -161,6 +162,22 @@ class KeyFrameGraph {
                     std::unique_ptr<ceres::LossFunction> loss = nullptr);
   std::string FactorName(const Factor& f) const;
   void CheckFinite(const Factor& f) const;
+
+  /// The key frames a solve may move (k0 on) and the older blocks it holds.
+  struct Window {
+    int k0 = 0;
+    size_t first = 0;           ///< factors_[first, end) may reach into the window
+    std::vector<double*> held;  ///< blocks before k0 in factors that reach into the window
+    std::unordered_set<const double*> held_set;
+    bool Reaches(const Factor& f) const;
+    bool Active(const Factor& f) const;  ///< in the problem and in this solve
+  };
+  Window SelectWindow(SolveKind kind, int window_keyframes);
+  void OfferNewFactors();
+  void UpdateGauge(const Window& w, SolveReport& report);
+  void RelinearizeWindow(const Window& w, SolveReport& report);
+  void SolveWithCeres(const Window& w, SolveReport& report);
+  void SolveWithSparseLm(SolveKind kind, const Window& w, SolveReport& report);
 
   KeyFrameGraphConfig config_;
   std::deque<StateBlocks> states_;  // deque: block addresses stay valid as key frames are added
