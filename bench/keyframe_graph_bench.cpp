@@ -28,7 +28,7 @@
 #include <vector>
 
 #include "fusemap/backend/keyframe_graph.h"
-#include "fusemap/backend/simulated_drive.h"
+#include "fusemap/testing/simulated_drive.h"
 #include "fusemap/factors/gnss_factor.h"
 #include "fusemap/factors/imu_factor.h"
 #include "fusemap/factors/prior_factor.h"

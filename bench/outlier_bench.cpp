@@ -25,7 +25,7 @@
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/backend/pose_graph_solver.h"
-#include "fusemap/backend/simulated_drive.h"
+#include "fusemap/testing/simulated_drive.h"
 #include "fusemap/core/so3.h"
 #include "fusemap/factors/g2o_se3_factor.h"
 #include "fusemap/factors/relative_pose_factor.h"

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fusemap/backend/keyframe_graph.h"
-#include "fusemap/backend/simulated_drive.h"
+#include "fusemap/testing/simulated_drive.h"
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
 

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "fusemap/backend/keyframe_graph.h"
-#include "fusemap/backend/simulated_drive.h"
+#include "fusemap/testing/simulated_drive.h"
 #include "fusemap/core/so3.h"
 
 namespace fusemap {

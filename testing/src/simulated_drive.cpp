@@ -1,4 +1,4 @@
-#include "fusemap/backend/simulated_drive.h"
+#include "fusemap/testing/simulated_drive.h"
 
 #include <algorithm>
 #include <cmath>

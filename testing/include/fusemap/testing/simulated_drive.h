@@ -1,8 +1,9 @@
-// A simulated drive and the measurements of its key-frame graph, for tests, benchmarks and the
-// demo: laps of a circle with vertical waves and sinusoidal roll and pitch (closed form, so the IMU
-// samples are exact derivatives), lidar odometry between consecutive key frames (lidar frame),
-// GNSS fixes with a lever arm, IMU pre-integrations and loop closures to the previous lap. Every
-// measurement is drawn from exactly the noise model its factor assumes, with a seeded generator.
+// A simulated drive and the measurements of its key-frame graph, shared by tests and
+// benchmarks (no fusemap library or app links it): laps of a circle with vertical waves and
+// sinusoidal roll and pitch (closed form, so the IMU samples are exact derivatives), lidar
+// odometry between consecutive key frames (lidar frame), GNSS fixes with a lever arm, IMU
+// pre-integrations and loop closures to the previous lap. Every measurement is drawn from exactly
+// the noise model its factor assumes, with a seeded generator.
 #pragma once
 
 #include <cstdint>
