@@ -1,5 +1,6 @@
 #include "fusemap/eval/alignment.h"
 
+#include <Eigen/LU>
 #include <Eigen/SVD>
 #include <limits>
 

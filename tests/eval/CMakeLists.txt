@@ -12,7 +12,7 @@ target_compile_definitions(test_eval PRIVATE
 
 # The command line end to end: exit codes and messages on bad input, JSON on good input.
 if(TARGET fusemap)
-  fusemap_test(test_eval_cli SOURCES eval_cli_test.cpp DEPS fusemap::eval)
+  fusemap_test(test_eval_cli SOURCES eval_cli_test.cpp DEPS fusemap::eval fusemap::io)
   add_dependencies(test_eval_cli fusemap)
   target_compile_definitions(test_eval_cli PRIVATE FUSEMAP_CLI="$<TARGET_FILE:fusemap>")
 endif()

@@ -11,7 +11,7 @@
 #include <string>
 
 #include "fusemap/core/error.h"
-#include "fusemap/eval/oxts_reference.h"
+#include "oxts_reference_util.h"
 #include "fusemap/eval/reference_check.h"
 #include "fusemap/io/kitti_oxts.h"
 

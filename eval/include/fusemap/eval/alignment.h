@@ -5,7 +5,7 @@
 #include <Eigen/Core>
 #include <string>
 
-#include "fusemap/io/trajectory_io.h"
+#include "fusemap/core/trajectory.h"
 
 namespace fusemap::eval {
 

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "fusemap/io/trajectory_io.h"
+#include "fusemap/core/trajectory.h"
 
 namespace fusemap::eval {
 

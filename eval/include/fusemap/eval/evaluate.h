@@ -7,7 +7,7 @@
 #include "fusemap/eval/association.h"
 #include "fusemap/eval/kitti_metric.h"
 #include "fusemap/eval/pose_error.h"
-#include "fusemap/io/trajectory_io.h"
+#include "fusemap/core/trajectory.h"
 
 namespace fusemap::eval {
 

@@ -6,7 +6,7 @@
 #include <cstddef>
 #include <vector>
 
-#include "fusemap/io/trajectory_io.h"
+#include "fusemap/core/trajectory.h"
 
 namespace fusemap::eval {
 

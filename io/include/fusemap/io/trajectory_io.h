@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "fusemap/core/trajectory.h"
 #include "fusemap/core/types.h"
 
 namespace fusemap {
@@ -18,19 +19,6 @@ enum class TrajectoryFormat { kTum, kKitti };
 const char* TrajectoryFormatName(TrajectoryFormat format);
 /// Inverse of TrajectoryFormatName; throws ConfigError(field, ...) on any other name.
 TrajectoryFormat TrajectoryFormatFromName(const std::string& name, const std::string& field);
-
-/// A sequence of poses T_w_b (w: the trajectory's own world frame, b: the tracked body).
-struct Trajectory {
-  std::string source;                  ///< file it was read from (names it in error messages)
-  std::vector<int64_t> t_ns;           ///< non-decreasing stamps; empty when unstamped
-  std::vector<Eigen::Matrix4d> T_w_b;  ///< one homogeneous pose per entry
-
-  size_t size() const { return T_w_b.size(); }
-  bool empty() const { return T_w_b.empty(); }
-  /// True when every pose has a stamp (TUM); false for KITTI files.
-  bool stamped() const { return !t_ns.empty() && t_ns.size() == T_w_b.size(); }
-  Eigen::Vector3d Position(size_t i) const { return T_w_b[i].topRightCorner<3, 1>(); }
-};
 
 /// Reads a TUM file. Blank lines and lines starting with '#' are skipped; every other line must
 /// hold 8 finite numbers (separated by blanks or commas) with positions within +-1e9 m and a
