@@ -6,8 +6,11 @@
 // peer's optimized poses (SE(3)-aligned), the loop gap (first to last key frame) and the map
 // sharpness of the same scans placed by fusemap's and by the peer's poses.
 //
-//   real_sequence_bench FOLDER [--prior] [--no-backend]
-//     --prior: odom_poses.txt as the odometry prior of every scan
+//   real_sequence_bench FOLDER [--prior] [--no-backend] [--degeneracy X] [--verbose]
+//     --prior: odom_poses.txt as the odometry prior of every scan (the prediction of the front
+//              end, and odometry factors between key frames in the back end, as `fusemap run
+//              --odometry` does)
+//     --degeneracy X: odometry.degeneracy_threshold (default: the front end's)
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -79,8 +82,10 @@ int main(int argc, char** argv) {
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures survive an interrupted run
   const std::string dir = argv[1];
   bool use_prior = false, backend_on = true, verbose = false;
+  frontend::OdometryOptions oo;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--degeneracy" && i + 1 < argc) oo.degeneracy_threshold = std::atof(argv[++i]);
     if (a == "--prior") use_prior = true;
     if (a == "--no-backend") backend_on = false;
     if (a == "--verbose") verbose = true;
@@ -108,20 +113,22 @@ int main(int argc, char** argv) {
     scans[i].t_ns = scans[i].t_start_ns = scans[i].t_end_ns = t_ns[i];
     points += scans[i].points.size();
   }
-  std::printf("%s: %zu scans, %.0f points per scan, prior %s\n", dir.c_str(), n,
-              static_cast<double>(points) / static_cast<double>(n), use_prior ? "on" : "off");
+  std::printf("%s: %zu scans, %.0f points per scan, prior %s, degeneracy threshold %g\n",
+              dir.c_str(), n, static_cast<double>(points) / static_cast<double>(n),
+              use_prior ? "on" : "off", oo.degeneracy_threshold);
 
-  frontend::OdometryOptions oo;
   oo.deskew = false;
   oo.keep_keyframe_points = false;
   frontend::LidarOdometry odo(oo);
   pipeline::PipelineConfig config;
   config.factors.imu = config.factors.gnss = config.factors.wheel = false;
   config.factors.loop = backend_on;
+  config.factors.odometry = use_prior;
   SensorLog log;
   pipeline::SessionContext ctx;
   ctx.config = &config;
   ctx.log = &log;
+  ctx.has_odometry_prior = use_prior;
   frontend::KeyFrameCloudStore store;
   ctx.cloud_xyz = [&store](int k) { return store.GetXyz(k); };
   pipeline::GraphSession session(ctx, config.factors);
@@ -137,17 +144,19 @@ int main(int argc, char** argv) {
       if (s.status != frontend::ScanStatus::kSkipped && !used_est.empty()) {
         const SE3 e = (used_peer.back().Inverse() * peer[i]).Inverse() *
                       (used_est.back().Inverse() * s.T_w_l);
-        std::printf("    step error vs peer: %.3f m %.2f deg\n", e.p.norm(),
-                    so3::LogQ(e.q).norm() * 180.0 / M_PI);
+        const SE3 own = used_est.back().Inverse() * s.T_w_l;
+        std::printf("    step error vs peer: %.3f m %.2f deg (step %.3f m, error in step frame %.2f %.2f %.2f)\n", e.p.norm(),
+                    so3::LogQ(e.q).norm() * 180.0 / M_PI, own.p.norm(), e.p.x(), e.p.y(), e.p.z());
       }
       std::printf(
           "%3zu st%d w%d src %5zu vox %.2f map %.2f gate %.2f inl %5d ov %.2f fit %.3f it %2d conv "
           "%d "
-          "cond %.1e retry %d seg %d | peer step %.2f m %.1f deg dt %.2f s\n",
+          "cond %.1e ev %.4f deg %d retry %d seg %d | peer step %.2f m %.1f deg dt %.2f s\n",
           i, static_cast<int>(s.status), static_cast<int>(s.warning), s.num_source, s.source_voxel,
           odo.local_map().options().voxel_size, s.threshold, s.registration.num_inliers,
           s.registration.overlap, s.registration.fitness, s.registration.iterations,
-          s.registration.converged ? 1 : 0, s.registration.conditioning, s.retried ? 1 : 0,
+          s.registration.converged ? 1 : 0, s.registration.conditioning,
+          s.registration.min_scaled_eigenvalue, s.num_degenerate, s.retried ? 1 : 0,
           s.segment, rel.p.norm(), so3::LogQ(rel.q).norm() * 180.0 / M_PI,
           i > 0 ? NsToSec(t_ns[i] - t_ns[i - 1]) : 0.0);
     }
@@ -170,6 +179,7 @@ int main(int argc, char** argv) {
       in.T_prev_this = kf.T_prev_this;
       in.information = kf.information;
       in.odometry.push_back({kf.t_ns, kf.T_w_l.q, kf.T_w_l.p});
+      if (use_prior) in.prior_T_w_l = prior[i];
       if (backend_on) session.AddKeyFrame(in);
       kf_scan.push_back(i);
     }
@@ -180,6 +190,7 @@ int main(int argc, char** argv) {
               w.segments);
   for (const auto& [why, count] : reasons) std::printf("  skipped: %4d  %s\n", count, why.c_str());
   std::printf("  retries that rescued a scan: %d\n", w.recovered);
+  std::printf("  tracked scans with degenerate directions: %d\n", w.degenerate);
   std::printf("odometry APE vs peer optimized (SE(3)-aligned, %zu poses): %.3f m\n", used_t.size(),
               Ape(used_t, used_peer, used_est));
 

@@ -99,6 +99,10 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
     throw ConfigError("max_failures_before_reset",
                       "must be >= 0, got " + std::to_string(options.max_failures_before_reset));
   }
+  if (options.degeneracy_threshold < 0.0) {
+    throw ConfigError("degeneracy_threshold",
+                      "must be >= 0, got " + std::to_string(options.degeneracy_threshold));
+  }
   if (options.min_range < 0.0 || options.min_range >= options.max_range) {
     throw ConfigError("min_range",
                       "must be in [0, max_range), got " + std::to_string(options.min_range));
@@ -284,6 +288,11 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   consecutive_failures_ = 0;
   if (step.retried) ++warnings_.recovered;
   const RegistrationResult& reg = step.registration;
+  step.num_degenerate = reg.num_degenerate;
+  if (reg.num_degenerate > 0) ++warnings_.degenerate;
+  // Degenerate directions hold the prediction: its uncertainty is all the key frame has there.
+  const double degenerate_sigma =
+      T_prior_l != nullptr && prior_last_ ? kPriorDegenerateSigma : step.threshold / 3.0;
   const SE3 dev = step.T_pred.Inverse() * reg.T_target_source;
   const double dev_rot = so3::LogQ(dev.q).norm();
 
@@ -309,7 +318,8 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   const SE3 since_kf = keyframes_.back().T_w_l.Inverse() * step.T_w_l;
   if (since_kf.p.norm() >= options_.keyframe_distance ||
       so3::LogQ(since_kf.q).norm() >= options_.keyframe_angle_deg * M_PI / 180.0) {
-    AddKeyFrame(pts, intensity, step.T_w_l, scan.t_ns, reg.information);
+    AddKeyFrame(pts, intensity, step.T_w_l, scan.t_ns,
+                reg.information + DegenerateInformation(reg, degenerate_sigma));
     step.keyframe = true;
     step.keyframe_id = keyframes_.back().id;
   }
@@ -334,8 +344,11 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
   RegistrationOptions ro = options_.registration;
   const double gate = Threshold();
   ro.max_correspondence_distance = gate;
+  ro.degeneracy_threshold = options_.degeneracy_threshold;
   step->threshold = gate;
-  step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro);
+  // Every hypothesis keeps the prediction in the directions the geometry leaves open.
+  const SE3* anchor = &step->T_pred;
+  step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro, anchor);
   const ScanWarning first = Check(step->registration, step->T_pred, options_);
   if (!options_.retry) return first;
   // A result that holds is taken as it is unless it overlaps poorly and moved far (a third of
@@ -384,7 +397,7 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
   }
   for (size_t i = 0; i < starts.size(); ++i) {
     if (i == 0 && step->registration.iterations < ro.max_iterations) continue;  // settled already
-    consider(RegisterPointToPlane(source, map_, starts[i], patient), starts[i]);
+    consider(RegisterPointToPlane(source, map_, starts[i], patient, anchor), starts[i]);
   }
   const double step_rad = options_.retry_yaw_step_deg * M_PI / 180.0;
   const int turns = static_cast<int>(options_.retry_yaw_max_deg / options_.retry_yaw_step_deg);
@@ -396,10 +409,10 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
       for (const SE3& start : starts) {
         const SE3 T0 =
             start * SE3(so3::ExpQ(Eigen::Vector3d(0.0, 0.0, yaw)), Eigen::Vector3d::Zero());
-        const RegistrationResult coarse = RegisterPointToPlane(source, map_, T0, wide);
+        const RegistrationResult coarse = RegisterPointToPlane(source, map_, T0, wide, anchor);
         if (!coarse.usable) continue;
         const RegistrationResult fine =
-            RegisterPointToPlane(source, map_, coarse.T_target_source, patient);
+            RegisterPointToPlane(source, map_, coarse.T_target_source, patient, anchor);
         consider(fine.usable ? fine : coarse, T0);
       }
     }

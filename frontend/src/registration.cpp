@@ -79,11 +79,58 @@ Accum Linearize(const std::vector<Eigen::Vector3d>& source, const VoxelPlaneMap&
       tbb::simple_partitioner());
 }
 
+// Eigen-analysis of the Hessian over y = [dp, L dtheta] (E = diag(1, 1, 1, L, L, L), x = E^-1 y),
+// normalised by the summed weights: H_y = E^-1 H E^-1 / w_sum, eigenvalues ascending.
+struct Degeneracy {
+  Vector6d e;  // diagonal of E
+  Matrix6d V = Matrix6d::Identity();
+  Vector6d lambda = Vector6d::Zero();
+  int k = 0;  // the first k directions are degenerate
+};
+
+Degeneracy Analyse(const Matrix6d& H, double w_sum, double lever_arm, double threshold) {
+  Degeneracy d;
+  d.e << 1.0, 1.0, 1.0, lever_arm, lever_arm, lever_arm;
+  const Vector6d inv = d.e.cwiseInverse();
+  const Matrix6d Hy = inv.asDiagonal() * H * inv.asDiagonal() / std::max(w_sum, 1e-12);
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> es(Hy);
+  d.V = es.eigenvectors();
+  d.lambda = es.eigenvalues();
+  while (threshold > 0.0 && d.k < 6 && !(d.lambda[d.k] >= threshold)) ++d.k;
+  return d;
+}
+
+// Gauss-Newton step H dx = -b in the constrained directions only (the pseudo-inverse over the
+// eigenvectors above the threshold: solution remapping).
+Vector6d ConstrainedStep(const Degeneracy& d, const Vector6d& b, double w_sum) {
+  const Vector6d g = -(d.e.cwiseInverse().asDiagonal() * b) / std::max(w_sum, 1e-12);
+  Vector6d y = Vector6d::Zero();
+  for (int i = d.k; i < 6; ++i) y += d.V.col(i) * (d.V.col(i).dot(g) / d.lambda[i]);
+  return d.e.cwiseInverse().asDiagonal() * y;
+}
+
+// T with its components along the degenerate directions taken from the anchor A.
+SE3 KeepAnchor(const SE3& T, const SE3& A, const Degeneracy& d) {
+  Vector6d x;
+  x << A.R().transpose() * (T.p - A.p), so3::LogQ(A.q.conjugate() * T.q);
+  Vector6d y = d.e.asDiagonal() * x;
+  for (int i = 0; i < d.k; ++i) y -= d.V.col(i) * d.V.col(i).dot(y);
+  x = d.e.cwiseInverse().asDiagonal() * y;
+  return SE3((A.q * so3::ExpQ(x.tail<3>())).normalized(), A.p + A.R() * x.head<3>());
+}
+
+double RmsRange(const std::vector<Eigen::Vector3d>& source) {
+  double s = 0.0;
+  for (const Eigen::Vector3d& p : source) s += p.squaredNorm();
+  return std::max(1e-3, std::sqrt(s / static_cast<double>(source.size())));
+}
+
 }  // namespace
 
 RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& source,
                                         const VoxelPlaneMap& target, const SE3& T_init,
-                                        const RegistrationOptions& options) {
+                                        const RegistrationOptions& options,
+                                        const SE3* T_anchor) {
   RegistrationResult res;
   res.T_target_source = T_init;
   if (source.empty() || target.Empty()) return res;
@@ -91,13 +138,20 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
   const double kernel_min = std::min(options.kernel_scale_min, gate / 3.0);
   double kernel = gate / 3.0;
   const double tight = 3.0 * kernel_min;
+  const bool degeneracy_on = options.degeneracy_threshold > 0.0;
+  res.lever_arm = RmsRange(source);
   SE3 T = T_init;
   double last_rot = 0.0, last_trans = 0.0;
   for (int it = 0; it < options.max_iterations; ++it) {
     const Accum a = Linearize(source, target, T, gate, kernel, options.point_noise, tight);
     res.iterations = it + 1;
     if (a.n < 6) break;
-    const Vector6d dx = a.H.ldlt().solve(-a.b);
+    Vector6d dx;
+    const Degeneracy d = degeneracy_on ? Analyse(a.H, a.w_sum, res.lever_arm,
+                                                 options.degeneracy_threshold)
+                                       : Degeneracy{};
+    if (d.k == 6) break;  // nothing constrained
+    dx = d.k > 0 ? ConstrainedStep(d, a.b, a.w_sum) : Vector6d(a.H.ldlt().solve(-a.b));
     if (!dx.allFinite()) break;
     T = SE3(T.q * so3::ExpQ(dx.tail<3>()), T.p + T.R() * dx.head<3>());
     last_rot = dx.tail<3>().norm();
@@ -113,8 +167,19 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
       break;
     }
   }
-  // Final statistics at the solution.
-  const Accum a = Linearize(source, target, T, gate, kernel, options.point_noise, tight);
+  // Final statistics at the solution; in degenerate directions the pose is the anchor's.
+  Accum a = Linearize(source, target, T, gate, kernel, options.point_noise, tight);
+  Degeneracy d;
+  if (a.n > 6) {
+    d = Analyse(a.H, a.w_sum, res.lever_arm, options.degeneracy_threshold);
+    if (d.k > 0 && d.k < 6) {
+      T = KeepAnchor(T, T_anchor ? *T_anchor : T_init, d);
+      a = Linearize(source, target, T, gate, kernel, options.point_noise, tight);
+    }
+    res.min_scaled_eigenvalue = d.lambda[0];
+    res.num_degenerate = d.k;
+    res.degenerate_directions = d.V.leftCols(d.k);
+  }
   res.T_target_source = T;
   res.num_inliers = a.n_tight;
   res.overlap = static_cast<double>(a.n_tight) / static_cast<double>(source.size());
@@ -124,14 +189,33 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
   const bool settled_enough = res.iterations > 0 && last_rot < 1e-3 && last_trans < 1e-2;
   if (a.n > 6 && a.w_sum > 0.0) {
     const double sigma2 = std::max(a.w_r2 / a.w_sum, 1e-8);
-    res.information = a.H / sigma2;
+    Matrix6d H = a.H;
+    if (d.k > 0) {
+      // No confidence where the geometry gives none: the degenerate eigen-components removed
+      // (in the scaled frame of the analysis, mapped back).
+      Matrix6d Hy = Matrix6d::Zero();
+      for (int i = d.k; i < 6; ++i) Hy += d.lambda[i] * d.V.col(i) * d.V.col(i).transpose();
+      H = a.w_sum * d.e.asDiagonal() * Hy * d.e.asDiagonal();
+    }
+    res.information = H / sigma2;
     Eigen::SelfAdjointEigenSolver<Matrix6d> es(a.H);
     const double lmax = es.eigenvalues()[5];
     res.conditioning = lmax > 0.0 ? es.eigenvalues()[0] / lmax : 0.0;
   }
   res.usable = (res.converged || settled_enough) && a.n_tight >= options.min_correspondences &&
-               res.information.allFinite() && T.p.allFinite() && T.q.coeffs().allFinite();
+               d.k < 6 && res.information.allFinite() && T.p.allFinite() &&
+               T.q.coeffs().allFinite();
   return res;
+}
+
+Matrix6d DegenerateInformation(const RegistrationResult& result, double sigma_m) {
+  Matrix6d info = Matrix6d::Zero();
+  if (result.num_degenerate == 0 || !(sigma_m > 0.0)) return info;
+  Vector6d e;
+  e << 1.0, 1.0, 1.0, result.lever_arm, result.lever_arm, result.lever_arm;
+  const auto& U = result.degenerate_directions;
+  info = e.asDiagonal() * (U * U.transpose()) * e.asDiagonal() / (sigma_m * sigma_m);
+  return info;
 }
 
 }  // namespace fusemap::frontend

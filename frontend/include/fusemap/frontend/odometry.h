@@ -78,6 +78,13 @@ struct OdometryOptions {
   /// After this many failed scans in a row the local map is started anew at the prediction (a
   /// new segment; counted). 0: never.
   int max_failures_before_reset = 3;
+  /// Degeneracy-aware registration (RegistrationOptions::degeneracy_threshold, which this
+  /// sets): directions the scan's geometry constrains less than this keep the prediction (from
+  /// the prior when Process is given one, else from the motion model) and the key frame's
+  /// information there is only the prediction's: the motion model's deviation (a third of the
+  /// correspondence gate) without a prior, nothing (kPriorDegenerateSigma) with one, so the
+  /// prior or the IMU decides there. 0: off.
+  double degeneracy_threshold = 0.01;
   RegistrationOptions registration;
   /// IMU use: rotation of the prediction and of the deskew from the gyro (samples passed to
   /// Process), carried into the lidar frame by T_b_l.
@@ -116,6 +123,8 @@ struct OdometryStep {
   size_t num_dropped = 0;     ///< non-finite or out of range
   size_t num_source = 0;      ///< registered (downsampled) points
   double threshold = 0.0;     ///< correspondence gate used [m]
+  /// Directions the registration left at the prediction (registration.degenerate_directions).
+  int num_degenerate = 0;
   double source_voxel = 0.0;  ///< downsampling of the registered scan used [m]
   bool retried = false;       ///< registered only by a wider retry
   int segment = 0;            ///< local-map segment the scan belongs to
@@ -144,6 +153,7 @@ struct OdometryWarnings {
   size_t dropped_points = 0;  ///< non-finite or out-of-range points over all scans
   int segments = 0;   ///< local maps started (1 + re-initialisations after repeated failures)
   int recovered = 0;  ///< scans registered only by a wider retry
+  int degenerate = 0;  ///< tracked scans with at least one degenerate direction (not skipped)
   /// Scans skipped: the counts above (a scan that starts a new segment is counted as well:
   /// its pose is only the prediction).
   int new_segment = 0;
@@ -211,6 +221,10 @@ class LidarOdometry {
   int consecutive_failures_ = 0;
   int segment_ = 0;
 };
+
+/// Sigma [m] of the key-frame information in degenerate directions when a prior gave the
+/// prediction: effectively none (the prior's own factor carries it), still invertible.
+inline constexpr double kPriorDegenerateSigma = 100.0;
 
 /// Information of the first key frame of a new segment relative to the previous key frame: the
 /// prediction only, 1 m and 5 deg (1 sigma) in [dp, dtheta].

@@ -28,6 +28,14 @@ struct RegistrationOptions {
   double point_noise = 0.0;
   /// Fewer inlier correspondences than this: the result is not usable.
   int min_correspondences = 50;
+  /// Degeneracy (Zhang, Kaess and Singh 2016): the Hessian is eigen-analysed with its rotation
+  /// part scaled by the RMS range of the source points (so all six directions are in metres of
+  /// point displacement) and divided by the summed weights; a direction whose eigenvalue is
+  /// below this is degenerate (1 = every point constrains it fully, as a plane facing along
+  /// it would). The update is solved only in the constrained directions (the pose keeps the
+  /// anchor -- the prediction -- in the others) and `information` carries nothing there.
+  /// 0: off.
+  double degeneracy_threshold = 0.0;
 };
 
 /// The outcome of one registration, as a value.
@@ -49,13 +57,28 @@ struct RegistrationResult {
   /// Smallest eigenvalue of the (unscaled) Hessian relative to its largest: near 0 means a
   /// direction the geometry does not constrain (corridor, open field).
   double conditioning = 0.0;
+  /// Degenerate directions at the solution (see RegistrationOptions::degeneracy_threshold):
+  /// unit vectors over [dp, lever_arm * dtheta], eigenvalues ascending.
+  int num_degenerate = 0;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> degenerate_directions;
+  /// Smallest eigenvalue of the scaled, weight-normalised Hessian (0 when not computed).
+  double min_scaled_eigenvalue = 0.0;
+  double lever_arm = 1.0;  ///< RMS range of the source points [m]
   /// True when converged (or out of iterations with a last step < 1 mrad and 1 cm) with enough
   /// inliers and finite numbers.
   bool usable = false;
 };
 
+/// `T_anchor` (default: T_init) is the pose whose components are kept in degenerate
+/// directions: the prediction, when the registration starts from another hypothesis.
 RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& source,
                                         const VoxelPlaneMap& target, const SE3& T_init,
-                                        const RegistrationOptions& options);
+                                        const RegistrationOptions& options,
+                                        const SE3* T_anchor = nullptr);
+
+/// Information of a pose known to `sigma_m` (1 sigma, metres of point displacement at the
+/// result's lever arm) in the result's degenerate directions only, same tangent as
+/// `information`: what a prediction adds where the geometry gives nothing.
+Matrix6d DegenerateInformation(const RegistrationResult& result, double sigma_m);
 
 }  // namespace fusemap::frontend
