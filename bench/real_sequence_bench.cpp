@@ -199,8 +199,12 @@ int main(int argc, char** argv) {
   if (backend_on && session.graph().NumKeyFrames() >= 2) {
     session.Finish();
     for (const StampedPose& p : session.Trajectory()) kf_est.emplace_back(p.q, p.p);
-    std::printf("back end: %d loops (%d candidates)\n", session.loops(),
-                session.loop_stats().candidates);
+    const frontend::LoopStats& ls = session.loop_stats();
+    std::printf(
+        "back end: %d loops (%d candidates; rejected: %d registration, %d fitness, %d overlap, "
+        "%d drift)\n",
+        session.loops(), ls.candidates, ls.rejected_registration, ls.rejected_fitness,
+        ls.rejected_overlap, ls.rejected_drift);
   } else {
     for (const frontend::KeyFrame& kf : odo.keyframes()) kf_est.push_back(kf.T_w_l);
   }

@@ -14,6 +14,10 @@ LoopCloser::LoopCloser(const LoopClosureOptions& options) : options_(options) {
   if (!(options.search_radius > 0.0)) {
     throw ConfigError("search_radius", "must be > 0, got " + std::to_string(options.search_radius));
   }
+  if (options.degeneracy_threshold < 0.0) {
+    throw ConfigError("degeneracy_threshold",
+                      "must be >= 0, got " + std::to_string(options.degeneracy_threshold));
+  }
   if (options.drift_rate < 0.0) {
     throw ConfigError("drift_rate", "must be >= 0, got " + std::to_string(options.drift_rate));
   }
@@ -84,6 +88,7 @@ bool LoopCloser::Verify(int from, int to, const SE3& T_guess, const std::vector<
   }
   submap.Update();
   RegistrationOptions ro = options_.registration;
+  ro.degeneracy_threshold = options_.degeneracy_threshold;
   SE3 T = T_guess;
   RegistrationResult res;
   const std::vector<Eigen::Vector3d> source = SourcePoints(to);

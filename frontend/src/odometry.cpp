@@ -264,7 +264,7 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
     return step;
   }
 
-  const ScanWarning failed = Register(source, &step);
+  const ScanWarning failed = Register(source, T_prior_l != nullptr && prior_last_, &step);
   if (failed != ScanWarning::kNone) {
     ++consecutive_failures_;
     if (options_.max_failures_before_reset > 0 &&
@@ -339,7 +339,7 @@ ScanWarning Check(const RegistrationResult& r, const SE3& T_start, const Odometr
 }
 }  // namespace
 
-ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
+ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, bool from_prior,
                                     OdometryStep* step) {
   RegistrationOptions ro = options_.registration;
   const double gate = Threshold();
@@ -365,7 +365,13 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
   // turned about the sensor's z axis; a wide gate first, then the normal one.
   // Key-frame logs (scans chosen by motion, irregular in time) move by about the same step per
   // scan rather than at a constant velocity: the last step repeated is a hypothesis too.
-  std::vector<SE3> starts{step->T_pred, T_last_ * last_step_, T_last_};
+  // A prior's prediction is the only start: the last pose and the last step are what the prior
+  // already corrected (a result near them but far from the prior is a wrong minimum).
+  std::vector<SE3> starts{step->T_pred};
+  if (!from_prior) {
+    starts.push_back(T_last_ * last_step_);
+    starts.push_back(T_last_);
+  }
   for (size_t i = starts.size(); i-- > 1;) {
     for (size_t j = 0; j < i; ++j) {
       const SE3 d = starts[j].Inverse() * starts[i];
@@ -385,7 +391,7 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
   bool from_first = false;
   // Later hypotheses must beat the earlier ones clearly: near-ties keep the nearer prediction.
   auto consider = [&](const RegistrationResult& r, const SE3& T0) {
-    if (Check(r, T0, options_) != ScanWarning::kNone) return;
+    if (Check(r, from_prior ? step->T_pred : T0, options_) != ScanWarning::kNone) return;
     if (!best.usable || r.num_inliers > best.num_inliers + best.num_inliers / 20) {
       best = r;
       from_first = false;

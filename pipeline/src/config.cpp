@@ -48,6 +48,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("odometry.adapt_to_scan", c.odometry.adapt_to_scan);
   v("odometry.retry", c.odometry.retry);
   v("odometry.max_failures_before_reset", c.odometry.max_failures_before_reset, 0, 1000000);
+  v("odometry.degeneracy_threshold", c.odometry.degeneracy_threshold, 0.0, 1.0);
   v("factors.prior", c.factors.prior);
   v("factors.lidar", c.factors.lidar);
   v("factors.gnss", c.factors.gnss);

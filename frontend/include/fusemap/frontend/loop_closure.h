@@ -29,6 +29,10 @@ struct LoopClosureOptions {
   double source_voxel = 1.0;     ///< [m]
   double max_fitness = 0.08;     ///< RMS point-to-plane distance of inliers [m]
   double min_overlap = 0.4;      ///< inlier fraction of the new key frame's points
+  /// RegistrationOptions::degeneracy_threshold of the verification: a forward-only view of a
+  /// corridor or a wall registers in the directions it constrains (the guess kept in the others,
+  /// with no information there) instead of sliding and failing to converge. 0: off.
+  double degeneracy_threshold = 0.01;
   RegistrationOptions registration;
 };
 

@@ -84,7 +84,7 @@ struct OdometryOptions {
   /// information there is only the prediction's: the motion model's deviation (a third of the
   /// correspondence gate) without a prior, nothing (kPriorDegenerateSigma) with one, so the
   /// prior or the IMU decides there. 0: off.
-  double degeneracy_threshold = 0.01;
+  double degeneracy_threshold = 0.0;
   RegistrationOptions registration;
   /// IMU use: rotation of the prediction and of the deskew from the gyro (samples passed to
   /// Process), carried into the lidar frame by T_b_l.
@@ -191,9 +191,11 @@ class LidarOdometry {
                                       OdometryStep* step) const;
   /// min_range for this scan (adapt_to_scan: shrunk when it would drop most of the scan).
   double MinRange(const LidarScan& scan) const;
-  /// The registration from the prediction and, when it fails, the wider retries; the warning
-  /// when none is accepted (kNone otherwise).
-  ScanWarning Register(const std::vector<Eigen::Vector3d>& source, OdometryStep* step);
+  /// The registration from the prediction and, when it fails, the wider retries (from_prior:
+  /// from the prior's prediction only, turned about z); the warning when none is accepted
+  /// (kNone otherwise).
+  ScanWarning Register(const std::vector<Eigen::Vector3d>& source, bool from_prior,
+                       OdometryStep* step);
   /// Starts a new local map at `T_w_l` with this scan's points as its first key frame.
   void StartSegment(const std::vector<Eigen::Vector3d>& pts, const std::vector<float>& intensity,
                     const SE3& T_w_l, int64_t t_ns, OdometryStep* step);

@@ -46,6 +46,9 @@ struct OdometryConfig {
   bool adapt_to_scan = true;         ///< voxels and min range follow the scan's size
   bool retry = true;                 ///< a failed registration is retried wider before a skip
   int max_failures_before_reset = 3;  ///< failed scans in a row before a new local map; 0 never
+  /// Registration directions constrained less than this (eigenvalue of the range-scaled,
+  /// weight-normalised Hessian) keep the prediction and carry no information; 0 off.
+  double degeneracy_threshold = 0.0;
 };
 
 /// Which factor types enter the graph (all on by default).
