@@ -145,8 +145,11 @@ int main(int argc, char** argv) {
         const SE3 e = (used_peer.back().Inverse() * peer[i]).Inverse() *
                       (used_est.back().Inverse() * s.T_w_l);
         const SE3 own = used_est.back().Inverse() * s.T_w_l;
-        std::printf("    step error vs peer: %.3f m %.2f deg (step %.3f m, error in step frame %.2f %.2f %.2f)\n", e.p.norm(),
-                    so3::LogQ(e.q).norm() * 180.0 / M_PI, own.p.norm(), e.p.x(), e.p.y(), e.p.z());
+        std::printf(
+            "    step error vs peer: %.3f m %.2f deg (step %.3f m, error in step frame %.2f %.2f "
+            "%.2f)\n",
+            e.p.norm(), so3::LogQ(e.q).norm() * 180.0 / M_PI, own.p.norm(), e.p.x(), e.p.y(),
+            e.p.z());
       }
       std::printf(
           "%3zu st%d w%d src %5zu vox %.2f map %.2f gate %.2f inl %5d ov %.2f fit %.3f it %2d conv "
@@ -156,8 +159,8 @@ int main(int argc, char** argv) {
           odo.local_map().options().voxel_size, s.threshold, s.registration.num_inliers,
           s.registration.overlap, s.registration.fitness, s.registration.iterations,
           s.registration.converged ? 1 : 0, s.registration.conditioning,
-          s.registration.min_scaled_eigenvalue, s.num_degenerate, s.retried ? 1 : 0,
-          s.segment, rel.p.norm(), so3::LogQ(rel.q).norm() * 180.0 / M_PI,
+          s.registration.min_scaled_eigenvalue, s.num_degenerate, s.retried ? 1 : 0, s.segment,
+          rel.p.norm(), so3::LogQ(rel.q).norm() * 180.0 / M_PI,
           i > 0 ? NsToSec(t_ns[i] - t_ns[i - 1]) : 0.0);
     }
     if (s.status == frontend::ScanStatus::kSkipped) {

@@ -129,8 +129,7 @@ double RmsRange(const std::vector<Eigen::Vector3d>& source) {
 
 RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& source,
                                         const VoxelPlaneMap& target, const SE3& T_init,
-                                        const RegistrationOptions& options,
-                                        const SE3* T_anchor) {
+                                        const RegistrationOptions& options, const SE3* T_anchor) {
   RegistrationResult res;
   res.T_target_source = T_init;
   if (source.empty() || target.Empty()) return res;
@@ -147,9 +146,9 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
     res.iterations = it + 1;
     if (a.n < 6) break;
     Vector6d dx;
-    const Degeneracy d = degeneracy_on ? Analyse(a.H, a.w_sum, res.lever_arm,
-                                                 options.degeneracy_threshold)
-                                       : Degeneracy{};
+    const Degeneracy d = degeneracy_on
+                             ? Analyse(a.H, a.w_sum, res.lever_arm, options.degeneracy_threshold)
+                             : Degeneracy{};
     if (d.k == 6) break;  // nothing constrained
     dx = d.k > 0 ? ConstrainedStep(d, a.b, a.w_sum) : Vector6d(a.H.ldlt().solve(-a.b));
     if (!dx.allFinite()) break;

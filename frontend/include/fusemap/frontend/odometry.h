@@ -119,10 +119,10 @@ struct OdometryStep {
   RegistrationResult registration;
   bool keyframe = false;
   int keyframe_id = -1;
-  size_t num_input = 0;       ///< points in the scan
-  size_t num_dropped = 0;     ///< non-finite or out of range
-  size_t num_source = 0;      ///< registered (downsampled) points
-  double threshold = 0.0;     ///< correspondence gate used [m]
+  size_t num_input = 0;    ///< points in the scan
+  size_t num_dropped = 0;  ///< non-finite or out of range
+  size_t num_source = 0;   ///< registered (downsampled) points
+  double threshold = 0.0;  ///< correspondence gate used [m]
   /// Directions the registration left at the prediction (registration.degenerate_directions).
   int num_degenerate = 0;
   double source_voxel = 0.0;  ///< downsampling of the registered scan used [m]
@@ -151,8 +151,8 @@ struct OdometryWarnings {
   int registration_failed = 0;
   int implausible_jump = 0;
   size_t dropped_points = 0;  ///< non-finite or out-of-range points over all scans
-  int segments = 0;   ///< local maps started (1 + re-initialisations after repeated failures)
-  int recovered = 0;  ///< scans registered only by a wider retry
+  int segments = 0;    ///< local maps started (1 + re-initialisations after repeated failures)
+  int recovered = 0;   ///< scans registered only by a wider retry
   int degenerate = 0;  ///< tracked scans with at least one degenerate direction (not skipped)
   /// Scans skipped: the counts above (a scan that starts a new segment is counted as well:
   /// its pose is only the prediction).
