@@ -99,6 +99,10 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
     throw ConfigError("max_failures_before_reset",
                       "must be >= 0, got " + std::to_string(options.max_failures_before_reset));
   }
+  if (options.degeneracy_threshold < 0.0) {
+    throw ConfigError("degeneracy_threshold",
+                      "must be >= 0, got " + std::to_string(options.degeneracy_threshold));
+  }
   if (options.min_range < 0.0 || options.min_range >= options.max_range) {
     throw ConfigError("min_range",
                       "must be in [0, max_range), got " + std::to_string(options.min_range));
@@ -260,7 +264,7 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
     return step;
   }
 
-  const ScanWarning failed = Register(source, &step);
+  const ScanWarning failed = Register(source, T_prior_l != nullptr && prior_last_, &step);
   if (failed != ScanWarning::kNone) {
     ++consecutive_failures_;
     if (options_.max_failures_before_reset > 0 &&
@@ -284,6 +288,11 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   consecutive_failures_ = 0;
   if (step.retried) ++warnings_.recovered;
   const RegistrationResult& reg = step.registration;
+  step.num_degenerate = reg.num_degenerate;
+  if (reg.num_degenerate > 0) ++warnings_.degenerate;
+  // Degenerate directions hold the prediction: its uncertainty is all the key frame has there.
+  const double degenerate_sigma =
+      T_prior_l != nullptr && prior_last_ ? kPriorDegenerateSigma : step.threshold / 3.0;
   const SE3 dev = step.T_pred.Inverse() * reg.T_target_source;
   const double dev_rot = so3::LogQ(dev.q).norm();
 
@@ -309,7 +318,8 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
   const SE3 since_kf = keyframes_.back().T_w_l.Inverse() * step.T_w_l;
   if (since_kf.p.norm() >= options_.keyframe_distance ||
       so3::LogQ(since_kf.q).norm() >= options_.keyframe_angle_deg * M_PI / 180.0) {
-    AddKeyFrame(pts, intensity, step.T_w_l, scan.t_ns, reg.information);
+    AddKeyFrame(pts, intensity, step.T_w_l, scan.t_ns,
+                reg.information + DegenerateInformation(reg, degenerate_sigma));
     step.keyframe = true;
     step.keyframe_id = keyframes_.back().id;
   }
@@ -329,13 +339,16 @@ ScanWarning Check(const RegistrationResult& r, const SE3& T_start, const Odometr
 }
 }  // namespace
 
-ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
+ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, bool from_prior,
                                     OdometryStep* step) {
   RegistrationOptions ro = options_.registration;
   const double gate = Threshold();
   ro.max_correspondence_distance = gate;
+  ro.degeneracy_threshold = options_.degeneracy_threshold;
   step->threshold = gate;
-  step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro);
+  // Every hypothesis keeps the prediction in the directions the geometry leaves open.
+  const SE3* anchor = &step->T_pred;
+  step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro, anchor);
   const ScanWarning first = Check(step->registration, step->T_pred, options_);
   if (!options_.retry) return first;
   // A result that holds is taken as it is unless it overlaps poorly and moved far (a third of
@@ -352,7 +365,13 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
   // turned about the sensor's z axis; a wide gate first, then the normal one.
   // Key-frame logs (scans chosen by motion, irregular in time) move by about the same step per
   // scan rather than at a constant velocity: the last step repeated is a hypothesis too.
-  std::vector<SE3> starts{step->T_pred, T_last_ * last_step_, T_last_};
+  // A prior's prediction is the only start: the last pose and the last step are what the prior
+  // already corrected (a result near them but far from the prior is a wrong minimum).
+  std::vector<SE3> starts{step->T_pred};
+  if (!from_prior) {
+    starts.push_back(T_last_ * last_step_);
+    starts.push_back(T_last_);
+  }
   for (size_t i = starts.size(); i-- > 1;) {
     for (size_t j = 0; j < i; ++j) {
       const SE3 d = starts[j].Inverse() * starts[i];
@@ -372,7 +391,7 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
   bool from_first = false;
   // Later hypotheses must beat the earlier ones clearly: near-ties keep the nearer prediction.
   auto consider = [&](const RegistrationResult& r, const SE3& T0) {
-    if (Check(r, T0, options_) != ScanWarning::kNone) return;
+    if (Check(r, from_prior ? step->T_pred : T0, options_) != ScanWarning::kNone) return;
     if (!best.usable || r.num_inliers > best.num_inliers + best.num_inliers / 20) {
       best = r;
       from_first = false;
@@ -384,7 +403,7 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
   }
   for (size_t i = 0; i < starts.size(); ++i) {
     if (i == 0 && step->registration.iterations < ro.max_iterations) continue;  // settled already
-    consider(RegisterPointToPlane(source, map_, starts[i], patient), starts[i]);
+    consider(RegisterPointToPlane(source, map_, starts[i], patient, anchor), starts[i]);
   }
   const double step_rad = options_.retry_yaw_step_deg * M_PI / 180.0;
   const int turns = static_cast<int>(options_.retry_yaw_max_deg / options_.retry_yaw_step_deg);
@@ -396,10 +415,10 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source,
       for (const SE3& start : starts) {
         const SE3 T0 =
             start * SE3(so3::ExpQ(Eigen::Vector3d(0.0, 0.0, yaw)), Eigen::Vector3d::Zero());
-        const RegistrationResult coarse = RegisterPointToPlane(source, map_, T0, wide);
+        const RegistrationResult coarse = RegisterPointToPlane(source, map_, T0, wide, anchor);
         if (!coarse.usable) continue;
         const RegistrationResult fine =
-            RegisterPointToPlane(source, map_, coarse.T_target_source, patient);
+            RegisterPointToPlane(source, map_, coarse.T_target_source, patient, anchor);
         consider(fine.usable ? fine : coarse, T0);
       }
     }

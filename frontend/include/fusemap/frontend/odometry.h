@@ -78,6 +78,13 @@ struct OdometryOptions {
   /// After this many failed scans in a row the local map is started anew at the prediction (a
   /// new segment; counted). 0: never.
   int max_failures_before_reset = 3;
+  /// Degeneracy-aware registration (RegistrationOptions::degeneracy_threshold, which this
+  /// sets): directions the scan's geometry constrains less than this keep the prediction (from
+  /// the prior when Process is given one, else from the motion model) and the key frame's
+  /// information there is only the prediction's: the motion model's deviation (a third of the
+  /// correspondence gate) without a prior, nothing (kPriorDegenerateSigma) with one, so the
+  /// prior or the IMU decides there. 0: off.
+  double degeneracy_threshold = 0.0;
   RegistrationOptions registration;
   /// IMU use: rotation of the prediction and of the deskew from the gyro (samples passed to
   /// Process), carried into the lidar frame by T_b_l.
@@ -112,10 +119,12 @@ struct OdometryStep {
   RegistrationResult registration;
   bool keyframe = false;
   int keyframe_id = -1;
-  size_t num_input = 0;       ///< points in the scan
-  size_t num_dropped = 0;     ///< non-finite or out of range
-  size_t num_source = 0;      ///< registered (downsampled) points
-  double threshold = 0.0;     ///< correspondence gate used [m]
+  size_t num_input = 0;    ///< points in the scan
+  size_t num_dropped = 0;  ///< non-finite or out of range
+  size_t num_source = 0;   ///< registered (downsampled) points
+  double threshold = 0.0;  ///< correspondence gate used [m]
+  /// Directions the registration left at the prediction (registration.degenerate_directions).
+  int num_degenerate = 0;
   double source_voxel = 0.0;  ///< downsampling of the registered scan used [m]
   bool retried = false;       ///< registered only by a wider retry
   int segment = 0;            ///< local-map segment the scan belongs to
@@ -142,8 +151,9 @@ struct OdometryWarnings {
   int registration_failed = 0;
   int implausible_jump = 0;
   size_t dropped_points = 0;  ///< non-finite or out-of-range points over all scans
-  int segments = 0;   ///< local maps started (1 + re-initialisations after repeated failures)
-  int recovered = 0;  ///< scans registered only by a wider retry
+  int segments = 0;    ///< local maps started (1 + re-initialisations after repeated failures)
+  int recovered = 0;   ///< scans registered only by a wider retry
+  int degenerate = 0;  ///< tracked scans with at least one degenerate direction (not skipped)
   /// Scans skipped: the counts above (a scan that starts a new segment is counted as well:
   /// its pose is only the prediction).
   int new_segment = 0;
@@ -181,9 +191,11 @@ class LidarOdometry {
                                       OdometryStep* step) const;
   /// min_range for this scan (adapt_to_scan: shrunk when it would drop most of the scan).
   double MinRange(const LidarScan& scan) const;
-  /// The registration from the prediction and, when it fails, the wider retries; the warning
-  /// when none is accepted (kNone otherwise).
-  ScanWarning Register(const std::vector<Eigen::Vector3d>& source, OdometryStep* step);
+  /// The registration from the prediction and, when it fails, the wider retries (from_prior:
+  /// from the prior's prediction only, turned about z); the warning when none is accepted
+  /// (kNone otherwise).
+  ScanWarning Register(const std::vector<Eigen::Vector3d>& source, bool from_prior,
+                       OdometryStep* step);
   /// Starts a new local map at `T_w_l` with this scan's points as its first key frame.
   void StartSegment(const std::vector<Eigen::Vector3d>& pts, const std::vector<float>& intensity,
                     const SE3& T_w_l, int64_t t_ns, OdometryStep* step);
@@ -211,6 +223,10 @@ class LidarOdometry {
   int consecutive_failures_ = 0;
   int segment_ = 0;
 };
+
+/// Sigma [m] of the key-frame information in degenerate directions when a prior gave the
+/// prediction: effectively none (the prior's own factor carries it), still invertible.
+inline constexpr double kPriorDegenerateSigma = 100.0;
 
 /// Information of the first key frame of a new segment relative to the previous key frame: the
 /// prediction only, 1 m and 5 deg (1 sigma) in [dp, dtheta].
