@@ -114,6 +114,7 @@ frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, DatasetKi
   oo.adapt_to_scan = c.adapt_to_scan;
   oo.retry = c.retry;
   oo.max_failures_before_reset = c.max_failures_before_reset;
+  oo.degeneracy_threshold = c.degeneracy_threshold;
   oo.use_imu = c.use_imu_rotation && has_imu;
   oo.T_b_l = T_b_l;
   oo.keep_keyframe_points = false;  // the cloud store holds them, within its memory budget
