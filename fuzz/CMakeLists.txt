@@ -37,6 +37,17 @@ fusemap_fuzz_target(velodyne SOURCES fuzz_velodyne.cpp DEPS fusemap::io)
 fusemap_fuzz_target(bag_validate SOURCES fuzz_bag_validate.cpp INCLUDES ${src}/io/src
   DEPS fusemap::io)
 fusemap_fuzz_target(bag_read SOURCES fuzz_bag_read.cpp DEPS fusemap::io)
+fusemap_fuzz_target(scan_folder SOURCES fuzz_scan_folder.cpp DEPS fusemap::io)
+fusemap_fuzz_target(kitti_sequence SOURCES fuzz_kitti_sequence.cpp DEPS fusemap::io)
+fusemap_fuzz_target(rosbag2_metadata SOURCES fuzz_rosbag2_metadata.cpp INCLUDES ${src}/io/src
+  DEPS fusemap::io)
+# The ROS 2 decoders take the ROS 1 message structs (their headers come with fusemap_rosbag).
+fusemap_fuzz_target(rosbag2_messages SOURCES fuzz_rosbag2_messages.cpp INCLUDES ${src}/io/src
+  DEPS fusemap::io fusemap_rosbag)
+fusemap_fuzz_target(pointcloud2 SOURCES fuzz_pointcloud2.cpp INCLUDES ${src}/io/src
+  DEPS fusemap::io fusemap_rosbag)
+fusemap_fuzz_target(rosbag2_bag SOURCES fuzz_rosbag2_bag.cpp
+  INCLUDES ${src}/io/src ${src}/tests/io DEPS fusemap::io fusemap_rosbag SQLite::SQLite3)
 fusemap_fuzz_target(pipeline_config SOURCES fuzz_pipeline_config.cpp ${src}/pipeline/src/config.cpp
   INCLUDES ${src}/pipeline/include ${src}/backend/include
   DEPS fusemap::preintegration yaml-cpp)

@@ -20,6 +20,7 @@
 #include <string>
 #include <string_view>
 #include <system_error>
+#include <vector>
 
 #include "fusemap/core/error.h"
 
@@ -102,6 +103,45 @@ inline std::string TempInput(const uint8_t* data, size_t size, const std::string
 
 inline std::string_view AsText(const uint8_t* data, size_t size) {
   return {reinterpret_cast<const char*>(data), size};
+}
+
+/// The parts of a multi-file input: `text` cut at each line "----" (at most `max_parts` parts,
+/// the last one keeps the rest). Absent parts are absent from the result.
+inline std::vector<std::string_view> SplitParts(std::string_view text, size_t max_parts) {
+  constexpr std::string_view kSep = "\n----\n";
+  std::vector<std::string_view> parts;
+  while (parts.size() + 1 < max_parts) {
+    const size_t at = text.find(kSep);
+    if (at == std::string_view::npos) break;
+    parts.push_back(text.substr(0, at + 1));  // the part keeps its last newline
+    text.remove_prefix(at + kSep.size());
+  }
+  parts.push_back(text);
+  return parts;
+}
+
+/// An empty folder `name` in the process's temporary folder (emptied on every call): the folder
+/// readers' input of one run.
+inline std::filesystem::path FreshTempFolder(const std::string& name) {
+  const std::filesystem::path dir = ProcessTempDir::Get() / name;
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
+  std::filesystem::create_directories(dir, ec);
+  if (ec) Fail("cannot create " + dir.string());
+  return dir;
+}
+
+/// A file-name stem from fuzz bytes: letters, digits, '.', '_' and '-' only, at most 40
+/// characters; "x" when nothing usable is left, so that the name always is a plain file name.
+inline std::string SafeStem(std::string_view raw) {
+  std::string out;
+  for (char c : raw) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                    c == '.' || c == '_' || c == '-';
+    if (ok && out.size() < 40) out += c;
+  }
+  if (out.empty() || out == "." || out == "..") out = "x";
+  return out;
 }
 
 }  // namespace fusemap::fuzz
