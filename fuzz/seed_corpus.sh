@@ -198,10 +198,10 @@ def twist_cov(t):
     w = Cdr(); w.header(1600000000, t * 100000000, "base")
     w.f64s([1.5, 0, 0, 0, 0, 0.1] + [0] * 36)
     return bytes(w.b)
-def fix(t):
+def fix(t, cov=(1, 0, 0, 0, 1, 0, 0, 0, 4)):
     w = Cdr(); w.header(1600000000, t * 100000000, "gps")
     w.put("b", 0); w.put("H", 1); w.f64s([48.1, 11.5, 520.0])
-    w.f64s([1, 0, 0, 0, 1, 0, 0, 0, 4]); w.put("B", 2)
+    w.f64s(cov); w.put("B", 2)
     return bytes(w.b)
 def cloud(t):
     w = Cdr(); w.header(1600000000, t * 100000000, "lidar")
@@ -248,6 +248,10 @@ seed("rosbag2_bag", "all_topics", bag(0, [(0, 0, imu(0)), (0, 1, imu(1)), (1, 0,
                                          (2, 0, fix(0)), (3, 0, cloud(0)), (3, 1, cloud(1))]))
 seed("rosbag2_bag", "two_files_twist_record_stamp",
      bag(1 | 2 | 8, [(0, 0, imu(0)), (1, 0, twist(0)), (0, 1, imu(1)), (3, 1, cloud(1))]))
+# Off-diagonal covariance at the largest double: cov + cov^T once overflowed to inf.
+big = 1.7976931348623157e308
+seed("rosbag2_bag", "fix_covariance_near_double_max",
+     bag(0, [(2, 0, fix(0, (1, big, 0, big, 1, 0, 0, 0, 1)))]))
 seed("rosbag2_bag", "twist_cov", bag(4, [(1, 0, twist_cov(0)), (1, 1, twist_cov(1))]))
 PY
 

@@ -228,7 +228,8 @@ struct Reader {
       if (!cov.allFinite() || (cov.diagonal().array() <= 0.0).any()) {
         throw InputError(path, 0, where + ": position covariance is not finite or not positive");
       }
-      f.cov_enu = 0.5 * (cov + cov.transpose());
+      // Halves first: cov + cov^T overflows to inf for entries near the largest double.
+      f.cov_enu = 0.5 * cov + 0.5 * cov.transpose();
     }
     log.gnss.push_back(f);
   }

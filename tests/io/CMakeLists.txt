@@ -8,7 +8,7 @@ fusemap_test(test_io_readers SOURCES fuzz_regression_test.cpp DEPS fusemap::io)
 fusemap_test(test_io_kitti_sim SOURCES kitti_sim_roundtrip_test.cpp DEPS fusemap::io fusemap::sim)
 # ROS 2 bags: written here with sqlite3 and a CDR writer, read against the ROS 1 reader.
 fusemap_test(test_io_rosbag2
-  SOURCES rosbag2_reader_test.cpp rosbag2_bad_input_test.cpp
+  SOURCES rosbag2_reader_test.cpp rosbag2_bad_input_test.cpp bag_fuzz_regression_test.cpp
   DEPS fusemap::io fusemap_rosbag SQLite::SQLite3)
 fusemap_test(test_io_rosbag2_pipeline SOURCES rosbag2_pipeline_test.cpp
   DEPS fusemap::pipeline fusemap::sim fusemap::io fusemap_rosbag SQLite::SQLite3)
