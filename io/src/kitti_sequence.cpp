@@ -68,6 +68,13 @@ SensorLog ReadKittiOdometrySequence(const std::string& sequence_dir) {
     log.ground_truth.resize(files.size());
     for (size_t k = 0; k < files.size(); ++k) {
       const SE3 T_l0_lk = T_velo_cam0 * T_c0_ck[k] * T_cam0_velo;
+      // Finite poses and Tr can still sum beyond the double range (translations near 1e308).
+      if (!T_l0_lk.p.allFinite() || !T_l0_lk.q.coeffs().allFinite()) {
+        throw InputError(poses_path, 0,
+                         "pose " + std::to_string(k + 1) +
+                             " carried into the lidar frame by calib.txt's Tr is not finite "
+                             "(translations too large)");
+      }
       log.ground_truth[k] = {t[k], T_l0_lk.q, T_l0_lk.p};
     }
   }

@@ -248,5 +248,23 @@ TEST(KittiSequence, GroundTruthIsCarriedIntoTheLidarFrame) {
   ExpectInputError([&] { ReadKittiOdometrySequence(seq.string()); }, seq / "calib.txt", 0, "Tr");
 }
 
+// Found writing fuzz_kitti_sequence: a Tr translated by 1.7e308 and a pose by -1.7e308 (finite, a
+// rotation each) gave an infinite lidar-frame ground truth (Tr^-1 * T * Tr adds the two).
+TEST(KittiSequence, GroundTruthBeyondDoubleRangeNamesThePosesFile) {
+  const fs::path root = TempDir("kitti_seq_overflow");
+  const fs::path seq = root / "sequences" / "00";
+  WriteBin(seq / "velodyne" / "000000.bin", 1);
+  WriteFile(seq / "times.txt", "0\n");
+  WriteFile(seq / "calib.txt", "Tr: 1 0 0 1.7e308 0 1 0 0 0 0 1 0\n");
+  WriteFile(root / "poses" / "00.txt", "1 0 0 -1.7e308 0 1 0 0 0 0 1 0\n");
+  ExpectInputError([&] { ReadKittiOdometrySequence(seq.string()); }, root / "poses" / "00.txt", 0,
+                   "pose 1 carried into the lidar frame by calib.txt's Tr is not finite");
+  // The same pose with a small lever arm reads.
+  WriteFile(seq / "calib.txt", "Tr: 1 0 0 0.5 0 1 0 0 0 0 1 0\n");
+  const SensorLog log = ReadKittiOdometrySequence(seq.string());
+  ASSERT_EQ(log.ground_truth.size(), 1u);
+  EXPECT_EQ(log.ground_truth[0].p.x(), -1.7e308);
+}
+
 }  // namespace
 }  // namespace fusemap

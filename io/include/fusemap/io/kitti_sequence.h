@@ -19,7 +19,8 @@ std::string KittiSequencePosesPath(const std::string& sequence_dir);
 /// Reads the sequence folder. Scan stamps: times.txt's seconds as nanoseconds. Throws InputError
 /// naming the file (and line) on a missing velodyne/, times.txt or calib.txt, a times.txt whose
 /// count differs from the sweeps', a malformed or non-increasing stamp, a calib.txt without `Tr`,
-/// or a poses file whose count differs from the sweeps'.
+/// a poses file whose count differs from the sweeps', or a pose that Tr carries beyond the double
+/// range.
 SensorLog ReadKittiOdometrySequence(const std::string& sequence_dir);
 
 }  // namespace fusemap
