@@ -78,7 +78,9 @@ int RunBagInfo(const BagInfoOptions& options) {
       }
     }
   }
-  const double duration = 1e-9 * static_cast<double>(info.t_end_ns - info.t_begin_ns);
+  // In double: the int64 difference of stamps far apart would overflow.
+  const double duration =
+      1e-9 * (static_cast<double>(info.t_end_ns) - static_cast<double>(info.t_begin_ns));
   if (options.json) {
     nlohmann::json j;
     j["path"] = info.path;

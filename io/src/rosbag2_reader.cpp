@@ -295,8 +295,10 @@ BagInfo ReadRosbag2Info(const std::string& path) {
     ti.t_first_ns = s.t_first_ns;
     ti.t_last_ns = s.t_last_ns;
     if (ti.count > 1 && ti.t_last_ns > ti.t_first_ns) {
-      ti.rate_hz = static_cast<double>(ti.count - 1) /
-                   (1e-9 * static_cast<double>(ti.t_last_ns - ti.t_first_ns));
+      // In double: the int64 difference of stamps far apart would overflow.
+      const double span_s =
+          1e-9 * (static_cast<double>(ti.t_last_ns) - static_cast<double>(ti.t_first_ns));
+      ti.rate_hz = static_cast<double>(ti.count - 1) / span_s;
     }
     if (s.count > 0) {
       info.t_begin_ns = any ? std::min(info.t_begin_ns, s.t_first_ns) : s.t_first_ns;

@@ -90,8 +90,10 @@ std::vector<BagTopicInfo> TopicInfos(const rosbag::Bag& bag) {
       ti.t_last_ns = ToNs(v.getEndTime());
     }
     if (ti.count > 1 && ti.t_last_ns > ti.t_first_ns) {
-      ti.rate_hz = static_cast<double>(ti.count - 1) /
-                   (1e-9 * static_cast<double>(ti.t_last_ns - ti.t_first_ns));
+      // In double: the int64 difference of stamps far apart would overflow.
+      const double span_s =
+          1e-9 * (static_cast<double>(ti.t_last_ns) - static_cast<double>(ti.t_first_ns));
+      ti.rate_hz = static_cast<double>(ti.count - 1) / span_s;
     }
     out.push_back(ti);
   }

@@ -81,5 +81,32 @@ TEST(BagFuzzRegression, Ros1FixCovarianceNearDoubleMaxStaysFinite) {
   ExpectFiniteFixesOrInputError([&] { return ReadRosbag(path, FixOnly()); });
 }
 
+// Found reading ReadRosbag2Info while writing fuzz_rosbag2_bag: record stamps near both ends of
+// int64 (a damaged or hand-made messages table) overflowed last - first (signed overflow; in a
+// release build a negative rate).
+TEST(BagFuzzRegression, Ros2InfoOfStampsAtTheInt64EndsHasAPositiveRate) {
+  const fs::path folder = TempPath("int64_stamps_ros2");
+  {
+    test::Rosbag2Writer bag(folder);
+    sensor_msgs::Imu imu;
+    for (int k = 0; k < 2; ++k) {
+      imu.header.stamp = ros::Time(100 + k, 0);
+      bag.Write("/imu", "sensor_msgs/msg/Imu", imu.header.stamp.toNSec(), test::ToCdr(imu));
+    }
+  }
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open((folder / "bag_0.db3").c_str(), &db), SQLITE_OK);
+  const char* sql =
+      "UPDATE messages SET timestamp = -9000000000000000000 WHERE id = 1;"
+      "UPDATE messages SET timestamp = 9000000000000000000 WHERE id = 2;";
+  EXPECT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK);
+  sqlite3_close(db);
+  const BagInfo info = ReadRosbag2Info(folder.string());
+  ASSERT_EQ(info.topics.size(), 1u);
+  EXPECT_EQ(info.topics[0].count, 2u);
+  // One interval of 1.8e19 ns: 1 / 1.8e10 s.
+  EXPECT_NEAR(info.topics[0].rate_hz, 1.0 / 1.8e10, 1e-15);
+}
+
 }  // namespace
 }  // namespace fusemap
