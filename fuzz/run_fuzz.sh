@@ -57,6 +57,8 @@ for name in "${targets[@]}"; do
     runs=$FUZZ_RUNS
     # Each bag_read input opens a bag through rosbag_storage (about a second under load).
     [[ $name == bag_read ]] && runs=$(( FUZZ_RUNS < 20 ? FUZZ_RUNS : 20 ))
+    # Each rosbag2_bag input writes and opens an sqlite3 bag (~0.1 s under load).
+    [[ $name == rosbag2_bag ]] && runs=$(( FUZZ_RUNS < 100 ? FUZZ_RUNS : 100 ))
     budget=(-seed=1 -runs="$runs")
   fi
   # The outer timeout only guards against a target that ignores -max_total_time.
