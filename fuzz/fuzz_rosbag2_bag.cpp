@@ -19,9 +19,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;
   const uint8_t flags = data[0];
   const char* wheel_types[] = {kOdometryType, kTwistType, kTwistCovType, kTwistType};
-  const std::pair<const char*, const char*> topics[] = {
-      {"/imu", kImuType}, {"/odom", wheel_types[(flags >> 1) & 3]}, {"/fix", kFixType},
-      {"/points", kCloudType}};
+  const std::pair<const char*, const char*> topics[] = {{"/imu", kImuType},
+                                                        {"/odom", wheel_types[(flags >> 1) & 3]},
+                                                        {"/fix", kFixType},
+                                                        {"/points", kCloudType}};
   struct Message {
     int topic;
     int64_t t_ns;

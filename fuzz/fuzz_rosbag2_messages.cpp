@@ -16,11 +16,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fuzz::TypedErrorOrResult([&] {
     CdrReader in(data + 1, size - 1, file, where);
     switch (kind) {
-      case 0: DecodeImu(in); break;
-      case 1: DecodeSpeed(in, kOdometryType); break;
-      case 2: DecodeSpeed(in, kTwistType); break;
-      case 3: DecodeSpeed(in, kTwistCovType); break;
-      case 4: DecodeNavSatFix(in); break;
+      case 0:
+        DecodeImu(in);
+        break;
+      case 1:
+        DecodeSpeed(in, kOdometryType);
+        break;
+      case 2:
+        DecodeSpeed(in, kTwistType);
+        break;
+      case 3:
+        DecodeSpeed(in, kTwistCovType);
+        break;
+      case 4:
+        DecodeNavSatFix(in);
+        break;
       default: {
         sensor_msgs::PointCloud2 cloud;
         const Header header = DecodeCloud(in, cloud);
