@@ -90,8 +90,10 @@ std::vector<BagTopicInfo> TopicInfos(const rosbag::Bag& bag) {
       ti.t_last_ns = ToNs(v.getEndTime());
     }
     if (ti.count > 1 && ti.t_last_ns > ti.t_first_ns) {
-      ti.rate_hz = static_cast<double>(ti.count - 1) /
-                   (1e-9 * static_cast<double>(ti.t_last_ns - ti.t_first_ns));
+      // In double: the int64 difference of stamps far apart would overflow.
+      const double span_s =
+          1e-9 * (static_cast<double>(ti.t_last_ns) - static_cast<double>(ti.t_first_ns));
+      ti.rate_hz = static_cast<double>(ti.count - 1) / span_s;
     }
     out.push_back(ti);
   }
@@ -228,7 +230,8 @@ struct Reader {
       if (!cov.allFinite() || (cov.diagonal().array() <= 0.0).any()) {
         throw InputError(path, 0, where + ": position covariance is not finite or not positive");
       }
-      f.cov_enu = 0.5 * (cov + cov.transpose());
+      // Halves first: cov + cov^T overflows to inf for entries near the largest double.
+      f.cov_enu = 0.5 * cov + 0.5 * cov.transpose();
     }
     log.gnss.push_back(f);
   }
