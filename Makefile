@@ -4,7 +4,8 @@
 #   make fuzz   builds the libFuzzer targets with clang (build-fuzz/) and fuzzes each reader for
 #               FUZZ_SECONDS; `make fuzz-ci` runs each a few seconds on its corpus (fails on a
 #               crash; FUZZ_KEEP_GOING=1 goes on after one); `make sanitize-readers` runs the
-#               readers' tests under ASan/UBSan
+#               readers' tests under ASan/UBSan; `make format` applies .clang-format and
+#               `make format-check` (in CI) fails on any source that differs from it
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
@@ -19,7 +20,7 @@ READER_TESTS ?= core/test_core io/test_io_kitti io/test_io_readers imu_check/tes
   wheel/test_wheel_rosbag wheel/test_wheel_rosbag_regressions io/test_io_scan_folder \
   io/test_io_rosbag2 io/test_io_rosbag
 
-.PHONY: all deps configure build test test-long demo bench format clean sanitize \
+.PHONY: all deps configure build test test-long demo bench format format-check clean sanitize \
   fuzz-build fuzz fuzz-ci sanitize-readers
 
 all: build
@@ -73,9 +74,17 @@ sanitize-readers: deps
 	  $(SANITIZE_READERS_DIR)/tests/$$t --gtest_brief=1 || exit 1; \
 	done
 
-format:
-	@find core preintegration factors backend frontend io sim eval pipeline apps tests bench \
-	  -name '*.cpp' -o -name '*.h' 2>/dev/null | xargs clang-format -i
+# fusemap's own C++ sources, formatted by .clang-format (clang-format 14, Debian 12).
+FORMAT_DIRS ?= core preintegration factors backend frontend io sim eval pipeline apps tests bench \
+  fuzz testing
+FORMAT_FILES = $(shell find $(FORMAT_DIRS) \( -name '*.cpp' -o -name '*.h' \) 2>/dev/null | sort)
+
+format: deps
+	@clang-format -i $(FORMAT_FILES)
+
+# Fails, naming each line, when a source differs from .clang-format.
+format-check: deps
+	@clang-format --dry-run -Werror $(FORMAT_FILES) && echo "format-check: $(words $(FORMAT_FILES)) files follow .clang-format"
 
 clean:
 	@rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log

@@ -65,8 +65,8 @@ std::string Escaped(const std::string& s) {
 }  // namespace
 
 int RunBagInfo(const BagInfoOptions& options) {
-  const BagInfo info = LooksLikeRosbag2(options.file) ? ReadRosbag2Info(options.file)
-                                                      : ReadBagInfo(options.file);
+  const BagInfo info =
+      LooksLikeRosbag2(options.file) ? ReadRosbag2Info(options.file) : ReadBagInfo(options.file);
   if (options.json) {
     for (const BagTopicInfo& t : info.topics) {
       for (const std::string* s : {&t.topic, &t.type}) {

@@ -50,8 +50,8 @@ int RunDemo(const DemoOptions& options) {
   ro.before_commit = [](const std::string& dir) { WriteHtmlReport(dir); };
   pipeline::ProgressCallback cb;
   if (!options.json) cb = PrintProgressBar;
-  const pipeline::RunResult r =
-      pipeline::RunPipeline(pipeline::PipelineConfig{}, written.drive_dir, run_dir.string(), cb, ro);
+  const pipeline::RunResult r = pipeline::RunPipeline(pipeline::PipelineConfig{}, written.drive_dir,
+                                                      run_dir.string(), cb, ro);
   const double t_total = std::chrono::duration<double>(Clock::now() - t0).count();
   if (options.json) {
     nlohmann::json j = RunSummaryJson(r);

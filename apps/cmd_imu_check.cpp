@@ -1,7 +1,6 @@
 // `fusemap imu-check`: reads EuRoC-form IMU and ground truth, runs the IMU check, prints it.
-#include <yaml-cpp/yaml.h>
-
 #include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <filesystem>
@@ -42,24 +41,27 @@ ImuNoise ReadNoiseYaml(const std::string& path) {
     throw InputError(path, e.mark.line + 1, "YAML: " + e.msg);
   }
   if (!root.IsMap()) {
-    throw InputError(path, 0, "the top level must be a map of noise densities, not a " +
-                                  std::string(root.IsSequence() ? "list" : "scalar or nothing"));
+    throw InputError(path, 0,
+                     "the top level must be a map of noise densities, not a " +
+                         std::string(root.IsSequence() ? "list" : "scalar or nothing"));
   }
   YAML::Node node = root;
-  if (root["imu"] && root["imu"].IsMap() && root["imu"]["noise"]) node = root["imu"]["noise"];
-  else if (root["noise"]) node = root["noise"];
+  if (root["imu"] && root["imu"].IsMap() && root["imu"]["noise"])
+    node = root["imu"]["noise"];
+  else if (root["noise"])
+    node = root["noise"];
   if (!node.IsMap()) throw InputError(path, node.Mark().line + 1, "the noise section is not a map");
-  const std::pair<const char*, const char*> keys[] = {
-      {"acc_white", "accelerometer_noise_density"},
-      {"gyro_white", "gyroscope_noise_density"},
-      {"acc_bias_rw", "accelerometer_random_walk"},
-      {"gyro_bias_rw", "gyroscope_random_walk"}};
+  const std::pair<const char*, const char*> keys[] = {{"acc_white", "accelerometer_noise_density"},
+                                                      {"gyro_white", "gyroscope_noise_density"},
+                                                      {"acc_bias_rw", "accelerometer_random_walk"},
+                                                      {"gyro_bias_rw", "gyroscope_random_walk"}};
   double values[4];
   for (int k = 0; k < 4; ++k) {
     const YAML::Node v = node[keys[k].first] ? node[keys[k].first] : node[keys[k].second];
     if (!v) {
-      throw InputError(path, 0, std::string("missing noise density '") + keys[k].first + "' (or '" +
-                                    keys[k].second + "')");
+      throw InputError(path, 0,
+                       std::string("missing noise density '") + keys[k].first + "' (or '" +
+                           keys[k].second + "')");
     }
     try {
       values[k] = v.as<double>();
@@ -72,8 +74,8 @@ ImuNoise ReadNoiseYaml(const std::string& path) {
     if (!(values[k] > 0.0 && values[k] <= kMaxDensity)) {
       const YAML::Node v = node[keys[k].first] ? node[keys[k].first] : node[keys[k].second];
       throw InputError(path, v.Mark().line + 1,
-                       fmt::format("noise density '{}' must be in (0, {}], got {}",
-                                   keys[k].first, kMaxDensity, values[k]));
+                       fmt::format("noise density '{}' must be in (0, {}], got {}", keys[k].first,
+                                   kMaxDensity, values[k]));
     }
   }
   return {values[0], values[1], values[2], values[3]};
@@ -82,8 +84,8 @@ ImuNoise ReadNoiseYaml(const std::string& path) {
 // Densities as the pipeline configuration bounds them (noise.*): finite, in (0, 100].
 void CheckDensity(const std::string& field, double value) {
   if (!(value > 0.0 && value <= kMaxDensity)) {
-    throw ConfigError(field, fmt::format("must be a noise density in (0, {}], got {}", kMaxDensity,
-                                         value));
+    throw ConfigError(
+        field, fmt::format("must be a noise density in (0, {}], got {}", kMaxDensity, value));
   }
 }
 
@@ -114,14 +116,16 @@ void PrintImuCheck(std::ostream& os, const ImuCheckResult& r, const ImuCheckOpti
   os << fmt::format("{}: {} windows of {:.2f} s\n", title, r.windows.size(), options.window_s);
   os << fmt::format("  {:<18}{:>11}{:>11}{:>11}\n", "", "median", "95th", "max");
   auto row = [&](const char* name, const Percentiles& p, const char* f) {
-    os << fmt::format("  {:<18}", name) << fmt::format(fmt::runtime(f), p.median, p.p95, p.max) << "\n";
+    os << fmt::format("  {:<18}", name) << fmt::format(fmt::runtime(f), p.median, p.p95, p.max)
+       << "\n";
   };
   row("|r_p|     [m]", r.p, "{:>11.4f}{:>11.4f}{:>11.4f}");
   row("|r_theta| [deg]", r.theta_deg, "{:>11.4f}{:>11.4f}{:>11.4f}");
   row("|r_v|     [m/s]", r.v, "{:>11.4f}{:>11.4f}{:>11.4f}");
   os << fmt::format("  mean NEES of (p, theta, v): {:.2f} (consistent: 9)\n", r.mean_nees);
   os << fmt::format(
-      "  densities: acc {:.3g} m/s^2/sqrt(Hz), gyro {:.3g} rad/s/sqrt(Hz), acc rw {:.3g} m/s^3/sqrt(Hz), "
+      "  densities: acc {:.3g} m/s^2/sqrt(Hz), gyro {:.3g} rad/s/sqrt(Hz), acc rw {:.3g} "
+      "m/s^3/sqrt(Hz), "
       "gyro rw {:.3g} rad/s^2/sqrt(Hz)\n",
       options.noise.acc_white, options.noise.gyro_white, options.noise.acc_bias_rw,
       options.noise.gyro_bias_rw);

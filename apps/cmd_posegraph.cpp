@@ -2,8 +2,8 @@
 // EDGE_SE3:QUAT chi^2 and reports vertices, edges, iterations, chi^2 before and after, wall time.
 #include <cstdio>
 #include <iostream>
-#include <string>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "commands.h"
 #include "fusemap/backend/information_projection.h"
@@ -63,9 +63,11 @@ int RunPoseGraph(const PoseGraphOptions& options) {
   std::printf("vertices:     %d (%d fixed)\n", r.num_vertices, r.num_fixed);
   std::printf("edges:        %d\n", r.num_edges);
   if (graph.projected_information > 0) {
-    std::printf("projected:    %d information matrices not positive definite (eigenvalues clamped "
-                "at %g of the largest), first at line %d\n",
-                graph.projected_information, kInformationEigenvalueFloor, graph.projected_information_lines.front());
+    std::printf(
+        "projected:    %d information matrices not positive definite (eigenvalues clamped "
+        "at %g of the largest), first at line %d\n",
+        graph.projected_information, kInformationEigenvalueFloor,
+        graph.projected_information_lines.front());
   }
   std::printf("iterations:   %d (%s)\n", r.iterations, r.converged ? "converged" : "not converged");
   std::printf("initial chi2: %.6f\n", r.initial_chi2);

@@ -1,8 +1,7 @@
 // `fusemap sim`: simulate a drive and write it in KITTI raw layout (see sim/README.md).
-#include <nlohmann/json.hpp>
-
 #include <chrono>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "fusemap/core/conventions.h"
@@ -16,7 +15,8 @@ namespace fusemap::app {
 int RunSim(const SimOptions& options) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
-  sim::SimConfig config = options.config.empty() ? sim::SimConfig{} : sim::LoadSimConfig(options.config);
+  sim::SimConfig config =
+      options.config.empty() ? sim::SimConfig{} : sim::LoadSimConfig(options.config);
   if (options.seed >= 0) config.seed = static_cast<uint64_t>(options.seed);
   if (!options.trajectory.empty()) {
     config.trajectory.from_file.file = options.trajectory;
@@ -28,8 +28,8 @@ int RunSim(const SimOptions& options) {
   const auto t1 = Clock::now();
   const sim::WriteSummary sum = sim::WriteKittiRaw(result, options.out_dir);
   const auto t2 = Clock::now();
-  const double duration = result.truth.empty() ? 0.0
-                              : NsToSec(result.truth.back().t_ns - result.truth.front().t_ns);
+  const double duration =
+      result.truth.empty() ? 0.0 : NsToSec(result.truth.back().t_ns - result.truth.front().t_ns);
   const double t_sim = std::chrono::duration<double>(t1 - t0).count();
   const double t_write = std::chrono::duration<double>(t2 - t1).count();
   if (options.json) {
@@ -51,8 +51,10 @@ int RunSim(const SimOptions& options) {
     std::cout << "fusemap sim: " << sum.drive_dir << "\n"
               << "  drive        " << duration << " s, " << result.route_length_m << " m, "
               << result.repeated_streets << " streets driven twice or more\n"
-              << "  oxts         " << sum.oxts_packets << " packets at " << config.imu.rate_hz << " Hz\n"
-              << "  gnss         " << sum.gnss_fixes << " fixes at " << config.gnss.rate_hz << " Hz\n"
+              << "  oxts         " << sum.oxts_packets << " packets at " << config.imu.rate_hz
+              << " Hz\n"
+              << "  gnss         " << sum.gnss_fixes << " fixes at " << config.gnss.rate_hz
+              << " Hz\n"
               << "  velodyne     " << sum.scans << " sweeps, " << sum.points << " points\n"
               << "  world        " << result.world->primitives().size() << " primitives\n"
               << "  written      " << static_cast<double>(sum.bytes) / 1e6 << " MB in " << t_write

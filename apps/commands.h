@@ -21,15 +21,15 @@ struct PoseGraphOptions {
   int max_iterations = 100;
   int threads = 2;
   bool json = false;
-  bool strict = false;  ///< refuse information matrices that are not positive definite
+  bool strict = false;         ///< refuse information matrices that are not positive definite
   std::string start = "auto";  ///< auto, given or chordal (PoseGraphStart)
 };
 int RunPoseGraph(const PoseGraphOptions& options);
 
 /// `fusemap imu-check`: pre-integration residuals and NEES between ground-truth states.
 struct ImuCheckCommandOptions {
-  std::string imu;   ///< EuRoC imu0/data.csv form
-  std::string gt;    ///< EuRoC state_groundtruth_estimate0 form
+  std::string imu;  ///< EuRoC imu0/data.csv form
+  std::string gt;   ///< EuRoC state_groundtruth_estimate0 form
   double window_s = 0.5;
   std::string noise_yaml;  ///< EuRoC sensor.yaml keys or fusemap's imu.noise keys
   /// Densities given on the command line (over the YAML's and the defaults).
@@ -42,8 +42,8 @@ int RunImuCheckCommand(const ImuCheckCommandOptions& options);
 /// `fusemap sim`: simulates a drive and writes it in KITTI raw layout with ground truth.
 struct SimOptions {
   std::string out_dir;
-  std::string config;      ///< YAML over the defaults (empty: defaults)
-  std::string trajectory;  ///< a pose file instead of the procedural city drive
+  std::string config;          ///< YAML over the defaults (empty: defaults)
+  std::string trajectory;      ///< a pose file instead of the procedural city drive
   std::string format = "tum";  ///< kitti-poses | tum | oxts
   std::string times, calib;    ///< kitti-poses: times.txt and calib.txt (default: beside)
   long long seed = -1;         ///< >= 0: overrides the config's seed
@@ -55,8 +55,8 @@ int RunSim(const SimOptions& options);
 struct EvalCommandOptions {
   std::string ref;
   std::string est;
-  std::string format = "auto";  ///< tum | kitti | auto (from the column count)
-  std::string align = "se3";    ///< se3 | sim3 | origin | none
+  std::string format = "auto";     ///< tum | kitti | auto (from the column count)
+  std::string align = "se3";       ///< se3 | sim3 | origin | none
   std::string relation = "trans";  ///< trans | rot | full
   double rpe_delta = 1.0;
   std::string rpe_unit = "frames";  ///< frames | m
@@ -87,9 +87,9 @@ int RunBagInfo(const BagInfoOptions& options);
 struct RunOptions {
   std::string dataset;  ///< any form of RunInputForms()
   std::string out_dir;
-  std::string config;   ///< YAML over the defaults (empty: defaults)
-  bool quiet = false;   ///< no progress bar
-  bool json = false;    ///< print the summary as JSON
+  std::string config;     ///< YAML over the defaults (empty: defaults)
+  bool quiet = false;     ///< no progress bar
+  bool json = false;      ///< print the summary as JSON
   bool ablation = false;  ///< also the back end on each factor subset (report's ablation table)
   bool html = true;       ///< make report.html and plots/ (needs /usr/bin/python3 + matplotlib)
   std::string odometry;   ///< --odometry: another front end's lidar pose per scan

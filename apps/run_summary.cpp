@@ -153,7 +153,8 @@ void PrintAblationTable(std::FILE* out, const pipeline::RunResult& r) {
                    a.loops, "-", "-", a.time_s);
     }
   }
-  std::fprintf(out, "(APE: optimized key frames vs %s, SE(3)-aligned; RPE: consecutive key frames)\n",
+  std::fprintf(out,
+               "(APE: optimized key frames vs %s, SE(3)-aligned; RPE: consecutive key frames)\n",
                r.evaluated_against == "none" ? "ground truth" : r.evaluated_against.c_str());
 }
 

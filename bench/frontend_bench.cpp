@@ -75,7 +75,8 @@ void RunSimulated(double length_m) {
       std::vector<SE3> est;
       for (const auto& f : odo_on.keyframes()) est.push_back(f.T_w_l);
       for (const frontend::LoopClosure& lc : closer.Detect(kf.id, est)) {
-        const SE3 truth = kf_truth[static_cast<size_t>(lc.from)].Inverse() * kf_truth[static_cast<size_t>(lc.to)];
+        const SE3 truth =
+            kf_truth[static_cast<size_t>(lc.from)].Inverse() * kf_truth[static_cast<size_t>(lc.to)];
         const SE3 e = truth.Inverse() * lc.T_from_to;
         const double et = e.p.norm(), er = so3::LogQ(e.q).norm() * 180.0 / M_PI;
         if (et > 0.5 || er > 2.0) {
@@ -89,16 +90,23 @@ void RunSimulated(double length_m) {
     }
   }
   const double n = static_cast<double>(r.sweeps.size());
-  std::printf("lidar only, deskew on : final error %.3f m = %.3f %% of %.0f m, max %.3f m, RMS %.3f m, skipped %d\n",
-              err_on, 100.0 * err_on / dist, dist, max_on, std::sqrt(sq_on / n), odo_on.warnings().total());
-  std::printf("lidar only, deskew off: final error %.3f m = %.3f %% of %.0f m, max %.3f m, RMS %.3f m, skipped %d\n",
-              err_off, 100.0 * err_off / dist, dist, max_off, std::sqrt(sq_off / n), odo_off.warnings().total());
+  std::printf(
+      "lidar only, deskew on : final error %.3f m = %.3f %% of %.0f m, max %.3f m, RMS %.3f m, "
+      "skipped %d\n",
+      err_on, 100.0 * err_on / dist, dist, max_on, std::sqrt(sq_on / n), odo_on.warnings().total());
+  std::printf(
+      "lidar only, deskew off: final error %.3f m = %.3f %% of %.0f m, max %.3f m, RMS %.3f m, "
+      "skipped %d\n",
+      err_off, 100.0 * err_off / dist, dist, max_off, std::sqrt(sq_off / n),
+      odo_off.warnings().total());
   const frontend::LoopStats& ls = closer.stats();
-  std::printf("loops: %d key frames, %d candidates verified, %d accepted: %d true (worst %.3f m, %.3f deg), "
-              "%d FALSE; rejected: registration %d, fitness %d, overlap %d, drift %d\n",
-              static_cast<int>(closer.size()), ls.candidates, ls.accepted, loops_true, worst_loop_t,
-              worst_loop_r, loops_false, ls.rejected_registration, ls.rejected_fitness,
-              ls.rejected_overlap, ls.rejected_drift);
+  std::printf(
+      "loops: %d key frames, %d candidates verified, %d accepted: %d true (worst %.3f m, %.3f "
+      "deg), "
+      "%d FALSE; rejected: registration %d, fitness %d, overlap %d, drift %d\n",
+      static_cast<int>(closer.size()), ls.candidates, ls.accepted, loops_true, worst_loop_t,
+      worst_loop_r, loops_false, ls.rejected_registration, ls.rejected_fitness, ls.rejected_overlap,
+      ls.rejected_drift);
 }
 
 }  // namespace
@@ -161,8 +169,9 @@ int main(int argc, char** argv) {
       for (const LidarScan& s : scans) {
         const auto a = std::chrono::steady_clock::now();
         last = odo.Process(s).T_w_l;
-        worst = std::max(worst, std::chrono::duration<double, std::milli>(
-                                    std::chrono::steady_clock::now() - a).count());
+        worst = std::max(
+            worst, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a)
+                       .count());
       }
       const double sec =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -178,10 +187,11 @@ int main(int argc, char** argv) {
     std::sort(slowest.begin(), slowest.end());
     std::sort(cpu_ms.begin(), cpu_ms.end());
     const double med = rates[rates.size() / 2];
-    std::printf("%-20s median %6.1f scans/s wall (%5.1f ms/scan), CPU %5.1f ms/scan, slowest scan "
-                "%5.1f ms, final error %.3f m = %.2f %% of %.1f m\n",
-                v.name, med, 1000.0 / med, cpu_ms[cpu_ms.size() / 2], slowest[slowest.size() / 2],
-                final_err, 100.0 * final_err / dist, dist);
+    std::printf(
+        "%-20s median %6.1f scans/s wall (%5.1f ms/scan), CPU %5.1f ms/scan, slowest scan "
+        "%5.1f ms, final error %.3f m = %.2f %% of %.1f m\n",
+        v.name, med, 1000.0 / med, cpu_ms[cpu_ms.size() / 2], slowest[slowest.size() / 2],
+        final_err, 100.0 * final_err / dist, dist);
   }
   std::printf("PCL NDT baseline: not built (PCL is not installed)\n");
   if (sim_length > 0.0) RunSimulated(sim_length);

@@ -23,7 +23,8 @@ std::vector<ImuSample> Samples(int n) {
 void BM_PreintegratePerSample(benchmark::State& state) {
   const auto samples = Samples(static_cast<int>(state.range(0)));
   for (auto _ : state) {
-    auto pre = ImuPreintegration::FromSamples(samples, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero());
+    auto pre =
+        ImuPreintegration::FromSamples(samples, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero());
     benchmark::DoNotOptimize(pre.covariance().data());
   }
   // Steps integrated = samples - 1; report the time per sample.

@@ -28,11 +28,11 @@
 #include <vector>
 
 #include "fusemap/backend/keyframe_graph.h"
-#include "fusemap/testing/simulated_drive.h"
 #include "fusemap/factors/gnss_factor.h"
 #include "fusemap/factors/imu_factor.h"
 #include "fusemap/factors/prior_factor.h"
 #include "fusemap/factors/relative_pose_factor.h"
+#include "fusemap/testing/simulated_drive.h"
 
 namespace {
 

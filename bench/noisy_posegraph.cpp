@@ -31,10 +31,11 @@ int main(int argc, char** argv) {
   try {
     const PoseGraph noisy = bench::MakeLargeNoiseGraph(ReadG2o(files[0]), o);
     WriteG2o(files[1], noisy);
-    std::printf("%s: %zu vertices, %zu edges, rotation sigma %g rad, translation sigma %g m, seed "
-                "%u, initial chi2 %.6g\n",
-                files[1].c_str(), noisy.vertices.size(), noisy.edges.size(), o.rot_sigma,
-                o.trans_sigma, o.seed, PoseGraphChi2(noisy));
+    std::printf(
+        "%s: %zu vertices, %zu edges, rotation sigma %g rad, translation sigma %g m, seed "
+        "%u, initial chi2 %.6g\n",
+        files[1].c_str(), noisy.vertices.size(), noisy.edges.size(), o.rot_sigma, o.trans_sigma,
+        o.seed, PoseGraphChi2(noisy));
   } catch (const std::exception& e) {
     std::printf("noisy_posegraph: %s\n", e.what());
     return 1;

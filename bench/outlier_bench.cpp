@@ -25,10 +25,10 @@
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/backend/pose_graph_solver.h"
-#include "fusemap/testing/simulated_drive.h"
 #include "fusemap/core/so3.h"
 #include "fusemap/factors/g2o_se3_factor.h"
 #include "fusemap/factors/relative_pose_factor.h"
+#include "fusemap/testing/simulated_drive.h"
 
 using namespace fusemap;
 
@@ -98,10 +98,11 @@ void KeyFrameGraphRow(const SimulatedDriveOptions& o, double share, RobustLoss l
     f.Evaluate(p, res.data(), nullptr);
     if (res.squaredNorm() < kInlierChi2) ++accepted;
   }
-  std::printf("key-frame graph  %-7s %5.0f %% %4d false / %3zu true loops | APE %8.3f m | "
-              "accepted %3d | %2d it %6.3f s\n",
-              loss_name, 100.0 * share, n_false, d.loops.size(),
-              std::sqrt(sq / o.num_keyframes), accepted, r.iterations, t);
+  std::printf(
+      "key-frame graph  %-7s %5.0f %% %4d false / %3zu true loops | APE %8.3f m | "
+      "accepted %3d | %2d it %6.3f s\n",
+      loss_name, 100.0 * share, n_false, d.loops.size(), std::sqrt(sq / o.num_keyframes), accepted,
+      r.iterations, t);
   std::fflush(stdout);
 }
 
@@ -155,7 +156,8 @@ void PoseGraphRows(const std::string& file) {
       const PoseGraphResult r = SolvePoseGraph(g, so);
       const double t = Seconds(t0);
       double sq = 0.0;
-      for (const auto& [id, T] : reference.vertices) sq += (g.vertices.at(id).p - T.p).squaredNorm();
+      for (const auto& [id, T] : reference.vertices)
+        sq += (g.vertices.at(id).p - T.p).squaredNorm();
       int accepted = 0;
       for (size_t k = first_false; k < g.edges.size(); ++k) {
         const PoseGraphEdge& e = g.edges[k];
@@ -163,11 +165,12 @@ void PoseGraphRows(const std::string& file) {
                                  .Error(g.vertices.at(e.from), g.vertices.at(e.to));
         if (err.dot(e.information * err) < kInlierChi2) ++accepted;
       }
-      std::printf("%-16s %-7s %5.0f %% %4d false / %4d true loops | APE %8.3f m | accepted %3d | "
-                  "%2d it %6.3f s, start %s\n",
-                  name.c_str(), v.name, 100.0 * share, n_false, loops,
-                  std::sqrt(sq / static_cast<double>(reference.vertices.size())), accepted,
-                  r.iterations, t, r.start.c_str());
+      std::printf(
+          "%-16s %-7s %5.0f %% %4d false / %4d true loops | APE %8.3f m | accepted %3d | "
+          "%2d it %6.3f s, start %s\n",
+          name.c_str(), v.name, 100.0 * share, n_false, loops,
+          std::sqrt(sq / static_cast<double>(reference.vertices.size())), accepted, r.iterations, t,
+          r.start.c_str());
       std::fflush(stdout);
     }
   }

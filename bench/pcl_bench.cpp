@@ -213,20 +213,22 @@ void Report(const char* set, const std::vector<Pair>& pairs, bool gicp) {
       em.push_back(x.err_m);
       ed.push_back(x.err_deg);
     }
-    std::printf("%-8s %-8s %4zu pairs | wall %8.1f ms  cpu %8.1f ms | error median %6.3f m %6.3f "
-                "deg, max %7.3f m %7.3f deg\n",
-                set, method, o.size(), 1e3 * Median(w), 1e3 * Median(c), Median(em), Median(ed),
-                *std::max_element(em.begin(), em.end()), *std::max_element(ed.begin(), ed.end()));
+    std::printf(
+        "%-8s %-8s %4zu pairs | wall %8.1f ms  cpu %8.1f ms | error median %6.3f m %6.3f "
+        "deg, max %7.3f m %7.3f deg\n",
+        set, method, o.size(), 1e3 * Median(w), 1e3 * Median(c), Median(em), Median(ed),
+        *std::max_element(em.begin(), em.end()), *std::max_element(ed.begin(), ed.end()));
   };
   line("fusemap", fm);
   line("PCL NDT", ndt);
   line("PCL GICP", gi);
   std::vector<double> ratio;
   for (size_t k = 0; k < fm.size(); ++k) ratio.push_back(ndt[k].wall_s / fm[k].wall_s);
-  std::printf("%-8s NDT / fusemap wall time: median %.1fx, smallest %.1fx; fusemap's error worse "
-              "than NDT's (> 1 mm or 0.01 deg) on %d of %zu pairs\n",
-              set, Median(ratio), *std::min_element(ratio.begin(), ratio.end()), fusemap_worse,
-              pairs.size());
+  std::printf(
+      "%-8s NDT / fusemap wall time: median %.1fx, smallest %.1fx; fusemap's error worse "
+      "than NDT's (> 1 mm or 0.01 deg) on %d of %zu pairs\n",
+      set, Median(ratio), *std::min_element(ratio.begin(), ratio.end()), fusemap_worse,
+      pairs.size());
   std::fflush(stdout);
 }
 

@@ -163,9 +163,10 @@ namespace {
 void RunGraph(const PoseGraph& graph, const std::string& name, int repeats, int threads,
               int ceres_threads, bool via_ceres, const std::string& sparse) {
   if (graph.projected_information > 0) {
-    std::printf("%-20s %d information matrices not positive definite: projected (eigenvalues "
-                "clamped at %g of the largest; both solvers get the projected ones)\n",
-                name.c_str(), graph.projected_information, fusemap::kInformationEigenvalueFloor);
+    std::printf(
+        "%-20s %d information matrices not positive definite: projected (eigenvalues "
+        "clamped at %g of the largest; both solvers get the projected ones)\n",
+        name.c_str(), graph.projected_information, fusemap::kInformationEigenvalueFloor);
   }
   std::vector<double> tf, ta, cf, ca, tv, cv;
   Run rf{}, ra{}, rv{};

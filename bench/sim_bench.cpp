@@ -48,7 +48,8 @@ void BM_OneSweep(benchmark::State& state) {
   state.counters["cpu_ms_per_scan"] = 1e3 * cpu_s / static_cast<double>(k);
   state.counters["s_per_1000_scans_2_idle_cores"] = cpu_s / static_cast<double>(k) * 1000.0 / 2.0;
   state.counters["points_per_scan"] = static_cast<double>(points) / static_cast<double>(k);
-  state.counters["scans_per_s"] = benchmark::Counter(static_cast<double>(k), benchmark::Counter::kIsRate);
+  state.counters["scans_per_s"] =
+      benchmark::Counter(static_cast<double>(k), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_OneSweep)->Arg(2)->Arg(4)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -58,18 +59,24 @@ void BM_ManySweepsParallel(benchmark::State& state) {
   const std::clock_t c0 = std::clock();
   for (auto _ : state) {
     std::atomic<size_t> points{0};
-    tbb::parallel_for(size_t{0}, kScans, [&](size_t i) { points += r.Sweep(200 + 7 * i).scan.points.size(); });
+    tbb::parallel_for(size_t{0}, kScans,
+                      [&](size_t i) { points += r.Sweep(200 + 7 * i).scan.points.size(); });
     benchmark::DoNotOptimize(points.load());
   }
   const double cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
   state.counters["s_per_1000_scans_2_idle_cores"] =
       cpu_s / (static_cast<double>(state.iterations()) * kScans) * 1000.0 / 2.0;
-  state.counters["s_per_1000_scans"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * kScans / 1000.0,
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["s_per_1000_scans"] =
+      benchmark::Counter(static_cast<double>(state.iterations()) * kScans / 1000.0,
+                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
-BENCHMARK(BM_ManySweepsParallel)->Arg(2)->Arg(4)->Unit(benchmark::kSecond)->UseRealTime()
-    ->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_ManySweepsParallel)
+    ->Arg(2)
+    ->Arg(4)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime()
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 }  // namespace
 

@@ -24,6 +24,7 @@ packages=(
   python3-matplotlib python3-numpy
   chromium
   clang libclang-rt-14-dev  # make fuzz: clang with its libFuzzer and ASan/UBSan runtimes
+  clang-format              # make format / format-check (.clang-format)
 )
 if [[ "${FUSEMAP_WITH_PCL:-0}" == "1" ]]; then
   packages+=(libpcl-dev)

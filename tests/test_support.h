@@ -18,12 +18,12 @@ inline std::filesystem::path DataDir() {
 }
 
 /// Skips the current test (with the reason) when a data path is absent.
-#define FUSEMAP_REQUIRE_DATA(relpath)                                                      \
-  do {                                                                                     \
+#define FUSEMAP_REQUIRE_DATA(relpath)                                                     \
+  do {                                                                                    \
     if (!std::filesystem::exists(::fusemap::test::DataDir() / (relpath))) {               \
       GTEST_SKIP() << "real data not found: " << (::fusemap::test::DataDir() / (relpath)) \
-                   << " (set FUSEMAP_DATA to the shared data folder)";                     \
-    }                                                                                      \
+                   << " (set FUSEMAP_DATA to the shared data folder)";                    \
+    }                                                                                     \
   } while (0)
 
 /// Max |a - b| relative to the largest |entry| of b (or absolute when b is ~0).

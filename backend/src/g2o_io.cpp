@@ -30,12 +30,14 @@ std::vector<double> ReadNumbers(std::istringstream& ss, size_t n, const std::str
     if (end == token.c_str() || *end != '\0') {
       throw InputError(name, line, what + ": '" + token + "' is not a number");
     }
-    if (!std::isfinite(v)) throw InputError(name, line, what + ": value '" + token + "' is not finite");
+    if (!std::isfinite(v))
+      throw InputError(name, line, what + ": value '" + token + "' is not finite");
     values.push_back(v);
   }
   if (values.size() != n) {
-    throw InputError(name, line, what + ": expected " + std::to_string(n) + " numbers, found " +
-                                     std::to_string(values.size()));
+    throw InputError(name, line,
+                     what + ": expected " + std::to_string(n) + " numbers, found " +
+                         std::to_string(values.size()));
   }
   return values;
 }
@@ -51,9 +53,10 @@ int ReadId(std::istringstream& ss, const std::string& name, int line, const std:
   return static_cast<int>(id);
 }
 
-SE3 PoseFromValues(const std::vector<double>& v, const std::string& name, int line, const std::string& what) {
-  const Eigen::Quaterniond q = UnitQuaternionFromFile(v[6], v[3], v[4], v[5], name, line,
-                                                      what + ": quaternion");
+SE3 PoseFromValues(const std::vector<double>& v, const std::string& name, int line,
+                   const std::string& what) {
+  const Eigen::Quaterniond q =
+      UnitQuaternionFromFile(v[6], v[3], v[4], v[5], name, line, what + ": quaternion");
   return {q, Eigen::Vector3d(v[0], v[1], v[2])};
 }
 
@@ -82,7 +85,8 @@ PoseGraph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptio
       e.from = ReadId(ss, name, line, tag);
       e.to = ReadId(ss, name, line, tag);
       const std::vector<double> v = ReadNumbers(ss, 7 + 21, name, line, tag);
-      if (e.from == e.to) throw InputError(name, line, "edge from vertex " + std::to_string(e.from) + " to itself");
+      if (e.from == e.to)
+        throw InputError(name, line, "edge from vertex " + std::to_string(e.from) + " to itself");
       e.T_from_to = PoseFromValues(v, name, line, tag);
       int k = 7;
       for (int r = 0; r < 6; ++r) {
@@ -93,9 +97,10 @@ PoseGraph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptio
         }
       }
       if (!IsPositiveDefinite<6>(e.information)) {
-        const std::string edge = "information matrix of edge " + std::to_string(e.from) + " -> " +
-                                 std::to_string(e.to);
-        if (options.strict_information) throw InputError(name, line, edge + " is not positive definite");
+        const std::string edge =
+            "information matrix of edge " + std::to_string(e.from) + " -> " + std::to_string(e.to);
+        if (options.strict_information)
+          throw InputError(name, line, edge + " is not positive definite");
         if (ProjectInformation(e.information) != InformationCheck::kProjected) {
           throw InputError(name, line, edge + " has no positive eigenvalue to keep");
         }
@@ -116,22 +121,25 @@ PoseGraph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptio
       }
       if (!any) throw InputError(name, line, "FIX: missing vertex id");
     } else {
-      throw InputError(name, line, "unsupported tag '" + tag + "' (fusemap reads " + kVertexTag + ", " +
-                                       kEdgeTag + " and " + kFixTag + ")");
+      throw InputError(name, line,
+                       "unsupported tag '" + tag + "' (fusemap reads " + kVertexTag + ", " +
+                           kEdgeTag + " and " + kFixTag + ")");
     }
   }
   if (in.bad()) throw InputError(name, line, "read error");
   for (const PoseGraphEdge& e : graph.edges) {
     for (const int id : {e.from, e.to}) {
       if (!graph.vertices.count(id)) {
-        throw InputError(name, e.line, "edge " + std::to_string(e.from) + " -> " + std::to_string(e.to) +
-                                           " refers to missing vertex " + std::to_string(id));
+        throw InputError(name, e.line,
+                         "edge " + std::to_string(e.from) + " -> " + std::to_string(e.to) +
+                             " refers to missing vertex " + std::to_string(id));
       }
     }
   }
   for (size_t k = 0; k < fix_ids.size(); ++k) {
     if (!graph.vertices.count(fix_ids[k])) {
-      throw InputError(name, fix_lines[k], "FIX refers to missing vertex " + std::to_string(fix_ids[k]));
+      throw InputError(name, fix_lines[k],
+                       "FIX refers to missing vertex " + std::to_string(fix_ids[k]));
     }
     graph.fixed.insert(fix_ids[k]);
   }

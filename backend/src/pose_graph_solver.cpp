@@ -85,7 +85,8 @@ void BuildProblem(const PoseGraph& graph, const PoseGraphSolveOptions& options, 
   }
   // Blocks that carry an edge; FIX vertices, or else the first vertex, are held constant.
   pb.used.assign(pb.blocks.size(), 0);
-  for (const PoseGraphEdge& e : graph.edges) pb.used[pb.index.at(e.from)] = pb.used[pb.index.at(e.to)] = 1;
+  for (const PoseGraphEdge& e : graph.edges)
+    pb.used[pb.index.at(e.from)] = pb.used[pb.index.at(e.to)] = 1;
   pb.constant.assign(pb.blocks.size(), 0);
   for (const int id : graph.fixed) pb.constant[pb.index.at(id)] = 1;
   result.num_fixed = static_cast<int>(graph.fixed.size());
@@ -107,7 +108,8 @@ void ChooseStart(const PoseGraph& graph, const PoseGraphSolveOptions& options, P
   // computing the chordal one.
   constexpr double kPoorStart = 10.0;
   const bool poor = result.given_chi2 > kPoorStart * 6.0 * static_cast<double>(graph.edges.size());
-  if (options.start == PoseGraphStart::kChordal || (options.start == PoseGraphStart::kAuto && poor)) {
+  if (options.start == PoseGraphStart::kChordal ||
+      (options.start == PoseGraphStart::kAuto && poor)) {
     std::set<int> held;
     for (const auto& [id, k] : pb.index) {
       if (pb.constant[k]) held.insert(id);
@@ -171,7 +173,8 @@ void SolveWithSparseLm(const PoseGraph& graph, const SolverSettings& settings, P
   }
   for (size_t k = 0; k < graph.edges.size(); ++k) {
     const PoseGraphEdge& e = graph.edges[k];
-    lm.AddResidualBlock(pb.factors[k].get(), pb.losses[k], {pb.index.at(e.from), pb.index.at(e.to)});
+    lm.AddResidualBlock(pb.factors[k].get(), pb.losses[k],
+                        {pb.index.at(e.from), pb.index.at(e.to)});
   }
   // Pose graphs converge linearly in their tail, where H changes little from one iteration to
   // the next: the step comes from a few conjugate-gradient iterations preconditioned with an

@@ -13,9 +13,11 @@ std::string FormatReport(const SolveReport& r) {
   }
   char buf[512];
   std::snprintf(buf, sizeof(buf),
-                "optimization %d (%s): %d vertices, %d edges (%s), %d iterations, %.1f ms, cost %.6g -> %.6g, %s",
-                r.index, r.kind.c_str(), r.vertices, r.edges, edges.c_str(), r.iterations, r.time_s * 1e3,
-                r.cost_before, r.cost_after, r.converged ? "converged" : "not converged");
+                "optimization %d (%s): %d vertices, %d edges (%s), %d iterations, %.1f ms, cost "
+                "%.6g -> %.6g, %s",
+                r.index, r.kind.c_str(), r.vertices, r.edges, edges.c_str(), r.iterations,
+                r.time_s * 1e3, r.cost_before, r.cost_after,
+                r.converged ? "converged" : "not converged");
   std::string line = buf;
   for (const std::string& note : r.notes) line += "; " + note;
   return line;

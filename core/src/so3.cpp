@@ -96,7 +96,8 @@ Matrix3d RightJacobianInverse(const Vector3d& phi) {
 void ExpWithRightJacobian(const Vector3d& phi, Quaterniond* q, Matrix3d* R, Matrix3d* Jr) {
   const double theta2 = phi.squaredNorm();
   const double theta = std::sqrt(theta2);
-  double w, s, a, b, c;  // q = (w, s phi); a = sin/theta, b = (1 - cos)/theta^2, c = (theta - sin)/theta^3
+  double w, s, a, b,
+      c;  // q = (w, s phi); a = sin/theta, b = (1 - cos)/theta^2, c = (theta - sin)/theta^3
   if (theta < kSmallAngle) {
     w = 1.0 - theta2 / 8.0 + theta2 * theta2 / 384.0;
     s = 0.5 - theta2 / 48.0 + theta2 * theta2 / 3840.0;

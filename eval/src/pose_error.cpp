@@ -134,8 +134,7 @@ std::vector<std::pair<size_t, size_t>> RpePairs(const Trajectory& traj, const Rp
   std::vector<size_t> ids;
   if (options.unit == DeltaUnit::kFrames) {
     if (options.delta != std::floor(options.delta)) {
-      throw ConfigError("rpe_delta",
-                        "must be a whole number of frames, got " + Num(options.delta));
+      throw ConfigError("rpe_delta", "must be a whole number of frames, got " + Num(options.delta));
     }
     // A step at or beyond the trajectory's length gives no pair; beyond 2^64 the conversion
     // below would be undefined (it once gave a step of 0 and a loop without end).
@@ -156,9 +155,9 @@ std::vector<std::pair<size_t, size_t>> RpePairs(const Trajectory& traj, const Rp
   std::vector<std::pair<size_t, size_t>> pairs;
   for (size_t k = 1; k < ids.size(); ++k) pairs.emplace_back(ids[k - 1], ids[k]);
   if (pairs.empty()) {
-    throw NumericError("RPE: delta = " + Num(options.delta) + " " +
-                       DeltaUnitName(options.unit) + " gives no pose pair among " +
-                       std::to_string(traj.size()) + " poses; use a smaller delta");
+    throw NumericError("RPE: delta = " + Num(options.delta) + " " + DeltaUnitName(options.unit) +
+                       " gives no pose pair among " + std::to_string(traj.size()) +
+                       " poses; use a smaller delta");
   }
   return pairs;
 }

@@ -1,11 +1,10 @@
 #include "fusemap/eval/reference_check.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <string>
-
-#include <Eigen/Dense>
 
 #include "fusemap/core/error.h"
 
@@ -115,7 +114,8 @@ ReferenceCheck CheckReference(const std::vector<ReferenceState>& states,
       check.worst = w;
     }
   }
-  if (check.windows > 0) check.rms_m = (check.rms_m / static_cast<double>(check.windows)).cwiseSqrt();
+  if (check.windows > 0)
+    check.rms_m = (check.rms_m / static_cast<double>(check.windows)).cwiseSqrt();
   check.median_horizontal_m = Median(horizontal);
   check.median_vertical_m = Median(vertical);
   return check;

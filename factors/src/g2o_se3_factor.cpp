@@ -48,7 +48,8 @@ bool G2oSe3Factor::Evaluate(double const* const* parameters, double* residuals,
     Matrix6d d_e_d_pose_i = Matrix6d::Zero();
     d_e_d_pose_i.topLeftCorner<3, 3>() = -R_z_T_ * Ri_T;
     d_e_d_pose_i.topRightCorner<3, 3>() = R_z_T_ * so3::Hat(dp_i);
-    d_e_d_pose_i.bottomRightCorner<3, 3>() = (-0.5 * sign) * (w * Matrix3d::Identity() - U) * R_z_T_;
+    d_e_d_pose_i.bottomRightCorner<3, 3>() =
+        (-0.5 * sign) * (w * Matrix3d::Identity() - U) * R_z_T_;
     AmbientFromTangent<6>(sqrt_info_ * d_e_d_pose_i, parameters[0], jacobians[0]);
   }
   if (jacobians[1]) {

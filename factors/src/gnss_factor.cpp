@@ -10,7 +10,9 @@ namespace fusemap {
 
 GnssPositionFactor::GnssPositionFactor(const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu,
                                        const Eigen::Vector3d& p_b_a)
-    : p_n_(p_n), p_b_a_(p_b_a), sqrt_info_(SqrtInformationFromCovariance<3>(cov_enu, "GNSS factor")) {}
+    : p_n_(p_n),
+      p_b_a_(p_b_a),
+      sqrt_info_(SqrtInformationFromCovariance<3>(cov_enu, "GNSS factor")) {}
 
 bool GnssPositionFactor::Evaluate(double const* const* parameters, double* residuals,
                                   double** jacobians) const {

@@ -103,14 +103,16 @@ bool ImuFactor::Evaluate(double const* const* parameters, double* residuals,
     d_r_d_sb_i.block<3, 3>(es::kP, 0) = -Ri_T * dt;
     d_r_d_sb_i.block<3, 3>(es::kP, 3) = -pre.d_alpha_d_ba();
     d_r_d_sb_i.block<3, 3>(es::kP, 6) = -pre.d_alpha_d_bg();
-    d_r_d_sb_i.block<3, 3>(es::kTheta, 6) = -Jr_inv * so3::ExpQ(r_theta).toRotationMatrix().transpose() *
+    d_r_d_sb_i.block<3, 3>(es::kTheta, 6) = -Jr_inv *
+                                            so3::ExpQ(r_theta).toRotationMatrix().transpose() *
                                             so3::RightJacobian(phi) * d_theta_d_bg;
     d_r_d_sb_i.block<3, 3>(es::kV, 0) = -Ri_T;
     d_r_d_sb_i.block<3, 3>(es::kV, 3) = -pre.d_beta_d_ba();
     d_r_d_sb_i.block<3, 3>(es::kV, 6) = -pre.d_beta_d_bg();
     d_r_d_sb_i.block<3, 3>(es::kBa, 3) = -Matrix3d::Identity();
     d_r_d_sb_i.block<3, 3>(es::kBg, 6) = -Matrix3d::Identity();
-    Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>>{jacobians[1]} = sqrt_info_ * d_r_d_sb_i;
+    Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>>{jacobians[1]} =
+        sqrt_info_ * d_r_d_sb_i;
   }
   if (jacobians[2]) {  // d r / d (dp_j, dtheta_j)
     Eigen::Matrix<double, 15, 6> d_r_d_pose_j = Eigen::Matrix<double, 15, 6>::Zero();
@@ -124,7 +126,8 @@ bool ImuFactor::Evaluate(double const* const* parameters, double* residuals,
     d_r_d_sb_j.block<3, 3>(es::kV, 0) = Ri_T;
     d_r_d_sb_j.block<3, 3>(es::kBa, 3) = Matrix3d::Identity();
     d_r_d_sb_j.block<3, 3>(es::kBg, 6) = Matrix3d::Identity();
-    Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>>{jacobians[3]} = sqrt_info_ * d_r_d_sb_j;
+    Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>>{jacobians[3]} =
+        sqrt_info_ * d_r_d_sb_j;
   }
   return true;
 }

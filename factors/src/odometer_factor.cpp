@@ -79,7 +79,8 @@ bool OdometerFactor::Evaluate(double const* const* parameters, double* residuals
     Mat6x6 d_r_d_pose_i = Mat6x6::Zero();
     d_r_d_pose_i.block<3, 3>(0, 0) = -Ri_T;
     d_r_d_pose_i.block<3, 3>(0, 3) = so3::Hat(dp_b);
-    d_r_d_pose_i.block<3, 3>(3, 3) = -Jr_inv * q_j.toRotationMatrix().transpose() * Ri_T.transpose();
+    d_r_d_pose_i.block<3, 3>(3, 3) =
+        -Jr_inv * q_j.toRotationMatrix().transpose() * Ri_T.transpose();
     if (n == 6) {
       AmbientFromTangent<6>(Mat6x6(sqrt_info_ * d_r_d_pose_i), parameters[0], jacobians[0]);
     } else {

@@ -20,7 +20,8 @@ bool PoseManifold::PlusJacobian(const double* x, double* jacobian) const {
   Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>> J(jacobian);
   J.setZero();
   J.topLeftCorner<3, 3>().setIdentity();
-  J.bottomRightCorner<4, 3>() = so3::QuatRightPlusJacobian(Eigen::Quaterniond(x[6], x[3], x[4], x[5]));
+  J.bottomRightCorner<4, 3>() =
+      so3::QuatRightPlusJacobian(Eigen::Quaterniond(x[6], x[3], x[4], x[5]));
   return true;
 }
 
@@ -34,7 +35,8 @@ bool PoseManifold::Minus(const double* y, const double* x, double* y_minus_x) co
 }
 
 Eigen::Matrix<double, 6, 7, Eigen::RowMajor> PoseMinusJacobian(const double* x) {
-  Eigen::Matrix<double, 6, 7, Eigen::RowMajor> M = Eigen::Matrix<double, 6, 7, Eigen::RowMajor>::Zero();
+  Eigen::Matrix<double, 6, 7, Eigen::RowMajor> M =
+      Eigen::Matrix<double, 6, 7, Eigen::RowMajor>::Zero();
   M.topLeftCorner<3, 3>().setIdentity();
   // Columns of the quaternion plus Jacobian are orthogonal with norm 1/2 for a unit quaternion,
   // so 4 * P^T is its left inverse.

@@ -7,7 +7,8 @@
 namespace fusemap {
 
 PosePriorFactor::PosePriorFactor(const SE3& T_w_b, const Matrix6d& covariance)
-    : T0_(T_w_b), R0_T_(T_w_b.R().transpose()),
+    : T0_(T_w_b),
+      R0_T_(T_w_b.R().transpose()),
       sqrt_info_(SqrtInformationFromCovariance<6>(covariance, "pose prior")) {}
 
 bool PosePriorFactor::Evaluate(double const* const* parameters, double* residuals,
@@ -28,7 +29,8 @@ bool PosePriorFactor::Evaluate(double const* const* parameters, double* residual
 }
 
 SpeedBiasPriorFactor::SpeedBiasPriorFactor(const Vector9d& speed_bias, const Matrix9d& covariance)
-    : x0_(speed_bias), sqrt_info_(SqrtInformationFromCovariance<9>(covariance, "speed-bias prior")) {}
+    : x0_(speed_bias),
+      sqrt_info_(SqrtInformationFromCovariance<9>(covariance, "speed-bias prior")) {}
 
 bool SpeedBiasPriorFactor::Evaluate(double const* const* parameters, double* residuals,
                                     double** jacobians) const {

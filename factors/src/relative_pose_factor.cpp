@@ -28,8 +28,8 @@ RelativePoseMeasurement RelativePoseMeasurement::FromLidar(const SE3& T_li_lj,
 }
 
 RelativePoseFactor::RelativePoseFactor(const RelativePoseMeasurement& measurement)
-    : RelativePoseFactor(measurement.T_i_j,
-                         SqrtInformationFromCovariance<6>(measurement.covariance, "relative-pose factor")) {}
+    : RelativePoseFactor(measurement.T_i_j, SqrtInformationFromCovariance<6>(
+                                                measurement.covariance, "relative-pose factor")) {}
 
 RelativePoseFactor::RelativePoseFactor(const SE3& T_i_j, const Matrix6d& sqrt_information)
     : T_i_j_(T_i_j), R_z_T_(T_i_j.R().transpose()), sqrt_info_(sqrt_information) {}
@@ -62,7 +62,8 @@ bool RelativePoseFactor::Evaluate(double const* const* parameters, double* resid
     Matrix6d d_r_d_pose_i = Matrix6d::Zero();
     d_r_d_pose_i.topLeftCorner<3, 3>() = -R_z_T_ * Ri_T;
     d_r_d_pose_i.topRightCorner<3, 3>() = R_z_T_ * so3::Hat(dp_i);
-    d_r_d_pose_i.bottomRightCorner<3, 3>() = -Jr_inv * q_j.toRotationMatrix().transpose() * Ri_T.transpose();
+    d_r_d_pose_i.bottomRightCorner<3, 3>() =
+        -Jr_inv * q_j.toRotationMatrix().transpose() * Ri_T.transpose();
     AmbientFromTangent<6>(sqrt_info_ * d_r_d_pose_i, parameters[0], jacobians[0]);
   }
   if (jacobians[1]) {

@@ -28,9 +28,9 @@ SweepMotion SweepMotion::ConstantVelocity(const Eigen::Vector3d& v_l,
   return m;
 }
 
-SweepMotion SweepMotion::FromImu(const std::vector<ImuSample>& imu, int64_t t_ref_ns,
-                                 double dt_min, double dt_max, const SE3& T_b_l,
-                                 const Eigen::Vector3d& v_l, const Eigen::Vector3d& gyro_bias) {
+SweepMotion SweepMotion::FromImu(const std::vector<ImuSample>& imu, int64_t t_ref_ns, double dt_min,
+                                 double dt_max, const SE3& T_b_l, const Eigen::Vector3d& v_l,
+                                 const Eigen::Vector3d& gyro_bias) {
   SweepMotion m;
   if (!(dt_max > dt_min)) return m;
   m.t0_ = dt_min;
@@ -59,11 +59,13 @@ SweepMotion SweepMotion::FromImu(const std::vector<ImuSample>& imu, int64_t t_re
   R[static_cast<size_t>(k0)] = so3::ExpQ(rate(0.5 * t_k0) * t_k0);
   for (int k = k0 + 1; k < kNodes; ++k) {
     const double ta = dt_min + (k - 1) * m.step_;
-    R[static_cast<size_t>(k)] = R[static_cast<size_t>(k - 1)] * so3::ExpQ(rate(ta + 0.5 * m.step_) * m.step_);
+    R[static_cast<size_t>(k)] =
+        R[static_cast<size_t>(k - 1)] * so3::ExpQ(rate(ta + 0.5 * m.step_) * m.step_);
   }
   for (int k = k0 - 1; k >= 0; --k) {
     const double tb = dt_min + (k + 1) * m.step_;
-    R[static_cast<size_t>(k)] = R[static_cast<size_t>(k + 1)] * so3::ExpQ(-rate(tb - 0.5 * m.step_) * m.step_);
+    R[static_cast<size_t>(k)] =
+        R[static_cast<size_t>(k + 1)] * so3::ExpQ(-rate(tb - 0.5 * m.step_) * m.step_);
   }
   for (int k = 0; k < kNodes; ++k) {
     const double dt = dt_min + k * m.step_;
@@ -92,7 +94,8 @@ void AssignAzimuthTimes(LidarScan& scan, double period_s, bool clockwise) {
   const double sign = clockwise ? -1.0 : 1.0;
   const double scale = sign * period_s / (2.0 * M_PI);
   for (auto& p : scan.points) {
-    p.dt_s = static_cast<float>(scale * std::atan2(static_cast<double>(p.y), static_cast<double>(p.x)));
+    p.dt_s =
+        static_cast<float>(scale * std::atan2(static_cast<double>(p.y), static_cast<double>(p.x)));
   }
   scan.has_point_times = true;
 }

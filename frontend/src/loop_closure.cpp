@@ -112,7 +112,8 @@ bool LoopCloser::Verify(int from, int to, const SE3& T_guess, const std::vector<
   }
   // The verified pose of `to` against its current estimate: a look-alike place elsewhere
   // registers just as well, but lands further away than the drift allows.
-  const double path = frames_[static_cast<size_t>(to)].path - frames_[static_cast<size_t>(from)].path;
+  const double path =
+      frames_[static_cast<size_t>(to)].path - frames_[static_cast<size_t>(from)].path;
   const Eigen::Vector3d p_verified = (T_w_l[static_cast<size_t>(from)] * T).p;
   const double offset = (p_verified - T_w_l[static_cast<size_t>(to)].p).norm();
   if (offset > options_.search_radius + options_.drift_rate * path) {
@@ -131,8 +132,7 @@ bool LoopCloser::Verify(int from, int to, const SE3& T_guess, const std::vector<
 
 std::vector<LoopClosure> LoopCloser::Detect(int id, const std::vector<SE3>& T_w_l) {
   std::vector<LoopClosure> loops;
-  if (id < 0 || id >= static_cast<int>(frames_.size()) ||
-      T_w_l.size() < frames_.size()) {
+  if (id < 0 || id >= static_cast<int>(frames_.size()) || T_w_l.size() < frames_.size()) {
     throw Error("LoopCloser::Detect: key frame " + std::to_string(id) + " with " +
                 std::to_string(T_w_l.size()) + " poses for " + std::to_string(frames_.size()) +
                 " key frames");
@@ -182,7 +182,8 @@ std::vector<LoopClosure> LoopCloser::Detect(int id, const std::vector<SE3>& T_w_
   ScanContextMatch sc_match;
   for (size_t k = 0; k < examined; ++k) {
     const int j = ranked[k].second;
-    const ScanContextMatch m = CompareScanContexts(cur.descriptor, frames_[static_cast<size_t>(j)].descriptor);
+    const ScanContextMatch m =
+        CompareScanContexts(cur.descriptor, frames_[static_cast<size_t>(j)].descriptor);
     if (m.distance < sc_match.distance) {
       sc_match = m;
       sc_best = j;

@@ -21,7 +21,8 @@ ScanContext MakeScanContext(const std::vector<Eigen::Vector3d>& points_l,
   }
   sc.ring_key.resize(o.rings);
   for (int r = 0; r < o.rings; ++r) {
-    sc.ring_key[r] = static_cast<float>((sc.grid.row(r).array() > 0.f).count()) / static_cast<float>(o.sectors);
+    sc.ring_key[r] =
+        static_cast<float>((sc.grid.row(r).array() > 0.f).count()) / static_cast<float>(o.sectors);
   }
   return sc;
 }

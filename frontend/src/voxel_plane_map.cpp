@@ -29,7 +29,8 @@ struct VoxelPlaneMap::Index {
   Adaptor adaptor;
   Tree tree;
   explicit Index(const std::vector<PlaneTarget>& t)
-      : adaptor{t.data(), t.size()}, tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {
+      : adaptor{t.data(), t.size()},
+        tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {
     tree.buildIndex();
   }
 };
@@ -39,8 +40,8 @@ VoxelPlaneMap::VoxelPlaneMap(const VoxelPlaneMapOptions& options) : options_(opt
     throw ConfigError("voxel_size", "must be > 0, got " + std::to_string(options.voxel_size));
   }
   if (options.min_points < 3) {
-    throw ConfigError("min_points", "must be >= 3 to fit a plane, got " +
-                                        std::to_string(options.min_points));
+    throw ConfigError("min_points",
+                      "must be >= 3 to fit a plane, got " + std::to_string(options.min_points));
   }
 }
 VoxelPlaneMap::~VoxelPlaneMap() = default;
@@ -140,28 +141,28 @@ void VoxelPlaneMap::Update() {
   const double size = options_.voxel_size;
   tbb::parallel_for(tbb::blocked_range<size_t>(0, dirty.size(), 256),
                     [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t i = r.begin(); i < r.end(); ++i) {
-      const uint64_t key = dirty[i]->first;
-      Voxel& v = dirty[i]->second;
-      v.dirty = false;
-      v.planar = false;
-      if (v.m.n < options_.min_points) continue;
-      const double n = v.m.n;
-      const Eigen::Vector3d mean_local = v.m.sum / n;
-      Eigen::Matrix3d cov = v.m.sum_sq / n - mean_local * mean_local.transpose();
-      cov = 0.5 * (cov + cov.transpose());
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
-      es.computeDirect(cov);
-      const Eigen::Vector3d ev = es.eigenvalues();  // ascending
-      if (!(ev[1] > 0.0)) continue;
-      if (std::max(ev[0], 0.0) > options_.max_flatness * ev[1]) continue;
-      v.planar = true;
-      v.plane.mean = UnpackVoxel(key).cast<double>() * size + mean_local;
-      v.plane.normal = es.eigenvectors().col(0).normalized();
-      v.plane.thickness = std::sqrt(std::max(ev[0], 0.0));
-      v.plane.n = v.m.n;
-    }
-  });
+                      for (size_t i = r.begin(); i < r.end(); ++i) {
+                        const uint64_t key = dirty[i]->first;
+                        Voxel& v = dirty[i]->second;
+                        v.dirty = false;
+                        v.planar = false;
+                        if (v.m.n < options_.min_points) continue;
+                        const double n = v.m.n;
+                        const Eigen::Vector3d mean_local = v.m.sum / n;
+                        Eigen::Matrix3d cov = v.m.sum_sq / n - mean_local * mean_local.transpose();
+                        cov = 0.5 * (cov + cov.transpose());
+                        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+                        es.computeDirect(cov);
+                        const Eigen::Vector3d ev = es.eigenvalues();  // ascending
+                        if (!(ev[1] > 0.0)) continue;
+                        if (std::max(ev[0], 0.0) > options_.max_flatness * ev[1]) continue;
+                        v.planar = true;
+                        v.plane.mean = UnpackVoxel(key).cast<double>() * size + mean_local;
+                        v.plane.normal = es.eigenvectors().col(0).normalized();
+                        v.plane.thickness = std::sqrt(std::max(ev[0], 0.0));
+                        v.plane.n = v.m.n;
+                      }
+                    });
   targets_.clear();
   targets_.reserve(voxels_.size());
   for (const auto& kv : voxels_) {

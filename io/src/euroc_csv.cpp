@@ -53,8 +53,9 @@ void ParseLine(const std::string& path, int line_no, const std::string& line, si
     double v = 0.0;
     const auto [p, ec] = std::from_chars(f.data(), f.data() + f.size(), v);
     if (ec != std::errc() || p != f.data() + f.size()) {
-      throw InputError(path, line_no,
-                       "field " + std::to_string(k + 1) + " '" + std::string(f) + "' is not a number");
+      throw InputError(
+          path, line_no,
+          "field " + std::to_string(k + 1) + " '" + std::string(f) + "' is not a number");
     }
     if (!std::isfinite(v)) {
       throw InputError(path, line_no, "field " + std::to_string(k + 1) + " is not finite");

@@ -51,8 +51,7 @@ std::vector<int64_t> OptionalStamps(const fs::path& file, size_t expected, const
 }
 
 // The scans of velodyne_points/, and in `missing` the frames that have a stamp but no file.
-std::vector<ScanInfo> ReadVelodyneIndex(const fs::path& velo_dir,
-                                        std::vector<size_t>* missing) {
+std::vector<ScanInfo> ReadVelodyneIndex(const fs::path& velo_dir, std::vector<size_t>* missing) {
   const fs::path data = velo_dir / "data";
   if (!fs::is_directory(data)) throw InputError(data.string(), 0, "Velodyne data folder not found");
   const fs::path ts_file = velo_dir / "timestamps.txt";

@@ -92,7 +92,7 @@ bool LzfDecompress(const unsigned char* in, size_t in_len, unsigned char* out, s
 constexpr uint64_t kLzfMaxRatio = 88;
 
 struct FieldSlot {
-  int index = -1;   // field index in the header
+  int index = -1;     // field index in the header
   size_t offset = 0;  // byte offset within a packed record
 };
 
@@ -161,9 +161,8 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
                     ((t == 'U' || t == 'I') && (s == 1 || s == 2 || s == 4 || s == 8));
     if (!ok || h.counts[f] < 1) {
       throw InputError(path, 0,
-                       "PCD field '" + h.fields[f] + "' has unsupported TYPE " +
-                           std::string(1, t) + " SIZE " + std::to_string(s) + " COUNT " +
-                           std::to_string(h.counts[f]));
+                       "PCD field '" + h.fields[f] + "' has unsupported TYPE " + std::string(1, t) +
+                           " SIZE " + std::to_string(s) + " COUNT " + std::to_string(h.counts[f]));
     }
   }
   size_t cells = 0;
@@ -172,9 +171,9 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
   }
   if (h.points == 0) h.points = cells;
   if (h.points != cells) {
-    throw InputError(path, 0,
-                     "PCD POINTS " + std::to_string(h.points) + " != WIDTH*HEIGHT " +
-                         std::to_string(cells));
+    throw InputError(
+        path, 0,
+        "PCD POINTS " + std::to_string(h.points) + " != WIDTH*HEIGHT " + std::to_string(cells));
   }
   // Field slots in a packed record.
   std::vector<size_t> offsets(nf);
@@ -268,8 +267,9 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
     body.resize(n * record);
     for (size_t k = 0; k < n; ++k) {
       if (!std::getline(in, line)) {
-        throw InputError(path, line_no, "PCD ascii body has " + std::to_string(k) +
-                                            " points, header says " + std::to_string(n));
+        throw InputError(path, line_no,
+                         "PCD ascii body has " + std::to_string(k) + " points, header says " +
+                             std::to_string(n));
       }
       ++line_no;
       std::istringstream ss(line);
@@ -307,7 +307,8 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
       }
     }
   } else {
-    throw InputError(path, line_no, "PCD DATA '" + h.data + "' is not ascii, binary or binary_compressed");
+    throw InputError(path, line_no,
+                     "PCD DATA '" + h.data + "' is not ascii, binary or binary_compressed");
   }
 
   LidarScan scan;
@@ -318,7 +319,8 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
   };
   scan.has_point_times = ft_s.index >= 0 || ft_ns.index >= 0;
   auto is_f32 = [&](const FieldSlot& s) {
-    return h.types[static_cast<size_t>(s.index)] == 'F' && h.sizes[static_cast<size_t>(s.index)] == 4;
+    return h.types[static_cast<size_t>(s.index)] == 'F' &&
+           h.sizes[static_cast<size_t>(s.index)] == 4;
   };
   // The common layout (float32 x y z [intensity], no ring or time): plain copies per point.
   if (is_f32(fx) && is_f32(fy) && is_f32(fz) && (fi.index < 0 || is_f32(fi)) && fr.index < 0 &&
@@ -347,8 +349,9 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
     if (fr.index >= 0) {
       const double ring = get(fr, k);
       if (!(ring >= 0.0 && ring <= 65535.0)) {
-        throw InputError(path, 0, "PCD ring of point " + std::to_string(k) + " is " +
-                                      std::to_string(ring) + ", not in 0..65535");
+        throw InputError(path, 0,
+                         "PCD ring of point " + std::to_string(k) + " is " + std::to_string(ring) +
+                             ", not in 0..65535");
       }
       p.ring = static_cast<uint16_t>(ring);
     }
@@ -359,8 +362,9 @@ LidarScan ReadPcd(const std::string& path, PcdHeader* header_out) {
     }
     const bool finite_xyz = std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
     if (finite_xyz && !(std::isfinite(p.intensity) && std::isfinite(p.dt_s))) {
-      throw InputError(path, 0, "PCD point " + std::to_string(k) +
-                                    " has a non-finite intensity or time (or one beyond float)");
+      throw InputError(path, 0,
+                       "PCD point " + std::to_string(k) +
+                           " has a non-finite intensity or time (or one beyond float)");
     }
   }
   if (header_out) *header_out = h;

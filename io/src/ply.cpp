@@ -23,8 +23,7 @@ namespace {
 int PlyTypeSize(const std::string& t) {
   if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
   if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" ||
-      t == "float32")
+  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32")
     return 4;
   if (t == "double" || t == "float64") return 8;
   return 0;
@@ -61,8 +60,10 @@ LidarScan ReadPly(const std::string& path) {
       std::string name;
       ss >> name;
       in_vertex = name == "vertex";
-      if (in_vertex) ss >> n;
-      else if (n == 0) throw InputError(path, line_no, "PLY element before 'vertex' unsupported");
+      if (in_vertex)
+        ss >> n;
+      else if (n == 0)
+        throw InputError(path, line_no, "PLY element before 'vertex' unsupported");
     } else if (key == "property" && in_vertex) {
       std::string type, name;
       ss >> type >> name;
@@ -92,8 +93,8 @@ LidarScan ReadPly(const std::string& path) {
   if (ix < 0 || iy < 0 || iz < 0) throw InputError(path, 0, "PLY vertex has no x/y/z");
   for (int idx : {ix, iy, iz, ii}) {
     if (idx >= 0 && !props[static_cast<size_t>(idx)].is_float) {
-      throw InputError(path, 0, "PLY property '" + props[static_cast<size_t>(idx)].name +
-                                    "' is not float32");
+      throw InputError(
+          path, 0, "PLY property '" + props[static_cast<size_t>(idx)].name + "' is not float32");
     }
   }
   // Refused before anything is allocated: more vertices than the rest of the file can hold
@@ -110,8 +111,9 @@ LidarScan ReadPly(const std::string& path) {
   const auto check = [&](size_t k, const LidarPoint& p) {
     if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) &&
           std::isfinite(p.intensity))) {
-      throw InputError(path, 0, "PLY vertex " + std::to_string(k) +
-                                    " has a non-finite value (or one beyond float)");
+      throw InputError(
+          path, 0,
+          "PLY vertex " + std::to_string(k) + " has a non-finite value (or one beyond float)");
     }
   };
   LidarScan scan;
@@ -137,8 +139,9 @@ LidarScan ReadPly(const std::string& path) {
   std::vector<unsigned char> body(n * record);
   in.read(reinterpret_cast<char*>(body.data()), static_cast<std::streamsize>(body.size()));
   if (static_cast<size_t>(in.gcount()) != body.size()) {
-    throw InputError(path, 0, "PLY body truncated: expected " + std::to_string(body.size()) +
-                                  " bytes, got " + std::to_string(in.gcount()));
+    throw InputError(path, 0,
+                     "PLY body truncated: expected " + std::to_string(body.size()) +
+                         " bytes, got " + std::to_string(in.gcount()));
   }
   auto getf = [&](size_t k, int idx) {
     float v;

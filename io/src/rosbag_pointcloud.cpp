@@ -17,14 +17,19 @@ using sensor_msgs::PointField;
 int FieldSize(uint8_t datatype) {
   switch (datatype) {
     case PointField::INT8:
-    case PointField::UINT8: return 1;
+    case PointField::UINT8:
+      return 1;
     case PointField::INT16:
-    case PointField::UINT16: return 2;
+    case PointField::UINT16:
+      return 2;
     case PointField::INT32:
     case PointField::UINT32:
-    case PointField::FLOAT32: return 4;
-    case PointField::FLOAT64: return 8;
-    default: return 0;
+    case PointField::FLOAT32:
+      return 4;
+    case PointField::FLOAT64:
+      return 8;
+    default:
+      return 0;
   }
 }
 
@@ -41,14 +46,22 @@ double Read(const uint8_t* p) {
 
 double ReadAs(uint8_t datatype, const uint8_t* p) {
   switch (datatype) {
-    case PointField::INT8: return Read<int8_t>(p);
-    case PointField::UINT8: return Read<uint8_t>(p);
-    case PointField::INT16: return Read<int16_t>(p);
-    case PointField::UINT16: return Read<uint16_t>(p);
-    case PointField::INT32: return Read<int32_t>(p);
-    case PointField::UINT32: return Read<uint32_t>(p);
-    case PointField::FLOAT32: return Read<float>(p);
-    default: return Read<double>(p);
+    case PointField::INT8:
+      return Read<int8_t>(p);
+    case PointField::UINT8:
+      return Read<uint8_t>(p);
+    case PointField::INT16:
+      return Read<int16_t>(p);
+    case PointField::UINT16:
+      return Read<uint16_t>(p);
+    case PointField::INT32:
+      return Read<int32_t>(p);
+    case PointField::UINT32:
+      return Read<uint32_t>(p);
+    case PointField::FLOAT32:
+      return Read<float>(p);
+    default:
+      return Read<double>(p);
   }
 }
 
@@ -66,8 +79,8 @@ const sensor_msgs::PointField* PointTimeField(const sensor_msgs::PointCloud2& ms
 std::string DescribePointTime(const sensor_msgs::PointCloud2& msg) {
   const PointField* f = PointTimeField(msg);
   if (!f) return "";
-  const char* unit = IsFloat(f->datatype) ? "seconds after the stamp, or absolute"
-                                          : "nanoseconds after the stamp";
+  const char* unit =
+      IsFloat(f->datatype) ? "seconds after the stamp, or absolute" : "nanoseconds after the stamp";
   return "field '" + f->name + "' (" + unit + ")";
 }
 
@@ -81,8 +94,8 @@ LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_n
          " * point_step " + std::to_string(msg.point_step));
   }
   if (msg.data.size() < rows * msg.row_step) {
-    fail("data holds " + std::to_string(msg.data.size()) + " bytes, height * row_step = " +
-         std::to_string(rows * msg.row_step));
+    fail("data holds " + std::to_string(msg.data.size()) +
+         " bytes, height * row_step = " + std::to_string(rows * msg.row_step));
   }
   const PointField* fx = nullptr;
   const PointField* fy = nullptr;
@@ -92,7 +105,8 @@ LidarScan DecodePointCloud2(const sensor_msgs::PointCloud2& msg, int64_t stamp_n
   const PointField* fline = nullptr;
   for (const PointField& f : msg.fields) {
     const int size = FieldSize(f.datatype);
-    if (size == 0) fail("field '" + f.name + "' has unknown datatype " + std::to_string(f.datatype));
+    if (size == 0)
+      fail("field '" + f.name + "' has unknown datatype " + std::to_string(f.datatype));
     if (static_cast<uint64_t>(f.offset) + size > msg.point_step) {
       fail("field '" + f.name + "' at offset " + std::to_string(f.offset) +
            " does not fit point_step " + std::to_string(msg.point_step));

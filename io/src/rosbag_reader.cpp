@@ -11,9 +11,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <map>
-#include <cstdio>
 #include <sstream>
 
 #include "fusemap/core/conventions.h"
@@ -119,8 +119,9 @@ void CheckTopics(const RosbagTopics& t, const std::map<std::string, std::string>
     if (std::find(accepted.begin(), accepted.end(), it->second) == accepted.end()) {
       std::string expected;
       for (const auto& a : accepted) expected += (expected.empty() ? "" : " or ") + a;
-      throw InputError(path, 0, "topic " + topic + " has type " + it->second +
-                                    ", which is not supported here (expected " + expected + ")");
+      throw InputError(path, 0,
+                       "topic " + topic + " has type " + it->second +
+                           ", which is not supported here (expected " + expected + ")");
     }
   }
 }
@@ -134,9 +135,10 @@ std::vector<rosbag_detail::StaticTransform> ReadStaticTf(const rosbag::Bag& bag,
   for (const rosbag::MessageInstance& m : view) {
     const auto msg = m.instantiate<rosbag_detail::TfMessage>();
     if (!msg) {
-      throw InputError(path, 0, "topic /tf_static, message " + std::to_string(n) + ": type " +
-                                    m.getDataType() + " (md5 " + m.getMD5Sum() +
-                                    ") is not tf2_msgs/TFMessage");
+      throw InputError(path, 0,
+                       "topic /tf_static, message " + std::to_string(n) + ": type " +
+                           m.getDataType() + " (md5 " + m.getMD5Sum() +
+                           ") is not tf2_msgs/TFMessage");
     }
     for (auto& e : rosbag_detail::ToStaticTransforms(*msg)) edges.push_back(std::move(e));
     ++n;
@@ -156,17 +158,20 @@ struct Reader {
                 const std::string& where) const {
     if (options.stamp == BagStamp::kRecord) return ToNs(m.getTime());
     if (header.stamp.isZero()) {
-      throw InputError(path, 0, where + ": header stamp is zero (use the record stamp for this bag)");
+      throw InputError(path, 0,
+                       where + ": header stamp is zero (use the record stamp for this bag)");
     }
     return ToNs(header.stamp);
   }
 
   template <typename Msg>
-  boost::shared_ptr<Msg> Instantiate(const rosbag::MessageInstance& m, const std::string& where) const {
+  boost::shared_ptr<Msg> Instantiate(const rosbag::MessageInstance& m,
+                                     const std::string& where) const {
     boost::shared_ptr<Msg> msg = m.instantiate<Msg>();
     if (!msg) {
-      throw InputError(path, 0, where + ": the message (" + m.getDataType() + ", md5 " +
-                                    m.getMD5Sum() + ") does not match this reader's definition");
+      throw InputError(path, 0,
+                       where + ": the message (" + m.getDataType() + ", md5 " + m.getMD5Sum() +
+                           ") does not match this reader's definition");
     }
     return msg;
   }
@@ -209,20 +214,22 @@ struct Reader {
     f.lat_deg = msg->latitude;
     f.lon_deg = msg->longitude;
     f.alt_m = msg->altitude;
-    const bool finite = std::isfinite(f.lat_deg) && std::isfinite(f.lon_deg) && std::isfinite(f.alt_m);
+    const bool finite =
+        std::isfinite(f.lat_deg) && std::isfinite(f.lon_deg) && std::isfinite(f.alt_m);
     if (!finite) {
       if (f.status == 0) return;  // "no fix" messages with NaN positions carry nothing
       throw InputError(path, 0, where + ": position is not finite but the status says fix");
     }
     if (std::abs(f.lat_deg) > 90.0 || std::abs(f.lon_deg) > 180.0) {
-      throw InputError(path, 0, where + ": latitude / longitude out of range: " +
-                                    std::to_string(f.lat_deg) + ", " + std::to_string(f.lon_deg));
+      throw InputError(path, 0,
+                       where + ": latitude / longitude out of range: " + std::to_string(f.lat_deg) +
+                           ", " + std::to_string(f.lon_deg));
     }
     const Eigen::Matrix3d cov = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
         msg->position_covariance.data());
-    const bool unknown = msg->position_covariance_type ==
-                             sensor_msgs::NavSatFix::COVARIANCE_TYPE_UNKNOWN ||
-                         cov.isZero(0.0);
+    const bool unknown =
+        msg->position_covariance_type == sensor_msgs::NavSatFix::COVARIANCE_TYPE_UNKNOWN ||
+        cov.isZero(0.0);
     if (unknown) {
       const double s = options.gnss_unknown_sigma_m;
       f.cov_enu = Eigen::Matrix3d::Identity() * s * s;
@@ -248,8 +255,9 @@ class RosbagScanLoader final : public ScanLoader {
 
   LidarScan Load(const ScanInfo& info) const override {
     if (info.index >= refs_.size()) {
-      throw InputError(path_, 0, "scan " + std::to_string(info.index) + " does not exist (the log has " +
-                                     std::to_string(refs_.size()) + ")");
+      throw InputError(path_, 0,
+                       "scan " + std::to_string(info.index) + " does not exist (the log has " +
+                           std::to_string(refs_.size()) + ")");
     }
     const Ref& ref = refs_[info.index];
     const std::string where = "topic " + topic_ + ", scan " + std::to_string(info.index);
@@ -368,8 +376,9 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
     throw ConfigError("rosbag.topics", "no topic configured (imu, wheel, gnss, lidar all empty)");
   }
   if (!(options.gnss_unknown_sigma_m > 0.0) || !std::isfinite(options.gnss_unknown_sigma_m)) {
-    throw ConfigError("rosbag.gnss_unknown_sigma_m",
-                      "must be finite and > 0, got " + std::to_string(options.gnss_unknown_sigma_m));
+    throw ConfigError(
+        "rosbag.gnss_unknown_sigma_m",
+        "must be finite and > 0, got " + std::to_string(options.gnss_unknown_sigma_m));
   }
   rosbag::Bag bag;
   OpenBag(bag, path);
@@ -387,9 +396,9 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
     if (!name->empty()) topics.push_back(*name);
   }
   const bool has_tf = types.count("/tf_static") > 0;
-  const auto tf_edges = has_tf ? Guarded(path, "cannot read /tf_static",
-                                         [&] { return ReadStaticTf(bag, path); })
-                               : std::vector<rosbag_detail::StaticTransform>{};
+  const auto tf_edges =
+      has_tf ? Guarded(path, "cannot read /tf_static", [&] { return ReadStaticTf(bag, path); })
+             : std::vector<rosbag_detail::StaticTransform>{};
   rosbag_detail::SensorFrames frames;
   StatedVariance variance;
 

@@ -40,7 +40,8 @@ class Checker {
       uint32_t n;
       std::memcpy(&n, p + i, 4);
       i += 4;
-      if (n > len - i) Fail(where, "header field of " + std::to_string(n) + " bytes overruns the header");
+      if (n > len - i)
+        Fail(where, "header field of " + std::to_string(n) + " bytes overruns the header");
       const char* s = reinterpret_cast<const char*>(p + i);
       const void* eq = std::memchr(s, '=', n);
       if (!eq) Fail(where, "header field without '='");
@@ -109,12 +110,14 @@ class Checker {
       const int rc = BZ2_bzBuffToBuffDecompress(reinterpret_cast<char*>(out.data()), &out_size,
                                                 reinterpret_cast<char*>(data.data()),
                                                 static_cast<unsigned int>(data.size()), 0, 0);
-      if (rc != BZ_OK) Fail(where, "bz2 chunk does not decompress (code " + std::to_string(rc) + ")");
+      if (rc != BZ_OK)
+        Fail(where, "bz2 chunk does not decompress (code " + std::to_string(rc) + ")");
     } else if (compression == "lz4") {
       const int rc = roslz4_buffToBuffDecompress(reinterpret_cast<char*>(data.data()),
                                                  static_cast<unsigned int>(data.size()),
                                                  reinterpret_cast<char*>(out.data()), &out_size);
-      if (rc != ROSLZ4_OK) Fail(where, "lz4 chunk does not decompress (code " + std::to_string(rc) + ")");
+      if (rc != ROSLZ4_OK)
+        Fail(where, "lz4 chunk does not decompress (code " + std::to_string(rc) + ")");
     } else {
       Fail(where, "unknown chunk compression '" + compression + "'");
     }
@@ -144,7 +147,8 @@ class Checker {
       if (file_size - pos < 4) Fail(pos, "record cut short (truncated bag?)");
       in.read(reinterpret_cast<char*>(&hlen), 4);
       pos += 4;
-      if (hlen > kMaxHeader || hlen > file_size - pos) Fail(start, "record header overruns the file (truncated bag?)");
+      if (hlen > kMaxHeader || hlen > file_size - pos)
+        Fail(start, "record header overruns the file (truncated bag?)");
       header.resize(hlen);
       in.read(reinterpret_cast<char*>(header.data()), hlen);
       pos += hlen;
@@ -171,7 +175,8 @@ class Checker {
           index_pos = Get<uint64_t>(f, "index_pos", start);
           if (f.count("encryptor") && !f.at("encryptor").empty() &&
               f.at("encryptor") != "rosbag/NoEncryptor") {
-            throw InputError(path_, 0, "encrypted bags are not supported (" + f.at("encryptor") + ")");
+            throw InputError(path_, 0,
+                             "encrypted bags are not supported (" + f.at("encryptor") + ")");
           }
           break;
         case kChunk: {
@@ -184,11 +189,13 @@ class Checker {
           if (Get<uint32_t>(f, "ver", start) != 1) Fail(start, "index data of unknown version");
           used_conns_.insert(Get<uint32_t>(f, "conn", start));
           const uint32_t count = Get<uint32_t>(f, "count", start);
-          if (static_cast<uint64_t>(count) * 12 != data.size()) Fail(start, "index count does not match its data");
+          if (static_cast<uint64_t>(count) * 12 != data.size())
+            Fail(start, "index count does not match its data");
           for (uint32_t k = 0; k < count; ++k) {
             uint32_t offset;
             std::memcpy(&offset, &data[12 * k + 8], 4);
-            if (!last_chunk_msgs.count(offset)) Fail(start, "index entry points outside its chunk's messages");
+            if (!last_chunk_msgs.count(offset))
+              Fail(start, "index entry points outside its chunk's messages");
           }
           break;
         }
@@ -196,7 +203,8 @@ class Checker {
           if (Get<uint32_t>(f, "ver", start) != 1) Fail(start, "chunk info of unknown version");
           chunk_info_targets.insert(Get<uint64_t>(f, "chunk_pos", start));
           const uint32_t count = Get<uint32_t>(f, "count", start);
-          if (static_cast<uint64_t>(count) * 8 != data.size()) Fail(start, "chunk info count does not match its data");
+          if (static_cast<uint64_t>(count) * 8 != data.size())
+            Fail(start, "chunk info count does not match its data");
           for (uint32_t k = 0; k < count; ++k) {
             uint32_t conn;
             std::memcpy(&conn, &data[8 * k], 4);
@@ -215,7 +223,8 @@ class Checker {
       }
     }
     if (!header_seen) throw InputError(path_, 0, "empty bag (no bag header)");
-    if (index_pos == 0) throw InputError(path_, 0, "the bag has no index (not closed when recorded?)");
+    if (index_pos == 0)
+      throw InputError(path_, 0, "the bag has no index (not closed when recorded?)");
     if (index_pos != file_size && !record_starts.count(index_pos)) {
       Fail(index_pos, "the bag header's index position is not at a record");
     }
@@ -223,7 +232,8 @@ class Checker {
       if (!chunk_starts.count(c)) Fail(c, "chunk info points at no chunk");
     }
     for (uint32_t c : used_conns_) {
-      if (!conns_.count(c)) Fail(0, "connection " + std::to_string(c) + " is used but never defined");
+      if (!conns_.count(c))
+        Fail(0, "connection " + std::to_string(c) + " is used but never defined");
     }
   }
 

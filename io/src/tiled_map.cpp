@@ -186,7 +186,7 @@ TiledMapSummary WriteTiledMap(const std::string& out_dir, const MapClouds& cloud
     std::exception_ptr error;
   };
   const std::vector<std::pair<std::pair<int, int>, std::vector<size_t>>> order(buckets.begin(),
-                                                                                buckets.end());
+                                                                               buckets.end());
   std::vector<Built> built(order.size());
   auto build = [&](size_t b) {
     const int iy = order[b].first.first, ix = order[b].first.second;

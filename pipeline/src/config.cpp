@@ -223,7 +223,8 @@ void PipelineConfig::Validate() const {
   VisitFields(*this, c);
   noise.imu.Validate("noise");
   if (gnss.source != "auto" && gnss.source != "log" && gnss.source != "truth") {
-    throw ConfigError("gnss.source", "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");
+    throw ConfigError("gnss.source",
+                      "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");
   }
   if (gnss.loss != "huber" && gnss.loss != "cauchy" && gnss.loss != "none") {
     throw ConfigError("gnss.loss",

@@ -50,11 +50,16 @@ bool HoldsDb3Files(const fs::path& dir) {
 
 const char* DatasetKindName(DatasetKind kind) {
   switch (kind) {
-    case DatasetKind::kKittiRaw: return "kitti_raw";
-    case DatasetKind::kKittiOdometry: return "kitti_odometry";
-    case DatasetKind::kScanFolder: return "scan_folder";
-    case DatasetKind::kRosbag1: return "rosbag";
-    case DatasetKind::kRosbag2: return "rosbag2";
+    case DatasetKind::kKittiRaw:
+      return "kitti_raw";
+    case DatasetKind::kKittiOdometry:
+      return "kitti_odometry";
+    case DatasetKind::kScanFolder:
+      return "scan_folder";
+    case DatasetKind::kRosbag1:
+      return "rosbag";
+    case DatasetKind::kRosbag2:
+      return "rosbag2";
   }
   return "unknown";
 }

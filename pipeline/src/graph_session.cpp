@@ -132,10 +132,9 @@ void GraphSession::Optimize(bool final_solve) {
   const BackendConfig& b = ctx_.config->backend;
   const int n = graph_.NumKeyFrames();
   const int since_global = n - keyframes_at_global_;
-  const bool global =
-      final_solve || b.window_keyframes == 0 || n <= b.window_keyframes ||
-      (loop_needs_global_ && since_global >= b.global_every_keyframes &&
-       since_global >= b.global_growth * keyframes_at_global_);
+  const bool global = final_solve || b.window_keyframes == 0 || n <= b.window_keyframes ||
+                      (loop_needs_global_ && since_global >= b.global_every_keyframes &&
+                       since_global >= b.global_growth * keyframes_at_global_);
   int moved_from = 0;  // a window solve moves only its own key frames
   if (global) {
     solves_.push_back(graph_.Optimize(SolveKind::kIncremental));
@@ -166,7 +165,7 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
   init.p = guess.p;
   init.q = guess.q;
   std::shared_ptr<ImuPreintegration> imu;
-  KeyFrameSlices cut_here;  // only when the key frame comes without its slices
+  KeyFrameSlices cut_here;                  // only when the key frame comes without its slices
   const KeyFrameSlices* sensors = nullptr;  // k > 0: from the previous key frame to this one
   if (k == 0 && ctx_.has_gt) {
     init.v = StartVelocity(kf.t_ns);
@@ -292,7 +291,8 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
     SE3 truth;
     if ((!any_fix_ || kf.t_ns - last_fix_ns_ >= period_ns) &&
         PoseAt(ctx_.log->ground_truth, kf.t_ns, &truth)) {
-      const Eigen::Vector3d noise(c.gnss.sigma_h_m * normal_(rng_), c.gnss.sigma_h_m * normal_(rng_),
+      const Eigen::Vector3d noise(c.gnss.sigma_h_m * normal_(rng_),
+                                  c.gnss.sigma_h_m * normal_(rng_),
                                   c.gnss.sigma_v_m * normal_(rng_));
       const Eigen::Vector3d sig(c.gnss.sigma_h_m, c.gnss.sigma_h_m, c.gnss.sigma_v_m);
       graph_.AddGnss(k, truth * p_b_a + noise, sig.cwiseAbs2().asDiagonal());
@@ -335,11 +335,12 @@ void GraphSession::DetectLoops(int k, const KeyFrameInput& kf) {
   if (path_length_ - path_at_loop_ < c.loop.min_interval_m) return;
   for (const frontend::LoopClosure& lc : closer_.Detect(k, est_lidar_)) {
     const Matrix6d cov = CovarianceFromInformation(lc.information, c.noise.lidar_covariance_scale);
-    const RelativePoseMeasurement m = RelativePoseMeasurement::FromLidar(lc.T_from_to, cov, ctx_.T_b_l);
+    const RelativePoseMeasurement m =
+        RelativePoseMeasurement::FromLidar(lc.T_from_to, cov, ctx_.T_b_l);
     // How far the loop is from the current estimate: beyond global_loop_error_m the error is
     // spread over the whole graph at the next global solve, not only over the window.
-    const SE3 predicted = est_body_[static_cast<size_t>(lc.from)].Inverse() *
-                          est_body_[static_cast<size_t>(lc.to)];
+    const SE3 predicted =
+        est_body_[static_cast<size_t>(lc.from)].Inverse() * est_body_[static_cast<size_t>(lc.to)];
     if ((predicted.Inverse() * m.T_i_j).p.norm() > c.backend.global_loop_error_m) {
       loop_needs_global_ = true;
     }

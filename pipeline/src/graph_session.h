@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "cloud_store.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/frontend/loop_closure.h"
@@ -18,7 +19,6 @@
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/preintegration/odometer_preintegration.h"
-#include "cloud_store.h"
 #include "pose_at.h"
 #include "sensor_slices.h"
 
@@ -30,8 +30,8 @@ struct KeyFrameInput {
   /// -1 (key frames cut from the dead reckoning): the next one in the session.
   int id = -1;
   int64_t t_ns = 0;
-  SE3 odo_body;                                    ///< lidar-odometry body pose T_w_b
-  SE3 T_prev_this;                                 ///< lidar frame, previous key frame -> this
+  SE3 odo_body;                             ///< lidar-odometry body pose T_w_b
+  SE3 T_prev_this;                          ///< lidar frame, previous key frame -> this
   Matrix6d information = Matrix6d::Zero();  ///< of T_prev_this (registration)
   /// Lidar odometry (body frame) of the scans from the previous key frame to this one (the first
   /// key frame: its own scan), to move a GNSS fix taken between them to this key frame's time.

@@ -4,10 +4,10 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "evaluation_stage.h"
 #include "fusemap/core/error.h"
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/trajectory_io.h"
-#include "evaluation_stage.h"
 #include "graph_session.h"
 #include "motion_run.h"
 #include "output_stage.h"
@@ -19,8 +19,8 @@ namespace fs = std::filesystem;
 
 // A log without lidar: key frames from the IMU + wheel dead reckoning (motion.*), the graph of
 // IMU, wheel and GNSS factors, the trajectory and the report; map.pcd is empty.
-RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
-                          RunResult result, const std::string& out_dir, const RunOptions& options,
+RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log, RunResult result,
+                          const std::string& out_dir, const RunOptions& options,
                           Clock::time_point t_start) {
   if (log.imu.size() < 2 || log.wheel.size() < 2) {
     throw InputError(result.dataset, 0,

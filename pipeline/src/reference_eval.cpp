@@ -16,8 +16,12 @@ ReferenceOutcome CheckLogReference(const SensorLog& log, std::vector<std::string
   std::vector<eval::ReferenceState> states(log.ground_truth.size());
   for (size_t i = 0; i < states.size(); ++i) {
     const ReferenceMotion& m = log.ground_truth_motion[i];
-    states[i] = {log.ground_truth[i].t_ns, log.ground_truth[i].p, m.v_w,
-                 m.sigma_p_h_m, m.sigma_p_v_m, m.sigma_v_mps};
+    states[i] = {log.ground_truth[i].t_ns,
+                 log.ground_truth[i].p,
+                 m.v_w,
+                 m.sigma_p_h_m,
+                 m.sigma_p_v_m,
+                 m.sigma_v_mps};
   }
   const double span_s = 1e-9 * static_cast<double>(states.back().t_ns - states.front().t_ns);
   eval::ReferenceCheckOptions options;

@@ -41,7 +41,8 @@ ImuCheckResult RunImuCheck(const std::vector<ImuSample>& imu, const std::vector<
     throw ConfigError("window", os.str());
   }
   options.noise.Validate("noise");
-  if (imu.size() < 2 || gt.size() < 2) throw Error("IMU check needs at least 2 IMU samples and 2 ground-truth states");
+  if (imu.size() < 2 || gt.size() < 2)
+    throw Error("IMU check needs at least 2 IMU samples and 2 ground-truth states");
 
   const int64_t window_ns = SecToNs(options.window_s);
   // Ground-truth stamps rarely fall exactly a window apart: accept the first state at least a

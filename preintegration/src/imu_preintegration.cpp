@@ -14,14 +14,14 @@ using Eigen::Vector3d;
 
 bool Finite(const ImuSample& s) { return s.acc.allFinite() && s.gyro.allFinite(); }
 
-
 }  // namespace
 
-ImuPreintegration::ImuPreintegration(const ImuNoise& noise, const Vector3d& ba,
-                                     const Vector3d& bg, ReintegrationThreshold threshold)
+ImuPreintegration::ImuPreintegration(const ImuNoise& noise, const Vector3d& ba, const Vector3d& bg,
+                                     ReintegrationThreshold threshold)
     : noise_(noise), threshold_(threshold), ba_(ba), bg_(bg) {
   noise_.Validate();
-  if (!ba.allFinite() || !bg.allFinite()) throw NumericError("IMU pre-integration: non-finite bias");
+  if (!ba.allFinite() || !bg.allFinite())
+    throw NumericError("IMU pre-integration: non-finite bias");
   Reset();
 }
 
@@ -68,8 +68,8 @@ void ImuPreintegration::Add(const ImuSample& sample) {
     const ImuSample& prev = samples_.back();
     if (sample.t_ns <= prev.t_ns) {
       std::ostringstream os;
-      os << "IMU samples must be strictly increasing in time: " << sample.t_ns
-         << " ns follows " << prev.t_ns << " ns";
+      os << "IMU samples must be strictly increasing in time: " << sample.t_ns << " ns follows "
+         << prev.t_ns << " ns";
       throw Error(os.str());
     }
     IntegrateStep(prev, sample);
@@ -116,7 +116,7 @@ void ImuPreintegration::IntegrateStep(const ImuSample& a, const ImuSample& b) {
   const Matrix3d& R_k = dR_;
   const Eigen::Quaterniond dq_next = (dq_ * dq_step).normalized();
   const Matrix3d R_k1 = dq_next.toRotationMatrix();
-  const Vector3d u_k = R_k * (a.acc - ba_);   // specific force in the start frame
+  const Vector3d u_k = R_k * (a.acc - ba_);  // specific force in the start frame
   const Vector3d u_k1 = R_k1 * (b.acc - ba_);
   const Vector3d a_mid = 0.5 * (u_k + u_k1);
 
@@ -159,8 +159,8 @@ void ImuPreintegration::IntegrateStep(const ImuSample& a, const ImuSample& b) {
   const Matrix3d Mp_bg = P.p_bg - P.bg_bg * dtH;
   // Row beta: M_b(l) = P(b, l) + [m]x P(p, l) + F_b_ba P(ba, l) + F_b_bg P(bg, l).
   const Matrix3d Mb_p = P.pb.transpose() + SkewTimes(m, P.pp) + F_b_bg * P.p_bg.transpose();
-  const Matrix3d Mb_b = P.bb + SkewTimes(m, P.pb) + F_b_ba * P.b_ba.transpose() +
-                        F_b_bg * P.b_bg.transpose();
+  const Matrix3d Mb_b =
+      P.bb + SkewTimes(m, P.pb) + F_b_ba * P.b_ba.transpose() + F_b_bg * P.b_bg.transpose();
   const Matrix3d Mb_ba = P.b_ba + P.ba_ba * F_b_ba;
   const Matrix3d Mb_bg = P.b_bg + SkewTimes(m, P.p_bg) + P.bg_bg * F_b_bg;
 
@@ -197,7 +197,7 @@ void ImuPreintegration::IntegrateStep(const ImuSample& a, const ImuSample& b) {
   const double qg = 2.0 * sg.x() * sg.x() / dt;
   const Matrix3d N = iso_g ? Matrix3d(H * H.transpose())
                            : Matrix3d(H * (2.0 * sg.cwiseAbs2() / dt).asDiagonal() * H.transpose());
-  const double wg = iso_g ? qg : 1.0;  // N already carries Q_g when the axes differ
+  const double wg = iso_g ? qg : 1.0;         // N already carries Q_g when the axes differ
   const Matrix3d UN = SkewTimes(u_k1, N);     // [u]x H H^T
   const Matrix3d UNU = -TimesSkew(UN, u_k1);  // [u]x H H^T [u]x^T
   Pn.pp += (wg * dt2 / 2.0) * N;

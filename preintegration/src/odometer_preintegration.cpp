@@ -51,8 +51,8 @@ std::vector<OdometerSample> SliceOdometer(const std::vector<ImuSample>& imu,
   const std::vector<ImuSample> gyro = SliceImu(imu, t_i_ns, t_j_ns);  // checks imu coverage
   if (wheel.empty() || wheel.front().t_ns > t_i_ns || wheel.back().t_ns < t_j_ns) {
     std::ostringstream os;
-    os << "wheel speeds do not cover the interval [" << NsToSec(t_i_ns) << ", "
-       << NsToSec(t_j_ns) << "] s";
+    os << "wheel speeds do not cover the interval [" << NsToSec(t_i_ns) << ", " << NsToSec(t_j_ns)
+       << "] s";
     if (!wheel.empty()) {
       os << " (they span [" << NsToSec(wheel.front().t_ns) << ", " << NsToSec(wheel.back().t_ns)
          << "] s)";
@@ -65,9 +65,9 @@ std::vector<OdometerSample> SliceOdometer(const std::vector<ImuSample>& imu,
   if (first != wheel.begin()) --first;
   for (auto it = first; it + 1 != wheel.end() && it->t_ns < t_j_ns; ++it) {
     if ((it + 1)->t_ns <= it->t_ns) {
-      throw Error("wheel speeds must be strictly increasing in time: " +
-                  std::to_string((it + 1)->t_ns) + " ns follows " + std::to_string(it->t_ns) +
-                  " ns");
+      throw Error(
+          "wheel speeds must be strictly increasing in time: " + std::to_string((it + 1)->t_ns) +
+          " ns follows " + std::to_string(it->t_ns) + " ns");
     }
     if ((it + 1)->t_ns - it->t_ns > max_gap_ns) {
       std::ostringstream os;
@@ -145,8 +145,7 @@ void OdometerPreintegration::Add(const OdometerSample& sample) {
     const OdometerSample& prev = samples_.back();
     if (sample.t_ns <= prev.t_ns) {
       throw Error("odometer samples must be strictly increasing in time: " +
-                  std::to_string(sample.t_ns) + " ns follows " + std::to_string(prev.t_ns) +
-                  " ns");
+                  std::to_string(sample.t_ns) + " ns follows " + std::to_string(prev.t_ns) + " ns");
     }
     IntegrateStep(prev, sample);
   }
@@ -239,8 +238,8 @@ Eigen::Quaterniond OdometerPreintegration::CorrectedDeltaQ(const Vector3d& bg) c
   return (dq_ * so3::ExpQ(d_theta_d_bg_ * (bg - bg_))).normalized();
 }
 
-Vector6d OdometerPreintegration::Residual(const SE3& T_w_bi, const SE3& T_w_bj,
-                                          const Vector3d& bg, double scale) const {
+Vector6d OdometerPreintegration::Residual(const SE3& T_w_bi, const SE3& T_w_bj, const Vector3d& bg,
+                                          double scale) const {
   Vector6d r;
   r.head<3>() = T_w_bi.q.conjugate() * (T_w_bj.p - T_w_bi.p) - CorrectedAlpha(bg, scale);
   r.tail<3>() = so3::LogQ(CorrectedDeltaQ(bg).conjugate() * T_w_bi.q.conjugate() * T_w_bj.q);

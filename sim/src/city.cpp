@@ -62,7 +62,9 @@ std::vector<Vector2i> RandomRoute(const CityConfig& c, std::mt19937_64& rng, int
 std::vector<Vector2d> LanePath(const std::vector<Vector2i>& nodes, const CityConfig& c, double ds) {
   std::vector<Vector2d> p;
   std::vector<Vector2d> tangent;
-  const auto P = [&](size_t k) -> Vector2d { return Vector2d(nodes[k].x(), nodes[k].y()) * c.block_m; };
+  const auto P = [&](size_t k) -> Vector2d {
+    return Vector2d(nodes[k].x(), nodes[k].y()) * c.block_m;
+  };
   const size_t m = nodes.size();
   const double r = c.corner_radius_m;
   const auto add_line = [&](const Vector2d& a, const Vector2d& b) {
@@ -174,8 +176,10 @@ CityDrive BuildCityDrive(const SimConfig& config) {
     v[i] = std::min(c.max_speed_mps, std::sqrt(c.corner_lat_acc / std::max(kappa, 1e-9)));
   }
   v.front() = v.back() = 0.0;
-  for (size_t i = 1; i < n; ++i) v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2.0 * c.max_accel * kDs));
-  for (size_t i = n - 1; i-- > 0;) v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2.0 * c.max_decel * kDs));
+  for (size_t i = 1; i < n; ++i)
+    v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + 2.0 * c.max_accel * kDs));
+  for (size_t i = n - 1; i-- > 0;)
+    v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2.0 * c.max_decel * kDs));
   std::vector<double> t_of_s(n, 0.0);
   for (size_t i = 1; i < n; ++i) t_of_s[i] = t_of_s[i - 1] + 2.0 * kDs / (v[i - 1] + v[i]);
 
@@ -188,8 +192,14 @@ CityDrive BuildCityDrive(const SimConfig& config) {
   size_t j = 0;
   for (size_t k = 0; k < m; ++k) {
     const double t = static_cast<double>(k) / kRate - c.stationary_start_s;
-    if (t <= 0.0) { s_t[k] = 0.0; continue; }
-    if (t >= t_drive) { s_t[k] = drive.route_length_m; continue; }
+    if (t <= 0.0) {
+      s_t[k] = 0.0;
+      continue;
+    }
+    if (t >= t_drive) {
+      s_t[k] = drive.route_length_m;
+      continue;
+    }
     while (j + 2 < n && t_of_s[j + 1] < t) ++j;
     const double f = (t - t_of_s[j]) / (t_of_s[j + 1] - t_of_s[j]);
     s_t[k] = kDs * (static_cast<double>(j) + f);

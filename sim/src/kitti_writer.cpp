@@ -1,11 +1,11 @@
 #include "fusemap/sim/kitti_writer.h"
 
-#include <GeographicLib/LocalCartesian.hpp>
 #include <tbb/parallel_for.h>
 
+#include <GeographicLib/LocalCartesian.hpp>
 #include <atomic>
-#include <cstdarg>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -168,8 +168,9 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
     // Nominal camera 0 behind the lidar: x_cam = -y_velo, y_cam = -z_velo, z_cam = x_velo.
     Out o(date_dir / "calib_velo_to_cam.txt");
     o.Write(calib_time);
-    o.Write("R: 0.000000e+00 -1.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 -1.000000e+00 "
-            "1.000000e+00 0.000000e+00 0.000000e+00\n");
+    o.Write(
+        "R: 0.000000e+00 -1.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 -1.000000e+00 "
+        "1.000000e+00 0.000000e+00 0.000000e+00\n");
     o.Write("T: -4.000000e-03 -7.600000e-02 -2.720000e-01\n");
     o.Write("delta_f: 0.000000e+00 0.000000e+00\ndelta_c: 0.000000e+00 0.000000e+00\n");
     sum.bytes += o.Close();
@@ -181,18 +182,26 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
     for (int c = 0; c < 4; ++c) {
       const double bx = -0.54 * (c % 2) + (c >= 2 ? 0.06 : 0.0);
       o.Write(Fmt("S_%02d: 1.392000e+03 5.120000e+02\n", c));
-      o.Write(Fmt("K_%02d: 9.800000e+02 0.000000e+00 6.900000e+02 0.000000e+00 9.800000e+02 "
-                  "2.330000e+02 0.000000e+00 0.000000e+00 1.000000e+00\n", c));
+      o.Write(
+          Fmt("K_%02d: 9.800000e+02 0.000000e+00 6.900000e+02 0.000000e+00 9.800000e+02 "
+              "2.330000e+02 0.000000e+00 0.000000e+00 1.000000e+00\n",
+              c));
       o.Write(Fmt("D_%02d: 0.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00\n", c));
-      o.Write(Fmt("R_%02d: 1.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 "
-                  "0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00\n", c));
+      o.Write(
+          Fmt("R_%02d: 1.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 "
+              "0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00\n",
+              c));
       o.Write(Fmt("T_%02d: %.6e 0.000000e+00 0.000000e+00\n", c, bx));
       o.Write(Fmt("S_rect_%02d: 1.242000e+03 3.750000e+02\n", c));
-      o.Write(Fmt("R_rect_%02d: 1.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 "
-                  "0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00\n", c));
-      o.Write(Fmt("P_rect_%02d: 7.215377e+02 0.000000e+00 6.095593e+02 %.6e 0.000000e+00 "
-                  "7.215377e+02 1.728540e+02 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 "
-                  "0.000000e+00\n", c, 7.215377e+02 * bx));
+      o.Write(
+          Fmt("R_rect_%02d: 1.000000e+00 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 "
+              "0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00\n",
+              c));
+      o.Write(
+          Fmt("P_rect_%02d: 7.215377e+02 0.000000e+00 6.095593e+02 %.6e 0.000000e+00 "
+              "7.215377e+02 1.728540e+02 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 "
+              "0.000000e+00\n",
+              c, 7.215377e+02 * bx));
     }
     sum.bytes += o.Close();
   }
@@ -212,22 +221,24 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
       enu.Reverse(x.p.x(), x.p.y(), x.p.z(), lat, lon, alt, M);
       // OXTS attitude and velocity are relative to the local level (ENU) at the packet:
       // v_origin = M v_local, so R_local_b = M^T R_w_b.
-      const Eigen::Matrix3d Mt = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(M.data()).transpose();
+      const Eigen::Matrix3d Mt =
+          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(M.data()).transpose();
       const Eigen::Vector3d v_loc = Mt * x.v;
       const Eigen::Vector3d rpy = RpyFromQuat(Eigen::Quaterniond(Mt * x.q.toRotationMatrix()));
       const double yaw = rpy.z();
-      const Eigen::Matrix3d R_level_b =
-          (Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
-           Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX())).toRotationMatrix();
+      const Eigen::Matrix3d R_level_b = (Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+                                         Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
+                                            .toRotationMatrix();
       const Eigen::Vector3d a_l = R_level_b * m.acc, w_l = R_level_b * m.gyro;
       const double vl = -std::sin(yaw) * v_loc.x() + std::cos(yaw) * v_loc.y();
       Out o(drive / "oxts" / "data" / Name(k, "txt"));
-      o.Write(Fmt("%.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g "
-                  "%.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g "
-                  "0.02 0.02 4 0 0 0 0\n",
-                  lat, lon, alt, rpy.x(), rpy.y(), WrapPi(yaw), v_loc.y(), v_loc.x(),
-                  res.wheel[k].speed, vl, v_loc.z(), m.acc.x(), m.acc.y(), m.acc.z(), a_l.x(),
-                  a_l.y(), a_l.z(), m.gyro.x(), m.gyro.y(), m.gyro.z(), w_l.x(), w_l.y(), w_l.z()));
+      o.Write(
+          Fmt("%.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g "
+              "%.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g "
+              "0.02 0.02 4 0 0 0 0\n",
+              lat, lon, alt, rpy.x(), rpy.y(), WrapPi(yaw), v_loc.y(), v_loc.x(),
+              res.wheel[k].speed, vl, v_loc.z(), m.acc.x(), m.acc.y(), m.acc.z(), a_l.x(), a_l.y(),
+              a_l.z(), m.gyro.x(), m.gyro.y(), m.gyro.z(), w_l.x(), w_l.y(), w_l.z()));
       sum.bytes += o.Close();
       ts.Write(KittiStamp(x.t_ns) + "\n");
     }
@@ -261,7 +272,8 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
   if (cfg.lidar.enabled) {
     const fs::path vel = drive / "velodyne_points";
     MakeDir(vel / "data");
-    Out t0(vel / "timestamps_start.txt"), t1(vel / "timestamps.txt"), t2(vel / "timestamps_end.txt");
+    Out t0(vel / "timestamps_start.txt"), t1(vel / "timestamps.txt"),
+        t2(vel / "timestamps_end.txt");
     for (const SweepTimes& s : res.sweeps) {
       t0.Write(KittiStamp(s.t_start_ns) + "\n");
       t1.Write(KittiStamp(s.t_ns) + "\n");
@@ -300,9 +312,8 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
     for (const NavState& x : res.truth) {
       const std::string t = Fmt("%lld.%09lld", static_cast<long long>(x.t_ns / 1000000000LL),
                                 static_cast<long long>(x.t_ns % 1000000000LL));
-      const std::string pose =
-          Fmt("%s %.15g %.15g %.15g %.15g %.15g %.15g %.15g", t.c_str(), x.p.x(), x.p.y(),
-              x.p.z(), x.q.x(), x.q.y(), x.q.z(), x.q.w());
+      const std::string pose = Fmt("%s %.15g %.15g %.15g %.15g %.15g %.15g %.15g", t.c_str(),
+                                   x.p.x(), x.p.y(), x.p.z(), x.q.x(), x.q.y(), x.q.z(), x.q.w());
       gt.Write(pose + "\n");
       st.Write(pose + Fmt(" %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %.15g\n", x.v.x(),
                           x.v.y(), x.v.z(), x.ba.x(), x.ba.y(), x.ba.z(), x.bg.x(), x.bg.y(),

@@ -73,9 +73,9 @@ SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, co
   std::vector<std::vector<LidarPoint>> ring_points(static_cast<size_t>(nb));
   std::vector<std::vector<uint32_t>> ring_ids(static_cast<size_t>(nb));
   tbb::parallel_for(0, nb, [&](int b) {
-    std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32),
+    std::seed_seq seq{static_cast<uint32_t>(seed),       static_cast<uint32_t>(seed >> 32),
                       static_cast<uint32_t>(scan_index), static_cast<uint32_t>(scan_index >> 32),
-                      static_cast<uint32_t>(b), 0x6c696472u};
+                      static_cast<uint32_t>(b),          0x6c696472u};
     std::mt19937_64 rng(seq);
     std::normal_distribution<double> noise(0.0, 1.0);
     const double ce = std::cos(model.elevation_rad[static_cast<size_t>(b)]);

@@ -31,8 +31,8 @@ inline double Uniform(std::mt19937_64& rng, double a, double b) {
   return std::uniform_real_distribution<double>(a, b)(rng);
 }
 
-inline void AddBox(std::vector<Primitive>* prims, Material m, float refl, const Vector2d& c, double yaw,
-            double half_along, double half_across, double z_lo, double z_hi) {
+inline void AddBox(std::vector<Primitive>* prims, Material m, float refl, const Vector2d& c,
+                   double yaw, double half_along, double half_across, double z_lo, double z_hi) {
   Primitive b;
   b.kind = Primitive::Kind::kBox;
   b.material = m;
@@ -44,7 +44,7 @@ inline void AddBox(std::vector<Primitive>* prims, Material m, float refl, const 
 }
 
 inline void AddCylinder(std::vector<Primitive>* prims, Material m, float refl, const Vector2d& c,
-                 double radius, double z_lo, double height) {
+                        double radius, double z_lo, double height) {
   Primitive p;
   p.kind = Primitive::Kind::kCylinder;
   p.material = m;
@@ -55,8 +55,8 @@ inline void AddCylinder(std::vector<Primitive>* prims, Material m, float refl, c
   prims->push_back(p);
 }
 
-inline void AddSphere(std::vector<Primitive>* prims, Material m, float refl, const Eigen::Vector3d& c,
-               double radius) {
+inline void AddSphere(std::vector<Primitive>* prims, Material m, float refl,
+                      const Eigen::Vector3d& c, double radius) {
   Primitive p;
   p.kind = Primitive::Kind::kSphere;
   p.material = m;
@@ -67,8 +67,8 @@ inline void AddSphere(std::vector<Primitive>* prims, Material m, float refl, con
 }
 
 // Lowest and highest ground under a footprint (centre, heading, half sizes).
-inline void GroundSpan(const Terrain& t, const Vector2d& c, double yaw, double ha, double hc, double* lo,
-                double* hi) {
+inline void GroundSpan(const Terrain& t, const Vector2d& c, double yaw, double ha, double hc,
+                       double* lo, double* hi) {
   const Vector2d u(std::cos(yaw), std::sin(yaw)), l(-u.y(), u.x());
   *lo = 1e9;
   *hi = -1e9;
@@ -134,7 +134,8 @@ void FacadeSide(const Vector2d& origin, const Vector2d& u, double s0, double s1,
     const double setback = Uniform(rng, kBuildingSetbackMin, kBuildingSetbackMin + 2.5);
     const double height = Uniform(rng, wc.building_height_min_m, wc.building_height_max_m);
     const float refl = static_cast<float>(Uniform(rng, 0.25, 0.6));
-    const double gap = Uniform(rng, 0.0, 1.0) < 0.25 ? Uniform(rng, 8.0, 20.0) : Uniform(rng, 0.0, 4.0);
+    const double gap =
+        Uniform(rng, 0.0, 1.0) < 0.25 ? Uniform(rng, 8.0, 20.0) : Uniform(rng, 0.0, 4.0);
     const Vector2d c = origin + (s + 0.5 * w) * u + (setback + 0.5 * depth) * l;
     bool clear = true;
     for (double a : {-0.5, 0.0, 0.5}) {

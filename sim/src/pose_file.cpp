@@ -1,7 +1,6 @@
 #include "fusemap/sim/pose_file.h"
 
 #include <GeographicLib/LocalCartesian.hpp>
-
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -36,8 +35,9 @@ std::vector<double> ParseNumbers(const std::string& text, const std::string& fil
     v.push_back(x);
   }
   if (expected && v.size() != expected) {
-    throw InputError(file, line, "expected " + std::to_string(expected) + " numbers, got " +
-                                     std::to_string(v.size()));
+    throw InputError(
+        file, line,
+        "expected " + std::to_string(expected) + " numbers, got " + std::to_string(v.size()));
   }
   return v;
 }
@@ -165,7 +165,8 @@ std::vector<MotionSample> ReadTrajectoryFile(const FileTrajectoryConfig& c, cons
   } else if (c.format == "oxts") {
     poses = ReadOxts(c.file);
   } else {
-    throw ConfigError("trajectory.format", "must be tum, kitti-poses or oxts, got '" + c.format + "'");
+    throw ConfigError("trajectory.format",
+                      "must be tum, kitti-poses or oxts, got '" + c.format + "'");
   }
   if (poses.size() < 4) {
     throw InputError(c.file, 0, "needs at least 4 poses, got " + std::to_string(poses.size()));
@@ -176,8 +177,9 @@ std::vector<MotionSample> ReadTrajectoryFile(const FileTrajectoryConfig& c, cons
   for (size_t k = 0; k < poses.size(); ++k) {
     const Stamped& s = poses[k];
     if (k > 0 && !(s.t > poses[k - 1].t)) {
-      throw InputError(c.file, s.line, "time does not increase (" + std::to_string(s.t) +
-                                           " s after " + std::to_string(poses[k - 1].t) + " s)");
+      throw InputError(c.file, s.line,
+                       "time does not increase (" + std::to_string(s.t) + " s after " +
+                           std::to_string(poses[k - 1].t) + " s)");
     }
     if (c.max_duration_s > 0.0 && s.t - t0 > c.max_duration_s) break;
     MotionSample m;

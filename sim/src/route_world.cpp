@@ -16,9 +16,7 @@ using namespace detail;
 class PointHash {
  public:
   explicit PointHash(double cell) : cell_(cell) {}
-  void Add(const Vector2d& p, double value) {
-    map_[Key(p)].push_back({p, value});
-  }
+  void Add(const Vector2d& p, double value) { map_[Key(p)].push_back({p, value}); }
   /// Smallest distance to a stored point, searching cells within `r` (inf when none).
   double Nearest(const Vector2d& p, double r, double* value = nullptr) const {
     double best = std::numeric_limits<double>::infinity();
@@ -54,9 +52,12 @@ class PointHash {
 
  private:
   std::pair<int, int> Cell(const Vector2d& p) const {
-    return {static_cast<int>(std::floor(p.x() / cell_)), static_cast<int>(std::floor(p.y() / cell_))};
+    return {static_cast<int>(std::floor(p.x() / cell_)),
+            static_cast<int>(std::floor(p.y() / cell_))};
   }
-  static int64_t Pack(int x, int y) { return (static_cast<int64_t>(x) << 32) ^ static_cast<uint32_t>(y); }
+  static int64_t Pack(int x, int y) {
+    return (static_cast<int64_t>(x) << 32) ^ static_cast<uint32_t>(y);
+  }
   int64_t Key(const Vector2d& p) const {
     const auto [x, y] = Cell(p);
     return Pack(x, y);
@@ -127,7 +128,7 @@ World BuildWorldAlongRoute(const std::vector<MotionSample>& route, const SimConf
   const auto keep = [&](const Vector2d& p, double clearance) {
     if (road.Nearest(p, clearance) < clearance) return false;
     if (clearance >= kBuildingSetbackMin - 0.5) return true;  // facades may touch each other
-    if (placed.Nearest(p, 1.5) < 1.5) return false;  // furniture of a street driven twice
+    if (placed.Nearest(p, 1.5) < 1.5) return false;           // furniture of a street driven twice
     placed.Add(p, 0.0);
     return true;
   };

@@ -1,7 +1,6 @@
 #include "fusemap/sim/simulate.h"
 
 #include <GeographicLib/LocalCartesian.hpp>
-
 #include <cmath>
 #include <random>
 
@@ -48,9 +47,9 @@ SimResult SimulateDrive(const SimConfig& config) {
   res.config = config;
   res.t0_ns = (EpochSecondsOfDate(config.date) + 12 * 3600) * 1000000000LL;
   const LidarConfig& lc = config.lidar;
-  res.T_b_l = SE3(QuatFromRpy(lc.rpy_b_l_deg.x() * kDeg, lc.rpy_b_l_deg.y() * kDeg,
-                              lc.rpy_b_l_deg.z() * kDeg),
-                  lc.t_b_l);
+  res.T_b_l = SE3(
+      QuatFromRpy(lc.rpy_b_l_deg.x() * kDeg, lc.rpy_b_l_deg.y() * kDeg, lc.rpy_b_l_deg.z() * kDeg),
+      lc.t_b_l);
   res.lidar = LidarModel::FromConfig(lc);
 
   std::vector<MotionSample> samples;
@@ -157,8 +156,8 @@ SimResult SimulateDrive(const SimConfig& config) {
     const int64_t period_ns = std::llround(1e9 / lc.rate_hz);
     for (int64_t start = 100000000LL; start + period_ns + 50000000LL <= t_last_ns;
          start += period_ns) {
-      res.sweeps.push_back({res.t0_ns + start, res.t0_ns + start + period_ns / 2,
-                            res.t0_ns + start + period_ns});
+      res.sweeps.push_back(
+          {res.t0_ns + start, res.t0_ns + start + period_ns / 2, res.t0_ns + start + period_ns});
     }
   }
   return res;

@@ -43,8 +43,8 @@ CubicBSpline::CubicBSpline(double t0, double knot, std::vector<double> control)
     : t0_(t0), knot_(knot), control_(std::move(control)) {
   if (control_.size() < 4 || !(knot_ > 0.0)) {
     std::ostringstream os;
-    os << "cubic B-spline needs >= 4 control points and a knot spacing > 0, got "
-       << control_.size() << " and " << knot_;
+    os << "cubic B-spline needs >= 4 control points and a knot spacing > 0, got " << control_.size()
+       << " and " << knot_;
     throw Error(os.str());
   }
 }

@@ -36,7 +36,8 @@ Terrain Terrain::FromGrid(double x0, double y0, double res, int nx, int ny,
       const auto H = [&](int a, int b) { return t.grid_[static_cast<size_t>(b) * nx + a]; };
       c = std::max(c, std::abs(H(i + 2, j) - 2 * H(i + 1, j) + H(i, j)) / (res * res));
       c = std::max(c, std::abs(H(i, j + 2) - 2 * H(i, j + 1) + H(i, j)) / (res * res));
-      c = std::max(c, std::abs(H(i + 1, j + 1) - H(i + 1, j) - H(i, j + 1) + H(i, j)) / (res * res));
+      c = std::max(c,
+                   std::abs(H(i + 1, j + 1) - H(i + 1, j) - H(i, j + 1) + H(i, j)) / (res * res));
     }
   }
   t.curvature_bound_ = 2.0 * c + 1e-4;
@@ -80,8 +81,8 @@ bool Terrain::Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, doub
   return Intersect(o, d, t_max, h0, g0, t_hit);
 }
 
-bool Terrain::Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max,
-                        double h0, const Eigen::Vector2d& g0, double* t_hit) const {
+bool Terrain::Intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max, double h0,
+                        const Eigen::Vector2d& g0, double* t_hit) const {
   // F(t) = height of the ray above the ground. With the curvature bound C, F is bracketed by
   // a + b t -/+ q t^2 (a = F(0), b = F'(0), q = C |d_xy|^2 / 2): no hit when the lower bound
   // stays positive up to t_max; else the root lies beyond the lower bound's first root.

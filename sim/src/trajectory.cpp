@@ -33,8 +33,8 @@ Trajectory Trajectory::Fit(const std::vector<MotionSample>& samples, double knot
     const MotionSample& s = samples[k];
     if (k > 0 && !(s.t > samples[k - 1].t)) {
       std::ostringstream os;
-      os << "trajectory samples must be strictly increasing in time: sample " << k << " at "
-         << s.t << " s follows " << samples[k - 1].t << " s";
+      os << "trajectory samples must be strictly increasing in time: sample " << k << " at " << s.t
+         << " s follows " << samples[k - 1].t << " s";
       throw Error(os.str());
     }
     if (!s.p.allFinite() || !std::isfinite(s.roll + s.pitch + s.yaw)) {

@@ -23,9 +23,12 @@ void Bounds2d(const Primitive& p, double* x_lo, double* y_lo, double* x_hi, doub
 
 double TopOf(const Primitive& p) {
   switch (p.kind) {
-    case Primitive::Kind::kBox: return p.center.z() + p.half.z();
-    case Primitive::Kind::kCylinder: return p.center.z() + p.height;
-    case Primitive::Kind::kSphere: return p.center.z() + p.radius;
+    case Primitive::Kind::kBox:
+      return p.center.z() + p.half.z();
+    case Primitive::Kind::kCylinder:
+      return p.center.z() + p.height;
+    case Primitive::Kind::kSphere:
+      return p.center.z() + p.radius;
   }
   return p.center.z();
 }
@@ -221,7 +224,8 @@ double World::SurfaceDistance(uint32_t id, const Eigen::Vector3d& p) const {
     }
     case Primitive::Kind::kCylinder:
       return std::abs(std::hypot(p.x() - q.center.x(), p.y() - q.center.y()) - q.radius);
-    case Primitive::Kind::kSphere: return std::abs((p - q.center).norm() - q.radius);
+    case Primitive::Kind::kSphere:
+      return std::abs((p - q.center).norm() - q.radius);
   }
   return 0.0;
 }

@@ -21,8 +21,8 @@ Vector3d Gauss3(std::mt19937& rng, double s0, double s1, double s2) {
   return {s0 * n(rng), s1 * n(rng), s2 * n(rng)};
 }
 
-/// A relative pose X observed with right error e ~ N(0, diag): Z = X E(e)^-1, E = (Exp(e_theta), e_p),
-/// so that Log6(Z^-1 X) = e, the residual the relative-pose factor assumes.
+/// A relative pose X observed with right error e ~ N(0, diag): Z = X E(e)^-1, E = (Exp(e_theta),
+/// e_p), so that Log6(Z^-1 X) = e, the residual the relative-pose factor assumes.
 SE3 Observe(const SE3& X, std::mt19937& rng, double sp, double st) {
   const Vector3d ep = Gauss3(rng, sp, sp, sp);
   const Vector3d et = Gauss3(rng, st, st, st);
@@ -49,8 +49,10 @@ TrajectoryPoint SimulatedTrajectory(const SimulatedDriveOptions& o, double t) {
   const double a_th = 0.03, a_ph = 0.04;
   const double psi = w * t + M_PI / 2, psi_d = w;
   const double th = a_th * std::sin(2 * w * t), th_d = 2 * w * a_th * std::cos(2 * w * t);
-  const double ph = a_ph * std::sin(3 * w * t + 1.0), ph_d = 3 * w * a_ph * std::cos(3 * w * t + 1.0);
-  const Eigen::Quaterniond q = Eigen::AngleAxisd(psi, Vector3d::UnitZ()) * Eigen::AngleAxisd(th, Vector3d::UnitY()) *
+  const double ph = a_ph * std::sin(3 * w * t + 1.0),
+               ph_d = 3 * w * a_ph * std::cos(3 * w * t + 1.0);
+  const Eigen::Quaterniond q = Eigen::AngleAxisd(psi, Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(th, Vector3d::UnitY()) *
                                Eigen::AngleAxisd(ph, Vector3d::UnitX());
   tp.T_w_b = SE3(q, p);
   tp.omega_b = Vector3d(ph_d - psi_d * std::sin(th),
@@ -60,7 +62,8 @@ TrajectoryPoint SimulatedTrajectory(const SimulatedDriveOptions& o, double t) {
 }
 
 SimulatedDrive SimulateDrive(const SimulatedDriveOptions& o) {
-  if (o.num_keyframes < 2) throw ConfigError("sim.num_keyframes", "must be >= 2, got " + std::to_string(o.num_keyframes));
+  if (o.num_keyframes < 2)
+    throw ConfigError("sim.num_keyframes", "must be >= 2, got " + std::to_string(o.num_keyframes));
   if (!(o.keyframe_dt_s > 0) || !(o.imu_rate_hz * o.keyframe_dt_s >= 2)) {
     throw ConfigError("sim.keyframe_dt_s", "needs at least two IMU samples per key-frame interval");
   }
@@ -90,7 +93,8 @@ SimulatedDrive SimulateDrive(const SimulatedDriveOptions& o) {
       m.gyro = tp.omega_b + bg + Gauss3(rng, sg, sg, sg);
       d.imu_samples.push_back(m);
     }
-    const double sba = nz.acc_bias_rw * std::sqrt(dt_imu), sbg = nz.gyro_bias_rw * std::sqrt(dt_imu);
+    const double sba = nz.acc_bias_rw * std::sqrt(dt_imu),
+                 sbg = nz.gyro_bias_rw * std::sqrt(dt_imu);
     ba += Gauss3(rng, sba, sba, sba);
     bg += Gauss3(rng, sbg, sbg, sbg);
   }
@@ -108,7 +112,9 @@ SimulatedDrive SimulateDrive(const SimulatedDriveOptions& o) {
     d.truth.push_back(s);
     NavState init = s;
     init.p += Gauss3(rng, o.init_sigma_p, o.init_sigma_p, o.init_sigma_p);
-    init.q = (s.q * so3::ExpQ(Gauss3(rng, o.init_sigma_theta, o.init_sigma_theta, o.init_sigma_theta))).normalized();
+    init.q =
+        (s.q * so3::ExpQ(Gauss3(rng, o.init_sigma_theta, o.init_sigma_theta, o.init_sigma_theta)))
+            .normalized();
     init.v += Gauss3(rng, o.init_sigma_v, o.init_sigma_v, o.init_sigma_v);
     init.ba.setZero();
     init.bg.setZero();
@@ -119,8 +125,8 @@ SimulatedDrive SimulateDrive(const SimulatedDriveOptions& o) {
   const double pp = 0.01, pt = 0.001, pv = 0.1, pba = 0.1, pbg = 0.01;
   d.prior_pose_cov = DiagCov(pp, pt);
   d.prior_speed_bias_cov.setZero();
-  d.prior_speed_bias_cov.diagonal() << pv * pv, pv * pv, pv * pv, pba * pba, pba * pba, pba * pba, pbg * pbg,
-      pbg * pbg, pbg * pbg;
+  d.prior_speed_bias_cov.diagonal() << pv * pv, pv * pv, pv * pv, pba * pba, pba * pba, pba * pba,
+      pbg * pbg, pbg * pbg, pbg * pbg;
   d.prior = d.truth[0];
   const SE3 T0(d.truth[0].q, d.truth[0].p);
   const SE3 T0_obs = T0 * SE3(so3::ExpQ(Gauss3(rng, pt, pt, pt)), Gauss3(rng, pp, pp, pp));
@@ -137,18 +143,23 @@ SimulatedDrive SimulateDrive(const SimulatedDriveOptions& o) {
   for (int k = 1; k < n; ++k) {
     const SE3 Ti(d.truth[k - 1].q, d.truth[k - 1].p), Tj(d.truth[k].q, d.truth[k].p);
     const SE3 X_l = T_l_b * Ti.Inverse() * Tj * o.T_b_l;  // T_li_lj
-    d.lidar.push_back({k - 1, k, Observe(X_l, rng, o.lidar_sigma_p, o.lidar_sigma_theta), lidar_cov});
+    d.lidar.push_back(
+        {k - 1, k, Observe(X_l, rng, o.lidar_sigma_p, o.lidar_sigma_theta), lidar_cov});
     if (o.imu) {
-      const std::vector<ImuSample> slice = SliceImu(d.imu_samples, d.truth[k - 1].t_ns, d.truth[k].t_ns);
+      const std::vector<ImuSample> slice =
+          SliceImu(d.imu_samples, d.truth[k - 1].t_ns, d.truth[k].t_ns);
       d.imu.push_back(std::make_shared<ImuPreintegration>(
           ImuPreintegration::FromSamples(slice, o.imu_noise, Vector3d::Zero(), Vector3d::Zero())));
     }
   }
   for (int k = 0; k < n; k += o.gnss_every) {
-    Eigen::Matrix3d cov = Eigen::Vector3d(o.gnss_sigma_h * o.gnss_sigma_h, o.gnss_sigma_h * o.gnss_sigma_h,
-                                          o.gnss_sigma_v * o.gnss_sigma_v).asDiagonal();
+    Eigen::Matrix3d cov =
+        Eigen::Vector3d(o.gnss_sigma_h * o.gnss_sigma_h, o.gnss_sigma_h * o.gnss_sigma_h,
+                        o.gnss_sigma_v * o.gnss_sigma_v)
+            .asDiagonal();
     const Vector3d antenna = d.truth[k].p + d.truth[k].q * o.p_b_a;
-    d.gnss.push_back({k, antenna + Gauss3(rng, o.gnss_sigma_h, o.gnss_sigma_h, o.gnss_sigma_v), cov});
+    d.gnss.push_back(
+        {k, antenna + Gauss3(rng, o.gnss_sigma_h, o.gnss_sigma_h, o.gnss_sigma_v), cov});
   }
   // Loops: key frame j closes to the key frame of the previous lap nearest in phase.
   const double lap_s = 2 * M_PI * o.radius_m / o.speed_mps;
@@ -157,7 +168,8 @@ SimulatedDrive SimulateDrive(const SimulatedDriveOptions& o) {
   for (int j = lap_kf + o.loop_every; j < n; j += o.loop_every) {
     const int i = j - lap_kf;
     const SE3 Ti(d.truth[i].q, d.truth[i].p), Tj(d.truth[j].q, d.truth[j].p);
-    d.loops.push_back({i, j, Observe(Ti.Inverse() * Tj, rng, o.loop_sigma_p, o.loop_sigma_theta), loop_cov});
+    d.loops.push_back(
+        {i, j, Observe(Ti.Inverse() * Tj, rng, o.loop_sigma_p, o.loop_sigma_theta), loop_cov});
   }
   return d;
 }
@@ -180,9 +192,11 @@ void AddFactorsToGraph(const SimulatedDrive& d, int k, KeyFrameGraph& graph) {
     graph.AddGnss(g.k, g.p_n, g.cov);
   }
   // Loops are sorted by their closing key frame.
-  const auto it = std::lower_bound(d.loops.begin(), d.loops.end(), k,
-                                   [](const SimulatedDrive::Relative& l, int j) { return l.j < j; });
-  for (auto l = it; l != d.loops.end() && l->j == k; ++l) graph.AddLoopClosure(l->i, l->j, {l->T, l->covariance});
+  const auto it =
+      std::lower_bound(d.loops.begin(), d.loops.end(), k,
+                       [](const SimulatedDrive::Relative& l, int j) { return l.j < j; });
+  for (auto l = it; l != d.loops.end() && l->j == k; ++l)
+    graph.AddLoopClosure(l->i, l->j, {l->T, l->covariance});
 }
 
 }  // namespace fusemap

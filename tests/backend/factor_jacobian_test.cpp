@@ -55,7 +55,8 @@ TEST(RelativePoseFactor, ZeroAtTheMeasurementAndLidarCarry) {
   // The lidar sees T_li_lj = T_l_b T_bi_bj T_b_l; carried back it must give zero residual.
   const SE3 T_bi_bj = Ti.Inverse() * Tj;
   const SE3 T_li_lj = T_b_l.Inverse() * T_bi_bj * T_b_l;
-  const RelativePoseFactor f(RelativePoseMeasurement::FromLidar(T_li_lj, Matrix6d::Identity(), T_b_l));
+  const RelativePoseFactor f(
+      RelativePoseMeasurement::FromLidar(T_li_lj, Matrix6d::Identity(), T_b_l));
   EXPECT_LT(f.Error(Ti, Tj).norm(), 1e-12);
 }
 
@@ -87,8 +88,9 @@ TEST(G2oSe3Factor, JacobiansMatchCentralDifferences) {
 TEST(G2oSe3Factor, ErrorIsTranslationAndCanonicalQuaternionVector) {
   // D = Z^-1 Ti^-1 Tj with a rotation of 200 deg: q_D has w < 0 before the sign fix.
   const SE3 Ti = SE3::Identity();
-  const SE3 Tj(Eigen::Quaterniond(Eigen::AngleAxisd(200.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
-               Eigen::Vector3d(1, 2, 3));
+  const SE3 Tj(
+      Eigen::Quaterniond(Eigen::AngleAxisd(200.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
+      Eigen::Vector3d(1, 2, 3));
   const G2oSe3Factor f(SE3::Identity(), Matrix6d::Identity());
   const Vector6d e = f.Error(Ti, Tj);
   EXPECT_NEAR(e[0], 1.0, 1e-12);
@@ -107,7 +109,8 @@ TEST(GnssPositionFactor, JacobianMatchesCentralDifferences) {
   std::mt19937 rng(5);
   for (int trial = 0; trial < 10; ++trial) {
     const SE3 T = RandomPose(rng);
-    const GnssPositionFactor f(Eigen::Vector3d(1, 2, 3), RandomSpd<3>(rng), Eigen::Vector3d(0.3, -0.2, 1.5));
+    const GnssPositionFactor f(Eigen::Vector3d(1, 2, 3), RandomSpd<3>(rng),
+                               Eigen::Vector3d(0.3, -0.2, 1.5));
     double x[7];
     PoseToArray(T, x);
     EXPECT_LT(test::MaxJacobianError(f, {{x, true}}), kTol);
@@ -115,7 +118,8 @@ TEST(GnssPositionFactor, JacobianMatchesCentralDifferences) {
 }
 
 TEST(GnssPositionFactor, ResidualUsesTheLeverArm) {
-  const SE3 T(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(10, 0, 0));
+  const SE3 T(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())),
+              Eigen::Vector3d(10, 0, 0));
   const Eigen::Vector3d p_b_a(1, 0, 0);
   const GnssPositionFactor f(Eigen::Vector3d(10, 1, 0), Eigen::Matrix3d::Identity(), p_b_a);
   double x[7], r[3];
@@ -144,8 +148,9 @@ TEST(SqrtInformation, RejectsMatricesThatAreNotPositiveDefinite) {
   bad(3, 3) = -1.0;
   EXPECT_THROW(SqrtInformationFromInformation<6>(bad, "edge"), NumericError);
   EXPECT_THROW(RelativePoseFactor(RelativePoseMeasurement{SE3::Identity(), bad}), NumericError);
-  EXPECT_THROW(GnssPositionFactor(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Vector3d::Zero()),
-               NumericError);
+  EXPECT_THROW(
+      GnssPositionFactor(Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero(), Eigen::Vector3d::Zero()),
+      NumericError);
 }
 
 }  // namespace

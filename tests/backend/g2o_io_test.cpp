@@ -17,7 +17,9 @@ std::string Good() {
          "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\n"
          "VERTEX_SE3:QUAT 1 1 0 0 0 0 0.0998334 0.995004\n"
          "\n"
-         "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0.0998334 0.995004 " + kInfo + "\n"
+         "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0.0998334 0.995004 " +
+         kInfo +
+         "\n"
          "FIX 0\n";
 }
 
@@ -71,7 +73,8 @@ TEST(G2oIo, WriteThenReadGivesTheSameGraph) {
 
 TEST(G2oIo, MalformedLinesNameTheirLine) {
   std::string reason;
-  EXPECT_EQ(ErrorLine("VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nVERTEX_SE3:QUAT 1 0 0 0 0 0 1\n", &reason), 2);
+  EXPECT_EQ(ErrorLine("VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nVERTEX_SE3:QUAT 1 0 0 0 0 0 1\n", &reason),
+            2);
   EXPECT_NE(reason.find("expected 7 numbers, found 6"), std::string::npos) << reason;
   EXPECT_EQ(ErrorLine("VERTEX_SE3:QUAT 0 0 0 abc 0 0 0 1\n", &reason), 1);
   EXPECT_NE(reason.find("'abc'"), std::string::npos) << reason;
@@ -120,8 +123,7 @@ TEST(G2oIo, QuaternionsOffUnitLengthAreRefusedNamingTheLine) {
   EXPECT_EQ(ErrorLine(Good() + "VERTEX_SE3:QUAT 2 0 0 0 1e200 1e200 0 0\n", &reason), 7);
   EXPECT_NE(reason.find("norm"), std::string::npos) << reason;
   EXPECT_EQ(ErrorLine(Good() + "VERTEX_SE3:QUAT 2 0 0 0 0 0 1e308 1\n", &reason), 7);
-  EXPECT_EQ(ErrorLine(Good() + "EDGE_SE3:QUAT 1 0 0 0 0 1e200 1e200 0 0 " + kInfo + "\n",
-                      &reason),
+  EXPECT_EQ(ErrorLine(Good() + "EDGE_SE3:QUAT 1 0 0 0 0 1e200 1e200 0 0 " + kInfo + "\n", &reason),
             7);
   EXPECT_NE(reason.find("EDGE_SE3:QUAT"), std::string::npos) << reason;
   EXPECT_EQ(ErrorLine(Good() + "VERTEX_SE3:QUAT 2 0 0 0 0 0 0 2\n", &reason), 7);

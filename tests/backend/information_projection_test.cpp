@@ -74,8 +74,7 @@ TEST(InformationProjection, ReaderProjectsAndCountsOrRefusesWhenStrict) {
   EXPECT_EQ(g.projected_information_lines[0], 5);
   EXPECT_FALSE(g.edges[0].information_projected);
   EXPECT_TRUE(g.edges[1].information_projected);
-  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6d>(g.edges[1].information).eigenvalues()[0],
-            0.0);
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6d>(g.edges[1].information).eigenvalues()[0], 0.0);
   // The edge's largest eigenvalue (90) survives the projection.
   EXPECT_NEAR(Eigen::SelfAdjointEigenSolver<Matrix6d>(g.edges[1].information).eigenvalues()[5],
               90.0, 1e-9);

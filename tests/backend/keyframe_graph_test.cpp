@@ -1,17 +1,17 @@
 // The key-frame graph on small simulated drives: all factors together, incremental against batch,
 // factor switches, the gauge rule, bad factors named, reports and marginal covariances.
-#include <gtest/gtest.h>
+#include "fusemap/backend/keyframe_graph.h"
 
 #include <ceres/sized_cost_function.h>
+#include <gtest/gtest.h>
 
-#include <cmath>
 #include <Eigen/Eigenvalues>
+#include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "fusemap/backend/keyframe_graph.h"
-#include "fusemap/testing/simulated_drive.h"
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
+#include "fusemap/testing/simulated_drive.h"
 
 namespace fusemap {
 namespace {
@@ -40,7 +40,8 @@ double RmsPositionError(const KeyFrameGraph& g, const SimulatedDrive& d) {
 
 double MaxRotationError(const KeyFrameGraph& g, const SimulatedDrive& d) {
   double m = 0.0;
-  for (int k = 0; k < g.NumKeyFrames(); ++k) m = std::max(m, so3::LogQ(d.truth[k].q.conjugate() * g.Pose(k).q).norm());
+  for (int k = 0; k < g.NumKeyFrames(); ++k)
+    m = std::max(m, so3::LogQ(d.truth[k].q.conjugate() * g.Pose(k).q).norm());
   return m;
 }
 
@@ -219,10 +220,11 @@ TEST(KeyFrameGraph, NonFiniteResidualStopsTheSolveNamingTheFactor) {
   KeyFrameGraph g(ConfigFor(d.options));
   for (int k = 0; k < 10; ++k) AddToGraph(d, k, g);
   int calls = 0;
-  g.AddWheelFactor(3, 4, std::make_unique<NanWheelFactor>(), [&calls](const double*, const double*) {
-    ++calls;
-    return false;
-  });
+  g.AddWheelFactor(3, 4, std::make_unique<NanWheelFactor>(),
+                   [&calls](const double*, const double*) {
+                     ++calls;
+                     return false;
+                   });
   try {
     g.Optimize();
     FAIL() << "expected NumericError";
@@ -238,7 +240,9 @@ TEST(KeyFrameGraph, BadFactorsAreRejected) {
   for (int k = 0; k < 5; ++k) AddToGraph(d, k, g);
   EXPECT_THROW(g.AddLidarOdometry(3, 9, SE3::Identity(), Matrix6d::Identity()), Error);
   EXPECT_THROW(g.AddGnss(1, Eigen::Vector3d::Zero(), -Eigen::Matrix3d::Identity()), NumericError);
-  EXPECT_THROW(g.AddWheelFactor(1, 2, std::make_unique<RelativePoseFactor>(RelativePoseMeasurement{})), Error);
+  EXPECT_THROW(
+      g.AddWheelFactor(1, 2, std::make_unique<RelativePoseFactor>(RelativePoseMeasurement{})),
+      Error);
   NavState late = d.initial[2];
   EXPECT_THROW(g.AddKeyFrame(late), Error);  // stamp not after the last key frame
   KeyFrameGraphConfig c;

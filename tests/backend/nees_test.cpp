@@ -6,8 +6,8 @@
 #include <cmath>
 
 #include "fusemap/backend/keyframe_graph.h"
-#include "fusemap/testing/simulated_drive.h"
 #include "fusemap/core/so3.h"
+#include "fusemap/testing/simulated_drive.h"
 
 namespace fusemap {
 namespace {
@@ -34,7 +34,8 @@ TEST(KeyFrameGraphNees, FinalPosesAreConsistentWithTheirCovariances) {
     KeyFrameGraphConfig c;
     c.T_b_l = o.T_b_l;
     c.p_b_a = o.p_b_a;
-    c.loop_loss = RobustLoss::kNone;  // a robust loss changes the noise model; keep it Gaussian here
+    c.loop_loss =
+        RobustLoss::kNone;  // a robust loss changes the noise model; keep it Gaussian here
     KeyFrameGraph g(c);
     for (int k = 0; k < kFrames; ++k) AddToGraph(d, k, g);
     g.Optimize(SolveKind::kBatch);
@@ -54,8 +55,8 @@ TEST(KeyFrameGraphNees, FinalPosesAreConsistentWithTheirCovariances) {
     const double mean = nees_sum[n] / kRuns;
     EXPECT_GT(mean, lo) << "key frame " << probes[n];
     EXPECT_LT(mean, hi) << "key frame " << probes[n];
-    std::cout << "mean NEES of key frame " << probes[n] << ": " << mean << " (99% band " << lo << " .. " << hi
-              << ")\n";
+    std::cout << "mean NEES of key frame " << probes[n] << ": " << mean << " (99% band " << lo
+              << " .. " << hi << ")\n";
   }
 }
 

@@ -1,11 +1,12 @@
 // Pose-graph optimization: a small graph with a known answer, the automatic gauge fix, a non-finite
 // residual named, and the parking-garage benchmark's final chi^2.
+#include "fusemap/backend/pose_graph_solver.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-#include "fusemap/backend/pose_graph_solver.h"
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
 #include "test_support.h"
@@ -25,7 +26,8 @@ PoseGraph Ring(int n, double perturb, uint32_t seed) {
   }
   PoseGraph graph;
   for (int k = 0; k < n; ++k) {
-    graph.vertices[k] = RetractRight(truth[k], (Vector6d() << g(rng), g(rng), g(rng), g(rng), g(rng), g(rng)).finished());
+    graph.vertices[k] = RetractRight(
+        truth[k], (Vector6d() << g(rng), g(rng), g(rng), g(rng), g(rng), g(rng)).finished());
   }
   graph.vertices[0] = truth[0];
   for (int k = 0; k < n; ++k) {
@@ -58,7 +60,8 @@ TEST(PoseGraphSolver, RecoversAnExactRingAndFixesTheGauge) {
 TEST(PoseGraphSolver, ReportedChi2IsG2oChi2) {
   PoseGraph graph = Ring(20, 0.2, 2);
   graph.fixed.insert(0);
-  graph.edges[3].T_from_to.p += Eigen::Vector3d(0.3, 0, 0);  // an inconsistent edge: chi2 > 0 at the end
+  graph.edges[3].T_from_to.p +=
+      Eigen::Vector3d(0.3, 0, 0);  // an inconsistent edge: chi2 > 0 at the end
   const double chi2_before = PoseGraphChi2(graph);
   const PoseGraphResult r = SolvePoseGraph(graph);
   EXPECT_TRUE(r.notes.empty());
@@ -75,7 +78,8 @@ TEST(PoseGraphSolver, NonFiniteResidualNamesTheEdge) {
     SolvePoseGraph(graph);
     FAIL() << "expected NumericError";
   } catch (const NumericError& e) {
-    EXPECT_NE(std::string(e.what()).find("EDGE_SE3:QUAT 4 -> 5 (line 42)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("EDGE_SE3:QUAT 4 -> 5 (line 42)"), std::string::npos)
+        << e.what();
   }
 }
 

@@ -20,8 +20,8 @@ std::vector<Vector3d> TestAngles() {
   std::mt19937 rng(7);
   std::normal_distribution<double> n(0.0, 1.0);
   std::vector<Vector3d> out;
-  for (double mag : {0.0, 1e-12, 1e-8, 1e-5, 9.9e-4, 1.01e-3, 0.1, 1.0, 2.5, M_PI - 1e-3,
-                     M_PI - 1e-7}) {
+  for (double mag :
+       {0.0, 1e-12, 1e-8, 1e-5, 9.9e-4, 1.01e-3, 0.1, 1.0, 2.5, M_PI - 1e-3, M_PI - 1e-7}) {
     for (int k = 0; k < 5; ++k) {
       Vector3d axis(n(rng), n(rng), n(rng));
       out.push_back(mag * axis.normalized());
@@ -39,8 +39,8 @@ TEST(So3, HatVeeAndCrossProduct) {
 TEST(So3, ExpMatchesEigenAngleAxisAndQuaternion) {
   for (const Vector3d& phi : TestAngles()) {
     const double theta = phi.norm();
-    const Matrix3d ref = theta > 0 ? Eigen::AngleAxisd(theta, phi / theta).toRotationMatrix()
-                                   : Matrix3d::Identity();
+    const Matrix3d ref =
+        theta > 0 ? Eigen::AngleAxisd(theta, phi / theta).toRotationMatrix() : Matrix3d::Identity();
     EXPECT_LT((so3::Exp(phi) - ref).cwiseAbs().maxCoeff(), 1e-14) << phi.transpose();
     EXPECT_LT((so3::ExpQ(phi).toRotationMatrix() - ref).cwiseAbs().maxCoeff(), 1e-14);
     EXPECT_NEAR(so3::ExpQ(phi).norm(), 1.0, 1e-15);
@@ -72,8 +72,8 @@ TEST(So3, LogInvertsExpEverywhereUpToPi) {
 }
 
 TEST(So3, LogAtExactlyPiReturnsAngleAboutTheRightAxis) {
-  for (const Vector3d& axis : {Vector3d(1, 0, 0), Vector3d(0, 1, 0), Vector3d(0, 0, 1),
-                              Vector3d(1, 2, -3).normalized()}) {
+  for (const Vector3d& axis :
+       {Vector3d(1, 0, 0), Vector3d(0, 1, 0), Vector3d(0, 0, 1), Vector3d(1, 2, -3).normalized()}) {
     const Matrix3d R = Eigen::AngleAxisd(M_PI, axis).toRotationMatrix();
     const Vector3d phi = so3::Log(R);
     EXPECT_NEAR(phi.norm(), M_PI, 1e-9);

@@ -1,6 +1,8 @@
 // The reference check: positions against integrated velocities, and the RTS smoother that makes
 // them agree. Synthetic motion with known truth first, then a copy of real OXTS packets with a
 // position drift injected.
+#include "fusemap/eval/reference_check.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,9 +13,8 @@
 #include <string>
 
 #include "fusemap/core/error.h"
-#include "oxts_reference_util.h"
-#include "fusemap/eval/reference_check.h"
 #include "fusemap/io/kitti_oxts.h"
+#include "oxts_reference_util.h"
 
 namespace fusemap::eval {
 namespace {
@@ -73,8 +74,8 @@ TEST(ReferenceCheck, ConsistentReferencePasses) {
   const Drive d = CircleDrive(0.05, 0.01, 7);
   const ReferenceCheck c = CheckReference(d.measured);
   EXPECT_GT(c.windows, 100u);
-  EXPECT_TRUE(c.consistent()) << "worst " << c.worst.horizontal_m << " m of "
-                              << c.worst.allowed_h_m << " allowed";
+  EXPECT_TRUE(c.consistent()) << "worst " << c.worst.horizontal_m << " m of " << c.worst.allowed_h_m
+                              << " allowed";
   EXPECT_LT(c.max_horizontal_m, 0.5);
 }
 
@@ -121,7 +122,8 @@ TEST(ReferenceCheck, BadInputIsRefused) {
 // latitude: the check flags the copy, not the original, and the smoothed copy is close to the
 // original again.
 TEST(ReferenceCheck, CorruptedOxtsCopyIsFlagged) {
-  const fs::path src = fs::path(FUSEMAP_DATA_DIR) / "kitti/2011_10_03/2011_10_03_drive_0027_sync/oxts";
+  const fs::path src =
+      fs::path(FUSEMAP_DATA_DIR) / "kitti/2011_10_03/2011_10_03_drive_0027_sync/oxts";
   if (!fs::exists(src / "timestamps.txt")) GTEST_SKIP() << "no KITTI 0027 OXTS at " << src;
   const fs::path dst = fs::temp_directory_path() / "fusemap_reference_check_oxts";
   fs::remove_all(dst);

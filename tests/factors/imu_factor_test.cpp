@@ -31,7 +31,8 @@ std::shared_ptr<ImuPreintegration> CirclePreintegration(const Vector3d& ba, cons
   noise.gyro_white = 0.002;
   noise.acc_bias_rw = 0.01;
   noise.gyro_bias_rw = 0.0005;
-  return std::make_shared<ImuPreintegration>(ImuPreintegration::FromSamples(samples, noise, ba, bg));
+  return std::make_shared<ImuPreintegration>(
+      ImuPreintegration::FromSamples(samples, noise, ba, bg));
 }
 
 States TruthPlusOffsets(double scale) {
@@ -111,7 +112,8 @@ TEST(ImuFactor, ResidualIsZeroAtTheTruthAndWeightedBySqrtInformation) {
   // 1e-4 m of integration error against a sqrt-information of ~1e3 / m.
   EXPECT_LT(r.norm(), 0.5);
   const Matrix15d L = f.sqrt_information();
-  EXPECT_LT((L.transpose() * L * pre->covariance() - Matrix15d::Identity()).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((L.transpose() * L * pre->covariance() - Matrix15d::Identity()).cwiseAbs().maxCoeff(),
+            1e-6);
 }
 
 TEST(ImuFactor, TwoKeyFrameProblemReturnsToTheTruth) {
@@ -137,7 +139,8 @@ TEST(ImuFactor, TwoKeyFrameProblemReturnsToTheTruth) {
   PoseToArray(SE3(xi.q, xi.p), s.pose_i);
   SpeedBiasToArray(xi, s.sb_i);
   // Start j off the truth: 0.5 m, 3 deg, 0.3 m/s.
-  PoseToArray(SE3(xj.q * so3::ExpQ(Vector3d(0.03, -0.04, 0.02)), xj.p + Vector3d(0.3, -0.4, 0.1)), s.pose_j);
+  PoseToArray(SE3(xj.q * so3::ExpQ(Vector3d(0.03, -0.04, 0.02)), xj.p + Vector3d(0.3, -0.4, 0.1)),
+              s.pose_j);
   NavState xj0 = xj;
   xj0.v += Vector3d(0.2, 0.2, -0.1);
   xj0.ba.setZero();

@@ -50,8 +50,9 @@ TEST(PoseManifold, AmbientFromTangentRecoversTheTangentJacobian) {
   AmbientFromTangent<2>(J_t, x, J_amb);
   double P[42];
   PoseManifold().PlusJacobian(x, P);
-  const Eigen::Matrix<double, 2, 6> back = Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>>(J_amb) *
-                                           Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>>(P);
+  const Eigen::Matrix<double, 2, 6> back =
+      Eigen::Map<Eigen::Matrix<double, 2, 7, Eigen::RowMajor>>(J_amb) *
+      Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>>(P);
   EXPECT_LT((back - J_t).cwiseAbs().maxCoeff(), 1e-14);
 }
 

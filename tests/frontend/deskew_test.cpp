@@ -1,12 +1,13 @@
 // Deskew against closed-form motion: points of a static scene observed from a lidar moving with
 // constant velocity (and rotating) are brought back exactly to the reference-time frame, from
 // the velocity or from gyro samples in a body frame mounted with a non-trivial T_b_l.
+#include "fusemap/frontend/deskew.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "fusemap/core/so3.h"
-#include "fusemap/frontend/deskew.h"
 
 namespace fusemap::frontend {
 namespace {
@@ -82,9 +83,9 @@ TEST(Deskew, AzimuthTimesClockwiseStampFacingForward) {
     p.y = y;
     s.points.push_back(p);
   };
-  add(10, 0);    // forward: the stamp
-  add(0, 10);    // left: a quarter turn before (clockwise spin passes left, then front)
-  add(0, -10);   // right: a quarter turn after
+  add(10, 0);       // forward: the stamp
+  add(0, 10);       // left: a quarter turn before (clockwise spin passes left, then front)
+  add(0, -10);      // right: a quarter turn after
   add(-10, 1e-3f);  // just left of behind: the sweep start
   AssignAzimuthTimes(s, 0.1);
   EXPECT_TRUE(s.has_point_times);

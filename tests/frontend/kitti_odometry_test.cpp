@@ -16,8 +16,8 @@ namespace {
 constexpr const char* kDrive = "kitti/2011_09_26/2011_09_26_drive_0048_sync";
 
 struct DriveErrors {
-  double distance = 0.0;          // driven, from the ground truth [m]
-  double final_error = 0.0;       // |p_est - p_gt| at the last scan [m]
+  double distance = 0.0;     // driven, from the ground truth [m]
+  double final_error = 0.0;  // |p_est - p_gt| at the last scan [m]
   double mean_rel_trans_pct = 0.0;
   double mean_rel_rot_deg_per_m = 0.0;
   double mean_fitness = 0.0;  // registration RMS point-to-plane distance [m]
@@ -63,7 +63,8 @@ DriveErrors RunDrive(OdometryOptions opt, bool verbose) {
     const double rd = so3::LogQ(err.q).norm() * 180.0 / M_PI / len;
     e.mean_rel_trans_pct += tp / static_cast<double>(gt.size() - 1);
     e.mean_rel_rot_deg_per_m += rd / static_cast<double>(gt.size() - 1);
-    if (verbose) std::printf("frame %2zu: step %.3f m, rel err %.3f %% %.5f deg/m\n", i, len, tp, rd);
+    if (verbose)
+      std::printf("frame %2zu: step %.3f m, rel err %.3f %% %.5f deg/m\n", i, len, tp, rd);
   }
   e.final_error = (est.back().p - gt.back().p).norm();
   return e;

@@ -2,13 +2,14 @@
 // with the right shift; a revisit whose estimate drifted by a few metres is found and corrected
 // to the true relative pose; the same scan presented as a look-alike place far beyond the
 // drift bound is rejected; the map of key frames is voxel-filtered and round-trips through PCD.
+#include "fusemap/frontend/loop_closure.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
-#include "fusemap/frontend/loop_closure.h"
 #include "fusemap/frontend/map_builder.h"
 #include "fusemap/io/kitti_velodyne.h"
 #include "fusemap/io/pcd.h"
@@ -34,8 +35,9 @@ std::vector<Eigen::Vector3d> LoadXyz(int i) {
 std::string Why(const LoopCloser& c) {
   const LoopStats& s = c.stats();
   return "candidates " + std::to_string(s.candidates) + ", rejected: registration " +
-         std::to_string(s.rejected_registration) + ", fitness " + std::to_string(s.rejected_fitness) +
-         ", overlap " + std::to_string(s.rejected_overlap) + ", drift " + std::to_string(s.rejected_drift);
+         std::to_string(s.rejected_registration) + ", fitness " +
+         std::to_string(s.rejected_fitness) + ", overlap " + std::to_string(s.rejected_overlap) +
+         ", drift " + std::to_string(s.rejected_drift);
 }
 
 std::vector<Eigen::Vector3d> Transform(const SE3& T, const std::vector<Eigen::Vector3d>& pts) {
@@ -88,7 +90,8 @@ TEST(LoopClosure, DriftedRevisitIsFoundAndCorrected) {
   FUSEMAP_REQUIRE_DATA(kScans);
   const SE3 T_true(so3::ExpQ(Eigen::Vector3d(0, 0, 0.2)), Eigen::Vector3d(1.0, -0.5, 0.0));
   // The estimate drifted 3 m and 3 deg from the truth.
-  const SE3 estimate = T_true * SE3(so3::ExpQ(Eigen::Vector3d(0, 0, 0.05)), Eigen::Vector3d(2.0, 2.0, 0.3));
+  const SE3 estimate =
+      T_true * SE3(so3::ExpQ(Eigen::Vector3d(0, 0, 0.05)), Eigen::Vector3d(2.0, 2.0, 0.3));
   Revisit r = MakeRevisit(T_true, estimate);
   const auto loops = r.closer.Detect(8, r.poses);
   ASSERT_EQ(loops.size(), 1u) << Why(r.closer);
@@ -135,7 +138,8 @@ TEST(MapBuilder, VoxelFilteredMapRoundTripsThroughPcd) {
     b[static_cast<size_t>(i)].intensity = 4.f;
   }
   // The second cloud is the same line seen from 5 m further along x: the map overlaps them.
-  const std::vector<SE3> poses{SE3(), SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-5, 0, 0))};
+  const std::vector<SE3> poses{SE3(),
+                               SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-5, 0, 0))};
   const auto map = BuildMap({&a, &b}, poses, 0.5);
   EXPECT_EQ(map.size(), 30u);  // x in [-5, 10): 30 voxels of 0.5 m
   for (const auto& p : map) {

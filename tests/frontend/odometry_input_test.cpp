@@ -27,7 +27,7 @@ LidarScan RoomScan(int64_t t_ns, const Eigen::Vector3d& offset, uint32_t seed) {
     s.points.push_back(lp);
   };
   for (int i = 0; i < 6000; ++i) {
-    add({10.0 * u(rng), 8.0 * u(rng), -2.0});         // floor
+    add({10.0 * u(rng), 8.0 * u(rng), -2.0});              // floor
     add({10.0, 8.0 * u(rng), -2.0 + 3.0 + 3.0 * u(rng)});  // walls
     add({-10.0, 8.0 * u(rng), 1.0 + 3.0 * u(rng)});
     add({10.0 * u(rng), 8.0, 1.0 + 3.0 * u(rng)});

@@ -1,11 +1,12 @@
 // Point-to-plane registration against the voxel plane map: the real Velodyne pair within 3 cm
 // and 0.2 degrees of its reference, and recovery of a known transform on a synthetic scene.
+#include "fusemap/frontend/registration.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 
 #include "fusemap/core/so3.h"
-#include "fusemap/frontend/registration.h"
 #include "fusemap/frontend/voxel.h"
 #include "fusemap/io/pcd.h"
 #include "test_support.h"

@@ -43,8 +43,9 @@ TEST(SimOdometry, DriftSmallAndDeskewMatters) {
   }
   const double n = static_cast<double>(r.sweeps.size());
   const double rms_on = std::sqrt(sq_on / n), rms_off = std::sqrt(sq_off / n);
-  std::printf("sim %.0f m: deskew on final %.3f m (%.3f %%) RMS %.3f m; off final %.3f m RMS %.3f m\n",
-              dist, err_on, 100.0 * err_on / dist, rms_on, err_off, rms_off);
+  std::printf(
+      "sim %.0f m: deskew on final %.3f m (%.3f %%) RMS %.3f m; off final %.3f m RMS %.3f m\n",
+      dist, err_on, 100.0 * err_on / dist, rms_on, err_off, rms_off);
   EXPECT_GT(dist, 100.0);
   EXPECT_EQ(on_odo.warnings().total(), 0);
   EXPECT_LT(err_on, 0.01 * dist);

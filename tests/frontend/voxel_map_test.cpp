@@ -62,9 +62,15 @@ std::vector<Eigen::Vector3d> Scene(const Eigen::Vector3d& centre, std::mt19937_6
   for (int i = 0; i < 4000; ++i) {
     const double a = u(*rng), b = u(*rng);
     switch (i % 3) {
-      case 0: pts.emplace_back(a, b, noise(*rng)); break;
-      case 1: pts.emplace_back(a, 8.0 + noise(*rng), 0.2 * (b + 10.0)); break;
-      default: pts.emplace_back(-8.0 + noise(*rng), a, 0.2 * (b + 10.0)); break;
+      case 0:
+        pts.emplace_back(a, b, noise(*rng));
+        break;
+      case 1:
+        pts.emplace_back(a, 8.0 + noise(*rng), 0.2 * (b + 10.0));
+        break;
+      default:
+        pts.emplace_back(-8.0 + noise(*rng), a, 0.2 * (b + 10.0));
+        break;
     }
     pts.back() += centre;
   }

@@ -2,11 +2,10 @@
 #include "fusemap/io/euroc_csv.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
-
-#include <unistd.h>
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
@@ -20,8 +19,9 @@ namespace fs = std::filesystem;
 class EurocCsv : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("fusemap_euroc_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() /
+           ("fusemap_euroc_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(dir_);
   }
   void TearDown() override { fs::remove_all(dir_); }
@@ -48,10 +48,9 @@ class EurocCsv : public ::testing::Test {
 constexpr const char* kHeader = "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n";
 
 TEST_F(EurocCsv, ReadsSamplesAndSkipsComments) {
-  const auto s = ReadEurocImu(Write(std::string(kHeader) +
-                                    "1000000000,0.1,0.2,0.3,1,2,9.81\n"
-                                    "# a comment\n"
-                                    "1005000000, 0.1 ,0.2,0.3,1,2,9.8\n"));
+  const auto s = ReadEurocImu(Write(std::string(kHeader) + "1000000000,0.1,0.2,0.3,1,2,9.81\n"
+                                                           "# a comment\n"
+                                                           "1005000000, 0.1 ,0.2,0.3,1,2,9.8\n"));
   ASSERT_EQ(s.size(), 2u);
   EXPECT_EQ(s[1].t_ns, 1005000000);
   EXPECT_DOUBLE_EQ(s[0].gyro.z(), 0.3);

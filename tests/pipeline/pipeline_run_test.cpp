@@ -168,8 +168,7 @@ TEST(PipelineRun, AblationRunsEveryFactorSubsetOnOneFrontEnd) {
                 a.keyframes_error.ape_rmse_se3, a.keyframes_error.rpe_rmse, a.loops);
   }
   // "all" is the main run itself: the same numbers.
-  EXPECT_DOUBLE_EQ(r.ablation.back().keyframes_error.ape_rmse_se3,
-                   r.keyframes_error.ape_rmse_se3);
+  EXPECT_DOUBLE_EQ(r.ablation.back().keyframes_error.ape_rmse_se3, r.keyframes_error.ape_rmse_se3);
   EXPECT_FALSE(r.ablation[0].used.loop || r.ablation[0].used.imu || r.ablation[0].used.gnss);
   EXPECT_EQ(r.ablation[0].loops, 0);
   // The per-pose table: aligned estimate, truth, error; its RMSE is the reported APE.

@@ -46,10 +46,12 @@ TEST_F(BiasJacobians, MatchCentralDifferences) {
   analytic.block<3, 3>(6, 0) = ref.d_beta_d_ba();
   analytic.block<3, 3>(6, 3) = ref.d_beta_d_bg();
   for (int which = 0; which < 3; ++which) {
-    const Eigen::MatrixXd num = NumericJacobian([&](const Eigen::VectorXd& d) { return delta(d, which); }, 6, 1e-5);
+    const Eigen::MatrixXd num =
+        NumericJacobian([&](const Eigen::VectorXd& d) { return delta(d, which); }, 6, 1e-5);
     const Eigen::MatrixXd ana = analytic.block<3, 6>(3 * which, 0);
     EXPECT_LT(RelMaxError(ana, num), 1e-6) << "block row " << which << "\nanalytic\n"
-                                          << ana << "\nnumeric\n" << num;
+                                           << ana << "\nnumeric\n"
+                                           << num;
   }
   // The full J also carries the identity on the bias rows.
   const Matrix15d J = ref.Jacobian();

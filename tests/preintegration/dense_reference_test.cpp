@@ -52,7 +52,8 @@ Matrix15d DenseCovariance(const std::vector<ImuSample>& s, const ImuNoise& n, co
     B.block<3, 3>(9, 12) = dt * I;
     B.block<3, 3>(12, 15) = dt * I;
     Eigen::Matrix<double, 18, 1> Q;
-    const double qa = 2.0 * n.acc_white * n.acc_white / dt, qg = 2.0 * n.gyro_white * n.gyro_white / dt;
+    const double qa = 2.0 * n.acc_white * n.acc_white / dt,
+                 qg = 2.0 * n.gyro_white * n.gyro_white / dt;
     Q << qa, qa, qa, qg, qg, qg, qa, qa, qa, qg, qg, qg,
         Vector3d::Constant(n.acc_bias_rw * n.acc_bias_rw / dt),
         Vector3d::Constant(n.gyro_bias_rw * n.gyro_bias_rw / dt);
@@ -85,9 +86,11 @@ TEST(PreintegrationCovariance, BlockSparsePropagationEqualsTheDenseOne) {
   for (int r = 0; r < 5; ++r) {
     for (int c = 0; c < 5; ++c) {
       const Matrix3d d = dense.block<3, 3>(3 * r, 3 * c), s = sparse.block<3, 3>(3 * r, 3 * c);
-      const double scale = std::sqrt(dense.block<3, 3>(3 * r, 3 * r).norm() * dense.block<3, 3>(3 * c, 3 * c).norm());
+      const double scale = std::sqrt(dense.block<3, 3>(3 * r, 3 * r).norm() *
+                                     dense.block<3, 3>(3 * c, 3 * c).norm());
       EXPECT_LT((d - s).norm(), 1e-9 * scale) << "block (" << r << ", " << c << ")\ndense\n"
-                                              << d << "\nsparse\n" << s;
+                                              << d << "\nsparse\n"
+                                              << s;
     }
   }
 }

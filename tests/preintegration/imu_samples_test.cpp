@@ -50,10 +50,12 @@ TEST(SliceImu, RejectsIntervalsOutsideTheSamples) {
 TEST(Preintegration, RejectsRepeatedAndBackwardStamps) {
   auto s = Ramp();
   s[4].t_ns = s[3].t_ns;
-  EXPECT_THROW(ImuPreintegration::FromSamples(s, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero()), Error);
+  EXPECT_THROW(ImuPreintegration::FromSamples(s, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero()),
+               Error);
   s = Ramp();
   s[4].t_ns = s[2].t_ns;
-  EXPECT_THROW(ImuPreintegration::FromSamples(s, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero()), Error);
+  EXPECT_THROW(ImuPreintegration::FromSamples(s, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero()),
+               Error);
 }
 
 TEST(Preintegration, RejectsNaNSamplesAndBadNoise) {
@@ -69,8 +71,9 @@ TEST(Preintegration, RejectsNaNSamplesAndBadNoise) {
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.field(), "imu.noise.gyro_white");
   }
-  EXPECT_THROW(ImuPreintegration::FromSamples({Ramp()[0]}, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero()),
-               Error);
+  EXPECT_THROW(
+      ImuPreintegration::FromSamples({Ramp()[0]}, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero()),
+      Error);
 }
 
 }  // namespace

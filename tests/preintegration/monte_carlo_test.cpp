@@ -30,7 +30,8 @@ MonteCarloResult RunMonteCarlo(const ImuScenario& sc, const ImuNoise& noise, int
   ImuSimOptions clean;
   clean.rate_hz = 200.0;
   const auto truth_samples = SimulateImu(sc, 0.0, T, clean);
-  const auto truth = ImuPreintegration::FromSamples(truth_samples, noise, Vector3d::Zero(), Vector3d::Zero());
+  const auto truth =
+      ImuPreintegration::FromSamples(truth_samples, noise, Vector3d::Zero(), Vector3d::Zero());
 
   std::vector<Vector15d> errors;
   errors.reserve(runs);
@@ -41,7 +42,8 @@ MonteCarloResult RunMonteCarlo(const ImuScenario& sc, const ImuNoise& noise, int
     noisy.seed = 1000u + static_cast<uint32_t>(r);
     std::vector<Vector3d> ba, bg;
     const auto samples = SimulateImu(sc, 0.0, T, noisy, &ba, &bg);
-    const auto pre = ImuPreintegration::FromSamples(samples, noise, Vector3d::Zero(), Vector3d::Zero());
+    const auto pre =
+        ImuPreintegration::FromSamples(samples, noise, Vector3d::Zero(), Vector3d::Zero());
     Vector15d e;
     e.segment<3>(0) = pre.alpha() - truth.alpha();
     e.segment<3>(3) = so3::LogQ(truth.delta_q().conjugate() * pre.delta_q());
@@ -70,7 +72,9 @@ void ExpectConsistent(const MonteCarloResult& mc, const char* name) {
     const Eigen::Matrix3d S = mc.sample_cov.block<3, 3>(3 * b, 3 * b);
     const Eigen::Matrix3d P = mc.propagated.block<3, 3>(3 * b, 3 * b);
     const double rel = (S - P).norm() / P.norm();
-    EXPECT_LT(rel, 0.15) << name << " block " << blocks[b] << "\nsample\n" << S << "\npropagated\n" << P;
+    EXPECT_LT(rel, 0.15) << name << " block " << blocks[b] << "\nsample\n"
+                         << S << "\npropagated\n"
+                         << P;
   }
   const double k = 15.0 * mc.runs;
   const double lo = ChiSquareQuantile(k, -2.5758) / mc.runs;
@@ -105,8 +109,8 @@ TEST(ImuMonteCarlo, CovarianceMatchesSampleCovarianceWhileRotatingAndAcceleratin
 TEST(ImuMonteCarlo, RotationVarianceAtRestIsTheContinuousTimeOne) {
   ImuNoise n = MemsNoise();
   const double T = 1.0;
-  const auto samples = SimulateImu(ImuScenario::AtRest(Eigen::Quaterniond::Identity(), Vector3d::Zero()),
-                                   0.0, T, {});
+  const auto samples = SimulateImu(
+      ImuScenario::AtRest(Eigen::Quaterniond::Identity(), Vector3d::Zero()), 0.0, T, {});
   const auto pre = ImuPreintegration::FromSamples(samples, n, Vector3d::Zero(), Vector3d::Zero());
   // Continuous time: white noise gives sigma_g^2 T, the gyro bias random walk sigma_bg^2 T^3 / 3.
   const double white = n.gyro_white * n.gyro_white * T;
@@ -116,7 +120,8 @@ TEST(ImuMonteCarlo, RotationVarianceAtRestIsTheContinuousTimeOne) {
   const double math_md = 0.5 * white + (expected - white);
   EXPECT_GT(pre.covariance()(3, 3) / math_md, 1.9);
   // ...and the sample variance agrees with it, not with half of it.
-  const MonteCarloResult mc = RunMonteCarlo(ImuScenario::AtRest(Eigen::Quaterniond::Identity(), Vector3d::Zero()), n, 2000, T);
+  const MonteCarloResult mc = RunMonteCarlo(
+      ImuScenario::AtRest(Eigen::Quaterniond::Identity(), Vector3d::Zero()), n, 2000, T);
   const double sample = mc.sample_cov.block<3, 3>(3, 3).trace() / 3.0;
   EXPECT_NEAR(sample / expected, 1.0, 0.15);
   EXPECT_GT(sample / math_md, 1.6);

@@ -21,9 +21,9 @@ std::vector<Case> Cases() {
   const Quaterniond tilt = so3::ExpQ(Vector3d(0.3, -0.2, 1.0));
   return {
       {"at_rest", ImuScenario::AtRest(tilt, Vector3d(1, 2, 3))},
-      {"constant_rate_and_acceleration",
-       ImuScenario::ConstantRateAndAcceleration(tilt, Vector3d(0, 0, 0), Vector3d(2, -1, 0.5),
-                                                Vector3d(0.3, -0.5, 0.8), Vector3d(0.5, 1.0, -0.2))},
+      {"constant_rate_and_acceleration", ImuScenario::ConstantRateAndAcceleration(
+                                             tilt, Vector3d(0, 0, 0), Vector3d(2, -1, 0.5),
+                                             Vector3d(0.3, -0.5, 0.8), Vector3d(0.5, 1.0, -0.2))},
       {"circle_with_gravity", ImuScenario::Circle(20.0, 10.0)},
   };
 }
@@ -59,7 +59,8 @@ void ExpectPredictsTruth(const ImuScenario& sc, const Vector3d& ba, const Vector
 }
 
 TEST(ImuScenarios, NoiseFreePreintegrationReproducesTrueRelativeMotion) {
-  for (const Case& c : Cases()) ExpectPredictsTruth(c.scenario, Vector3d::Zero(), Vector3d::Zero(), c.name);
+  for (const Case& c : Cases())
+    ExpectPredictsTruth(c.scenario, Vector3d::Zero(), Vector3d::Zero(), c.name);
 }
 
 TEST(ImuScenarios, KnownBiasesAreRemoved) {
@@ -70,7 +71,8 @@ TEST(ImuScenarios, KnownBiasesAreRemoved) {
 TEST(ImuScenarios, AtRestDeltasAreGravityOnly) {
   const Quaterniond R = so3::ExpQ(Vector3d(0.1, 0.4, -0.3));
   const auto samples = SimulateImu(ImuScenario::AtRest(R, Vector3d::Zero()), 0.0, 1.0, {});
-  const auto pre = ImuPreintegration::FromSamples(samples, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero());
+  const auto pre =
+      ImuPreintegration::FromSamples(samples, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero());
   // At rest the accelerometer reads R^T (-g_w): alpha = 1/2 R^T(-g) T^2, beta = R^T(-g) T.
   const Vector3d f = R.conjugate() * Vector3d(0, 0, kGravity);
   EXPECT_LT((pre.alpha() - 0.5 * f).norm(), 1e-12);
@@ -86,7 +88,8 @@ TEST(ImuScenarios, IntervalEndsAreInterpolatedToKeyFrameTimes) {
   const auto slice = SliceImu(all, ti, tj);
   ASSERT_EQ(slice.front().t_ns, ti);
   ASSERT_EQ(slice.back().t_ns, tj);
-  const auto pre = ImuPreintegration::FromSamples(slice, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero());
+  const auto pre =
+      ImuPreintegration::FromSamples(slice, ImuNoise{}, Vector3d::Zero(), Vector3d::Zero());
   EXPECT_NEAR(pre.dt(), 1.001111111, 1e-12);
   const NavState pred = pre.Predict(sc.StateAt(NsToSec(ti)));
   const NavState truth = sc.StateAt(NsToSec(tj));

@@ -265,8 +265,8 @@ TEST(Report, DemoPrintsTheTableAndItsReportRenders) {
   const std::string bin = std::string(FUSEMAP_BINARY_DIR) + "/apps/fusemap";
   const Result r = Shell(Quote(bin) + " demo --out " + Quote((scratch / "out").string()), scratch);
   ASSERT_EQ(r.code, 0) << r.out << r.err;
-  for (const char* row : {"lidar odometry", "+ loops", "+ IMU", "+ IMU + encoder", "+ GNSS",
-                          "all", "APE RMSE"}) {
+  for (const char* row :
+       {"lidar odometry", "+ loops", "+ IMU", "+ IMU + encoder", "+ GNSS", "all", "APE RMSE"}) {
     EXPECT_NE(r.out.find(row), std::string::npos) << row << "\n" << r.out;
   }
   const fs::path run = scratch / "out" / "run";

@@ -1,8 +1,9 @@
 // The simulator's configuration: defaults valid, YAML round trip, and bad values name the field.
+#include "fusemap/sim/sim_config.h"
+
 #include <gtest/gtest.h>
 
 #include "fusemap/core/error.h"
-#include "fusemap/sim/sim_config.h"
 
 namespace fusemap::sim {
 namespace {

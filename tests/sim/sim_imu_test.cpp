@@ -53,7 +53,8 @@ TEST(SimImu, ConstantBiasIsWhatThePreintegrationRemoves) {
   EXPECT_GT(xi.ba.norm(), 0.01);
   EXPECT_EQ(xi.ba, xj.ba);  // no random walk
   const std::vector<ImuSample> s = SliceImu(r.imu, xi.t_ns, xj.t_ns);
-  const Vector15d at_truth = ImuPreintegration::FromSamples(s, ImuNoise{}, xi.ba, xi.bg).Residual(xi, xj);
+  const Vector15d at_truth =
+      ImuPreintegration::FromSamples(s, ImuNoise{}, xi.ba, xi.bg).Residual(xi, xj);
   // The same samples, but states that claim zero bias: the bias shows in the residual.
   NavState yi = xi, yj = xj;
   yi.ba.setZero();
@@ -61,7 +62,8 @@ TEST(SimImu, ConstantBiasIsWhatThePreintegrationRemoves) {
   yj.ba.setZero();
   yj.bg.setZero();
   const Vector15d at_zero = ImuPreintegration::FromSamples(s, ImuNoise{}, Eigen::Vector3d::Zero(),
-                                                           Eigen::Vector3d::Zero()).Residual(yi, yj);
+                                                           Eigen::Vector3d::Zero())
+                                .Residual(yi, yj);
   EXPECT_LT(at_truth.head<9>().norm(), 1e-3);
   EXPECT_GT(at_zero.head<9>().norm(), 0.05);
 }
@@ -92,15 +94,18 @@ TEST(SimImu, WhiteNoiseAndBiasWalkFollowTheDensities) {
   }
   const double dt = 0.01;
   const ImuNoise d;
-  EXPECT_NEAR(std::sqrt(sa / (3.0 * n)), d.acc_white / std::sqrt(dt), 0.05 * d.acc_white / std::sqrt(dt));
-  EXPECT_NEAR(std::sqrt(sg / (3.0 * n)), d.gyro_white / std::sqrt(dt), 0.05 * d.gyro_white / std::sqrt(dt));
+  EXPECT_NEAR(std::sqrt(sa / (3.0 * n)), d.acc_white / std::sqrt(dt),
+              0.05 * d.acc_white / std::sqrt(dt));
+  EXPECT_NEAR(std::sqrt(sg / (3.0 * n)), d.gyro_white / std::sqrt(dt),
+              0.05 * d.gyro_white / std::sqrt(dt));
 
   // Bias random walk: increments with variance sigma_b^2 dt.
   SimConfig w = test::ShortDrive();
   w.lidar.enabled = false;
   const SimResult walk = SimulateDrive(w);
   double s2 = 0;
-  for (size_t k = 1; k < walk.truth.size(); ++k) s2 += (walk.truth[k].ba - walk.truth[k - 1].ba).squaredNorm();
+  for (size_t k = 1; k < walk.truth.size(); ++k)
+    s2 += (walk.truth[k].ba - walk.truth[k - 1].ba).squaredNorm();
   const double sigma_step = std::sqrt(s2 / (3.0 * (walk.truth.size() - 1)));
   EXPECT_NEAR(sigma_step, d.acc_bias_rw * std::sqrt(dt), 0.05 * d.acc_bias_rw * std::sqrt(dt));
 }

@@ -37,8 +37,9 @@ MapError Evaluate(const SimResult& r, size_t k0, size_t k1, bool deskew) {
     for (size_t i = 0; i < s.scan.points.size(); ++i) {
       const LidarPoint& p = s.scan.points[i];
       const double az = std::atan2(p.y, p.x);
-      const int64_t t = st.t_start_ns + static_cast<int64_t>(std::llround(
-                                            (M_PI - az) / (2.0 * M_PI) *
+      const int64_t t =
+          st.t_start_ns +
+          static_cast<int64_t>(std::llround((M_PI - az) / (2.0 * M_PI) *
                                             static_cast<double>(st.t_end_ns - st.t_start_ns)));
       const SE3 T_w_l = deskew ? TruthAt(r, t) * r.T_b_l : T_mid;
       const Eigen::Vector3d pw = T_w_l * Eigen::Vector3d(p.x, p.y, p.z);
@@ -121,7 +122,8 @@ TEST(SimLidar, NeverInsideTheRoadway) {
     const Eigen::Vector3d p = r.trajectory->Eval(t).p;
     for (size_t i = 0; i < r.world->primitives().size(); ++i) {
       const Primitive& q = r.world->primitives()[i];
-      const Eigen::Vector3d at(p.x(), p.y(), q.center.z() + (q.kind == Primitive::Kind::kCylinder ? 1.0 : 0.0));
+      const Eigen::Vector3d at(p.x(), p.y(),
+                               q.center.z() + (q.kind == Primitive::Kind::kCylinder ? 1.0 : 0.0));
       ASSERT_GT(r.world->SurfaceDistance(static_cast<uint32_t>(i), at), 1.5)
           << "primitive " << i << " at t = " << t;
     }

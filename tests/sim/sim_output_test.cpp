@@ -22,7 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path Scratch(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("fusemap_sim_test_" + std::to_string(getpid())) / name;
+  const fs::path p =
+      fs::temp_directory_path() / ("fusemap_sim_test_" + std::to_string(getpid())) / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -196,7 +197,8 @@ TEST(SimTrajectoryFile, BadFilesNameTheFileAndLine) {
   }
   {
     std::ofstream o(f);
-    o << "0 0 0 0 0 0 0 1\n0.2 1 0 0 0 0 0 1\n0.1 2 0 0 0 0 0 1\n0.3 3 0 0 0 0 0 1\n0.4 4 0 0 0 0 0 1\n";
+    o << "0 0 0 0 0 0 0 1\n0.2 1 0 0 0 0 0 1\n0.1 2 0 0 0 0 0 1\n0.3 3 0 0 0 0 0 1\n0.4 4 0 0 0 0 "
+         "0 1\n";
   }
   try {
     ReadTrajectoryFile(c, SE3());

@@ -1,5 +1,7 @@
 // The C2 trajectory: spline derivatives and the body rate agree with central differences, and
 // the city drive is vehicle-like (loops, bounded speed and acceleration, yaw along the velocity).
+#include "fusemap/sim/trajectory.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 #include "fusemap/core/so3.h"
 #include "fusemap/sim/city.h"
 #include "fusemap/sim/spline.h"
-#include "fusemap/sim/trajectory.h"
 #include "sim_test_util.h"
 
 namespace fusemap::sim {
@@ -68,10 +69,10 @@ TEST(CityDrive, VehicleLikeWithLoops) {
   EXPECT_GT(max_v, c.city.max_speed_mps * 0.9);
   EXPECT_LT(max_a_lat, c.city.corner_lat_acc * 1.3);
   EXPECT_LT(max_a_lon, std::max(c.city.max_accel, c.city.max_decel) * 1.3);
-  EXPECT_LT(max_slip, 0.02);       // yaw along the velocity
-  EXPECT_GT(z_hi - z_lo, 1.0);     // some slope
+  EXPECT_LT(max_slip, 0.02);    // yaw along the velocity
+  EXPECT_GT(z_hi - z_lo, 1.0);  // some slope
   const BodyState s0 = tr.Eval(0.0);
-  EXPECT_LT(s0.v.norm(), 1e-3);    // starts standing still
+  EXPECT_LT(s0.v.norm(), 1e-3);  // starts standing still
 }
 
 TEST(CityDrive, DeterministicForASeedAndDifferentOtherwise) {

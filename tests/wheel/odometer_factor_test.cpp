@@ -97,15 +97,19 @@ TEST(OdometerFactor, AnalyticJacobiansMatchCentralDifferencesThroughTheRetractio
           if (tangent == 6) {
             double P[42];
             PoseManifold().PlusJacobian(b == 0 ? s.pose_i : s.pose_j, P);
-            ana = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>>(jac[b], n, 7) *
+            ana = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>>(jac[b], n,
+                                                                                        7) *
                   Eigen::Map<Eigen::Matrix<double, 7, 6, Eigen::RowMajor>>(P);
           } else {
-            ana = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-                jac[b], n, tangent);
+            ana =
+                Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+                    jac[b], n, tangent);
           }
           EXPECT_LT(RelMaxError(ana, num), 1e-6)
               << "mode " << static_cast<int>(mode) << " scale " << with_scale << " block " << b
-              << " offset " << k << "\nanalytic\n" << ana << "\nnumeric\n" << num;
+              << " offset " << k << "\nanalytic\n"
+              << ana << "\nnumeric\n"
+              << num;
         }
       }
     }
@@ -135,8 +139,10 @@ TEST(OdometerFactor, GyroShareOfThePositionCovarianceIsSmallForAGroundVehicle) {
   OdometerNoise without = with_gyro;
   without.gyro_white = 1e-12;
   without.gyro_bias_rw = 1e-12;
-  const auto a = OdometerPreintegration::FromSamples(samples, with_gyro, WheelFrame(), Vector3d::Zero());
-  const auto b = OdometerPreintegration::FromSamples(samples, without, WheelFrame(), Vector3d::Zero());
+  const auto a =
+      OdometerPreintegration::FromSamples(samples, with_gyro, WheelFrame(), Vector3d::Zero());
+  const auto b =
+      OdometerPreintegration::FromSamples(samples, without, WheelFrame(), Vector3d::Zero());
   const double share = 1.0 - b.covariance().topLeftCorner<3, 3>().trace() /
                                  a.covariance().topLeftCorner<3, 3>().trace();
   std::cout << "gyro share of the encoder position covariance over 1 m: " << share << "\n";
@@ -222,10 +228,12 @@ DriveResult SimulatedDrive(bool with_imu) {
   problem.SetParameterUpperBound(&scale, 0, 2.0);
   // Without the IMU, one bias for the whole drive (speed and accelerometer bias are not
   // observed by these factors and stay fixed).
-  if (!with_imu) problem.SetManifold(sbs[0].data(), new ceres::SubsetManifold(9, {0, 1, 2, 3, 4, 5}));
+  if (!with_imu)
+    problem.SetManifold(sbs[0].data(), new ceres::SubsetManifold(9, {0, 1, 2, 3, 4, 5}));
 
   for (int i = 0; i + 1 < num_kf; ++i) {
-    const std::vector<OdometerSample> slice(odo.begin() + i * per_kf, odo.begin() + (i + 1) * per_kf + 1);
+    const std::vector<OdometerSample> slice(odo.begin() + i * per_kf,
+                                            odo.begin() + (i + 1) * per_kf + 1);
     auto pre = std::make_shared<OdometerPreintegration>(
         OdometerPreintegration::FromSamples(slice, odo_noise, T_b_o, Vector3d::Zero(), 1.0));
     double* sb = with_imu ? sbs[i].data() : sbs[0].data();
@@ -233,11 +241,13 @@ DriveResult SimulatedDrive(bool with_imu) {
         new OdometerFactor(pre, with_imu ? Mode::kPositionOnly : Mode::kFull, true), nullptr,
         {poses[i].data(), sb, poses[i + 1].data(), &scale});
     if (with_imu) {
-      const std::vector<ImuSample> islice(imu.begin() + i * per_kf, imu.begin() + (i + 1) * per_kf + 1);
-      auto ipre = std::make_shared<ImuPreintegration>(ImuPreintegration::FromSamples(
-          islice, imu_noise, Vector3d::Zero(), Vector3d::Zero()));
-      problem.AddResidualBlock(new ImuFactor(ipre), nullptr,
-                               {poses[i].data(), sbs[i].data(), poses[i + 1].data(), sbs[i + 1].data()});
+      const std::vector<ImuSample> islice(imu.begin() + i * per_kf,
+                                          imu.begin() + (i + 1) * per_kf + 1);
+      auto ipre = std::make_shared<ImuPreintegration>(
+          ImuPreintegration::FromSamples(islice, imu_noise, Vector3d::Zero(), Vector3d::Zero()));
+      problem.AddResidualBlock(
+          new ImuFactor(ipre), nullptr,
+          {poses[i].data(), sbs[i].data(), poses[i + 1].data(), sbs[i + 1].data()});
     }
   }
 
@@ -252,7 +262,8 @@ DriveResult SimulatedDrive(bool with_imu) {
   out.usable = summary.IsSolutionUsable();
   out.scale = scale;
   for (int i = 0; i < num_kf; ++i) {
-    out.max_pos_err = std::max(out.max_pos_err, (PoseFromArray(poses[i].data()).p - truth[i].p).norm());
+    out.max_pos_err =
+        std::max(out.max_pos_err, (PoseFromArray(poses[i].data()).p - truth[i].p).norm());
   }
   ceres::Covariance::Options copt;
   ceres::Covariance cov(copt);

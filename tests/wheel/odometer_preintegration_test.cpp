@@ -40,14 +40,13 @@ TEST(OdometerScenario, ReproducesTheTrueRelativeMotion) {
       {"circle", test::CirclePath(8.0, 3.0), SE3::Identity(), 1.0, 9.0},
       {"slope", test::SlopePath(0.15, 1.0, 0.4), SE3::Identity(), 0.0, 5.0},
       {"circle, offset wheel frame", test::CirclePath(8.0, 3.0), OffsetWheelFrame(), 1.0, 9.0},
-      {"figure eight, offset wheel frame", test::FigureEightPath(30, 15, 2, 40),
-       OffsetWheelFrame(), 3.0, 8.0},
+      {"figure eight, offset wheel frame", test::FigureEightPath(30, 15, 2, 40), OffsetWheelFrame(),
+       3.0, 8.0},
   };
   for (const ScenarioCase& c : cases) {
     const VehicleSim sim(c.path, c.T_b_o);
-    const auto pre = OdometerPreintegration::FromSamples(sim.Samples(c.t0, c.t1, 200.0),
-                                                         OdometerNoise{}, c.T_b_o,
-                                                         Vector3d::Zero());
+    const auto pre = OdometerPreintegration::FromSamples(
+        sim.Samples(c.t0, c.t1, 200.0), OdometerNoise{}, c.T_b_o, Vector3d::Zero());
     const SE3 T_i = sim.PoseB(c.t0), T_j = sim.PoseB(c.t1);
     const Vector3d alpha_true = T_i.q.conjugate() * (T_j.p - T_i.p);
     const Eigen::Quaterniond dq_true = T_i.q.conjugate() * T_j.q;
@@ -68,7 +67,7 @@ TEST(OdometerScenario, RemovesBiasAndScaleAtTheLinearisationPoint) {
   const SE3 T_b_o = OffsetWheelFrame();
   const VehicleSim sim(test::CirclePath(8.0, 3.0), T_b_o);
   const Vector3d bg(0.001, -0.002, 0.0015);  // within the re-integration threshold
-  const double scale = 1.03;                  // the encoder under-reads by 3%
+  const double scale = 1.03;                 // the encoder under-reads by 3%
   auto samples = sim.Samples(0.0, 4.0, 200.0);
   for (auto& s : samples) {
     s.gyro += bg;
@@ -79,8 +78,8 @@ TEST(OdometerScenario, RemovesBiasAndScaleAtTheLinearisationPoint) {
   EXPECT_LT(pre.Residual(T_i, T_j, bg, scale).norm(), 1e-5);
   // Linearised at zero bias / unit scale, the first-order correction gets close, re-integration
   // gets it exactly.
-  auto pre0 = OdometerPreintegration::FromSamples(samples, OdometerNoise{}, T_b_o,
-                                                  Vector3d::Zero(), 1.0);
+  auto pre0 =
+      OdometerPreintegration::FromSamples(samples, OdometerNoise{}, T_b_o, Vector3d::Zero(), 1.0);
   // First order in bg (and the bg x scale cross term): under 1% of the uncorrected residual.
   const double uncorrected = pre0.Residual(T_i, T_j, Vector3d::Zero(), 1.0).norm();
   EXPECT_GT(uncorrected, 0.3);
@@ -103,8 +102,8 @@ TEST(OdometerJacobians, BiasAndScaleJacobiansMatchReintegration) {
   const double s0 = 1.01;
   const auto pre = OdometerPreintegration::FromSamples(samples, OdometerNoise{}, T_b_o, bg0, s0);
   const auto f = [&](const Eigen::VectorXd& d) {
-    auto p = OdometerPreintegration::FromSamples(samples, OdometerNoise{}, T_b_o,
-                                                 bg0 + d.head<3>(), s0 + d[3]);
+    auto p = OdometerPreintegration::FromSamples(samples, OdometerNoise{}, T_b_o, bg0 + d.head<3>(),
+                                                 s0 + d[3]);
     Eigen::VectorXd out(6);
     out << p.alpha() - pre.alpha(), so3::LogQ(pre.delta_q().conjugate() * p.delta_q());
     return out;
@@ -117,7 +116,9 @@ TEST(OdometerJacobians, BiasAndScaleJacobiansMatchReintegration) {
   // The mid-point step's E = I - [w]x dt is first order in dt, so the propagated bias Jacobians
   // differ from the exact derivative of the discrete integration by O(dt).
   EXPECT_LT(RelMaxError(analytic.leftCols<3>(), numeric.leftCols<3>()), 5e-3)
-      << "analytic\n" << analytic << "\nnumeric\n" << numeric;
+      << "analytic\n"
+      << analytic << "\nnumeric\n"
+      << numeric;
   EXPECT_LT(RelMaxError(analytic.col(3), numeric.col(3)), 1e-7);
 }
 
@@ -137,7 +138,8 @@ RefState ReferenceIntegration(const std::vector<OdometerSample>& s,
   for (size_t k = 0; k + 1 < s.size(); ++k) {
     const double dt = NsToSec(s[k + 1].t_ns - s[k].t_ns);
     const Matrix3d R_k = r.dq.toRotationMatrix();
-    const Eigen::Quaterniond dq1 = (r.dq * so3::ExpQ(0.5 * (s[k].gyro + s[k + 1].gyro) * dt)).normalized();
+    const Eigen::Quaterniond dq1 =
+        (r.dq * so3::ExpQ(0.5 * (s[k].gyro + s[k + 1].gyro) * dt)).normalized();
     const Vector3d vb_k = R_b_o * v_o[k] + lever * s[k].gyro;
     const Vector3d vb_k1 = R_b_o * v_o[k + 1] + lever * s[k + 1].gyro;
     r.alpha += 0.5 * dt * (R_k * vb_k + dq1.toRotationMatrix() * vb_k1);
@@ -205,16 +207,17 @@ TEST(OdometerCovariance, MonteCarloMatchesThePropagatedCovariancePerBlock) {
       const Matrix3d Pb = P.block<3, 3>(3 * r, 3 * c);
       const Matrix3d Mb = mc.block<3, 3>(3 * r, 3 * c);
       // Diagonal blocks relative to themselves; off-diagonal blocks on the correlation scale.
-      const double scale = std::sqrt(P.block<3, 3>(3 * r, 3 * r).norm() *
-                                     P.block<3, 3>(3 * c, 3 * c).norm());
-      EXPECT_LT((Mb - Pb).norm() / scale, 0.15)
-          << names[r] << "/" << names[c] << "\npropagated\n" << Pb << "\nmonte carlo\n" << Mb;
+      const double scale =
+          std::sqrt(P.block<3, 3>(3 * r, 3 * r).norm() * P.block<3, 3>(3 * c, 3 * c).norm());
+      EXPECT_LT((Mb - Pb).norm() / scale, 0.15) << names[r] << "/" << names[c] << "\npropagated\n"
+                                                << Pb << "\nmonte carlo\n"
+                                                << Mb;
     }
   }
   double worst = 0.0;
   for (int i = 0; i < 9; ++i) worst = std::max(worst, std::abs(mc(i, i) / P(i, i) - 1.0));
-  std::cout << "odometer Monte-Carlo (" << runs << " runs): worst variance ratio error "
-            << worst << "\n";
+  std::cout << "odometer Monte-Carlo (" << runs << " runs): worst variance ratio error " << worst
+            << "\n";
   // The slides' per-step variance sigma^2 / dt (densities scaled by 1/sqrt 2 here, bias walk
   // kept) undercounts the white noise by 2: the Monte-Carlo rotation variance is twice it.
   OdometerNoise slides = noise;
@@ -222,10 +225,11 @@ TEST(OdometerCovariance, MonteCarloMatchesThePropagatedCovariancePerBlock) {
   slides.lateral /= std::sqrt(2.0);
   slides.vertical /= std::sqrt(2.0);
   slides.gyro_white /= std::sqrt(2.0);
-  const Matrix9d P_slides = OdometerPreintegration::FromSamples(truth, slides, T_b_o, Vector3d::Zero()).covariance();
+  const Matrix9d P_slides =
+      OdometerPreintegration::FromSamples(truth, slides, T_b_o, Vector3d::Zero()).covariance();
   for (int i = 0; i < 6; ++i) {
-    std::cout << "  entry " << i << ": Monte-Carlo / slides' propagation " << mc(i, i) / P_slides(i, i)
-              << ", / this propagation " << mc(i, i) / P(i, i) << "\n";
+    std::cout << "  entry " << i << ": Monte-Carlo / slides' propagation "
+              << mc(i, i) / P_slides(i, i) << ", / this propagation " << mc(i, i) / P(i, i) << "\n";
   }
   for (int i = 0; i < 3; ++i) EXPECT_GT(mc(i, i) / P_slides(i, i), 1.7) << "entry " << i;
   // The diagonal variances one by one (a 2x error in the per-step noise would show here).
@@ -243,8 +247,7 @@ TEST(OdometerInput, RejectsBadSamplesAndNoise) {
   std::vector<OdometerSample> back = {{10, Vector3d::Zero(), 1.0}, {5, Vector3d::Zero(), 1.0}};
   EXPECT_THROW(OdometerPreintegration::FromSamples(back, {}, SE3(), Vector3d::Zero()), Error);
   std::vector<OdometerSample> nan = {{0, Vector3d::Zero(), 1.0}, {5, Vector3d::Zero(), NAN}};
-  EXPECT_THROW(OdometerPreintegration::FromSamples(nan, {}, SE3(), Vector3d::Zero()),
-               NumericError);
+  EXPECT_THROW(OdometerPreintegration::FromSamples(nan, {}, SE3(), Vector3d::Zero()), NumericError);
   EXPECT_THROW(OdometerPreintegration({}, SE3(), Vector3d::Zero(), 0.0), NumericError);
 }
 

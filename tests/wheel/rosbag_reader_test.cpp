@@ -119,8 +119,9 @@ fs::path WriteTestBag(const std::string& name, rosbag::compression::CompressionT
       f.longitude = -71.0;
       f.altitude = 7.0;
       f.position_covariance = {0.81, 0, 0, 0, 0.81, 0, 0, 0, 3.24};
-      f.position_covariance_type = k == 100 ? sensor_msgs::NavSatFix::COVARIANCE_TYPE_UNKNOWN
-                                            : sensor_msgs::NavSatFix::COVARIANCE_TYPE_DIAGONAL_KNOWN;
+      f.position_covariance_type = k == 100
+                                       ? sensor_msgs::NavSatFix::COVARIANCE_TYPE_UNKNOWN
+                                       : sensor_msgs::NavSatFix::COVARIANCE_TYPE_DIAGONAL_KNOWN;
       bag.write("/fix", T(t + 0.005), f);
     }
     if (k % 50 == 0) bag.write("/points", T(t + 0.005), Cloud(t, 20));
@@ -147,8 +148,8 @@ RosbagOptions AllTopics() {
 }
 
 TEST(RosbagReader, ReadsEveryMessageTypeIntoTheSensorLog) {
-  for (auto compression : {rosbag::compression::Uncompressed, rosbag::compression::BZ2,
-                           rosbag::compression::LZ4}) {
+  for (auto compression :
+       {rosbag::compression::Uncompressed, rosbag::compression::BZ2, rosbag::compression::LZ4}) {
     const fs::path bag = WriteTestBag("all_" + std::to_string(compression) + ".bag", compression);
     const SensorLog log = ReadRosbag(bag.string(), AllTopics());
     ASSERT_EQ(log.imu.size(), 201u);
@@ -291,8 +292,9 @@ void Spit(const fs::path& p, const std::string& bytes) {
 
 TEST(RosbagBadInput, MissingEmptyAndNotABag) {
   RosbagOptions o = AllTopics();
-  EXPECT_NE(InputErrorOf([&] { ReadRosbag((TempDir() / "absent.bag").string(), o); })
-                .find("no such bag file"),
+  EXPECT_NE(InputErrorOf([&] {
+              ReadRosbag((TempDir() / "absent.bag").string(), o);
+            }).find("no such bag file"),
             std::string::npos);
   Spit(TempDir() / "empty.bag", "");
   InputErrorOf([&] { ReadRosbag((TempDir() / "empty.bag").string(), o); });
@@ -358,7 +360,12 @@ TEST(RosbagHusky, TopicsCountsAndRates) {
   const BagInfo info = ReadBagInfo((test::DataDir() / kHusky).string());
   ASSERT_EQ(info.topics.size(), 3u);
   EXPECT_NEAR(NsToSec(info.t_end_ns - info.t_begin_ns), 395.3, 0.5);
-  struct Want { const char* topic; const char* type; size_t count; double rate; };
+  struct Want {
+    const char* topic;
+    const char* type;
+    size_t count;
+    double rate;
+  };
   const Want want[] = {{"/fix", "sensor_msgs/NavSatFix", 989, 2.5},
                        {"/husky_velocity_controller/odom", "nav_msgs/Odometry", 3952, 10.0},
                        {"/imu/data", "sensor_msgs/Imu", 11865, 30.0}};
@@ -396,11 +403,13 @@ TEST(RosbagHusky, WheelDistanceGravityAndFixes) {
   // Fixes: local flat-earth ENU; path length over 2 s steps agrees with the encoder to 2%.
   const double lat0 = log.gnss[0].lat_deg * M_PI / 180.0;
   auto enu = [&](const GnssFix& f) {
-    return Eigen::Vector2d((f.lon_deg - log.gnss[0].lon_deg) * M_PI / 180.0 * 6378137.0 * std::cos(lat0),
-                           (f.lat_deg - log.gnss[0].lat_deg) * M_PI / 180.0 * 6378137.0);
+    return Eigen::Vector2d(
+        (f.lon_deg - log.gnss[0].lon_deg) * M_PI / 180.0 * 6378137.0 * std::cos(lat0),
+        (f.lat_deg - log.gnss[0].lat_deg) * M_PI / 180.0 * 6378137.0);
   };
   double gnss_path = 0.0;
-  for (size_t k = 5; k < log.gnss.size(); k += 5) gnss_path += (enu(log.gnss[k]) - enu(log.gnss[k - 5])).norm();
+  for (size_t k = 5; k < log.gnss.size(); k += 5)
+    gnss_path += (enu(log.gnss[k]) - enu(log.gnss[k - 5])).norm();
   EXPECT_NEAR(gnss_path / distance, 1.0, 0.02) << gnss_path;
   for (const GnssFix& f : log.gnss) {
     EXPECT_GE(f.status, 1);

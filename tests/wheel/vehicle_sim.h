@@ -26,9 +26,7 @@ struct PathPoint {
 using Path = std::function<PathPoint(double)>;
 
 inline Path StraightPath(double speed) {
-  return [speed](double t) {
-    return PathPoint{{speed * t, 0, 0}, {speed, 0, 0}, {0, 0, 0}};
-  };
+  return [speed](double t) { return PathPoint{{speed * t, 0, 0}, {speed, 0, 0}, {0, 0, 0}}; };
 }
 inline Path CirclePath(double radius, double speed) {
   const double c = speed / radius;
@@ -72,7 +70,8 @@ class VehicleSim {
     const double beta_dot = -(h * q.a.z() - q.v.z() * h_dot) / (h * h + q.v.z() * q.v.z());
     const Eigen::Matrix3d Ry = Eigen::AngleAxisd(beta, Eigen::Vector3d::UnitY()).toRotationMatrix();
     *R_w_o = Eigen::AngleAxisd(psi, Eigen::Vector3d::UnitZ()).toRotationMatrix() * Ry;
-    *omega_o = Ry.transpose() * Eigen::Vector3d::UnitZ() * psi_dot + Eigen::Vector3d::UnitY() * beta_dot;
+    *omega_o =
+        Ry.transpose() * Eigen::Vector3d::UnitZ() * psi_dot + Eigen::Vector3d::UnitY() * beta_dot;
   }
 
   /// True body pose T_w_b at t.

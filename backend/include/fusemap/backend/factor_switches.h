@@ -13,7 +13,7 @@ struct FactorSwitches {
   bool gnss = true;
   bool imu = true;
   bool loop = true;
-  bool wheel = true;  ///< wheel-speed (encoder) factors with the gyro
+  bool wheel = true;     ///< wheel-speed (encoder) factors with the gyro
   bool odometry = true;  ///< relative poses of an external odometry (`fusemap run --odometry`)
   bool Enabled(FactorType type) const;
 };

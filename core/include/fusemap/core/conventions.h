@@ -43,6 +43,8 @@ inline constexpr int kDim = 15;
 
 /// Nanosecond stamps to seconds and back.
 inline constexpr double NsToSec(int64_t t_ns) { return static_cast<double>(t_ns) * 1e-9; }
-inline int64_t SecToNs(double t_s) { return static_cast<int64_t>(t_s * 1e9 + (t_s >= 0 ? 0.5 : -0.5)); }
+inline int64_t SecToNs(double t_s) {
+  return static_cast<int64_t>(t_s * 1e9 + (t_s >= 0 ? 0.5 : -0.5));
+}
 
 }  // namespace fusemap

@@ -17,8 +17,10 @@ struct SE3 {
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
 
   SE3() = default;
-  SE3(const Eigen::Quaterniond& q_in, const Eigen::Vector3d& p_in) : q(q_in.normalized()), p(p_in) {}
-  SE3(const Eigen::Matrix3d& R, const Eigen::Vector3d& p_in) : q(Eigen::Quaterniond(R).normalized()), p(p_in) {}
+  SE3(const Eigen::Quaterniond& q_in, const Eigen::Vector3d& p_in)
+      : q(q_in.normalized()), p(p_in) {}
+  SE3(const Eigen::Matrix3d& R, const Eigen::Vector3d& p_in)
+      : q(Eigen::Quaterniond(R).normalized()), p(p_in) {}
   static SE3 Identity() { return {}; }
   /// From a 4x4 (or 3x4 top block) homogeneous matrix; the rotation is re-orthonormalized.
   static SE3 FromMatrix(const Eigen::Matrix4d& T);

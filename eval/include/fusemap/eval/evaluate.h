@@ -3,11 +3,11 @@
 // (stats, per-pose errors, stamps, the aligned trajectory) for printing, JSON and the report.
 #pragma once
 
+#include "fusemap/core/trajectory.h"
 #include "fusemap/eval/alignment.h"
 #include "fusemap/eval/association.h"
 #include "fusemap/eval/kitti_metric.h"
 #include "fusemap/eval/pose_error.h"
-#include "fusemap/core/trajectory.h"
 
 namespace fusemap::eval {
 

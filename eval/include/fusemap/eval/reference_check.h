@@ -21,9 +21,9 @@ struct ReferenceState {
   int64_t t_ns = 0;
   Eigen::Vector3d p_w = Eigen::Vector3d::Zero();
   Eigen::Vector3d v_w = Eigen::Vector3d::Zero();
-  double sigma_p_h_m = 0.0;    ///< horizontal position accuracy (per axis) [m]
-  double sigma_p_v_m = 0.0;    ///< vertical position accuracy [m]
-  double sigma_v_mps = 0.0;    ///< velocity accuracy (per axis) [m/s]
+  double sigma_p_h_m = 0.0;  ///< horizontal position accuracy (per axis) [m]
+  double sigma_p_v_m = 0.0;  ///< vertical position accuracy [m]
+  double sigma_v_mps = 0.0;  ///< velocity accuracy (per axis) [m/s]
 };
 
 struct ReferenceCheckOptions {
@@ -48,8 +48,8 @@ struct ReferenceWindow {
   int64_t t_start_ns = 0;
   int64_t t_end_ns = 0;
   Eigen::Vector3d disagreement_m = Eigen::Vector3d::Zero();  ///< position change - integral of v
-  double horizontal_m = 0.0;  ///< |disagreement| in x, y
-  double allowed_h_m = 0.0;   ///< sigmas * sigma of the horizontal difference
+  double horizontal_m = 0.0;                                 ///< |disagreement| in x, y
+  double allowed_h_m = 0.0;  ///< sigmas * sigma of the horizontal difference
   double vertical_m = 0.0;
   double allowed_v_m = 0.0;
 };
@@ -57,8 +57,8 @@ struct ReferenceWindow {
 struct ReferenceCheck {
   /// RMS of the disagreement per axis over all windows [m].
   Eigen::Vector3d rms_m = Eigen::Vector3d::Zero();
-  size_t windows = 0;           ///< windows compared (0: the reference is shorter than one)
-  size_t windows_beyond = 0;    ///< windows whose horizontal or vertical disagreement is too big
+  size_t windows = 0;         ///< windows compared (0: the reference is shorter than one)
+  size_t windows_beyond = 0;  ///< windows whose horizontal or vertical disagreement is too big
   double median_horizontal_m = 0.0;
   double max_horizontal_m = 0.0;
   double median_vertical_m = 0.0;

@@ -3,7 +3,8 @@
 //   r = L * (p_i + R_i p_b_a - p_n),   L^T L = cov_enu^-1
 //
 // p_n is the antenna position measured in the local ENU frame n, which the key-frame states share
-// as their world frame; p_b_a is the antenna lever arm in the body frame. Parameter block: pose (7).
+// as their world frame; p_b_a is the antenna lever arm in the body frame. Parameter block: pose
+// (7).
 #pragma once
 
 #include <ceres/sized_cost_function.h>

@@ -1,7 +1,8 @@
 // Relative-pose factor between key frames i and j (docs/math.md, "Other factors"): lidar odometry
 // and loop closures.
 //
-//   r = L * Log6(Z^-1 * T_i^-1 * T_j),   Log6(T) = [p, Log(R)]  (decoupled, tangent order [dp, dtheta])
+//   r = L * Log6(Z^-1 * T_i^-1 * T_j),   Log6(T) = [p, Log(R)]  (decoupled, tangent order [dp,
+//   dtheta])
 //
 // over the body poses T_w_b. Z is the measured body-frame relative pose T_bi_bj; a measurement made
 // in the lidar frame is carried to the body frame with FromLidar(). L^T L = Omega, the information

@@ -12,8 +12,8 @@ namespace fusemap {
 /// L (upper triangular) with L^T L = information. Throws NumericError naming `what` when the
 /// information is not finite or not symmetric positive definite.
 template <int N>
-Eigen::Matrix<double, N, N> SqrtInformationFromInformation(const Eigen::Matrix<double, N, N>& information,
-                                                           const std::string& what) {
+Eigen::Matrix<double, N, N> SqrtInformationFromInformation(
+    const Eigen::Matrix<double, N, N>& information, const std::string& what) {
   if (!information.allFinite()) throw NumericError(what + ": information matrix is not finite");
   const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(0.5 * (information + information.transpose()));
   if (llt.info() != Eigen::Success) {
@@ -25,8 +25,8 @@ Eigen::Matrix<double, N, N> SqrtInformationFromInformation(const Eigen::Matrix<d
 /// L (lower triangular) with L^T L = covariance^-1, computed without forming the inverse.
 /// Throws NumericError naming `what` when the covariance is not finite or not positive definite.
 template <int N>
-Eigen::Matrix<double, N, N> SqrtInformationFromCovariance(const Eigen::Matrix<double, N, N>& covariance,
-                                                          const std::string& what) {
+Eigen::Matrix<double, N, N> SqrtInformationFromCovariance(
+    const Eigen::Matrix<double, N, N>& covariance, const std::string& what) {
   if (!covariance.allFinite()) throw NumericError(what + ": covariance is not finite");
   const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(0.5 * (covariance + covariance.transpose()));
   if (llt.info() != Eigen::Success) {

@@ -15,7 +15,7 @@
 namespace fusemap::frontend {
 
 struct LoopClosureOptions {
-  double search_radius = 10.0;      ///< distance candidates [m], on the current estimate
+  double search_radius = 10.0;        ///< distance candidates [m], on the current estimate
   double min_path_separation = 50.0;  ///< driven between the two key frames [m]
   /// The estimate may be off by drift_rate * path length (plus search_radius): a candidate
   /// whose verified position lies further from the estimate is rejected as a look-alike.
@@ -24,11 +24,11 @@ struct LoopClosureOptions {
   double scan_context_threshold = 0.25;  ///< accepted descriptor distance
   int scan_context_candidates = 3;       ///< best ring-key matches examined
   ScanContextOptions scan_context;
-  int submap_half_width = 3;     ///< key frames either side of the candidate in its submap
-  double submap_voxel = 1.0;     ///< [m]
-  double source_voxel = 1.0;     ///< [m]
-  double max_fitness = 0.08;     ///< RMS point-to-plane distance of inliers [m]
-  double min_overlap = 0.4;      ///< inlier fraction of the new key frame's points
+  int submap_half_width = 3;  ///< key frames either side of the candidate in its submap
+  double submap_voxel = 1.0;  ///< [m]
+  double source_voxel = 1.0;  ///< [m]
+  double max_fitness = 0.08;  ///< RMS point-to-plane distance of inliers [m]
+  double min_overlap = 0.4;   ///< inlier fraction of the new key frame's points
   /// RegistrationOptions::degeneracy_threshold of the verification: a forward-only view of a
   /// corridor or a wall registers in the directions it constrains (the guess kept in the others,
   /// with no information there) instead of sliding and failing to converge. 0: off.

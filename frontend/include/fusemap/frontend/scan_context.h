@@ -11,8 +11,8 @@ namespace fusemap::frontend {
 struct ScanContextOptions {
   int rings = 20;
   int sectors = 60;
-  double max_radius = 80.0;     ///< [m]
-  double height_offset = 2.0;   ///< added to z so the ground is positive [m] (lidar height)
+  double max_radius = 80.0;    ///< [m]
+  double height_offset = 2.0;  ///< added to z so the ground is positive [m] (lidar height)
 };
 
 struct ScanContext {

@@ -17,7 +17,8 @@ inline uint64_t PackVoxel(int64_t ix, int64_t iy, int64_t iz) {
 }
 
 inline Eigen::Vector3i VoxelCoords(const Eigen::Vector3d& p, double inv_size) {
-  return {static_cast<int>(std::floor(p.x() * inv_size)), static_cast<int>(std::floor(p.y() * inv_size)),
+  return {static_cast<int>(std::floor(p.x() * inv_size)),
+          static_cast<int>(std::floor(p.y() * inv_size)),
           static_cast<int>(std::floor(p.z() * inv_size))};
 }
 

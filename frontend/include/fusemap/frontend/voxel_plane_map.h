@@ -34,9 +34,9 @@ struct PlaneTarget {
 };
 
 struct VoxelPlaneMapOptions {
-  double voxel_size = 1.0;   ///< [m]
-  int min_points = 5;        ///< points a voxel needs before it is fitted
-  double max_flatness = 0.1; ///< largest accepted lambda_min / lambda_mid (0 = perfect plane)
+  double voxel_size = 1.0;    ///< [m]
+  int min_points = 5;         ///< points a voxel needs before it is fitted
+  double max_flatness = 0.1;  ///< largest accepted lambda_min / lambda_mid (0 = perfect plane)
 };
 
 class VoxelPlaneMap {

@@ -40,11 +40,11 @@ struct OdometryConfig {
   /// The options that decide whether a scan is skipped (see frontend::OdometryOptions).
   double max_jump_translation_m = 3.0;  ///< result vs the hypothesis it started from
   double max_jump_rotation_deg = 15.0;
-  int min_points = 100;              ///< fewer downsampled points: skipped
-  double initial_threshold_m = 2.0;  ///< correspondence gate until the motion model settles
-  double min_threshold_m = 0.1;      ///< the adaptive gate never goes below this
-  bool adapt_to_scan = true;         ///< voxels and min range follow the scan's size
-  bool retry = true;                 ///< a failed registration is retried wider before a skip
+  int min_points = 100;               ///< fewer downsampled points: skipped
+  double initial_threshold_m = 2.0;   ///< correspondence gate until the motion model settles
+  double min_threshold_m = 0.1;       ///< the adaptive gate never goes below this
+  bool adapt_to_scan = true;          ///< voxels and min range follow the scan's size
+  bool retry = true;                  ///< a failed registration is retried wider before a skip
   int max_failures_before_reset = 3;  ///< failed scans in a row before a new local map; 0 never
   /// Registration directions constrained less than this (eigenvalue of the range-scaled,
   /// weight-normalised Hessian) keep the prediction and carry no information; 0 off.
@@ -138,7 +138,7 @@ struct MapConfig {
   /// true: map_tiles/tile_<ix>_<iy>.pcd at voxel_m plus map.pcd as an overview at
   /// overview_voxel_m, built tile by tile; false: one map.pcd at voxel_m.
   bool tiled = true;
-  double tile_size_m = 100.0;       ///< a whole multiple of overview_voxel_m
+  double tile_size_m = 100.0;  ///< a whole multiple of overview_voxel_m
   double overview_voxel_m = 0.5;
   /// Key-frame clouds resident in memory at most [MiB]; the rest wait in DIR/.clouds/.
   double cloud_memory_mib = 512.0;

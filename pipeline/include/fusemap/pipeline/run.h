@@ -96,10 +96,10 @@ struct RunResult {
   int gnss_factors = 0;
   int imu_factors = 0;
   int wheel_factors = 0;
-  int odometry_factors = 0;    ///< from RunOptions::odometry_path
-  size_t map_points = 0;       ///< in map.pcd (the overview when tiled)
-  size_t map_tiles = 0;        ///< tiles in map_tiles/ (0 when not tiled)
-  size_t map_tile_points = 0;  ///< over all tiles
+  int odometry_factors = 0;      ///< from RunOptions::odometry_path
+  size_t map_points = 0;         ///< in map.pcd (the overview when tiled)
+  size_t map_tiles = 0;          ///< tiles in map_tiles/ (0 when not tiled)
+  size_t map_tile_points = 0;    ///< over all tiles
   double time_s = 0.0;           ///< the whole run, wall clock
   double frontend_time_s = 0.0;  ///< reading and registering the scans (sum over scans)
   /// The main back end's key frames and final solve; it runs on a thread of its own, alongside
@@ -124,7 +124,7 @@ struct RunResult {
   /// the optimized poses): mean plane thickness of the 0.5 m voxels [m], and their count.
   double map_thickness_m = 0.0;
   size_t map_thickness_voxels = 0;
-  std::string gnss_source;           ///< "log", "truth" or "none"
+  std::string gnss_source;            ///< "log", "truth" or "none"
   std::vector<AblationRow> ablation;  ///< empty unless RunOptions::ablation
   std::vector<std::string> notes;
 };

@@ -32,7 +32,7 @@ struct Percentiles {
 struct ImuCheckResult {
   std::vector<ImuCheckWindow> windows;
   Percentiles p, theta_deg, v;
-  double mean_nees = 0.0;   ///< 9 when the densities are consistent
+  double mean_nees = 0.0;  ///< 9 when the densities are consistent
   /// Factor s for all densities that makes the mean NEES 9: sqrt(mean_nees / 9).
   double suggested_noise_scale = 1.0;
 };

@@ -88,7 +88,7 @@ class OdometerPreintegration {
   double dt() const { return dt_; }
   int64_t t_start_ns() const { return samples_.empty() ? 0 : samples_.front().t_ns; }
   int64_t t_end_ns() const { return samples_.empty() ? 0 : samples_.back().t_ns; }
-  const Eigen::Vector3d& alpha() const { return alpha_; }  ///< R_w_bi^T (p_w_bj - p_w_bi)
+  const Eigen::Vector3d& alpha() const { return alpha_; }    ///< R_w_bi^T (p_w_bj - p_w_bi)
   const Eigen::Quaterniond& delta_q() const { return dq_; }  ///< R_w_bi^T R_w_bj
   const Eigen::Vector3d& lin_bg() const { return bg_; }
   double lin_scale() const { return scale_; }

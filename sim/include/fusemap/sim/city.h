@@ -30,5 +30,4 @@ struct CityDrive {
 /// The default procedural city drive of `config.city`, deterministic from `config.seed`.
 CityDrive BuildCityDrive(const SimConfig& config);
 
-
 }  // namespace fusemap::sim

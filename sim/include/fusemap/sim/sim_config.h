@@ -21,46 +21,46 @@ struct CityConfig {
   double corner_radius_m = 10.0;  ///< radius of the rounded corners (road centre line)
   double lane_offset_m = 1.75;    ///< drive this far right of the centre line
   double max_speed_mps = 10.0;
-  double corner_lat_acc = 1.5;    ///< lateral acceleration limit in turns [m/s^2]
-  double max_accel = 1.0;         ///< [m/s^2]
-  double max_decel = 1.5;         ///< [m/s^2]
-  double stationary_start_s = 3.0;  ///< standing still before driving off
-  double stationary_end_s = 2.0;    ///< standing still at the end
+  double corner_lat_acc = 1.5;       ///< lateral acceleration limit in turns [m/s^2]
+  double max_accel = 1.0;            ///< [m/s^2]
+  double max_decel = 1.5;            ///< [m/s^2]
+  double stationary_start_s = 3.0;   ///< standing still before driving off
+  double stationary_end_s = 2.0;     ///< standing still at the end
   double terrain_amplitude_m = 3.0;  ///< hills: amplitude of the ground height
   double terrain_wavelength_m = 500.0;
-  double imu_height_m = 0.93;     ///< IMU above the road surface
-  bool look_alike = false;        ///< every block built the same (false-loop tests)
+  double imu_height_m = 0.93;  ///< IMU above the road surface
+  bool look_alike = false;     ///< every block built the same (false-loop tests)
 };
 
 /// A given pose file instead of the city drive.
 struct FileTrajectoryConfig {
-  std::string file;            ///< empty: the procedural city drive
-  std::string format = "tum";  ///< tum | kitti-poses | oxts (an oxts/ folder or drive folder)
-  std::string times;           ///< kitti-poses: times.txt (default: ../sequences/NN/times.txt)
-  std::string calib;           ///< kitti-poses: calib.txt with Tr (velo -> cam0), same default
+  std::string file;             ///< empty: the procedural city drive
+  std::string format = "tum";   ///< tum | kitti-poses | oxts (an oxts/ folder or drive folder)
+  std::string times;            ///< kitti-poses: times.txt (default: ../sequences/NN/times.txt)
+  std::string calib;            ///< kitti-poses: calib.txt with Tr (velo -> cam0), same default
   double max_duration_s = 0.0;  ///< 0: all of it
 };
 
 struct TrajectoryConfig {
-  double knot_s = 0.2;       ///< B-spline knot spacing [s]
-  double smoothing = 1e-3;   ///< second-difference penalty of the fit
+  double knot_s = 0.2;      ///< B-spline knot spacing [s]
+  double smoothing = 1e-3;  ///< second-difference penalty of the fit
   FileTrajectoryConfig from_file;
 };
 
 struct ImuConfig {
   double rate_hz = 100.0;
-  ImuNoise noise;                  ///< densities; zeros allowed here (noise-free simulation)
-  double acc_bias_init = 0.05;     ///< sigma of the initial accelerometer bias [m/s^2]
-  double gyro_bias_init = 0.002;   ///< sigma of the initial gyro bias [rad/s]
+  ImuNoise noise;                 ///< densities; zeros allowed here (noise-free simulation)
+  double acc_bias_init = 0.05;    ///< sigma of the initial accelerometer bias [m/s^2]
+  double gyro_bias_init = 0.002;  ///< sigma of the initial gyro bias [rad/s]
 };
 
 struct GnssConfig {
   double rate_hz = 1.0;
-  double sigma_h_m = 0.5;        ///< horizontal noise per axis
-  double sigma_v_m = 1.0;        ///< vertical noise
+  double sigma_h_m = 0.5;                      ///< horizontal noise per axis
+  double sigma_v_m = 1.0;                      ///< vertical noise
   std::vector<std::array<double, 2>> outages;  ///< [start, end] s after the drive start: no fix
-  double outlier_prob = 0.0;     ///< chance of a fix with a gross error
-  double outlier_m = 20.0;       ///< size of a gross horizontal error
+  double outlier_prob = 0.0;                   ///< chance of a fix with a gross error
+  double outlier_m = 20.0;                     ///< size of a gross horizontal error
   Eigen::Vector3d p_b_a = Eigen::Vector3d::Zero();  ///< antenna position in the body frame
 };
 
@@ -71,7 +71,7 @@ struct WheelConfig {
 
 struct LidarConfig {
   double rate_hz = 10.0;
-  int beams = 64;                  ///< 64 = the HDL-64E table; fewer = evenly thinned table
+  int beams = 64;  ///< 64 = the HDL-64E table; fewer = evenly thinned table
   double azimuth_res_deg = 0.2;
   double range_noise_m = 0.02;
   double min_range_m = 2.0;
@@ -79,15 +79,15 @@ struct LidarConfig {
   /// T_b_l as translation [m] and roll/pitch/yaw [deg] (default: KITTI's calib_imu_to_velo).
   Eigen::Vector3d t_b_l = Eigen::Vector3d(0.8105439, -0.3070544, 0.8027241);
   Eigen::Vector3d rpy_b_l_deg = Eigen::Vector3d(-0.849327, 0.116644, 0.043276);
-  bool enabled = true;             ///< false: no velodyne_points/ at all
+  bool enabled = true;  ///< false: no velodyne_points/ at all
 };
 
 struct WorldConfig {
   double building_height_min_m = 6.0;
   double building_height_max_m = 25.0;
   double pole_spacing_m = 30.0;
-  double tree_prob = 0.5;         ///< chance of a tree at each tree slot (every 12 m)
-  double parked_car_prob = 0.4;   ///< chance of a parked car at each slot (every 6 m)
+  double tree_prob = 0.5;        ///< chance of a tree at each tree slot (every 12 m)
+  double parked_car_prob = 0.4;  ///< chance of a parked car at each slot (every 6 m)
 };
 
 struct OriginConfig {

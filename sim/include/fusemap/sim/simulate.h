@@ -38,8 +38,8 @@ struct SimResult {
   SE3 T_b_l;
   LidarModel lidar;
 
-  std::vector<NavState> truth;  ///< at every IMU stamp: p, q, v (world) and the true biases
-  std::vector<ImuSample> imu;   ///< measured: true specific force / rate + bias + white noise
+  std::vector<NavState> truth;     ///< at every IMU stamp: p, q, v (world) and the true biases
+  std::vector<ImuSample> imu;      ///< measured: true specific force / rate + bias + white noise
   std::vector<double> speed_true;  ///< true forward speed (body x) at every IMU stamp [m/s]
   std::vector<WheelSpeed> wheel;   ///< measured at every IMU stamp (written to OXTS `vf`)
   std::vector<SimGnssFix> gnss;

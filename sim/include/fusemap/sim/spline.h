@@ -22,8 +22,8 @@ class CubicBSpline {
 
   /// Least-squares fit to samples (t_k, y_k) on [t_begin, t_end] with knot spacing `knot` and a
   /// penalty `smoothing` * sum (c_{i-1} - 2 c_i + c_{i+1})^2. Throws Error on too few samples.
-  static CubicBSpline Fit(const std::vector<double>& t, const std::vector<double>& y, double t_begin,
-                          double t_end, double knot, double smoothing);
+  static CubicBSpline Fit(const std::vector<double>& t, const std::vector<double>& y,
+                          double t_begin, double t_end, double knot, double smoothing);
 
   /// Evaluates at t (clamped to the domain).
   SplineValue Eval(double t) const;

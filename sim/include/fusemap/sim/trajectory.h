@@ -14,12 +14,12 @@ namespace fusemap::sim {
 
 /// The body state at one instant, with the derivatives the sensors need.
 struct BodyState {
-  Eigen::Vector3d p = Eigen::Vector3d::Zero();        ///< p_w_b [m]
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();            ///< p_w_b [m]
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();  ///< R_w_b
-  Eigen::Vector3d v = Eigen::Vector3d::Zero();        ///< v_w_b [m/s]
-  Eigen::Vector3d a = Eigen::Vector3d::Zero();        ///< d v_w_b / dt [m/s^2]
-  Eigen::Vector3d omega_b = Eigen::Vector3d::Zero();  ///< body rate, in b [rad/s]
-  double roll = 0.0, pitch = 0.0, yaw = 0.0;          ///< [rad], yaw unwrapped
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();            ///< v_w_b [m/s]
+  Eigen::Vector3d a = Eigen::Vector3d::Zero();            ///< d v_w_b / dt [m/s^2]
+  Eigen::Vector3d omega_b = Eigen::Vector3d::Zero();      ///< body rate, in b [rad/s]
+  double roll = 0.0, pitch = 0.0, yaw = 0.0;              ///< [rad], yaw unwrapped
 };
 
 /// A dense sample of a motion to be fitted: time [s], position, Euler angles (yaw unwrapped).
@@ -47,7 +47,9 @@ class Trajectory {
   SE3 Pose(double t) const;  ///< T_w_b(t)
 
   double t_begin() const { return t_first_; }
-  double t_end() const { return t_last_; }  ///< the last fitted sample (the spline may reach further)
+  double t_end() const {
+    return t_last_;
+  }  ///< the last fitted sample (the spline may reach further)
 
  private:
   CubicBSpline x_, y_, z_, roll_, pitch_, yaw_;

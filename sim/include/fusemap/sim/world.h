@@ -63,8 +63,8 @@ class World {
   double cell_ = 4.0;
   double x0_ = 0.0, y0_ = 0.0;
   int nx_ = 0, ny_ = 0;
-  double z_top_ = 0.0;                 ///< highest point of any primitive
-  std::vector<uint32_t> cell_start_;   ///< CSR: primitives of cell c at [start[c], start[c+1])
+  double z_top_ = 0.0;                ///< highest point of any primitive
+  std::vector<uint32_t> cell_start_;  ///< CSR: primitives of cell c at [start[c], start[c+1])
   std::vector<uint32_t> cell_items_;
 };
 

@@ -34,11 +34,12 @@ struct SimulatedDriveOptions {
   int gnss_every = 1;                             ///< a fix every this many key frames
   bool imu = true;                                ///< synthesize IMU and pre-integrate
   ImuNoise imu_noise;
-  Eigen::Vector3d true_ba{0.05, -0.03, 0.02};     ///< initial true biases
+  Eigen::Vector3d true_ba{0.05, -0.03, 0.02};  ///< initial true biases
   Eigen::Vector3d true_bg{0.002, -0.001, 0.0015};
   // Perturbation of the initial states around the truth (biases start at zero).
   double init_sigma_p = 0.5, init_sigma_theta = 0.02, init_sigma_v = 0.3;
-  SE3 T_b_l{Eigen::Quaterniond(Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitZ())), Eigen::Vector3d(0.8, 0.0, 1.2)};
+  SE3 T_b_l{Eigen::Quaterniond(Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitZ())),
+            Eigen::Vector3d(0.8, 0.0, 1.2)};
   Eigen::Vector3d p_b_a{0.3, -0.2, 1.5};
   uint32_t seed = 7;
 };
@@ -46,8 +47,8 @@ struct SimulatedDriveOptions {
 struct SimulatedDrive {
   struct Relative {
     int i, j;
-    SE3 T;                 ///< lidar odometry: T_li_lj; loops: T_bi_bj
-    Matrix6d covariance;   ///< in the frame of T
+    SE3 T;                ///< lidar odometry: T_li_lj; loops: T_bi_bj
+    Matrix6d covariance;  ///< in the frame of T
   };
   struct Gnss {
     int k;
@@ -57,10 +58,10 @@ struct SimulatedDrive {
   SimulatedDriveOptions options;
   std::vector<NavState> truth;
   std::vector<NavState> initial;
-  NavState prior;                       ///< measured first state (truth + prior noise)
+  NavState prior;  ///< measured first state (truth + prior noise)
   Matrix6d prior_pose_cov;
   Eigen::Matrix<double, 9, 9> prior_speed_bias_cov;
-  std::vector<Relative> lidar;          ///< lidar[k-1] joins k-1 and k
+  std::vector<Relative> lidar;  ///< lidar[k-1] joins k-1 and k
   std::vector<Relative> loops;
   std::vector<Gnss> gnss;
   std::vector<std::shared_ptr<ImuPreintegration>> imu;  ///< imu[k-1] joins k-1 and k
