@@ -47,6 +47,20 @@ void PrintFixLine(std::FILE* out, const char* what, const nlohmann::json& d) {
                d.value("max_m", 0.0));
 }
 
+// Each factor type's source, and the inputs taken from the reference (or none).
+void PrintInputSources(std::FILE* out, const pipeline::RunResult& r) {
+  for (const auto& [type, source] : r.factor_sources) {
+    if (source != "off")
+      std::fprintf(out, "%-22s %s\n", (type + " source:").c_str(), source.c_str());
+  }
+  std::string derived;
+  for (const std::string& d : r.reference_derived) derived += (derived.empty() ? "" : "; ") + d;
+  std::fprintf(out, "%-22s %s\n", "reference-derived:",
+               !derived.empty()     ? derived.c_str()
+               : r.reference_inputs ? "none"
+                                    : "none (input.reference_inputs false)");
+}
+
 }  // namespace
 
 void PrintProgressBar(const pipeline::Progress& p) {
@@ -136,6 +150,7 @@ void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
                  c.max_horizontal_m, c.max_vertical_m);
     line("key frames vs smoothed:", r.keyframes_error_smoothed);
   }
+  if (!r.factor_sources.empty()) PrintInputSources(out, r);
   for (const std::string& n : r.notes) std::fprintf(out, "note: %s\n", n.c_str());
 }
 
@@ -169,6 +184,7 @@ nlohmann::json RunSummaryJson(const pipeline::RunResult& r) {
                       {"time_s", r.time_s},
                       {"skipped_scans", r.skipped_scans},
                       {"evaluated_against", r.evaluated_against},
+                      {"reference_derived", r.reference_derived},
                       {"keyframes_error", ErrorsJson(r.keyframes_error)},
                       {"odometry_error", ErrorsJson(r.odometry_error)}};
   const nlohmann::json fixes = FixDistance(r);

@@ -667,6 +667,25 @@ def evaluation_rows(evaluation):
     return rows
 
 
+def input_sources_html(report):
+    """The factor types' sources and the inputs taken from the reference, when the run names them."""
+    sources = report.get("factor_sources")
+    if not isinstance(sources, dict) or not sources:
+        return []
+    rows = [[html.escape(str(k)), html.escape(str(sources[k]))] for k in sorted(sources)]
+    out = [table(["factor", "source"], rows, "sources")]
+    derived = report.get("reference_derived")
+    derived = [str(d) for d in derived] if isinstance(derived, list) else []
+    if derived:
+        out.append("<p><b>Inputs derived from the reference</b> (not independent of what the run "
+                   "is evaluated against): %s.</p>" % html.escape("; ".join(derived)))
+    else:
+        out.append("<p>No input is derived from the reference%s.</p>"
+                   % (" (input.reference_inputs false)"
+                      if report.get("reference_inputs") is False else ""))
+    return out
+
+
 CSS = """
 body{font-family:sans-serif;margin:24px auto;max-width:1180px;color:#222;background:#fff}
 h1{font-size:26px;margin-bottom:4px}h2{font-size:20px;border-bottom:1px solid #ccc;margin-top:32px}
@@ -730,6 +749,7 @@ def build(out_dir):
         body.append("<p><b>Evaluated against %s</b>: %s, %s.</p>"
                     % (html.escape(truth_label), esc(reference.get("file", "-")),
                        esc(reference.get("format", "-"))))
+    body.extend(input_sources_html(report))
     if "wheel_scale" in report:
         body.append("<p>Estimated wheel-encoder scale: %s.</p>" % esc(report["wheel_scale"], 5))
     skipped = report.get("skipped_scans_by_reason")

@@ -221,10 +221,22 @@ SensorLog ReadKittiRaw(const std::string& drive_dir, const KittiReadOptions& opt
     log.gnss.push_back(f);
   }
 
+  // A simulated drive (sim.yaml beside oxts/) writes its simulated wheel encoder into vf; a
+  // recorded one has the INS's forward velocity there, which is the reference, not an encoder.
+  const bool simulated = fs::exists(drive / "sim.yaml");
+  log.stream_sources.imu = {simulated ? "oxts ax..az, wx..wz: the simulated IMU"
+                                      : "oxts ax..az, wx..wz: the INS's own accelerometers and "
+                                        "gyros",
+                            false};
+  log.stream_sources.wheel = {simulated ? "oxts vf: the simulated wheel encoder"
+                                        : "oxts vf: the INS's forward velocity (reference-derived)",
+                              !simulated};
+  log.stream_sources.gnss = {"oxts lat/lon/alt: the INS's solution, the ground truth itself", true};
   const fs::path gnss_dir = drive / "gnss";
   if (fs::exists(gnss_dir)) {
     log.gnss = ReadGnssFolder(gnss_dir, options);
     log.gnss_independent = true;
+    log.stream_sources.gnss = {"gnss/: the log's own receiver fixes", false};
     if (fs::exists(gnss_dir / "antenna.txt")) {
       const std::vector<double> p =
           ReadKittiCalibValues((gnss_dir / "antenna.txt").string(), "p_b_a", 3);

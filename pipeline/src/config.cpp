@@ -27,6 +27,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("input.topic_lidar", c.input.topic_lidar);
   v("input.topic_gnss", c.input.topic_gnss);
   v("input.topic_wheel", c.input.topic_wheel);
+  v("input.reference_inputs", c.input.reference_inputs);
   v("extrinsics.override_T_b_l", c.extrinsics.override_T_b_l);
   v("extrinsics.t_b_l", c.extrinsics.t_b_l, -100.0, 100.0);
   v("extrinsics.rpy_b_l_deg", c.extrinsics.rpy_b_l_deg, -360.0, 360.0);
@@ -225,6 +226,11 @@ void PipelineConfig::Validate() const {
   if (gnss.source != "auto" && gnss.source != "log" && gnss.source != "truth") {
     throw ConfigError("gnss.source",
                       "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");
+  }
+  if (!input.reference_inputs && gnss.source == "truth") {
+    throw ConfigError("input.reference_inputs",
+                      "false, but gnss.source is \"truth\" (GNSS from the ground truth); set "
+                      "gnss.source to \"auto\" or \"log\"");
   }
   if (gnss.loss != "huber" && gnss.loss != "cauchy" && gnss.loss != "none") {
     throw ConfigError("gnss.loss",

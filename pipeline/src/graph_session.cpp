@@ -58,6 +58,14 @@ Matrix6d HeadingFreeCovariance(const SE3& T_w_b, const Matrix6d& configured) {
   return cov;
 }
 
+// Standard deviation of a prior's components that it leaves free (a speed prior on key frame 0
+// added after its pose prior): large enough to carry no information.
+constexpr double kFreeSigma = 1e4;
+// The start velocity without the ground truth: the odometry over this long after key frame 0,
+// and below this speed a standstill.
+constexpr double kFirstMotionWindowS = 0.5;
+constexpr double kStartRestSpeedMps = 0.1;
+
 // Every encoder speed of the key frame's span at rest (at least three): the vehicle stood.
 bool AtRest(const std::vector<WheelSpeed>& wheel) {
   for (const WheelSpeed& w : wheel) {
@@ -167,17 +175,18 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
   std::shared_ptr<ImuPreintegration> imu;
   KeyFrameSlices cut_here;                  // only when the key frame comes without its slices
   const KeyFrameSlices* sensors = nullptr;  // k > 0: from the previous key frame to this one
-  if (k == 0 && ctx_.has_gt) {
+  if (k == 0) {
     init.v = StartVelocity(kf.t_ns);
-  } else if (k > 0) {
+  } else {
     // Velocity and biases continue the previous key frame's estimate: through the IMU when it is
     // on (so the new IMU factor starts near zero), else the mean velocity of the lidar guess.
-    const NavState prev = graph_.State(k - 1);
+    NavState prev = graph_.State(k - 1);
     sensors = &SlicesOf(kf, prev.t_ns, &cut_here);
     init.ba = prev.ba;
     init.bg = prev.bg;
     const double dt = NsToSec(kf.t_ns - prev.t_ns);
     if (dt > 0) init.v = (guess.p - est_body_.back().p) / dt;
+    if (start_speed_pending_) prev.v = AddStartSpeedPrior(FirstMotionVelocity(kf, init.v));
     if (use_.imu) {
       imu = MakeImu(k, prev, *sensors);
       if (imu) init.v = imu->Predict(prev).v;
@@ -195,7 +204,9 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
       const Matrix6d cov = ctx_.heading_from_gnss && use_.gnss
                                ? HeadingFreeCovariance(guess, prior_pose_cov_)
                                : prior_pose_cov_;
-      graph_.AddPrior(0, init, cov, prior_sb_cov_);
+      Matrix9d sb_cov = prior_sb_cov_;  // a speed prior waiting for key frame 1: loose until then
+      if (start_speed_pending_) sb_cov.topLeftCorner<3, 3>() *= std::pow(kFreeSigma, 2);
+      graph_.AddPrior(0, init, cov, sb_cov);
     }
   } else {
     const Matrix6d cov = CovarianceFromInformation(kf.information, c.noise.lidar_covariance_scale);
@@ -217,7 +228,20 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
   time_s_ += Seconds(t0);
 }
 
-Eigen::Vector3d GraphSession::StartVelocity(int64_t t_ns) const {
+Eigen::Vector3d GraphSession::StartVelocity(int64_t t_ns) {
+  if (!ctx_.truth_inputs) {
+    // Without the ground truth as an input: from the first motion, with key frame 1 (a log
+    // without ground truth and reference inputs allowed keeps the zero of the prior it had).
+    start_speed_pending_ = !ctx_.config->input.reference_inputs && use_.prior;
+    start_velocity_source_ = !use_.prior ? "none (factors.prior off)"
+                             : ctx_.config->input.reference_inputs
+                                 ? "zero (the log has no ground truth)"
+                                 : "the first motion (set with key frame 1)";
+    return Eigen::Vector3d::Zero();
+  }
+  k0_velocity_from_truth_ = true;
+  start_velocity_source_ =
+      "the ground truth's mean velocity over 0.1 s at key frame 0 (reference-derived)";
   // The start velocity, with the start pose: the ground truth's mean velocity over 0.1 s around
   // the key frame, one-sided where the ground truth begins (or ends) within 0.05 s of it. KITTI
   // sync drives stamp their first scan with the first OXTS packet: a centred window there found
@@ -231,6 +255,48 @@ Eigen::Vector3d GraphSession::StartVelocity(int64_t t_ns) const {
     return (after.p - before.p) / NsToSec(b - a);
   }
   return Eigen::Vector3d::Zero();
+}
+
+Eigen::Vector3d GraphSession::AddStartSpeedPrior(const Eigen::Vector3d& v_w) {
+  start_speed_pending_ = false;
+  const bool moving = v_w.norm() >= kStartRestSpeedMps;
+  const char* what = use_.lidar ? "lidar odometry" : "dead reckoning";
+  char text[256];
+  if (moving && ctx_.heading_from_gnss && use_.gnss) {
+    // w is ENU at the first fix with the heading left to the fixes: the direction of the first
+    // motion in w is not known yet, only its initial value.
+    std::snprintf(text, sizeof(text),
+                  "none: the %s moves off at %.2f m/s, but the start heading is left to the GNSS "
+                  "fixes, so its direction in w is unknown",
+                  what, v_w.norm());
+    start_velocity_source_ = text;
+    return v_w;
+  }
+  const Eigen::Vector3d v = moving ? v_w : Eigen::Vector3d::Zero();
+  NavState s0 = graph_.State(0);
+  s0.v = v;
+  Matrix9d sb_cov = Matrix9d::Identity() * kFreeSigma * kFreeSigma;  // the speed alone
+  sb_cov.topLeftCorner<3, 3>() = prior_sb_cov_.topLeftCorner<3, 3>();
+  graph_.AddPrior(0, s0, Matrix6d::Identity() * kFreeSigma * kFreeSigma, sb_cov);
+  std::snprintf(text, sizeof(text),
+                "the first %s motion after key frame 0 in w: (%.2f, %.2f, %.2f) m/s%s", what,
+                v_w.x(), v_w.y(), v_w.z(), moving ? "" : ", below 0.1 m/s: zero (standstill)");
+  start_velocity_source_ = text;
+  return v;
+}
+
+Eigen::Vector3d GraphSession::FirstMotionVelocity(const KeyFrameInput& kf,
+                                                  const Eigen::Vector3d& keyframe_mean) const {
+  // The odometry poses of the scans from key frame 0 on, over at most kFirstMotionWindowS: the
+  // velocity right after key frame 0, where the key frames' mean would average a standstill in.
+  const std::vector<StampedPose>& odo = kf.odometry;
+  const int64_t t0 = graph_.State(0).t_ns;
+  size_t a = 0;
+  while (a < odo.size() && odo[a].t_ns < t0) ++a;
+  size_t b = a;
+  while (b + 1 < odo.size() && odo[b + 1].t_ns <= t0 + SecToNs(kFirstMotionWindowS)) ++b;
+  if (b == a || b >= odo.size()) return keyframe_mean;
+  return correction_.q * (odo[b].p - odo[a].p) / NsToSec(odo[b].t_ns - odo[a].t_ns);
 }
 
 const KeyFrameSlices& GraphSession::SlicesOf(const KeyFrameInput& kf, int64_t t_prev_ns,

@@ -55,6 +55,9 @@ struct SessionContext {
   const SensorLog* log = nullptr;
   SE3 T_b_l;
   bool has_gt = false;
+  /// has_gt and input.reference_inputs: the ground truth may give inputs (the start velocity,
+  /// GNSS factors from it); false: it is only evaluated against.
+  bool truth_inputs = false;
   bool has_imu = false;
   bool has_wheel = false;
   bool has_odometry_prior = false;  ///< `--odometry` poses for the scans
@@ -100,6 +103,10 @@ class GraphSession {
   int standstill_factors() const { return standstill_factors_; }
   double time_s() const { return time_s_; }  ///< in AddKeyFrame and Finish
   const std::vector<std::string>& notes() const { return notes_; }
+  /// Where the start velocity (the prior on key frame 0's speed) came from, one phrase, and
+  /// whether that was the ground truth.
+  const std::string& start_velocity_source() const { return start_velocity_source_; }
+  bool start_velocity_from_reference() const { return k0_velocity_from_truth_; }
   /// The optimized key-frame body poses with their stamps.
   std::vector<StampedPose> Trajectory() const;
 
@@ -109,7 +116,17 @@ class GraphSession {
   void Optimize(bool final_solve = false);
   void AddGnss(int k, const KeyFrameInput& kf);
   /// The ground truth's mean velocity over 0.1 s around t_ns (zero when it has none there).
-  Eigen::Vector3d StartVelocity(int64_t t_ns) const;
+  /// Without ground-truth inputs: zero, and when input.reference_inputs is false the speed
+  /// prior waits for key frame 1 (AddStartSpeedPrior).
+  Eigen::Vector3d StartVelocity(int64_t t_ns);
+  /// The world-frame velocity of the odometry over the first 0.5 s after key frame 0 (kf is key
+  /// frame 1); `keyframe_mean` when its poses do not span that.
+  Eigen::Vector3d FirstMotionVelocity(const KeyFrameInput& kf,
+                                      const Eigen::Vector3d& keyframe_mean) const;
+  /// Without inputs from the ground truth (input.reference_inputs false): the start velocity
+  /// from the motion of key frames 0 to 1, `v_w` (zero at standstill), as a speed prior on key
+  /// frame 0 added with key frame 1; returns the velocity used.
+  Eigen::Vector3d AddStartSpeedPrior(const Eigen::Vector3d& v_w);
   /// The key frame's slices from t_prev_ns (the previous key frame) on: those it carries, else
   /// cut from the log into *cut_here.
   const KeyFrameSlices& SlicesOf(const KeyFrameInput& kf, int64_t t_prev_ns,
@@ -155,6 +172,9 @@ class GraphSession {
   int standstill_factors_ = 0;
   double time_s_ = 0.0;
   std::vector<std::string> notes_;
+  bool start_speed_pending_ = false;  ///< key frame 0's speed prior waits for key frame 1
+  bool k0_velocity_from_truth_ = false;
+  std::string start_velocity_source_;
 };
 
 }  // namespace fusemap::pipeline

@@ -9,6 +9,7 @@
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/trajectory_io.h"
 #include "graph_session.h"
+#include "input_sources.h"
 #include "motion_run.h"
 #include "output_stage.h"
 #include "report_json.h"
@@ -23,9 +24,14 @@ RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
                           const std::string& out_dir, const RunOptions& options,
                           Clock::time_point t_start) {
   if (log.imu.size() < 2 || log.wheel.size() < 2) {
+    const bool dropped =
+        !config.input.reference_inputs && log.stream_sources.wheel.reference_derived;
     throw InputError(result.dataset, 0,
-                     "the dataset has no lidar scans, and not both IMU samples and wheel speeds: "
-                     "nothing to map");
+                     "the dataset has no lidar scans, and not both IMU samples and wheel speeds" +
+                         std::string(dropped ? " (its wheel stream is derived from the reference "
+                                               "and input.reference_inputs is false)"
+                                             : "") +
+                         ": nothing to map");
   }
   const fs::path partial = PrepareOutput(out_dir);
   WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
@@ -44,6 +50,7 @@ RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
   ctx.log = &log;
   ctx.T_b_l = log.extrinsics.T_b_l;
   ctx.has_gt = !log.ground_truth.empty();
+  ctx.truth_inputs = ctx.has_gt && config.input.reference_inputs;
   ctx.has_imu = true;
   ctx.has_wheel = true;
   SetUpGnss(config, log, &ctx, &result.notes);
@@ -54,8 +61,13 @@ RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
   requested.lidar = requested.loop = false;
   SE3 T_w_b0 = LevelledStart(log.imu);
   MotionFrames frames = DeadReckon(config.motion, log, T_w_b0, Eigen::Vector3d::Zero());
-  if (ctx.has_gt && PoseAt(log.ground_truth, frames.dead_reckoning.front().t_ns, &T_w_b0)) {
+  StartPoseSource start{
+      "the IMU's gravity: roll and pitch from the accelerometer's mean specific "
+      "force of the first second, yaw 0, at the origin",
+      false};
+  if (ctx.truth_inputs && PoseAt(log.ground_truth, frames.dead_reckoning.front().t_ns, &T_w_b0)) {
     frames = DeadReckon(config.motion, log, T_w_b0, Eigen::Vector3d::Zero());
+    start = {"the ground truth at the first key frame (reference-derived)", true};
   }
   char text[256];
   std::snprintf(text, sizeof(text),
@@ -72,6 +84,7 @@ RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
   GraphSession main(ctx, requested);
   for (const KeyFrameInput& in : frames.keyframes) main.AddKeyFrame(in);
   main.Finish();
+  NameInputSources(ctx, main, start, &result);
   for (const std::string& n : main.notes()) result.notes.push_back(n);
   result.keyframes = main.graph().NumKeyFrames();
   result.gnss_factors = main.gnss_factors();

@@ -78,6 +78,13 @@ void AddEvaluation(const RunResult& result, nlohmann::json* j) {
   (*j)["reference_check"] = ReferenceCheckJson(result);
 }
 
+// Where each factor type's measurements come from and which inputs the reference gave.
+void AddInputSources(const RunResult& result, nlohmann::json* j) {
+  (*j)["reference_inputs"] = result.reference_inputs;
+  (*j)["factor_sources"] = result.factor_sources;
+  (*j)["reference_derived"] = result.reference_derived;
+}
+
 }  // namespace
 
 nlohmann::json ToJson(const TrajectoryErrors& e) {
@@ -120,6 +127,7 @@ nlohmann::json RunReport(const RunResult& result, const GraphSession& main,
                         {"min_points", eval::MapSharpnessOptions().min_points}};
   j["factors"] = ToJson(main.use());
   j["gnss_source"] = result.gnss_source;
+  AddInputSources(result, &j);
   if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
   j["timings_s"] = {{"total", result.time_s},
                     {"read_log", result.read_time_s},
@@ -169,6 +177,7 @@ nlohmann::json MotionReport(const RunResult& result, const GraphSession& main,
                  {"map_points", 0}};
   j["factors"] = ToJson(main.use());
   j["gnss_source"] = result.gnss_source;
+  AddInputSources(result, &j);
   if (main.use().wheel) j["wheel_scale"] = main.graph().wheel_scale();
   j["timings_s"] = {{"total", result.time_s},
                     {"read_log", result.read_time_s},

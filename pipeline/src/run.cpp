@@ -17,6 +17,7 @@
 #include "frontend_stage.h"
 #include "fusemap/pipeline/run_files.h"
 #include "graph_session.h"
+#include "input_sources.h"
 #include "motion_run.h"
 #include "motion_stage.h"
 #include "output_stage.h"
@@ -39,6 +40,7 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   SensorLog log = ReadDataset(config_in, dataset_path, kind);
   result.read_time_s = Seconds(t_start);
   result.notes = log.notes;
+  DropReferenceDerivedStreams(config_in, &log, &result.notes);
   PipelineConfig config = config_in;
   ApplyStatedNoise(log, &config, &result.notes);
   if (config.extrinsics.override_T_b_l && log.extrinsics.has_T_b_l) {
@@ -54,7 +56,8 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   const std::filesystem::path partial = PrepareOutput(out_dir);
   WriteText(partial / "config.yaml", PipelineConfigToYaml(config));
   SessionContext ctx = LidarSessionContext(config, log, kind, in, options, &result);
-  const SE3 T_w_b0 = LidarStartPose(log, ctx, in, &result.notes);
+  const StartPose start = LidarStartPose(log, ctx, in, &result.notes);
+  const SE3& T_w_b0 = start.T_w_b0;
 
   // Scans -> front end -> key frames -> back end (its own thread); the ablation keeps a copy.
   FrontEnd front(config, log, kind, in, T_w_b0, out_dir, ctx.has_imu, ctx.has_wheel);
@@ -74,6 +77,7 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   front.NoteSkips(&result);
   if (main.graph().NumKeyFrames() < 2) throw front.NothingToMap(main.graph().NumKeyFrames());
   FinishBackEnd(&main, &result);
+  NameInputSources(ctx, main, {start.source, start.from_reference}, &result);
   front.Summarize(&result);
 
   // Results -> outputs, evaluation, ablation, report.json.

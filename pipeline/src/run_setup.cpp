@@ -21,7 +21,10 @@ bool GoodFix(const GnssFix& f) {
 
 // The log's own fixes in w (ENU at the log's origin, else at its first good fix), the used ones
 // those of the first gnss.use_until_s seconds.
-void UseLogFixes(const PipelineConfig& config, const SensorLog& log, SessionContext* ctx,
+// `log_origin`: the log's geodetic origin of w, when w is placed there (else ENU at the first
+// good fix, with the heading left to the fixes).
+void UseLogFixes(const PipelineConfig& config, const SensorLog& log,
+                 const std::optional<Geodetic>& log_origin, SessionContext* ctx,
                  std::vector<std::string>* notes) {
   const auto first = std::find_if(log.gnss.begin(), log.gnss.end(), GoodFix);
   if (first == log.gnss.end()) {
@@ -29,8 +32,8 @@ void UseLogFixes(const PipelineConfig& config, const SensorLog& log, SessionCont
     return;
   }
   Geodetic origin{first->lat_deg, first->lon_deg, first->alt_m};
-  if (log.world_origin) {
-    origin = *log.world_origin;
+  if (log_origin) {
+    origin = *log_origin;
   } else {
     ctx->heading_from_gnss = true;
     char text[256];
@@ -93,26 +96,38 @@ void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContex
   ctx->gnss_source = GnssSource::kNone;
   if (!config.factors.gnss) return;
   // A log without ground truth and without a geodetic origin (a bag): w becomes ENU at the first
-  // good fix, with the start heading unknown.
+  // good fix, with the start heading unknown. So does a log whose start pose is not taken from
+  // its ground truth (input.reference_inputs false): its geodetic origin is the reference's
+  // first position, and w is not the reference's frame.
+  const bool reference_inputs = config.input.reference_inputs;
+  const std::optional<Geodetic> log_origin =
+      reference_inputs ? log.world_origin : std::optional<Geodetic>();
+  const bool start_from_truth = ctx->has_gt && reference_inputs;
   const bool log_usable =
-      log.gnss_independent && !log.gnss.empty() && (log.world_origin || !ctx->has_gt);
+      log.gnss_independent && !log.gnss.empty() && (log_origin || !start_from_truth);
   const std::string& want = config.gnss.source;
   if (want == "log" || (want == "auto" && log_usable)) {
     if (!log.gnss_independent || log.gnss.empty()) {
       throw ConfigError("gnss.source",
                         "\"log\" but the log has no GNSS fixes independent of its ground truth");
     }
-    if (!log.world_origin && ctx->has_gt) {
+    if (!log_origin && start_from_truth) {
       notes->push_back(
           "gnss factors off: the log's world frame has no geodetic origin (it starts at a "
           "levelled first pose with unknown heading), so its fixes cannot be placed in it");
       return;
     }
-    UseLogFixes(config, log, ctx, notes);
+    UseLogFixes(config, log, log_origin, ctx, notes);
     return;
   }
   if (!ctx->has_gt) {
     notes->push_back("gnss factors off: the log has no independent fixes and no ground truth");
+    return;
+  }
+  if (!reference_inputs) {
+    notes->push_back(
+        "gnss factors off: the log has no fixes independent of its reference, and "
+        "input.reference_inputs is false (no GNSS from the ground truth)");
     return;
   }
   ctx->gnss_source = GnssSource::kTruth;
@@ -155,6 +170,7 @@ SessionContext LidarSessionContext(const PipelineConfig& config, const SensorLog
   ctx.log = &log;
   ctx.T_b_l = in.T_b_l;
   ctx.has_gt = !log.ground_truth.empty();
+  ctx.truth_inputs = ctx.has_gt && config.input.reference_inputs;
   ctx.has_imu = log.imu.size() >= 2;
   ctx.has_wheel = log.wheel.size() >= 2;
   ctx.has_odometry_prior = in.prior.has_value();
@@ -167,28 +183,51 @@ SessionContext LidarSessionContext(const PipelineConfig& config, const SensorLog
   if (config.factors.imu && !ctx.has_imu) {
     result->notes.push_back("imu factors off: the log has no IMU samples");
   }
-  if (config.factors.wheel && !ctx.Available(config.factors).wheel) {
+  const bool wheel_dropped =
+      !config.input.reference_inputs && log.stream_sources.wheel.reference_derived;
+  if (config.factors.wheel && !ctx.Available(config.factors).wheel && !wheel_dropped) {
     result->notes.push_back("wheel factors off: the log has no wheel speeds or no gyro");
   }
   return ctx;
 }
 
-SE3 LidarStartPose(const SensorLog& log, const SessionContext& ctx, const LidarRunInputs& in,
-                   std::vector<std::string>* notes) {
-  SE3 T_w_b0;
-  if (ctx.has_gt && PoseAt(log.ground_truth, log.scans.front().t_ns, &T_w_b0)) {
-    notes->push_back("start pose from the ground truth at the first scan");
+StartPose LidarStartPose(const SensorLog& log, const SessionContext& ctx, const LidarRunInputs& in,
+                         std::vector<std::string>* notes) {
+  StartPose start;
+  if (ctx.truth_inputs && PoseAt(log.ground_truth, log.scans.front().t_ns, &start.T_w_b0)) {
+    start.source = "the ground truth at the first scan (reference-derived)";
+    start.from_reference = true;
   } else if (in.prior) {
-    T_w_b0 = in.prior->T_w_l.front() * in.T_b_l.Inverse();
-    notes->push_back("start pose from the --odometry file's first pose (its world frame)");
+    start.T_w_b0 = in.prior->T_w_l.front() * in.T_b_l.Inverse();
+    start.source = "the --odometry file's first pose (its world frame)";
   } else {
-    T_w_b0 = ctx.has_imu ? LevelledStart(log.imu) : SE3();
-    notes->push_back(ctx.has_imu ? "start pose levelled from the accelerometer (no ground "
-                                   "truth at the first scan)"
-                                 : "start pose: the first scan's frame (no ground truth, "
-                                   "no IMU)");
+    start.T_w_b0 = ctx.has_imu ? LevelledStart(log.imu) : SE3();
+    start.source = ctx.has_imu ? "the IMU's gravity: roll and pitch from the accelerometer's mean "
+                                 "specific force of the first second, yaw 0, at the origin"
+                               : "the first scan's frame (no IMU)";
   }
-  return T_w_b0;
+  std::string note = "start pose from " + start.source;
+  if (!start.from_reference && !in.prior) {
+    note += ctx.has_gt && !ctx.truth_inputs
+                ? " (input.reference_inputs false: not from the ground truth)"
+                : " (no ground truth at the first scan)";
+  }
+  notes->push_back(note);
+  return start;
+}
+
+void DropReferenceDerivedStreams(const PipelineConfig& config, SensorLog* log,
+                                 std::vector<std::string>* notes) {
+  if (config.input.reference_inputs) return;
+  if (log->stream_sources.wheel.reference_derived && !log->wheel.empty()) {
+    notes->push_back("input.reference_inputs false: the wheel stream (" +
+                     log->stream_sources.wheel.label + ") is not read: no wheel factors");
+    log->wheel.clear();
+  }
+  notes->push_back(
+      "input.reference_inputs false: no input is taken from the reference; the world frame is "
+      "not the reference's, so only the SE(3)-aligned errors compare (the unaligned ones measure "
+      "the frames' offset)");
 }
 
 }  // namespace fusemap::pipeline

@@ -55,9 +55,23 @@ SessionContext LidarSessionContext(const PipelineConfig& config, const SensorLog
                                    DatasetKind kind, const LidarRunInputs& in,
                                    const RunOptions& options, RunResult* result);
 
-/// The body's start pose T_w_b0: the ground truth at the first scan, else the --odometry file's
-/// first pose, else levelled from the accelerometer (else identity); a note says which.
-SE3 LidarStartPose(const SensorLog& log, const SessionContext& ctx, const LidarRunInputs& in,
-                   std::vector<std::string>* notes);
+/// The body's start pose T_w_b0 and where it came from.
+struct StartPose {
+  SE3 T_w_b0;
+  std::string source;           ///< one phrase, e.g. "the ground truth at the first scan ..."
+  bool from_reference = false;  ///< taken from the ground truth
+};
+
+/// The start pose: the ground truth at the first scan (unless input.reference_inputs is false),
+/// else the --odometry file's first pose, else levelled from the accelerometer (else identity);
+/// a note says which.
+StartPose LidarStartPose(const SensorLog& log, const SessionContext& ctx, const LidarRunInputs& in,
+                         std::vector<std::string>* notes);
+
+/// With input.reference_inputs false: the streams the reader marks as derived from the log's
+/// reference (SensorLog::stream_sources, e.g. KITTI raw's OXTS vf as wheel speed) are emptied,
+/// and a note says so and that only the SE(3)-aligned errors compare. Else nothing.
+void DropReferenceDerivedStreams(const PipelineConfig& config, SensorLog* log,
+                                 std::vector<std::string>* notes);
 
 }  // namespace fusemap::pipeline

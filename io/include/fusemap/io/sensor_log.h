@@ -73,6 +73,21 @@ struct ReferenceMotion {
   double sigma_v_mps = 0.0;                       ///< velocity accuracy [m/s]
 };
 
+/// Where one sensor stream of a log comes from, as the reader knows it: a label for the run's
+/// report (e.g. "oxts vf"), and whether the stream is derived from the log's reference (the
+/// GNSS/INS solution its ground truth is), so that the pipeline can leave it out.
+struct StreamSource {
+  std::string label;               ///< empty: the reader states none
+  bool reference_derived = false;  ///< e.g. an INS velocity in place of a wheel encoder
+};
+
+/// The sources of the IMU, wheel and GNSS streams of a log.
+struct StreamSources {
+  StreamSource imu;
+  StreamSource wheel;
+  StreamSource gnss;
+};
+
 struct SensorLog {
   std::string source;  ///< the dataset path it was read from
   std::vector<ImuSample> imu;
@@ -88,6 +103,7 @@ struct SensorLog {
   /// gnss/ folder, a bag's NavSatFix); false when the fixes are the solution the ground truth
   /// itself is (KITTI's OXTS packets), so evaluating against them would be circular.
   bool gnss_independent = false;
+  StreamSources stream_sources;  ///< what the reader knows of where each stream comes from
   Extrinsics extrinsics;
   StatedNoise stated_noise;
   std::shared_ptr<const ScanLoader> loader;  ///< null when the log has no scans

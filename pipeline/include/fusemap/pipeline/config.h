@@ -18,6 +18,11 @@ struct InputConfig {
   std::string topic_lidar;  ///< sensor_msgs/PointCloud2
   std::string topic_gnss;   ///< sensor_msgs/NavSatFix
   std::string topic_wheel;  ///< nav_msgs/Odometry or geometry_msgs/TwistStamped
+  /// false: no input is derived from the log's reference (ground truth): no wheel stream the
+  /// reader marks reference-derived (KITTI raw's OXTS vf), no GNSS from the ground truth, the
+  /// start pose levelled from the IMU (yaw 0) and the start velocity from the first lidar
+  /// motion; the evaluation is then meaningful SE(3)-aligned only.
+  bool reference_inputs = true;
 };
 
 struct ExtrinsicsConfig {

@@ -124,7 +124,14 @@ struct RunResult {
   /// the optimized poses): mean plane thickness of the 0.5 m voxels [m], and their count.
   double map_thickness_m = 0.0;
   size_t map_thickness_voxels = 0;
-  std::string gnss_source;            ///< "log", "truth" or "none"
+  std::string gnss_source;  ///< "log", "truth" or "none"
+  /// input.reference_inputs of the run; where each factor type's measurements come from, by
+  /// type ("lidar", "loop", "imu", "wheel", "gnss", "prior", "odometry"; "off" when unused);
+  /// and the inputs taken from the log's reference (ground truth), one phrase each, empty when
+  /// none.
+  bool reference_inputs = true;
+  std::map<std::string, std::string> factor_sources;
+  std::vector<std::string> reference_derived;
   std::vector<AblationRow> ablation;  ///< empty unless RunOptions::ablation
   std::vector<std::string> notes;
 };
