@@ -9,6 +9,7 @@
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/factors/odometer_factor.h"
+#include "fusemap/factors/sqrt_information.h"
 #include "standstill_factor.h"
 
 namespace fusemap::pipeline {
@@ -403,6 +404,14 @@ void GraphSession::DetectLoops(int k, const KeyFrameInput& kf) {
     const Matrix6d cov = CovarianceFromInformation(lc.information, c.noise.lidar_covariance_scale);
     const RelativePoseMeasurement m =
         RelativePoseMeasurement::FromLidar(lc.T_from_to, cov, ctx_.T_b_l);
+    if (!IsPositiveDefinite<6>(m.covariance)) {
+      // An almost degenerate registration: its covariance, positive definite in the lidar
+      // frame, loses that in rounding when moved to the body frame.
+      notes_.push_back("loop " + std::to_string(lc.from) + " -> " + std::to_string(lc.to) +
+                       " not added: its covariance is not positive definite in the body frame "
+                       "(a nearly degenerate registration)");
+      continue;
+    }
     // How far the loop is from the current estimate: beyond global_loop_error_m the error is
     // spread over the whole graph at the next global solve, not only over the window.
     const SE3 predicted =
