@@ -240,9 +240,6 @@ Eigen::Vector3d GraphSession::StartVelocity(int64_t t_ns) {
                                  : "the first motion (set with key frame 1)";
     return Eigen::Vector3d::Zero();
   }
-  k0_velocity_from_truth_ = true;
-  start_velocity_source_ =
-      "the ground truth's mean velocity over 0.1 s at key frame 0 (reference-derived)";
   // The start velocity, with the start pose: the ground truth's mean velocity over 0.1 s around
   // the key frame, one-sided where the ground truth begins (or ends) within 0.05 s of it. KITTI
   // sync drives stamp their first scan with the first OXTS packet: a centred window there found
@@ -253,8 +250,12 @@ Eigen::Vector3d GraphSession::StartVelocity(int64_t t_ns) {
   const int64_t b = std::min(t_ns + SecToNs(0.05), gt.back().t_ns);
   SE3 before, after;
   if (b > a && PoseAt(gt, a, &before) && PoseAt(gt, b, &after)) {
+    k0_velocity_from_truth_ = true;
+    start_velocity_source_ =
+        "the ground truth's mean velocity over 0.1 s at key frame 0 (reference-derived)";
     return (after.p - before.p) / NsToSec(b - a);
   }
+  start_velocity_source_ = "zero (no ground truth around key frame 0)";
   return Eigen::Vector3d::Zero();
 }
 

@@ -224,6 +224,7 @@ void DropReferenceDerivedStreams(const PipelineConfig& config, SensorLog* log,
                      log->stream_sources.wheel.label + ") is not read: no wheel factors");
     log->wheel.clear();
   }
+  if (log->ground_truth.empty()) return;
   notes->push_back(
       "input.reference_inputs false: no input is taken from the reference; the world frame is "
       "not the reference's, so only the SE(3)-aligned errors compare (the unaligned ones measure "

@@ -70,7 +70,8 @@ StartPose LidarStartPose(const SensorLog& log, const SessionContext& ctx, const 
 
 /// With input.reference_inputs false: the streams the reader marks as derived from the log's
 /// reference (SensorLog::stream_sources, e.g. KITTI raw's OXTS vf as wheel speed) are emptied,
-/// and a note says so and that only the SE(3)-aligned errors compare. Else nothing.
+/// and notes say so and, with ground truth, that only its SE(3)-aligned errors compare. Else
+/// nothing.
 void DropReferenceDerivedStreams(const PipelineConfig& config, SensorLog* log,
                                  std::vector<std::string>* notes);
 
