@@ -668,7 +668,7 @@ def evaluation_rows(evaluation):
 
 
 def input_sources_html(report):
-    """The factor types' sources and the inputs taken from the reference, when the run names them."""
+    """The factor types' sources and the inputs taken from the reference, when named."""
     sources = report.get("factor_sources")
     if not isinstance(sources, dict) or not sources:
         return []
