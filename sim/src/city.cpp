@@ -9,6 +9,7 @@
 
 #include "fusemap/core/error.h"
 #include "placement.h"
+#include "traffic.h"
 
 namespace fusemap::sim {
 namespace {
@@ -278,6 +279,7 @@ CityDrive BuildCityDrive(const SimConfig& config) {
     }
   }
   drive.world = World(terrain, std::move(prims));
+  drive.world.SetTraffic(PlaceTraffic(config, start, drive.samples));
   return drive;
 }
 

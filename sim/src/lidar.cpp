@@ -8,6 +8,7 @@
 #include <random>
 
 #include "fusemap/core/conventions.h"
+#include "lidar_effects.h"
 
 namespace fusemap::sim {
 namespace {
@@ -47,17 +48,24 @@ double LidarModel::ColumnAzimuth(int j) const { return M_PI - 2.0 * M_PI * (j + 
 
 SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, const SE3& T_b_l,
                             const LidarModel& model, const LidarConfig& config, double t_start,
-                            int64_t t0_ns, uint64_t seed, uint64_t scan_index) {
+                            int64_t t0_ns, uint64_t seed, uint64_t scan_index,
+                            const WorldConfig& world_config) {
   const int nc = model.columns;
   const int nb = static_cast<int>(model.elevation_rad.size());
-  // Pose of the lidar at every column's firing time, and the column's azimuth.
+  const size_t n_cars = world.traffic().size();
+  // Pose of the lidar at every column's firing time, the column's azimuth, the moving cars.
   std::vector<SE3> T_w_l(static_cast<size_t>(nc));
   std::vector<double> ca(static_cast<size_t>(nc)), sa(static_cast<size_t>(nc));
+  std::vector<Primitive> cars(static_cast<size_t>(nc) * n_cars);
   tbb::parallel_for(tbb::blocked_range<int>(0, nc, 64), [&](const tbb::blocked_range<int>& r) {
     for (int j = r.begin(); j < r.end(); ++j) {
-      T_w_l[static_cast<size_t>(j)] = trajectory.Pose(t_start + model.ColumnTime(j)) * T_b_l;
+      const double t = t_start + model.ColumnTime(j);
+      T_w_l[static_cast<size_t>(j)] = trajectory.Pose(t) * T_b_l;
       ca[static_cast<size_t>(j)] = std::cos(model.ColumnAzimuth(j));
       sa[static_cast<size_t>(j)] = std::sin(model.ColumnAzimuth(j));
+      for (size_t i = 0; i < n_cars; ++i) {
+        cars[static_cast<size_t>(j) * n_cars + i] = world.TrafficBox(i, t);
+      }
     }
   });
   std::vector<Eigen::Matrix3d> R(static_cast<size_t>(nc));
@@ -70,45 +78,71 @@ SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, co
   }
 
   const double t_mid = t_start + 0.5 * model.period_s;
+  const double az_step_deg = 360.0 / nc;
   std::vector<std::vector<LidarPoint>> ring_points(static_cast<size_t>(nb));
   std::vector<std::vector<uint32_t>> ring_ids(static_cast<size_t>(nb));
   tbb::parallel_for(0, nb, [&](int b) {
-    std::seed_seq seq{static_cast<uint32_t>(seed),       static_cast<uint32_t>(seed >> 32),
-                      static_cast<uint32_t>(scan_index), static_cast<uint32_t>(scan_index >> 32),
-                      static_cast<uint32_t>(b),          0x6c696472u};
+    const uint32_t s_lo = static_cast<uint32_t>(seed), s_hi = static_cast<uint32_t>(seed >> 32);
+    const uint32_t k_lo = static_cast<uint32_t>(scan_index);
+    const uint32_t k_hi = static_cast<uint32_t>(scan_index >> 32);
+    std::seed_seq seq{s_lo, s_hi, k_lo, k_hi, static_cast<uint32_t>(b), 0x6c696472u};
     std::mt19937_64 rng(seq);
-    std::normal_distribution<double> noise(0.0, 1.0);
+    std::seed_seq seq_fx{s_lo, s_hi, k_lo, k_hi, static_cast<uint32_t>(b), 0x65666678u};
+    std::mt19937_64 fx(seq_fx);
     const double ce = std::cos(model.elevation_rad[static_cast<size_t>(b)]);
     const double se = std::sin(model.elevation_rad[static_cast<size_t>(b)]);
+    std::vector<detail::RawReturn> raw(static_cast<size_t>(nc));
+    std::vector<Eigen::Vector3d> d_l(static_cast<size_t>(nc));
+    for (int j = 0; j < nc; ++j) {
+      const size_t jj = static_cast<size_t>(j);
+      d_l[jj] = Eigen::Vector3d(ce * ca[jj], ce * sa[jj], se);
+      detail::RawReturn& r = raw[jj];
+      r.origin_w = T_w_l[jj].p;
+      r.dir_w = R[jj] * d_l[jj];
+      r.hit = world.Raycast(r.origin_w, r.dir_w, config.max_range_m, h0[jj], g0[jj], &r.ray);
+      for (size_t i = 0; i < n_cars; ++i) {
+        double t;
+        Eigen::Vector3d n;
+        const Primitive& car = cars[jj * n_cars + i];
+        const double limit = r.hit ? r.ray.t : config.max_range_m;
+        if (World::HitPrimitive(car, r.origin_w, r.dir_w, limit, &t, &n) && t < limit) {
+          r.hit = true;
+          r.ray.t = t;
+          r.ray.normal = n;
+          r.ray.reflectivity = car.reflectivity;
+          r.ray.id = World::kTrafficIdBase + static_cast<uint32_t>(i);
+        }
+      }
+    }
+    const std::vector<double> range =
+        detail::MeasureRing(raw, world, config, world_config, az_step_deg, seed, rng, fx);
     auto& pts = ring_points[static_cast<size_t>(b)];
     auto& ids = ring_ids[static_cast<size_t>(b)];
     pts.reserve(static_cast<size_t>(nc));
     ids.reserve(static_cast<size_t>(nc));
-    RayHit hit;
     for (int j = 0; j < nc; ++j) {
       const size_t jj = static_cast<size_t>(j);
-      const Eigen::Vector3d d_l(ce * ca[jj], ce * sa[jj], se);
-      const Eigen::Vector3d d_w = R[jj] * d_l;
-      const double n = noise(rng);  // drawn for every ray so the stream does not depend on hits
-      if (!world.Raycast(T_w_l[jj].p, d_w, config.max_range_m, h0[jj], g0[jj], &hit)) continue;
-      const double r = hit.t + config.range_noise_m * n;
-      if (r < config.min_range_m || r > config.max_range_m) continue;
+      const double r = range[jj];
+      if (r < 0.0 || r < config.min_range_m || r > config.max_range_m) continue;
       LidarPoint p;
-      p.x = static_cast<float>(r * d_l.x());
-      p.y = static_cast<float>(r * d_l.y());
-      p.z = static_cast<float>(r * d_l.z());
-      const double cosi = std::abs(hit.normal.dot(d_w));
-      p.intensity = static_cast<float>(std::clamp(hit.reflectivity * (0.3 + 0.7 * cosi), 0.0, 1.0));
+      p.x = static_cast<float>(r * d_l[jj].x());
+      p.y = static_cast<float>(r * d_l[jj].y());
+      p.z = static_cast<float>(r * d_l[jj].z());
+      const double cosi = std::abs(raw[jj].ray.normal.dot(raw[jj].dir_w));
+      p.intensity =
+          static_cast<float>(std::clamp(raw[jj].ray.reflectivity * (0.3 + 0.7 * cosi), 0.0, 1.0));
       p.dt_s = static_cast<float>(t_start + model.ColumnTime(j) - t_mid);
       p.ring = static_cast<uint16_t>(b);
       pts.push_back(p);
-      ids.push_back(hit.id);
+      ids.push_back(raw[jj].ray.id);
     }
   });
+  // Stamps on the lidar's clock: the true times shifted by the lidar-IMU offset.
+  const int64_t offset_ns = SecToNs(config.time_offset_s);
   SimulatedScan out;
-  out.scan.t_start_ns = t0_ns + SecToNs(t_start);
-  out.scan.t_ns = t0_ns + SecToNs(t_mid);
-  out.scan.t_end_ns = t0_ns + SecToNs(t_start + model.period_s);
+  out.scan.t_start_ns = t0_ns + SecToNs(t_start) + offset_ns;
+  out.scan.t_ns = t0_ns + SecToNs(t_mid) + offset_ns;
+  out.scan.t_end_ns = t0_ns + SecToNs(t_start + model.period_s) + offset_ns;
   out.scan.has_point_times = true;
   size_t total = 0;
   for (const auto& v : ring_points) total += v.size();

@@ -9,6 +9,7 @@
 
 #include "fusemap/sim/sim_config.h"
 #include "fusemap/sim/world.h"
+#include "hash.h"
 
 namespace fusemap::sim::detail {
 
@@ -110,8 +111,15 @@ void StreetSide(const Vector2d& origin, const Vector2d& u, double s0, double s1,
   for (double s = s0 + Uniform(rng, 2.0, 8.0); s < s1; s += 12.0) {
     const bool tree = Uniform(rng, 0.0, 1.0) < wc.tree_prob;
     const double crown = Uniform(rng, 1.2, 2.0), trunk_h = Uniform(rng, 2.8, 4.0);
-    if (!tree) continue;
     const Vector2d c = origin + s * u + kTreeLateral * l;
+    if (!tree) {
+      // A bush instead, chosen by place so that the stream of the rest stays the same.
+      if (HashPlace(c.x(), c.y(), 0x62757368u) >= wc.bush_prob || !keep(c, 6.0)) continue;
+      const double h = terrain.Height(c.x(), c.y());
+      const double r = 0.4 * crown;
+      AddSphere(prims, Material::kCrown, 0.25f, {c.x(), c.y(), h + 0.6 * r}, r);
+      continue;
+    }
     if (!keep(c, 6.0)) continue;
     const double h = terrain.Height(c.x(), c.y());
     AddCylinder(prims, Material::kTrunk, 0.3f, c, 0.22, h - 0.3, trunk_h + 0.5);

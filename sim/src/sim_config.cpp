@@ -32,6 +32,7 @@ Bounds Above(double lo, double hi) { return {lo, hi, true}; }
 // are not a range (the date's form, the slope, the extrinsics' size, ...) follow in Validate.
 template <class Config, class V>
 void VisitFields(Config& c, V& v) {
+  v("preset", c.preset);
   v("seed", c.seed);
   v("date", c.date);
   v("drive", c.drive, In(0, 9999));
@@ -70,6 +71,11 @@ void VisitFields(Config& c, V& v) {
   v("imu.gyro_bias_rw", imu.noise.gyro_bias_rw, In(0.0, 1.0), "rad/s^2/sqrt(Hz)");
   v("imu.acc_bias_init", imu.acc_bias_init, In(0.0, 5.0));
   v("imu.gyro_bias_init", imu.gyro_bias_init, In(0.0, 0.5));
+  v("imu.acc_bias_instability", imu.acc_bias_instability, In(0.0, 5.0));
+  v("imu.gyro_bias_instability", imu.gyro_bias_instability, In(0.0, 0.5));
+  v("imu.bias_corr_time_s", imu.bias_corr_time_s, Above(0.0, 1e6));
+  v("imu.acc_scale_sigma", imu.acc_scale_sigma, In(0.0, 0.1));
+  v("imu.gyro_scale_sigma", imu.gyro_scale_sigma, In(0.0, 0.1));
 
   auto& gnss = c.gnss;
   v("gnss.rate_hz", gnss.rate_hz, Above(0.0, std::min(100.0, imu.rate_hz)));
@@ -78,6 +84,9 @@ void VisitFields(Config& c, V& v) {
   v("gnss.outages", gnss.outages);
   v("gnss.outlier_prob", gnss.outlier_prob, In(0.0, 1.0));
   v("gnss.outlier_m", gnss.outlier_m, In(0.0, 1000.0));
+  v("gnss.multipath_sigma_m", gnss.multipath_sigma_m, In(0.0, 100.0));
+  v("gnss.multipath_tau_s", gnss.multipath_tau_s, Above(0.0, 1e5));
+  v("gnss.multipath_range_m", gnss.multipath_range_m, Above(0.0, 1000.0));
   v("gnss.p_b_a", gnss.p_b_a);
 
   v("wheel.sigma_mps", c.wheel.sigma_mps, In(0.0, 5.0));
@@ -91,6 +100,12 @@ void VisitFields(Config& c, V& v) {
   v("lidar.range_noise_m", lidar.range_noise_m, In(0.0, 1.0));
   v("lidar.min_range_m", lidar.min_range_m, In(0.0, lidar.max_range_m - 1.0));
   v("lidar.max_range_m", lidar.max_range_m, In(5.0, 300.0));
+  v("lidar.range_noise_per_m", lidar.range_noise_per_m, In(0.0, 0.05));
+  v("lidar.dropout_prob", lidar.dropout_prob, In(0.0, 0.9));
+  v("lidar.detection_range_m", lidar.detection_range_m, In(0.0, 1000.0));
+  v("lidar.beam_divergence_deg", lidar.beam_divergence_deg, In(0.0, 5.0));
+  v("lidar.mixed_pixel_gap_m", lidar.mixed_pixel_gap_m, Above(0.0, 100.0));
+  v("lidar.time_offset_s", lidar.time_offset_s, In(-0.05, 0.05));
   v("lidar.t_b_l", lidar.t_b_l);
   v("lidar.rpy_b_l_deg", lidar.rpy_b_l_deg, In(-180.0, 180.0));
 
@@ -101,6 +116,10 @@ void VisitFields(Config& c, V& v) {
   v("world.pole_spacing_m", world.pole_spacing_m, In(5.0, 1000.0));
   v("world.tree_prob", world.tree_prob, In(0.0, 1.0));
   v("world.parked_car_prob", world.parked_car_prob, In(0.0, 1.0));
+  v("world.foliage_depth_m", world.foliage_depth_m, In(0.0, 5.0));
+  v("world.bush_prob", world.bush_prob, In(0.0, 1.0));
+  v("world.ground_roughness_m", world.ground_roughness_m, In(0.0, 0.2));
+  v("world.moving_cars", world.moving_cars, In(0, 50));
 
   v("origin.lat_deg", c.origin.lat_deg, In(-85.0, 85.0));
   v("origin.lon_deg", c.origin.lon_deg, In(-180.0, 180.0));
@@ -297,6 +316,9 @@ void ValidateNearImu(const std::string& field, const Eigen::Vector3d& p) {
 }  // namespace
 
 void SimConfig::Validate() const {
+  if (preset != "plain" && preset != "realistic") {
+    throw ConfigError("preset", "must be plain or realistic, got '" + preset + "'");
+  }
   ValidateDate(date);
   Checker check;
   VisitFields(*this, check);
@@ -325,12 +347,56 @@ void SimConfig::Validate() const {
   ValidateNearImu("lidar.t_b_l", lidar.t_b_l);
 }
 
+SimConfig RealisticSimConfig() {
+  SimConfig c;
+  c.preset = "realistic";
+  // Lidar: Velodyne HDL-64E S2 (KITTI): < 2 cm (1 sigma) range accuracy, 50 m range on
+  // pavement (reflectivity ~0.1) and 120 m on cars and foliage (~0.8), a beam footprint of about
+  // 2 mrad; a few per cent of returns missing; stamps a few ms off the IMU clock.
+  c.lidar.range_noise_m = 0.015;
+  c.lidar.range_noise_per_m = 0.0002;
+  c.lidar.dropout_prob = 0.02;
+  c.lidar.detection_range_m = 120.0;
+  c.lidar.beam_divergence_deg = 0.115;
+  c.lidar.mixed_pixel_gap_m = 0.5;
+  c.lidar.time_offset_s = 0.004;
+  // World: porous tree crowns and bushes, a road surface rough at the centimetre level, traffic.
+  c.world.foliage_depth_m = 0.3;
+  c.world.bush_prob = 0.5;
+  c.world.ground_roughness_m = 0.01;
+  c.world.moving_cars = 8;
+  // IMU: a MEMS unit of the Xsens MTi-1 class (bias instability 0.03 mg and 10 deg/h), 0.1 %
+  // scale-factor errors after calibration.
+  c.imu.acc_bias_instability = 3.0e-4;
+  c.imu.gyro_bias_instability = 4.8e-5;
+  c.imu.bias_corr_time_s = 100.0;
+  c.imu.acc_scale_sigma = 1.0e-3;
+  c.imu.gyro_scale_sigma = 1.0e-3;
+  // GNSS: code solution in a street canyon, metre-level multipath correlated over tens of
+  // seconds, two outages.
+  c.gnss.multipath_sigma_m = 1.5;
+  c.gnss.multipath_tau_s = 20.0;
+  c.gnss.multipath_range_m = 25.0;
+  c.gnss.outages = {{60.0, 80.0}, {140.0, 150.0}};
+  return c;
+}
+
+SimConfig PresetSimConfig(const std::string& name) {
+  if (name == "plain") return SimConfig{};
+  if (name == "realistic") return RealisticSimConfig();
+  throw ConfigError("preset", "must be plain or realistic, got '" + name + "'");
+}
+
 SimConfig ParseSimConfig(const std::string& yaml_text) {
   const YAML::Node root = LoadOneYamlDocument(yaml_text);
   SimConfig c;
   if (!root || root.IsNull()) return c;
   if (!root.IsMap()) throw ConfigError("<root>", "expected a map of keys");
+  // The preset first: the file's other values override its defaults.
   Parser p{root, {}};
+  std::string preset = c.preset;
+  p("preset", preset);
+  c = PresetSimConfig(preset);
   VisitFields(c, p);
   p.RefuseUnknown();
   c.Validate();

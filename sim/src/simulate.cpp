@@ -1,7 +1,9 @@
 #include "fusemap/sim/simulate.h"
 
 #include <GeographicLib/LocalCartesian.hpp>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "fusemap/core/conventions.h"
@@ -20,6 +22,16 @@ std::mt19937_64 Stream(uint64_t seed, uint32_t tag) {
 
 constexpr double kDeg = M_PI / 180.0;
 
+// Distance from p to the nearest building (infinite when there is none).
+double FacadeDistance(const World& world, const Eigen::Vector3d& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const Primitive& q : world.primitives()) {
+    if (q.material != Material::kBuilding) continue;
+    best = std::min(best, World::PrimitiveDistance(q, p));
+  }
+  return best;
+}
+
 }  // namespace
 
 int64_t EpochSecondsOfDate(const std::string& date) {
@@ -37,8 +49,10 @@ int64_t EpochSecondsOfDate(const std::string& date) {
 
 SimulatedScan SimResult::Sweep(size_t k) const {
   const SweepTimes& s = sweeps.at(k);
-  return SimulateSweep(*world, *trajectory, T_b_l, lidar, config.lidar, TrajTime(s.t_start_ns),
-                       t0_ns, config.seed, k);
+  // The stamps are on the lidar's clock; the sweep fires at the true time behind them.
+  const int64_t offset_ns = SecToNs(config.lidar.time_offset_s);
+  return SimulateSweep(*world, *trajectory, T_b_l, lidar, config.lidar,
+                       TrajTime(s.t_start_ns - offset_ns), t0_ns, config.seed, k, config.world);
 }
 
 SimResult SimulateDrive(const SimConfig& config) {
@@ -84,11 +98,34 @@ SimResult SimulateDrive(const SimConfig& config) {
     const double a = N01(rng), b = N01(rng), c = N01(rng);
     return Eigen::Vector3d(a, b, c);
   };
+  // The newer streams have their own distributions: a normal_distribution keeps the second
+  // value of each pair it draws, so sharing N01 would change the streams above.
+  std::normal_distribution<double> N01_fx(0.0, 1.0), N01_mp(0.0, 1.0);
+  const auto randn3_fx = [&](std::mt19937_64& rng) {
+    const double a = N01_fx(rng), b = N01_fx(rng), c = N01_fx(rng);
+    return Eigen::Vector3d(a, b, c);
+  };
+  const auto randn3_mp = [&](std::mt19937_64& rng) {
+    const double a = N01_mp(rng), b = N01_mp(rng), c = N01_mp(rng);
+    return Eigen::Vector3d(a, b, c);
+  };
   Eigen::Vector3d ba = config.imu.acc_bias_init * randn3(imu_rng);
   Eigen::Vector3d bg = config.imu.gyro_bias_init * randn3(imu_rng);
   const ImuNoise& nz = config.imu.noise;
   const double sa = nz.acc_white / std::sqrt(dt), sg = nz.gyro_white / std::sqrt(dt);
   const double sba = nz.acc_bias_rw * std::sqrt(dt), sbg = nz.gyro_bias_rw * std::sqrt(dt);
+  // Scale factors and the Gauss-Markov bias instability from their own stream (the streams
+  // above stay the same whether these are on or not); the Gauss-Markov part starts stationary.
+  std::mt19937_64 imu_fx_rng = Stream(config.seed, 5);
+  const Eigen::Vector3d acc_scale =
+      Eigen::Vector3d::Ones() + config.imu.acc_scale_sigma * randn3_fx(imu_fx_rng);
+  const Eigen::Vector3d gyro_scale =
+      Eigen::Vector3d::Ones() + config.imu.gyro_scale_sigma * randn3_fx(imu_fx_rng);
+  const double phi = std::exp(-dt / config.imu.bias_corr_time_s);
+  const double gm_step = std::sqrt(1.0 - phi * phi);
+  const double gma = config.imu.acc_bias_instability, gmg = config.imu.gyro_bias_instability;
+  Eigen::Vector3d ba_gm = gma * randn3_fx(imu_fx_rng);
+  Eigen::Vector3d bg_gm = gmg * randn3_fx(imu_fx_rng);
   res.truth.reserve(static_cast<size_t>(n_imu));
   res.imu.reserve(static_cast<size_t>(n_imu));
   for (int64_t k = 0; k < n_imu; ++k) {
@@ -99,17 +136,20 @@ SimResult SimulateDrive(const SimConfig& config) {
     x.p = s.p;
     x.q = s.q;
     x.v = s.v;
-    x.ba = ba;
-    x.bg = bg;
+    x.ba = ba + ba_gm;
+    x.bg = bg + bg_gm;
     res.truth.push_back(x);
     const Eigen::Matrix3d Rt = s.q.toRotationMatrix().transpose();
     ImuSample m;
     m.t_ns = x.t_ns;
-    m.acc = Rt * (s.a - GravityW()) + ba + sa * randn3(imu_rng);
-    m.gyro = s.omega_b + bg + sg * randn3(imu_rng);
+    const Eigen::Vector3d f_b = Rt * (s.a - GravityW());
+    m.acc = acc_scale.cwiseProduct(f_b) + x.ba + sa * randn3(imu_rng);
+    m.gyro = gyro_scale.cwiseProduct(s.omega_b) + x.bg + sg * randn3(imu_rng);
     res.imu.push_back(m);
     ba += sba * randn3(imu_rng);
     bg += sbg * randn3(imu_rng);
+    ba_gm = phi * ba_gm + gm_step * gma * randn3_fx(imu_fx_rng);
+    bg_gm = phi * bg_gm + gm_step * gmg * randn3_fx(imu_fx_rng);
     const double v_fwd = (Rt * s.v).x();
     res.speed_true.push_back(v_fwd);
     res.wheel.push_back({x.t_ns, (1.0 + config.wheel.scale_error) * v_fwd +
@@ -124,11 +164,16 @@ SimResult SimulateDrive(const SimConfig& config) {
   std::uniform_real_distribution<double> U01(0.0, 1.0);
   const int64_t gnss_period_ns = std::llround(1e9 / config.gnss.rate_hz);
   const GnssConfig& gc = config.gnss;
+  // Multipath: a unit Gauss-Markov state per axis (own stream, drawn at every epoch).
+  std::mt19937_64 multipath_rng = Stream(config.seed, 6);
+  const double mp_phi = std::exp(-1.0 / (gc.rate_hz * gc.multipath_tau_s));
+  Eigen::Vector3d mp = randn3_mp(multipath_rng);
   for (int64_t t_rel = 0; t_rel <= t_last_ns; t_rel += gnss_period_ns) {
     const double t = static_cast<double>(t_rel) * 1e-9;
     // Draw every stream value first so outages do not shift the later fixes' noise.
     const Eigen::Vector3d n = randn3(gnss_rng);
     const double u_out = U01(gnss_rng), ang = 2.0 * M_PI * U01(gnss_rng);
+    if (t_rel > 0) mp = mp_phi * mp + std::sqrt(1.0 - mp_phi * mp_phi) * randn3_mp(multipath_rng);
     bool out = false;
     for (const auto& o : gc.outages) out = out || (t >= o[0] && t <= o[1]);
     if (out) continue;
@@ -137,6 +182,17 @@ SimResult SimulateDrive(const SimConfig& config) {
     f.p_w_a_true = T * gc.p_b_a;
     f.p_w_a_measured = f.p_w_a_true + Eigen::Vector3d(gc.sigma_h_m * n.x(), gc.sigma_h_m * n.y(),
                                                       gc.sigma_v_m * n.z());
+    // The receiver's stated accuracy includes the multipath it expects near facades.
+    double sh = gc.sigma_h_m, sv = gc.sigma_v_m;
+    if (gc.multipath_sigma_m > 0.0) {
+      const double d = FacadeDistance(*res.world, f.p_w_a_true);
+      const double w = std::clamp(1.0 - d / gc.multipath_range_m, 0.0, 1.0);
+      const double mh = w * gc.multipath_sigma_m, mv = mh * gc.sigma_v_m / gc.sigma_h_m;
+      f.multipath_m = Eigen::Vector3d(mh * mp.x(), mh * mp.y(), mv * mp.z());
+      f.p_w_a_measured += f.multipath_m;
+      sh = std::hypot(sh, mh);
+      sv = std::hypot(sv, mv);
+    }
     if (u_out < gc.outlier_prob) {
       f.outlier = true;
       f.p_w_a_measured += gc.outlier_m * Eigen::Vector3d(std::cos(ang), std::sin(ang), 0.0);
@@ -144,9 +200,7 @@ SimResult SimulateDrive(const SimConfig& config) {
     f.fix.t_ns = res.t0_ns + t_rel;
     enu.Reverse(f.p_w_a_measured.x(), f.p_w_a_measured.y(), f.p_w_a_measured.z(), f.fix.lat_deg,
                 f.fix.lon_deg, f.fix.alt_m);
-    f.fix.cov_enu = Eigen::Vector3d(gc.sigma_h_m * gc.sigma_h_m, gc.sigma_h_m * gc.sigma_h_m,
-                                    gc.sigma_v_m * gc.sigma_v_m)
-                        .asDiagonal();
+    f.fix.cov_enu = Eigen::Vector3d(sh * sh, sh * sh, sv * sv).asDiagonal();
     f.fix.status = 1;
     res.gnss.push_back(f);
   }
@@ -154,10 +208,11 @@ SimResult SimulateDrive(const SimConfig& config) {
   // Lidar sweeps: the first starts 0.1 s in; all end at least 0.05 s before the last IMU stamp.
   if (lc.enabled) {
     const int64_t period_ns = std::llround(1e9 / lc.rate_hz);
+    // Stamps on the lidar's clock: true firing times + time_offset_s.
+    const int64_t t0 = res.t0_ns + SecToNs(lc.time_offset_s);
     for (int64_t start = 100000000LL; start + period_ns + 50000000LL <= t_last_ns;
          start += period_ns) {
-      res.sweeps.push_back(
-          {res.t0_ns + start, res.t0_ns + start + period_ns / 2, res.t0_ns + start + period_ns});
+      res.sweeps.push_back({t0 + start, t0 + start + period_ns / 2, t0 + start + period_ns});
     }
   }
   return res;

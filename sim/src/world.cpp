@@ -74,8 +74,30 @@ World::World(Terrain terrain, std::vector<Primitive> primitives, double cell_m)
   }
 }
 
+Eigen::Vector2d MovingCar::Position(double t) const {
+  double s = std::fmod(s0 + speed * t, span);
+  if (s < 0.0) s += span;
+  return start + s * u;
+}
+
+Primitive World::TrafficBox(size_t i, double t) const {
+  const MovingCar& m = traffic_.at(i);
+  const Eigen::Vector2d c = m.Position(t);
+  const double h = terrain_.Height(c.x(), c.y());
+  Primitive b;
+  b.kind = Primitive::Kind::kBox;
+  b.material = Material::kCar;
+  b.reflectivity = m.reflectivity;
+  b.center = {c.x(), c.y(), h - 0.1 + 0.5 * (m.height + 0.1)};
+  b.half = {m.half_length, m.half_width, 0.5 * (m.height + 0.1)};
+  b.yaw = std::atan2(m.u.y(), m.u.x());
+  b.cos_yaw = m.u.x();
+  b.sin_yaw = m.u.y();
+  return b;
+}
+
 bool World::HitPrimitive(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                         double t_max, double* t, Eigen::Vector3d* n) const {
+                         double t_max, double* t, Eigen::Vector3d* n) {
   switch (p.kind) {
     case Primitive::Kind::kBox: {
       const double c = p.cos_yaw, s = p.sin_yaw;
@@ -212,7 +234,10 @@ double World::SurfaceDistance(uint32_t id, const Eigen::Vector3d& p) const {
     const double h = terrain_.Height(p.x(), p.y(), &g);
     return std::abs(p.z() - h) / std::sqrt(1.0 + g.squaredNorm());
   }
-  const Primitive& q = prims_.at(id);
+  return PrimitiveDistance(prims_.at(id), p);
+}
+
+double World::PrimitiveDistance(const Primitive& q, const Eigen::Vector3d& p) {
   switch (q.kind) {
     case Primitive::Kind::kBox: {
       const double c = std::cos(q.yaw), s = std::sin(q.yaw);

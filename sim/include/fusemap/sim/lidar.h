@@ -31,17 +31,21 @@ struct LidarModel {
 };
 
 /// One simulated sweep: the points (lidar frame at each point's firing time, ring-major, rings
-/// top first), and for each point what it hit (World::kGroundId or a primitive index).
+/// top first), and for each point what it hit (World::kGroundId, a primitive index or
+/// World::kTrafficIdBase + the moving car's index).
 struct SimulatedScan {
   LidarScan scan;  ///< t_ns = mid-sweep; points' dt_s = firing time - t_ns (negative first half)
   std::vector<uint32_t> hit_id;
 };
 
-/// Ray-casts one sweep starting at t_start (trajectory time, s). `t0_ns` is the stamp of
-/// trajectory time 0. Range noise is drawn from streams seeded by (seed, scan_index, ring), so
-/// the result does not depend on threading.
+/// Ray-casts one sweep starting at t_start (true trajectory time, s), the moving cars at each
+/// firing time, then applies the measurement effects of `config` and `world_config` (foliage,
+/// rough ground). `t0_ns` is the stamp of trajectory time 0; the scan's stamps are shifted by
+/// config.time_offset_s (the lidar's clock). Noise is drawn from streams seeded by (seed,
+/// scan_index, ring), so the result does not depend on threading.
 SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, const SE3& T_b_l,
                             const LidarModel& model, const LidarConfig& config, double t_start,
-                            int64_t t0_ns, uint64_t seed, uint64_t scan_index);
+                            int64_t t0_ns, uint64_t seed, uint64_t scan_index,
+                            const WorldConfig& world_config = WorldConfig{});
 
 }  // namespace fusemap::sim

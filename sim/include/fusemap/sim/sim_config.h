@@ -52,6 +52,14 @@ struct ImuConfig {
   ImuNoise noise;                 ///< densities; zeros allowed here (noise-free simulation)
   double acc_bias_init = 0.05;    ///< sigma of the initial accelerometer bias [m/s^2]
   double gyro_bias_init = 0.002;  ///< sigma of the initial gyro bias [rad/s]
+  /// Bias instability: a first-order Gauss-Markov bias added to the random walk, stationary
+  /// sigma [m/s^2] / [rad/s] and correlation time [s] (0: none).
+  double acc_bias_instability = 0.0;
+  double gyro_bias_instability = 0.0;
+  double bias_corr_time_s = 100.0;
+  /// Scale-factor errors: per axis, measured = (1 + s) * true, s ~ N(0, sigma^2) once per drive.
+  double acc_scale_sigma = 0.0;
+  double gyro_scale_sigma = 0.0;
 };
 
 struct GnssConfig {
@@ -61,6 +69,12 @@ struct GnssConfig {
   std::vector<std::array<double, 2>> outages;  ///< [start, end] s after the drive start: no fix
   double outlier_prob = 0.0;                   ///< chance of a fix with a gross error
   double outlier_m = 20.0;                     ///< size of a gross horizontal error
+  /// Multipath near buildings: a first-order Gauss-Markov error of stationary sigma
+  /// multipath_sigma_m horizontally (vertical scaled by sigma_v / sigma_h) and correlation time
+  /// multipath_tau_s, weighted by 1 - d / multipath_range_m (d: antenna to the nearest facade).
+  double multipath_sigma_m = 0.0;
+  double multipath_tau_s = 20.0;
+  double multipath_range_m = 25.0;
   Eigen::Vector3d p_b_a = Eigen::Vector3d::Zero();  ///< antenna position in the body frame
 };
 
@@ -76,6 +90,16 @@ struct LidarConfig {
   double range_noise_m = 0.02;
   double min_range_m = 2.0;
   double max_range_m = 100.0;
+  double range_noise_per_m = 0.0;  ///< range noise sigma = range_noise_m + this * range
+  double dropout_prob = 0.0;       ///< chance that a return is lost at random
+  /// Range [m] at which a target of reflectivity 0.8 is still detected; a target of
+  /// reflectivity rho up to detection_range_m * sqrt(rho / 0.8), fading over 10 % (0: off).
+  double detection_range_m = 0.0;
+  /// Beam footprint [deg]: a return next to a depth edge straddles it with chance
+  /// 0.5 * divergence / azimuth step per side, and lands between the two surfaces (0: off).
+  double beam_divergence_deg = 0.0;
+  double mixed_pixel_gap_m = 0.5;  ///< depth jump between columns that counts as an edge
+  double time_offset_s = 0.0;      ///< lidar stamps = true firing times + this
   /// T_b_l as translation [m] and roll/pitch/yaw [deg] (default: KITTI's calib_imu_to_velo).
   Eigen::Vector3d t_b_l = Eigen::Vector3d(0.8105439, -0.3070544, 0.8027241);
   Eigen::Vector3d rpy_b_l_deg = Eigen::Vector3d(-0.849327, 0.116644, 0.043276);
@@ -88,6 +112,12 @@ struct WorldConfig {
   double pole_spacing_m = 30.0;
   double tree_prob = 0.5;        ///< chance of a tree at each tree slot (every 12 m)
   double parked_car_prob = 0.4;  ///< chance of a parked car at each slot (every 6 m)
+  /// Mean depth [m] a return penetrates a tree crown (exponential, different every sweep; 0:
+  /// crowns are solid surfaces).
+  double foliage_depth_m = 0.0;
+  double bush_prob = 0.0;           ///< chance of a bush at a tree slot without a tree
+  double ground_roughness_m = 0.0;  ///< sigma of small-scale ground height (0.5 m lattice)
+  int moving_cars = 0;              ///< city drives: vehicles driving the streets
 };
 
 struct OriginConfig {
@@ -97,6 +127,9 @@ struct OriginConfig {
 };
 
 struct SimConfig {
+  /// The defaults the file's values override: "plain" (SimConfig{}) or "realistic"
+  /// (RealisticSimConfig()).
+  std::string preset = "plain";
   uint64_t seed = 1;
   std::string date = "2030_01_01";  ///< date folder, also the day of the timestamps
   int drive = 1;                    ///< drive number: <date>_drive_<NNNN>_extract
@@ -113,7 +146,12 @@ struct SimConfig {
   void Validate() const;
 };
 
-/// Reads YAML text over the defaults; throws ConfigError on unknown keys, wrong types and
+/// Every sensor effect on, with values from data sheets and KITTI (sim/README.md).
+SimConfig RealisticSimConfig();
+/// The defaults of a preset name; throws ConfigError("preset", ...) for an unknown one.
+SimConfig PresetSimConfig(const std::string& name);
+
+/// Reads YAML text over the defaults (of its `preset:`, else plain); throws ConfigError on unknown keys, wrong types and
 /// out-of-range values (the field is the dotted path, e.g. `lidar.azimuth_res_deg`).
 SimConfig ParseSimConfig(const std::string& yaml_text);
 /// Same, from a file (InputError when it cannot be read).

@@ -22,10 +22,12 @@ struct SimGnssFix {
   GnssFix fix;                     ///< lat/lon/alt (antenna), cov_enu = diag(sh^2, sh^2, sv^2)
   Eigen::Vector3d p_w_a_measured;  ///< the same in the world (local ENU) frame
   Eigen::Vector3d p_w_a_true;
+  Eigen::Vector3d multipath_m = Eigen::Vector3d::Zero();  ///< the multipath part of the error
   bool outlier = false;
 };
 
-/// Stamps of one lidar sweep (epoch ns, as written to the timestamps files).
+/// Stamps of one lidar sweep (epoch ns, as written to the timestamps files: the lidar's clock,
+/// true firing times + lidar.time_offset_s).
 struct SweepTimes {
   int64_t t_start_ns = 0, t_ns = 0, t_end_ns = 0;
 };

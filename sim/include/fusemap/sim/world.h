@@ -26,6 +26,21 @@ struct Primitive {
   double height = 0.0;                               ///< cylinder
 };
 
+/// A vehicle driving a straight street at constant speed on the ground, from `start` along `u`
+/// (unit, xy) and back to `start` after `span` metres (the streets' ends lie beyond the route).
+struct MovingCar {
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();
+  Eigen::Vector2d u = Eigen::Vector2d::UnitX();
+  double span = 100.0;  ///< [m]
+  double speed = 8.0;   ///< [m/s]
+  double s0 = 0.0;      ///< position along the street at trajectory time 0 [m]
+  double half_length = 2.25, half_width = 0.9, height = 1.45;
+  float reflectivity = 0.7f;
+
+  /// Centre (x, y) at trajectory time t [s].
+  Eigen::Vector2d Position(double t) const;
+};
+
 /// What a ray hit: distance, surface normal (unit, facing the ray), reflectivity, and the id
 /// (kGroundId for the terrain, else the index into World::primitives()).
 struct RayHit {
@@ -38,6 +53,8 @@ struct RayHit {
 class World {
  public:
   static constexpr uint32_t kGroundId = 0xffffffffu;
+  /// Hits of moving car i have the id kTrafficIdBase + i.
+  static constexpr uint32_t kTrafficIdBase = 0xfffe0000u;
 
   World() = default;
   World(Terrain terrain, std::vector<Primitive> primitives, double cell_m = 4.0);
@@ -54,9 +71,19 @@ class World {
   const Terrain& terrain() const { return terrain_; }
   const std::vector<Primitive>& primitives() const { return prims_; }
 
+  /// The moving cars (not part of Raycast: a lidar tests them at each firing time).
+  void SetTraffic(std::vector<MovingCar> cars) { traffic_ = std::move(cars); }
+  const std::vector<MovingCar>& traffic() const { return traffic_; }
+  /// Moving car i as a box on the ground at trajectory time t [s].
+  Primitive TrafficBox(size_t i, double t) const;
+
+  /// Hit t in (0, t_max] and normal of one primitive (cos_yaw / sin_yaw set); false when none.
+  static bool HitPrimitive(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                           double t_max, double* t, Eigen::Vector3d* n);
+  /// Distance of p from the surface of a primitive.
+  static double PrimitiveDistance(const Primitive& q, const Eigen::Vector3d& p);
+
  private:
-  bool HitPrimitive(const Primitive& p, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
-                    double t_max, double* t, Eigen::Vector3d* n) const;
 
   Terrain terrain_;
   std::vector<Primitive> prims_;
@@ -66,6 +93,7 @@ class World {
   double z_top_ = 0.0;                ///< highest point of any primitive
   std::vector<uint32_t> cell_start_;  ///< CSR: primitives of cell c at [start[c], start[c+1])
   std::vector<uint32_t> cell_items_;
+  std::vector<MovingCar> traffic_;
 };
 
 }  // namespace fusemap::sim

@@ -1,0 +1,99 @@
+#include "lidar_effects.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "hash.h"
+
+namespace fusemap::sim::detail {
+namespace {
+
+constexpr double kLattice = 0.5;  // [m]
+
+double LatticeValue(int64_t i, int64_t j, uint64_t seed) {
+  return 2.0 * HashUnit(static_cast<uint64_t>(i), static_cast<uint64_t>(j), seed ^ 0x726f7567u) -
+         1.0;
+}
+
+// Depth a return penetrates a crown (exponential of mean `mean`), at most the chord the ray
+// cuts through the sphere behind the hit.
+double FoliageDepth(const Primitive& crown, const RawReturn& r, double mean, double u) {
+  const Eigen::Vector3d p = r.origin_w + r.ray.t * r.dir_w;
+  const double chord = std::max(0.0, -2.0 * (p - crown.center).dot(r.dir_w));
+  return std::min(chord, -mean * std::log1p(-u));
+}
+
+// Range change that puts a ground hit on the rough surface (the plane of the hit raised by the
+// roughness height), at most 1 m either way.
+double RoughnessShift(const RawReturn& r, double sigma, uint64_t seed) {
+  const Eigen::Vector3d p = r.origin_w + r.ray.t * r.dir_w;
+  const double dh = GroundRoughness(p.x(), p.y(), sigma, seed);
+  const double nd = r.ray.normal.dot(r.dir_w);
+  if (std::abs(nd) < 1e-6) return 0.0;
+  return std::clamp(dh * r.ray.normal.z() / nd, -1.0, 1.0);
+}
+
+}  // namespace
+
+double GroundRoughness(double x, double y, double sigma, uint64_t seed) {
+  if (sigma <= 0.0) return 0.0;
+  const double gx = x / kLattice, gy = y / kLattice;
+  const double fx = std::floor(gx), fy = std::floor(gy);
+  const int64_t i = static_cast<int64_t>(fx), j = static_cast<int64_t>(fy);
+  const double a = gx - fx, b = gy - fy;
+  const double v = (1 - a) * (1 - b) * LatticeValue(i, j, seed) +
+                   a * (1 - b) * LatticeValue(i + 1, j, seed) +
+                   (1 - a) * b * LatticeValue(i, j + 1, seed) + a * b * LatticeValue(i + 1, j + 1, seed);
+  return std::sqrt(3.0) * sigma * v;
+}
+
+double DetectionProbability(double range, double reflectivity, double detection_range_m) {
+  if (detection_range_m <= 0.0) return 1.0;
+  const double r_max = detection_range_m * std::sqrt(std::max(reflectivity, 0.0) / 0.8);
+  if (r_max <= 0.0) return 0.0;
+  return std::clamp((1.05 * r_max - range) / (0.1 * r_max), 0.0, 1.0);
+}
+
+std::vector<double> MeasureRing(const std::vector<RawReturn>& raw, const World& world,
+                                const LidarConfig& lc, const WorldConfig& wc,
+                                double azimuth_step_deg, uint64_t seed, std::mt19937_64& noise,
+                                std::mt19937_64& fx) {
+  std::normal_distribution<double> N01(0.0, 1.0);
+  std::uniform_real_distribution<double> U01(0.0, 1.0);
+  const int n = static_cast<int>(raw.size());
+  // Chance that the footprint straddles the edge on one given side of the beam.
+  const double p_side = std::min(0.5, 0.5 * lc.beam_divergence_deg / azimuth_step_deg);
+  std::vector<double> out(raw.size(), -1.0);
+  for (int j = 0; j < n; ++j) {
+    const RawReturn& r = raw[static_cast<size_t>(j)];
+    const double n_range = N01(noise);
+    double u[5];
+    for (double& x : u) x = U01(fx);
+    if (!r.hit) continue;
+    double range = r.ray.t;
+    const uint32_t id = r.ray.id;
+    if (wc.foliage_depth_m > 0.0 && id < world.primitives().size()) {
+      const Primitive& p = world.primitives()[id];
+      if (p.material == Material::kCrown && p.kind == Primitive::Kind::kSphere) {
+        range += FoliageDepth(p, r, wc.foliage_depth_m, u[0]);
+      }
+    }
+    if (wc.ground_roughness_m > 0.0 && id == World::kGroundId) {
+      range += RoughnessShift(r, wc.ground_roughness_m, seed);
+    }
+    if (p_side > 0.0 && u[1] < 2.0 * p_side) {
+      const int k = u[1] < p_side ? (j + n - 1) % n : (j + 1) % n;  // the straddled neighbour
+      const RawReturn& nb = raw[static_cast<size_t>(k)];
+      if (nb.hit && std::abs(nb.ray.t - r.ray.t) > lc.mixed_pixel_gap_m) {
+        range += u[2] * (nb.ray.t - r.ray.t);
+      }
+    }
+    if (u[3] < lc.dropout_prob) continue;
+    if (u[4] >= DetectionProbability(range, r.ray.reflectivity, lc.detection_range_m)) continue;
+    range += (lc.range_noise_m + lc.range_noise_per_m * range) * n_range;
+    out[static_cast<size_t>(j)] = range;
+  }
+  return out;
+}
+
+}  // namespace fusemap::sim::detail
