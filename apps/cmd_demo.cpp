@@ -1,6 +1,6 @@
 // `fusemap demo`: the built-in default, needing nothing downloaded. It simulates a city drive of
-// about 1.5 km that drives some streets twice (fixed seed; a 32-beam lidar at 1 degree so that it
-// is quick), maps it with every factor, runs the ablation (the back end again on each factor
+// about 1.5 km that drives some streets twice with the realistic sensor preset (fixed seed; a
+// 32-beam lidar at 1 degree so that it is quick), maps it with every factor, runs the ablation (the back end again on each factor
 // subset), prints the table and writes the report, the map and the trajectories.
 #include <chrono>
 #include <cstdio>
@@ -28,12 +28,13 @@ int RunDemo(const DemoOptions& options) {
   const fs::path sim_dir = out / "drive";
   const fs::path run_dir = out / "run";
 
-  sim::SimConfig sc;  // the default city: 1.5 km over a 3 x 3 block grid, seed 1
+  // The default city (1.5 km over a 3 x 3 block grid, seed 1) with every sensor effect on.
+  sim::SimConfig sc = sim::RealisticSimConfig();
   sc.lidar.beams = 32;
   sc.lidar.azimuth_res_deg = 1.0;
   if (!options.json) {
-    std::fprintf(stderr, "fusemap demo: simulating a %.0f m city drive (seed %llu) ...\n",
-                 sc.city.length_m, static_cast<unsigned long long>(sc.seed));
+    std::fprintf(stderr, "fusemap demo: simulating a %.0f m city drive (seed %llu, preset %s) ...\n",
+                 sc.city.length_m, static_cast<unsigned long long>(sc.seed), sc.preset.c_str());
   }
   const sim::SimResult drive = sim::SimulateDrive(sc);
   std::error_code ec;

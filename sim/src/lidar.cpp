@@ -44,6 +44,23 @@ LidarModel LidarModel::FromConfig(const LidarConfig& config) {
   return m;
 }
 
+LidarModel LidarModel::FromConfig(const LidarConfig& config, uint64_t seed) {
+  LidarModel m = FromConfig(config);
+  if (config.elevation_bias_deg == 0.0 && config.beam_elevation_sigma_deg == 0.0 &&
+      config.beam_range_sigma_m == 0.0) {
+    return m;
+  }
+  std::seed_seq seq{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32), 0x63616cu};
+  std::mt19937_64 rng(seq);
+  std::normal_distribution<double> N01(0.0, 1.0);
+  for (size_t b = 0; b < m.elevation_rad.size(); ++b) {
+    const double e = config.elevation_bias_deg + config.beam_elevation_sigma_deg * N01(rng);
+    m.elevation_error_rad.push_back(e * kDeg);
+    m.range_offset_m.push_back(config.beam_range_sigma_m * N01(rng));
+  }
+  return m;
+}
+
 double LidarModel::ColumnAzimuth(int j) const { return M_PI - 2.0 * M_PI * (j + 0.5) / columns; }
 
 SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, const SE3& T_b_l,
@@ -89,8 +106,15 @@ SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, co
     std::mt19937_64 rng(seq);
     std::seed_seq seq_fx{s_lo, s_hi, k_lo, k_hi, static_cast<uint32_t>(b), 0x65666678u};
     std::mt19937_64 fx(seq_fx);
-    const double ce = std::cos(model.elevation_rad[static_cast<size_t>(b)]);
-    const double se = std::sin(model.elevation_rad[static_cast<size_t>(b)]);
+    // The nominal beam direction the points are written with, and the one the beam fires in.
+    const size_t bb = static_cast<size_t>(b);
+    const double ce = std::cos(model.elevation_rad[bb]);
+    const double se = std::sin(model.elevation_rad[bb]);
+    const double e_fire =
+        model.elevation_rad[bb] +
+        (model.elevation_error_rad.empty() ? 0.0 : model.elevation_error_rad[bb]);
+    const double ce_f = std::cos(e_fire), se_f = std::sin(e_fire);
+    const double range_offset = model.range_offset_m.empty() ? 0.0 : model.range_offset_m[bb];
     std::vector<detail::RawReturn> raw(static_cast<size_t>(nc));
     std::vector<Eigen::Vector3d> d_l(static_cast<size_t>(nc));
     for (int j = 0; j < nc; ++j) {
@@ -98,7 +122,7 @@ SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, co
       d_l[jj] = Eigen::Vector3d(ce * ca[jj], ce * sa[jj], se);
       detail::RawReturn& r = raw[jj];
       r.origin_w = T_w_l[jj].p;
-      r.dir_w = R[jj] * d_l[jj];
+      r.dir_w = R[jj] * Eigen::Vector3d(ce_f * ca[jj], ce_f * sa[jj], se_f);
       r.hit = world.Raycast(r.origin_w, r.dir_w, config.max_range_m, h0[jj], g0[jj], &r.ray);
       for (size_t i = 0; i < n_cars; ++i) {
         double t;
@@ -122,8 +146,9 @@ SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, co
     ids.reserve(static_cast<size_t>(nc));
     for (int j = 0; j < nc; ++j) {
       const size_t jj = static_cast<size_t>(j);
-      const double r = range[jj];
-      if (r < 0.0 || r < config.min_range_m || r > config.max_range_m) continue;
+      if (range[jj] < 0.0) continue;
+      const double r = range[jj] + range_offset;
+      if (r < config.min_range_m || r > config.max_range_m) continue;
       LidarPoint p;
       p.x = static_cast<float>(r * d_l[jj].x());
       p.y = static_cast<float>(r * d_l[jj].y());

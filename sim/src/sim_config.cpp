@@ -106,6 +106,9 @@ void VisitFields(Config& c, V& v) {
   v("lidar.beam_divergence_deg", lidar.beam_divergence_deg, In(0.0, 5.0));
   v("lidar.mixed_pixel_gap_m", lidar.mixed_pixel_gap_m, Above(0.0, 100.0));
   v("lidar.time_offset_s", lidar.time_offset_s, In(-0.05, 0.05));
+  v("lidar.elevation_bias_deg", lidar.elevation_bias_deg, In(-2.0, 2.0));
+  v("lidar.beam_elevation_sigma_deg", lidar.beam_elevation_sigma_deg, In(0.0, 1.0));
+  v("lidar.beam_range_sigma_m", lidar.beam_range_sigma_m, In(0.0, 0.5));
   v("lidar.t_b_l", lidar.t_b_l);
   v("lidar.rpy_b_l_deg", lidar.rpy_b_l_deg, In(-180.0, 180.0));
 
@@ -360,6 +363,11 @@ SimConfig RealisticSimConfig() {
   c.lidar.beam_divergence_deg = 0.115;
   c.lidar.mixed_pixel_gap_m = 0.5;
   c.lidar.time_offset_s = 0.004;
+  // Intrinsic calibration: KITTI's scans fire about 0.22 deg above the nominal elevations
+  // (Deschaud, IMLS-SLAM, 2018); per-beam residuals of the factory calibration.
+  c.lidar.elevation_bias_deg = 0.22;
+  c.lidar.beam_elevation_sigma_deg = 0.02;
+  c.lidar.beam_range_sigma_m = 0.01;
   // World: porous tree crowns and bushes, a road surface rough at the centimetre level, traffic.
   c.world.foliage_depth_m = 0.3;
   c.world.bush_prob = 0.5;

@@ -64,7 +64,7 @@ SimResult SimulateDrive(const SimConfig& config) {
   res.T_b_l = SE3(
       QuatFromRpy(lc.rpy_b_l_deg.x() * kDeg, lc.rpy_b_l_deg.y() * kDeg, lc.rpy_b_l_deg.z() * kDeg),
       lc.t_b_l);
-  res.lidar = LidarModel::FromConfig(lc);
+  res.lidar = LidarModel::FromConfig(lc, config.seed);
 
   std::vector<MotionSample> samples;
   if (config.trajectory.from_file.file.empty()) {

@@ -21,10 +21,16 @@ namespace fusemap::sim {
 
 struct LidarModel {
   std::vector<double> elevation_rad;  ///< beam elevations, top first (ring 0 = top)
+  /// Intrinsic calibration errors per beam (empty: none): the beam fires at elevation_rad +
+  /// elevation_error_rad and its ranges read range_offset_m long; points use elevation_rad.
+  std::vector<double> elevation_error_rad;
+  std::vector<double> range_offset_m;
   int columns = 1800;                 ///< azimuth steps per sweep
   double period_s = 0.1;
 
   static LidarModel FromConfig(const LidarConfig& config);
+  /// Same, with the intrinsic calibration errors of `config` drawn from `seed`.
+  static LidarModel FromConfig(const LidarConfig& config, uint64_t seed);
   /// The firing time of column j after the sweep start [s] and its azimuth [rad].
   double ColumnTime(int j) const { return (j + 0.5) / columns * period_s; }
   double ColumnAzimuth(int j) const;

@@ -100,6 +100,12 @@ struct LidarConfig {
   double beam_divergence_deg = 0.0;
   double mixed_pixel_gap_m = 0.5;  ///< depth jump between columns that counts as an edge
   double time_offset_s = 0.0;      ///< lidar stamps = true firing times + this
+  /// Intrinsic calibration errors: the beams fire at elevation + elevation_bias_deg + a per-beam
+  /// N(0, beam_elevation_sigma_deg^2) and measure range + a per-beam N(0, beam_range_sigma_m^2)
+  /// offset, while the points are written with the nominal table (drawn once per drive).
+  double elevation_bias_deg = 0.0;
+  double beam_elevation_sigma_deg = 0.0;
+  double beam_range_sigma_m = 0.0;
   /// T_b_l as translation [m] and roll/pitch/yaw [deg] (default: KITTI's calib_imu_to_velo).
   Eigen::Vector3d t_b_l = Eigen::Vector3d(0.8105439, -0.3070544, 0.8027241);
   Eigen::Vector3d rpy_b_l_deg = Eigen::Vector3d(-0.849327, 0.116644, 0.043276);
