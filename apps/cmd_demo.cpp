@@ -1,7 +1,8 @@
 // `fusemap demo`: the built-in default, needing nothing downloaded. It simulates a city drive of
 // about 1.5 km that drives some streets twice with the realistic sensor preset (fixed seed; a
-// 32-beam lidar at 1 degree so that it is quick), maps it with every factor, runs the ablation (the back end again on each factor
-// subset), prints the table and writes the report, the map and the trajectories.
+// 32-beam lidar at 1 degree so that it is quick), maps it with every factor, runs the ablation (the
+// back end again on each factor subset), prints the table and writes the report, the map and the
+// trajectories.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -33,7 +34,8 @@ int RunDemo(const DemoOptions& options) {
   sc.lidar.beams = 32;
   sc.lidar.azimuth_res_deg = 1.0;
   if (!options.json) {
-    std::fprintf(stderr, "fusemap demo: simulating a %.0f m city drive (seed %llu, preset %s) ...\n",
+    std::fprintf(stderr,
+                 "fusemap demo: simulating a %.0f m city drive (seed %llu, preset %s) ...\n",
                  sc.city.length_m, static_cast<unsigned long long>(sc.seed), sc.preset.c_str());
   }
   const sim::SimResult drive = sim::SimulateDrive(sc);

@@ -110,9 +110,8 @@ SimulatedScan SimulateSweep(const World& world, const Trajectory& trajectory, co
     const size_t bb = static_cast<size_t>(b);
     const double ce = std::cos(model.elevation_rad[bb]);
     const double se = std::sin(model.elevation_rad[bb]);
-    const double e_fire =
-        model.elevation_rad[bb] +
-        (model.elevation_error_rad.empty() ? 0.0 : model.elevation_error_rad[bb]);
+    const double e_fire = model.elevation_rad[bb] +
+                          (model.elevation_error_rad.empty() ? 0.0 : model.elevation_error_rad[bb]);
     const double ce_f = std::cos(e_fire), se_f = std::sin(e_fire);
     const double range_offset = model.range_offset_m.empty() ? 0.0 : model.range_offset_m[bb];
     std::vector<detail::RawReturn> raw(static_cast<size_t>(nc));

@@ -41,10 +41,12 @@ double GroundRoughness(double x, double y, double sigma, uint64_t seed) {
   const double fx = std::floor(gx), fy = std::floor(gy);
   const int64_t i = static_cast<int64_t>(fx), j = static_cast<int64_t>(fy);
   const double a = gx - fx, b = gy - fy;
-  const double v = (1 - a) * (1 - b) * LatticeValue(i, j, seed) +
-                   a * (1 - b) * LatticeValue(i + 1, j, seed) +
-                   (1 - a) * b * LatticeValue(i, j + 1, seed) + a * b * LatticeValue(i + 1, j + 1, seed);
-  return std::sqrt(3.0) * sigma * v;
+  const double v =
+      (1 - a) * (1 - b) * LatticeValue(i, j, seed) + a * (1 - b) * LatticeValue(i + 1, j, seed) +
+      (1 - a) * b * LatticeValue(i, j + 1, seed) + a * b * LatticeValue(i + 1, j + 1, seed);
+  // Bilinear weights of four independent values keep (2/3)^2 of their variance: the lattice
+  // values are scaled so that the surface itself has the standard deviation sigma.
+  return 1.5 * std::sqrt(3.0) * sigma * v;
 }
 
 double DetectionProbability(double range, double reflectivity, double detection_range_m) {

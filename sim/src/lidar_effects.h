@@ -20,8 +20,9 @@ struct RawReturn {
   Eigen::Vector3d dir_w = Eigen::Vector3d::UnitX();
 };
 
-/// Small-scale height of rough ground at (x, y) [m]: a 0.5 m lattice of values uniform in
-/// +-sqrt(3) sigma (fixed by the seed: the same ground every sweep), bilinear in between.
+/// Small-scale height of rough ground at (x, y) [m]: a 0.5 m lattice of uniform values,
+/// bilinear in between, of standard deviation sigma (fixed by the seed: the same ground every
+/// sweep).
 double GroundRoughness(double x, double y, double sigma, uint64_t seed);
 
 /// Chance of detecting a return at `range` from a target of `reflectivity` (1 when the

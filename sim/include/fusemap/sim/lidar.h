@@ -25,7 +25,7 @@ struct LidarModel {
   /// elevation_error_rad and its ranges read range_offset_m long; points use elevation_rad.
   std::vector<double> elevation_error_rad;
   std::vector<double> range_offset_m;
-  int columns = 1800;                 ///< azimuth steps per sweep
+  int columns = 1800;  ///< azimuth steps per sweep
   double period_s = 0.1;
 
   static LidarModel FromConfig(const LidarConfig& config);

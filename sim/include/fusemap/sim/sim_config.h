@@ -157,8 +157,9 @@ SimConfig RealisticSimConfig();
 /// The defaults of a preset name; throws ConfigError("preset", ...) for an unknown one.
 SimConfig PresetSimConfig(const std::string& name);
 
-/// Reads YAML text over the defaults (of its `preset:`, else plain); throws ConfigError on unknown keys, wrong types and
-/// out-of-range values (the field is the dotted path, e.g. `lidar.azimuth_res_deg`).
+/// Reads YAML text over the defaults (of its `preset:`, else plain); throws ConfigError on unknown
+/// keys, wrong types and out-of-range values (the field is the dotted path, e.g.
+/// `lidar.azimuth_res_deg`).
 SimConfig ParseSimConfig(const std::string& yaml_text);
 /// Same, from a file (InputError when it cannot be read).
 SimConfig LoadSimConfig(const std::string& path);

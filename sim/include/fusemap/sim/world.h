@@ -84,7 +84,6 @@ class World {
   static double PrimitiveDistance(const Primitive& q, const Eigen::Vector3d& p);
 
  private:
-
   Terrain terrain_;
   std::vector<Primitive> prims_;
   double cell_ = 4.0;
