@@ -1,6 +1,7 @@
 // The static world the lidar sees: the terrain plus simple primitives (yaw-oriented boxes for
 // buildings and parked cars, vertical cylinders for poles and trunks, spheres for tree crowns),
-// indexed by a uniform 2-D grid for ray casting.
+// indexed by a uniform 2-D grid for ray casting, and the moving cars (tested by the lidar at
+// each firing time, outside the grid).
 #pragma once
 
 #include <Eigen/Core>
