@@ -32,6 +32,7 @@ Bounds Above(double lo, double hi) { return {lo, hi, true}; }
 // are not a range (the date's form, the slope, the extrinsics' size, ...) follow in Validate.
 template <class Config, class V>
 void VisitFields(Config& c, V& v) {
+  v("preset", c.preset);
   v("seed", c.seed);
   v("date", c.date);
   v("drive", c.drive, In(0, 9999));
@@ -70,6 +71,11 @@ void VisitFields(Config& c, V& v) {
   v("imu.gyro_bias_rw", imu.noise.gyro_bias_rw, In(0.0, 1.0), "rad/s^2/sqrt(Hz)");
   v("imu.acc_bias_init", imu.acc_bias_init, In(0.0, 5.0));
   v("imu.gyro_bias_init", imu.gyro_bias_init, In(0.0, 0.5));
+  v("imu.acc_bias_instability", imu.acc_bias_instability, In(0.0, 5.0));
+  v("imu.gyro_bias_instability", imu.gyro_bias_instability, In(0.0, 0.5));
+  v("imu.bias_corr_time_s", imu.bias_corr_time_s, Above(0.0, 1e6));
+  v("imu.acc_scale_sigma", imu.acc_scale_sigma, In(0.0, 0.1));
+  v("imu.gyro_scale_sigma", imu.gyro_scale_sigma, In(0.0, 0.1));
 
   auto& gnss = c.gnss;
   v("gnss.rate_hz", gnss.rate_hz, Above(0.0, std::min(100.0, imu.rate_hz)));
@@ -78,6 +84,9 @@ void VisitFields(Config& c, V& v) {
   v("gnss.outages", gnss.outages);
   v("gnss.outlier_prob", gnss.outlier_prob, In(0.0, 1.0));
   v("gnss.outlier_m", gnss.outlier_m, In(0.0, 1000.0));
+  v("gnss.multipath_sigma_m", gnss.multipath_sigma_m, In(0.0, 100.0));
+  v("gnss.multipath_tau_s", gnss.multipath_tau_s, Above(0.0, 1e5));
+  v("gnss.multipath_range_m", gnss.multipath_range_m, Above(0.0, 1000.0));
   v("gnss.p_b_a", gnss.p_b_a);
 
   v("wheel.sigma_mps", c.wheel.sigma_mps, In(0.0, 5.0));
@@ -91,6 +100,15 @@ void VisitFields(Config& c, V& v) {
   v("lidar.range_noise_m", lidar.range_noise_m, In(0.0, 1.0));
   v("lidar.min_range_m", lidar.min_range_m, In(0.0, lidar.max_range_m - 1.0));
   v("lidar.max_range_m", lidar.max_range_m, In(5.0, 300.0));
+  v("lidar.range_noise_per_m", lidar.range_noise_per_m, In(0.0, 0.05));
+  v("lidar.dropout_prob", lidar.dropout_prob, In(0.0, 0.9));
+  v("lidar.detection_range_m", lidar.detection_range_m, In(0.0, 1000.0));
+  v("lidar.beam_divergence_deg", lidar.beam_divergence_deg, In(0.0, 5.0));
+  v("lidar.mixed_pixel_gap_m", lidar.mixed_pixel_gap_m, Above(0.0, 100.0));
+  v("lidar.time_offset_s", lidar.time_offset_s, In(-0.05, 0.05));
+  v("lidar.elevation_bias_deg", lidar.elevation_bias_deg, In(-2.0, 2.0));
+  v("lidar.beam_elevation_sigma_deg", lidar.beam_elevation_sigma_deg, In(0.0, 1.0));
+  v("lidar.beam_range_sigma_m", lidar.beam_range_sigma_m, In(0.0, 0.5));
   v("lidar.t_b_l", lidar.t_b_l);
   v("lidar.rpy_b_l_deg", lidar.rpy_b_l_deg, In(-180.0, 180.0));
 
@@ -101,6 +119,10 @@ void VisitFields(Config& c, V& v) {
   v("world.pole_spacing_m", world.pole_spacing_m, In(5.0, 1000.0));
   v("world.tree_prob", world.tree_prob, In(0.0, 1.0));
   v("world.parked_car_prob", world.parked_car_prob, In(0.0, 1.0));
+  v("world.foliage_depth_m", world.foliage_depth_m, In(0.0, 5.0));
+  v("world.bush_prob", world.bush_prob, In(0.0, 1.0));
+  v("world.ground_roughness_m", world.ground_roughness_m, In(0.0, 0.2));
+  v("world.moving_cars", world.moving_cars, In(0, 50));
 
   v("origin.lat_deg", c.origin.lat_deg, In(-85.0, 85.0));
   v("origin.lon_deg", c.origin.lon_deg, In(-180.0, 180.0));
@@ -297,6 +319,9 @@ void ValidateNearImu(const std::string& field, const Eigen::Vector3d& p) {
 }  // namespace
 
 void SimConfig::Validate() const {
+  if (preset != "plain" && preset != "realistic") {
+    throw ConfigError("preset", "must be plain or realistic, got '" + preset + "'");
+  }
   ValidateDate(date);
   Checker check;
   VisitFields(*this, check);
@@ -330,7 +355,11 @@ SimConfig ParseSimConfig(const std::string& yaml_text) {
   SimConfig c;
   if (!root || root.IsNull()) return c;
   if (!root.IsMap()) throw ConfigError("<root>", "expected a map of keys");
+  // The preset first: the file's other values override its defaults.
   Parser p{root, {}};
+  std::string preset = c.preset;
+  p("preset", preset);
+  c = PresetSimConfig(preset);
   VisitFields(c, p);
   p.RefuseUnknown();
   c.Validate();
