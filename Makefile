@@ -16,8 +16,8 @@ FUZZ_SECONDS ?= 60
 FUZZ_CI_SECONDS ?= 4
 SANITIZE_READERS_DIR ?= build-asan-readers
 # The readers' test binaries (io and core) that `make sanitize-readers` builds and runs.
-READER_TESTS ?= core/test_core io/test_io_kitti io/test_io_readers imu_check/test_imu_check \
-  wheel/test_wheel_rosbag wheel/test_wheel_rosbag_regressions io/test_io_scan_folder \
+READER_TESTS ?= core/test_core io/test_io_kitti io/test_io_readers io/test_io_files \
+  io/test_io_rosbag_reader io/test_io_rosbag_regressions io/test_io_scan_folder \
   io/test_io_rosbag2 io/test_io_rosbag
 
 .PHONY: all deps configure build test test-long demo bench format format-check clean sanitize \

@@ -1,7 +1,7 @@
 # Trajectory files and evaluation. The reference script (numpy, independent of the C++ code) is
 # run by reference_test when /usr/bin/python3 with numpy is present.
 fusemap_test(test_eval
-  SOURCES trajectory_io_test.cpp association_test.cpp alignment_test.cpp pose_error_test.cpp
+  SOURCES association_test.cpp alignment_test.cpp pose_error_test.cpp
           kitti_metric_test.cpp reference_test.cpp map_sharpness_test.cpp
   DEPS fusemap::eval fusemap::io)
 if(NOT TARGET fusemap_eval)

@@ -19,3 +19,10 @@ if(TARGET test_io_rosbag)
   # The bag reader's internal tf2_msgs/TFMessage type, to write /tf_static in the test bags.
   target_include_directories(test_io_rosbag PRIVATE ${CMAKE_SOURCE_DIR}/io/src)
 endif()
+# ROS 1 bags written here record by record: what the reader takes, and what it refuses.
+fusemap_test(test_io_rosbag_reader SOURCES rosbag_reader_test.cpp DEPS fusemap::io fusemap_rosbag)
+fusemap_test(test_io_rosbag_regressions SOURCES rosbag_fuzz_regression_test.cpp
+  DEPS fusemap::io fusemap_rosbag)
+# Point-cloud, trajectory and EuRoC CSV files.
+fusemap_test(test_io_files SOURCES pcd_ply_test.cpp trajectory_io_test.cpp euroc_csv_test.cpp
+  DEPS fusemap::io)

@@ -16,7 +16,7 @@
 // two factors into one. Dropping r_theta removes the duplicated rotation; what stays shared is
 // the gyro noise inside alpha (the path shape), which is small next to the encoder's own noise:
 // the share of the gyro in P_pp is checked for a ground-vehicle configuration in
-// tests/wheel/odometer_factor_test.cpp (below 1%), so the marginal P_pp is used as is.
+// tests/factors/odometer_factor_test.cpp (below 1%), so the marginal P_pp is used as is.
 #pragma once
 
 #include <ceres/cost_function.h>

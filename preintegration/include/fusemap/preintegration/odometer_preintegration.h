@@ -13,7 +13,7 @@
 //
 // Noise: continuous-time densities. As for the IMU pre-integration, every raw sample enters two
 // mid-point steps with weight 1/2, so the per-step noises carry 2 sigma^2 / dt (checked by the
-// Monte-Carlo test in tests/wheel).
+// Monte-Carlo test in tests/preintegration).
 #pragma once
 
 #include <Eigen/Core>
