@@ -19,6 +19,7 @@
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/io/topic_select.h"
+#include "rosbag_messages_ros1.h"
 #include "rosbag_pointcloud.h"
 #include "rosbag_tf.h"
 #include "rosbag_validate.h"
@@ -26,11 +27,12 @@
 namespace fusemap {
 namespace {
 
-constexpr const char* kImuType = "sensor_msgs/Imu";
-constexpr const char* kOdometryType = "nav_msgs/Odometry";
-constexpr const char* kTwistType = "geometry_msgs/TwistStamped";
-constexpr const char* kFixType = "sensor_msgs/NavSatFix";
-constexpr const char* kCloudType = "sensor_msgs/PointCloud2";
+using rosbag_detail::kCloudType;
+using rosbag_detail::kFixType;
+using rosbag_detail::kImuType;
+using rosbag_detail::kOdometryType;
+using rosbag_detail::kTwistType;
+using rosbag_detail::ToNs;
 
 // Runs f, turning the library's exceptions (rosbag::BagException, ros serialization overruns,
 // bz2 / lz4 failures, std::bad_alloc on a corrupt length) into an InputError naming the bag.
@@ -73,8 +75,6 @@ std::string ListTopics(const std::map<std::string, std::string>& topics) {
   for (const auto& [topic, type] : topics) os << " " << topic << " (" << type << ")";
   return os.str();
 }
-
-int64_t ToNs(const ros::Time& t) { return static_cast<int64_t>(t.toNSec()); }
 
 // Every topic of an open bag with its type, count, first / last record time and rate.
 std::vector<BagTopicInfo> TopicInfos(const rosbag::Bag& bag) {
@@ -146,104 +146,6 @@ std::vector<rosbag_detail::StaticTransform> ReadStaticTf(const rosbag::Bag& bag,
   return edges;
 }
 
-struct Reader {
-  const std::string& path;
-  const RosbagOptions& options;
-
-  std::string Where(const std::string& topic, size_t n) const {
-    return "topic " + topic + ", message " + std::to_string(n);
-  }
-
-  int64_t Stamp(const std_msgs::Header& header, const rosbag::MessageInstance& m,
-                const std::string& where) const {
-    if (options.stamp == BagStamp::kRecord) return ToNs(m.getTime());
-    if (header.stamp.isZero()) {
-      throw InputError(path, 0,
-                       where + ": header stamp is zero (use the record stamp for this bag)");
-    }
-    return ToNs(header.stamp);
-  }
-
-  template <typename Msg>
-  boost::shared_ptr<Msg> Instantiate(const rosbag::MessageInstance& m,
-                                     const std::string& where) const {
-    boost::shared_ptr<Msg> msg = m.instantiate<Msg>();
-    if (!msg) {
-      throw InputError(path, 0,
-                       where + ": the message (" + m.getDataType() + ", md5 " + m.getMD5Sum() +
-                           ") does not match this reader's definition");
-    }
-    return msg;
-  }
-
-  void Imu(const rosbag::MessageInstance& m, size_t n, SensorLog& log) const {
-    const std::string where = Where(m.getTopic(), n);
-    const auto msg = Instantiate<sensor_msgs::Imu>(m, where);
-    ImuSample s;
-    s.t_ns = Stamp(msg->header, m, where);
-    s.acc = {msg->linear_acceleration.x, msg->linear_acceleration.y, msg->linear_acceleration.z};
-    s.gyro = {msg->angular_velocity.x, msg->angular_velocity.y, msg->angular_velocity.z};
-    if (!s.acc.allFinite() || !s.gyro.allFinite()) {
-      throw InputError(path, 0, where + ": IMU values are not finite");
-    }
-    log.imu.push_back(s);
-  }
-
-  void Wheel(const rosbag::MessageInstance& m, size_t n, SensorLog& log) const {
-    const std::string where = Where(m.getTopic(), n);
-    WheelSpeed w;
-    if (m.getDataType() == kOdometryType) {
-      const auto msg = Instantiate<nav_msgs::Odometry>(m, where);
-      w.t_ns = Stamp(msg->header, m, where);
-      w.speed = msg->twist.twist.linear.x;
-    } else {
-      const auto msg = Instantiate<geometry_msgs::TwistStamped>(m, where);
-      w.t_ns = Stamp(msg->header, m, where);
-      w.speed = msg->twist.linear.x;
-    }
-    if (!std::isfinite(w.speed)) throw InputError(path, 0, where + ": speed is not finite");
-    log.wheel.push_back(w);
-  }
-
-  void Fix(const rosbag::MessageInstance& m, size_t n, SensorLog& log) const {
-    const std::string where = Where(m.getTopic(), n);
-    const auto msg = Instantiate<sensor_msgs::NavSatFix>(m, where);
-    GnssFix f;
-    f.t_ns = Stamp(msg->header, m, where);
-    f.status = std::max(0, msg->status.status + 1);
-    f.lat_deg = msg->latitude;
-    f.lon_deg = msg->longitude;
-    f.alt_m = msg->altitude;
-    const bool finite =
-        std::isfinite(f.lat_deg) && std::isfinite(f.lon_deg) && std::isfinite(f.alt_m);
-    if (!finite) {
-      if (f.status == 0) return;  // "no fix" messages with NaN positions carry nothing
-      throw InputError(path, 0, where + ": position is not finite but the status says fix");
-    }
-    if (std::abs(f.lat_deg) > 90.0 || std::abs(f.lon_deg) > 180.0) {
-      throw InputError(path, 0,
-                       where + ": latitude / longitude out of range: " + std::to_string(f.lat_deg) +
-                           ", " + std::to_string(f.lon_deg));
-    }
-    const Eigen::Matrix3d cov = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(
-        msg->position_covariance.data());
-    const bool unknown =
-        msg->position_covariance_type == sensor_msgs::NavSatFix::COVARIANCE_TYPE_UNKNOWN ||
-        cov.isZero(0.0);
-    if (unknown) {
-      const double s = options.gnss_unknown_sigma_m;
-      f.cov_enu = Eigen::Matrix3d::Identity() * s * s;
-    } else {
-      if (!cov.allFinite() || (cov.diagonal().array() <= 0.0).any()) {
-        throw InputError(path, 0, where + ": position covariance is not finite or not positive");
-      }
-      // Halves first: cov + cov^T overflows to inf for entries near the largest double.
-      f.cov_enu = 0.5 * cov + 0.5 * cov.transpose();
-    }
-    log.gnss.push_back(f);
-  }
-};
-
 class RosbagScanLoader final : public ScanLoader {
  public:
   struct Ref {
@@ -283,93 +185,12 @@ class RosbagScanLoader final : public ScanLoader {
   std::vector<Ref> refs_;
 };
 
-// The frame of the first message of a sensor's topic: the header's frame, for odometry the
-// child frame (the one the twist is given in).
-// Per-sample variances of the first IMU and odometry messages (0: not stated).
-struct StatedVariance {
-  double gyro = 0, acc = 0, speed = 0, lateral = 0, vertical = 0;
-};
-
-// The largest of three diagonal variances, 0 when the message states none (ROS: element 0 is
-// -1 for "unknown", all zero for "not given").
-double MaxVariance(double a, double b, double c) {
-  if (!(a > 0) || !(b > 0) || !(c > 0) || !std::isfinite(a + b + c)) return 0.0;
-  return std::max({a, b, c});
-}
-double Variance(double a) { return a > 0 && std::isfinite(a) ? a : 0.0; }
-
-// A message that does not instantiate is left to the sensor's reader, which says why.
-void RecordFrame(const rosbag::MessageInstance& m, const RosbagTopics& t,
-                 rosbag_detail::SensorFrames* frames, StatedVariance* var) {
-  const std::string& topic = m.getTopic();
-  if (topic == t.imu) {
-    const auto msg = m.instantiate<sensor_msgs::Imu>();
-    if (!msg) return;
-    frames->imu = msg->header.frame_id;
-    const auto& g = msg->angular_velocity_covariance;
-    const auto& a = msg->linear_acceleration_covariance;
-    var->gyro = MaxVariance(g[0], g[4], g[8]);
-    var->acc = MaxVariance(a[0], a[4], a[8]);
-  }
-  if (topic == t.lidar) {
-    const auto msg = m.instantiate<sensor_msgs::PointCloud2>();
-    if (!msg) return;
-    frames->lidar = msg->header.frame_id;
-  }
-  if (topic == t.gnss) {
-    const auto msg = m.instantiate<sensor_msgs::NavSatFix>();
-    if (!msg) return;
-    frames->gnss = msg->header.frame_id;
-  }
-  if (topic == t.wheel) {
-    if (m.getDataType() == kOdometryType) {
-      const auto msg = m.instantiate<nav_msgs::Odometry>();
-      if (!msg) return;
-      frames->wheel = msg->child_frame_id.empty() ? msg->header.frame_id : msg->child_frame_id;
-      var->speed = Variance(msg->twist.covariance[0]);
-      var->lateral = Variance(msg->twist.covariance[7]);
-      var->vertical = Variance(msg->twist.covariance[14]);
-    } else if (const auto msg = m.instantiate<geometry_msgs::TwistStamped>()) {
-      frames->wheel = msg->header.frame_id;
-    }
-  }
-}
-
-// Mean sample interval of a sorted stream [s]; 0 below two samples.
-template <typename T>
-double MeanInterval(const std::vector<T>& v) {
-  if (v.size() < 2) return 0.0;
-  return NsToSec(v.back().t_ns - v.front().t_ns) / static_cast<double>(v.size() - 1);
-}
-
-// Per-sample variance * sample interval = the white-noise density squared.
-StatedNoise StatedDensities(const StatedVariance& var, const SensorLog& log) {
-  StatedNoise n;
-  const double dt_imu = MeanInterval(log.imu), dt_wheel = MeanInterval(log.wheel);
-  n.gyro_white = std::sqrt(var.gyro * dt_imu);
-  n.acc_white = std::sqrt(var.acc * dt_imu);
-  n.wheel_speed = std::sqrt(var.speed * dt_wheel);
-  n.wheel_lateral = std::sqrt(var.lateral * dt_wheel);
-  n.wheel_vertical = std::sqrt(var.vertical * dt_wheel);
-  char text[400];
-  std::snprintf(text, sizeof(text),
-                "stated by the bag's first messages: IMU angular velocity variance %g (rad/s)^2 "
-                "and linear acceleration %g (m/s^2)^2 at %.1f Hz; odometry twist variances %g, "
-                "%g, %g (m/s)^2 (x, y, z) at %.1f Hz (0: none)",
-                var.gyro, var.acc, dt_imu > 0 ? 1.0 / dt_imu : 0.0, var.speed, var.lateral,
-                var.vertical, dt_wheel > 0 ? 1.0 / dt_wheel : 0.0);
-  n.source = text;
-  return n;
-}
-
 template <typename T>
 void SortByTime(std::vector<T>& v) {
   std::stable_sort(v.begin(), v.end(), [](const T& a, const T& b) { return a.t_ns < b.t_ns; });
 }
 
-}  // namespace
-
-SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
+void CheckOptions(const RosbagOptions& options) {
   const RosbagTopics& configured = options.topics;
   if (!options.select_by_type && configured.imu.empty() && configured.wheel.empty() &&
       configured.gnss.empty() && configured.lidar.empty()) {
@@ -380,17 +201,47 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
         "rosbag.gnss_unknown_sigma_m",
         "must be finite and > 0, got " + std::to_string(options.gnss_unknown_sigma_m));
   }
+}
+
+// The topics to read: chosen by type, or the configured ones checked against the bag.
+RosbagTopics ChooseTopics(const rosbag::Bag& bag, const std::map<std::string, std::string>& types,
+                          const RosbagOptions& options, const std::string& path,
+                          std::vector<std::string>* notes) {
+  if (!options.select_by_type) {
+    CheckTopics(options.topics, types, path);
+    return options.topics;
+  }
+  const auto infos = Guarded(path, "cannot read the bag index", [&] { return TopicInfos(bag); });
+  return SelectBagTopics(infos, options.topics, path, notes);
+}
+
+// The scans in stamp order (a bag is in record order), each with its place in the bag.
+void SortScans(const std::vector<RosbagScanLoader::Ref>& refs_in_bag, const std::string& path,
+               const std::string& topic, BagStamp stamp, SensorLog* log) {
+  std::vector<size_t> order(log->scans.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return log->scans[a].t_ns < log->scans[b].t_ns; });
+  std::vector<ScanInfo> scans;
+  std::vector<RosbagScanLoader::Ref> refs;
+  for (size_t i : order) {
+    scans.push_back(log->scans[i]);
+    scans.back().index = scans.size() - 1;
+    refs.push_back(refs_in_bag[i]);
+  }
+  log->scans = std::move(scans);
+  log->loader = std::make_shared<RosbagScanLoader>(path, topic, stamp, std::move(refs));
+}
+
+}  // namespace
+
+SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
+  CheckOptions(options);
   rosbag::Bag bag;
   OpenBag(bag, path);
   const auto types = Guarded(path, "cannot read the bag index", [&] { return TopicTypes(bag); });
   std::vector<std::string> notes;
-  RosbagTopics t = configured;
-  if (options.select_by_type) {
-    const auto infos = Guarded(path, "cannot read the bag index", [&] { return TopicInfos(bag); });
-    t = SelectBagTopics(infos, configured, path, &notes);
-  } else {
-    CheckTopics(t, types, path);
-  }
+  const RosbagTopics t = ChooseTopics(bag, types, options, path, &notes);
   std::vector<std::string> topics;
   for (const std::string* name : {&t.imu, &t.wheel, &t.gnss, &t.lidar}) {
     if (!name->empty()) topics.push_back(*name);
@@ -400,13 +251,13 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
       has_tf ? Guarded(path, "cannot read /tf_static", [&] { return ReadStaticTf(bag, path); })
              : std::vector<rosbag_detail::StaticTransform>{};
   rosbag_detail::SensorFrames frames;
-  StatedVariance variance;
+  rosbag_detail::StatedVariance variance;
 
   SensorLog log;
   log.source = path;
   log.extrinsics = options.extrinsics;
-  const Reader reader{path, options};
-  std::vector<std::pair<int64_t, RosbagScanLoader::Ref>> scan_refs;
+  const rosbag_detail::MessageReader reader{path, options};
+  std::vector<RosbagScanLoader::Ref> scan_refs;
   std::map<std::string, size_t> counts;
   Guarded(path, "cannot read the messages", [&] {
     rosbag::View view(bag, rosbag::TopicQuery(topics));
@@ -415,7 +266,7 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
     for (const rosbag::MessageInstance& m : view) {
       const std::string& topic = m.getTopic();
       const size_t n = counts[topic]++;
-      if (n == 0) RecordFrame(m, t, &frames, &variance);
+      if (n == 0) rosbag_detail::RecordFrame(m, t, &frames, &variance);
       if (topic == t.imu) reader.Imu(m, n, log);
       if (topic == t.wheel) reader.Wheel(m, n, log);
       if (topic == t.gnss) reader.Fix(m, n, log);
@@ -439,7 +290,7 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
         info.t_end_ns = scan.t_end_ns;
         info.path = path;
         log.scans.push_back(info);
-        scan_refs.push_back({stamp, {m.getTime(), same_record}});
+        scan_refs.push_back({m.getTime(), same_record});
       }
     }
   });
@@ -447,24 +298,10 @@ SensorLog ReadRosbag(const std::string& path, const RosbagOptions& options) {
   SortByTime(log.imu);
   SortByTime(log.wheel);
   SortByTime(log.gnss);
-  if (!log.scans.empty()) {
-    std::vector<size_t> order(log.scans.size());
-    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(),
-                     [&](size_t a, size_t b) { return log.scans[a].t_ns < log.scans[b].t_ns; });
-    std::vector<ScanInfo> scans;
-    std::vector<RosbagScanLoader::Ref> refs;
-    for (size_t i : order) {
-      scans.push_back(log.scans[i]);
-      scans.back().index = scans.size() - 1;
-      refs.push_back(scan_refs[i].second);
-    }
-    log.scans = std::move(scans);
-    log.loader = std::make_shared<RosbagScanLoader>(path, t.lidar, options.stamp, std::move(refs));
-  }
+  if (!log.scans.empty()) SortScans(scan_refs, path, t.lidar, options.stamp, &log);
   log.gnss_independent = !log.gnss.empty();
   rosbag_detail::ApplyStaticTransforms(tf_edges, has_tf, frames, &log.extrinsics, &notes);
-  log.stated_noise = StatedDensities(variance, log);
+  log.stated_noise = rosbag_detail::StatedDensities(variance, log);
   log.notes = std::move(notes);
   return log;
 }
