@@ -6,10 +6,11 @@
 #include <string>
 
 #include "commands.h"
-#include "fusemap/backend/information_projection.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/backend/pose_graph_solver.h"
 #include "fusemap/core/error.h"
+#include "fusemap/core/information_projection.h"
+#include "fusemap/io/g2o.h"
 
 namespace fusemap::app {
 

@@ -15,9 +15,9 @@ endfunction()
 
 fusemap_bench(imu_bench SOURCES imu_bench.cpp DEPS fusemap::preintegration fusemap::factors)
 fusemap_bench(sim_bench SOURCES sim_bench.cpp DEPS fusemap::sim TBB::tbb)
-fusemap_bench(posegraph_bench SOURCES posegraph_bench.cpp DEPS fusemap::backend)
-fusemap_bench(noisy_posegraph SOURCES noisy_posegraph.cpp DEPS fusemap::backend)
-fusemap_bench(outlier_bench SOURCES outlier_bench.cpp DEPS fusemap::backend fusemap::simulated_drive)
+fusemap_bench(posegraph_bench SOURCES posegraph_bench.cpp DEPS fusemap::backend fusemap::io)
+fusemap_bench(noisy_posegraph SOURCES noisy_posegraph.cpp DEPS fusemap::backend fusemap::io)
+fusemap_bench(outlier_bench SOURCES outlier_bench.cpp DEPS fusemap::backend fusemap::io fusemap::simulated_drive)
 fusemap_bench(keyframe_graph_bench SOURCES keyframe_graph_bench.cpp
   DEPS fusemap::backend fusemap::simulated_drive)
 fusemap_bench(frontend_bench SOURCES frontend_bench.cpp DEPS fusemap::frontend fusemap::io fusemap::sim)

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "fusemap/io/g2o.h"
 #include "large_noise_graph.h"
 
 using namespace fusemap;

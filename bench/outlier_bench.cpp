@@ -28,6 +28,7 @@
 #include "fusemap/core/so3.h"
 #include "fusemap/factors/g2o_se3_factor.h"
 #include "fusemap/factors/relative_pose_factor.h"
+#include "fusemap/io/g2o.h"
 #include "fusemap/testing/simulated_drive.h"
 
 using namespace fusemap;

@@ -28,11 +28,12 @@
 #include <string>
 #include <vector>
 
-#include "fusemap/backend/information_projection.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/backend/pose_graph_solver.h"
+#include "fusemap/core/information_projection.h"
 #include "fusemap/factors/pose_manifold.h"
 #include "fusemap/factors/sqrt_information.h"
+#include "fusemap/io/g2o.h"
 #include "large_noise_graph.h"
 
 namespace {

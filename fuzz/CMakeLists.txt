@@ -21,10 +21,7 @@ function(fusemap_fuzz_target name)
 endfunction()
 
 set(src ${CMAKE_SOURCE_DIR})
-fusemap_fuzz_target(g2o SOURCES fuzz_g2o.cpp ${src}/backend/src/g2o_io.cpp
-                                ${src}/backend/src/information_projection.cpp
-                                ${src}/factors/src/g2o_se3_factor.cpp
-  INCLUDES ${src}/backend/include ${src}/factors/include DEPS fusemap::core Ceres::ceres)
+fusemap_fuzz_target(g2o SOURCES fuzz_g2o.cpp DEPS fusemap::io)
 fusemap_fuzz_target(tum SOURCES fuzz_tum.cpp DEPS fusemap::io)
 fusemap_fuzz_target(kitti_poses SOURCES fuzz_kitti_poses.cpp DEPS fusemap::io)
 fusemap_fuzz_target(kitti_timestamps SOURCES fuzz_kitti_timestamps.cpp DEPS fusemap::io)

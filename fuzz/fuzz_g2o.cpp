@@ -1,7 +1,7 @@
-// g2o pose graphs (backend/src/g2o_io.cpp): ParseG2o on the bytes as text.
+// g2o pose graphs (io/src/g2o.cpp): ParseG2o on the bytes as text.
 #include <sstream>
 
-#include "fusemap/backend/pose_graph.h"
+#include "fusemap/io/g2o.h"
 #include "fuzz_support.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

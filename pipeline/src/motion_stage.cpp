@@ -6,6 +6,7 @@
 
 #include "evaluation_stage.h"
 #include "fusemap/core/error.h"
+#include "fusemap/io/g2o.h"
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/trajectory_io.h"
 #include "graph_session.h"

@@ -8,6 +8,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/eval/map_sharpness.h"
 #include "fusemap/frontend/map_builder.h"
+#include "fusemap/io/g2o.h"
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/tiled_map.h"
 #include "fusemap/io/trajectory_io.h"

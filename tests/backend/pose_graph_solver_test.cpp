@@ -9,6 +9,7 @@
 
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
+#include "fusemap/io/g2o.h"
 #include "test_support.h"
 
 namespace fusemap {

@@ -26,3 +26,5 @@ fusemap_test(test_io_rosbag_regressions SOURCES rosbag_fuzz_regression_test.cpp
 # Point-cloud, trajectory and EuRoC CSV files.
 fusemap_test(test_io_files SOURCES pcd_ply_test.cpp trajectory_io_test.cpp euroc_csv_test.cpp
   DEPS fusemap::io)
+# g2o pose-graph files, and the projection of information matrices that are not positive definite.
+fusemap_test(test_io_g2o SOURCES g2o_test.cpp information_projection_test.cpp DEPS fusemap::io)

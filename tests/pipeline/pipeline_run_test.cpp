@@ -14,8 +14,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "fusemap/backend/pose_graph.h"
 #include "fusemap/core/error.h"
+#include "fusemap/io/g2o.h"
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/trajectory_io.h"
 #include "fusemap/pipeline/config.h"

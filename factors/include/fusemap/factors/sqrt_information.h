@@ -6,6 +6,7 @@
 #include <string>
 
 #include "fusemap/core/error.h"
+#include "fusemap/core/information_projection.h"
 
 namespace fusemap {
 
@@ -36,14 +37,6 @@ Eigen::Matrix<double, N, N> SqrtInformationFromCovariance(
   const Eigen::Matrix<double, N, N> U = llt.matrixU();
   return U.transpose().template triangularView<Eigen::Lower>().solve(
       Eigen::Matrix<double, N, N>::Identity());
-}
-
-/// True when the symmetric part of m is positive definite (and m is finite).
-template <int N>
-bool IsPositiveDefinite(const Eigen::Matrix<double, N, N>& m) {
-  if (!m.allFinite()) return false;
-  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(0.5 * (m + m.transpose()));
-  return llt.info() == Eigen::Success;
 }
 
 }  // namespace fusemap

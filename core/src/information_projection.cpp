@@ -1,9 +1,7 @@
-#include "fusemap/backend/information_projection.h"
+#include "fusemap/core/information_projection.h"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-
-#include "fusemap/factors/sqrt_information.h"
 
 namespace fusemap {
 

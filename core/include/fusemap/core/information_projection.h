@@ -5,9 +5,21 @@
 // which is the nearest matrix (Frobenius norm) whose eigenvalues are at least that floor.
 #pragma once
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
 #include "fusemap/core/se3.h"
 
 namespace fusemap {
+
+/// True when m is finite and its symmetric part is positive definite (a Cholesky factorization
+/// succeeds).
+template <int N>
+bool IsPositiveDefinite(const Eigen::Matrix<double, N, N>& m) {
+  if (!m.allFinite()) return false;
+  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(0.5 * (m + m.transpose()));
+  return llt.info() == Eigen::Success;
+}
 
 /// The relative eigenvalue floor of ProjectInformation.
 constexpr double kInformationEigenvalueFloor = 1e-6;

@@ -1,6 +1,6 @@
 // Information matrices that are not positive definite: projected (eigenvalues clamped at
 // kInformationEigenvalueFloor of the largest), counted by the g2o reader, refused when strict.
-#include "fusemap/backend/information_projection.h"
+#include "fusemap/core/information_projection.h"
 
 #include <gtest/gtest.h>
 
@@ -9,8 +9,8 @@
 #include <random>
 #include <sstream>
 
-#include "fusemap/backend/pose_graph.h"
 #include "fusemap/core/error.h"
+#include "fusemap/io/g2o.h"
 
 namespace fusemap {
 namespace {

@@ -1,15 +1,14 @@
+#include "fusemap/io/g2o.h"
+
 #include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <limits>
 #include <sstream>
 
-#include "fusemap/backend/information_projection.h"
-#include "fusemap/backend/pose_graph.h"
 #include "fusemap/core/error.h"
+#include "fusemap/core/information_projection.h"
 #include "fusemap/core/unit_quaternion.h"
-#include "fusemap/factors/g2o_se3_factor.h"
-#include "fusemap/factors/sqrt_information.h"
 
 namespace fusemap {
 namespace {
@@ -180,16 +179,6 @@ void WriteG2o(const std::string& path, const PoseGraph& graph) {
   WriteG2o(out, graph);
   out.flush();
   if (!out) throw InputError(path, 0, "write failed");
-}
-
-double PoseGraphChi2(const PoseGraph& graph) {
-  double chi2 = 0.0;
-  for (const PoseGraphEdge& e : graph.edges) {
-    const G2oSe3Factor factor(e.T_from_to, Matrix6d::Identity());
-    const Vector6d err = factor.Error(graph.vertices.at(e.from), graph.vertices.at(e.to));
-    chi2 += err.dot(e.information * err);
-  }
-  return chi2;
 }
 
 }  // namespace fusemap

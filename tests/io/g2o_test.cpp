@@ -1,9 +1,10 @@
 // Reading and writing g2o pose graphs, and every kind of bad input naming its line.
+#include "fusemap/io/g2o.h"
+
 #include <gtest/gtest.h>
 
 #include <sstream>
 
-#include "fusemap/backend/pose_graph.h"
 #include "fusemap/core/error.h"
 #include "test_support.h"
 
