@@ -12,6 +12,7 @@
 #include "fusemap/backend/sparse_lm.h"
 #include "fusemap/core/error.h"
 #include "fusemap/factors/gnss_factor.h"
+#include "scaled_covariance_cost.h"
 
 namespace fusemap {
 
@@ -186,7 +187,7 @@ int KeyFrameGraph::AddLidarOdometry(int i, int j, const SE3& T_li_lj,
   const RelativePoseMeasurement m =
       RelativePoseMeasurement::FromLidar(T_li_lj, covariance_l, config_.T_b_l);
   AddFactor(FactorType::kLidar, {{i, Block::kPose}, {j, Block::kPose}},
-            std::make_unique<RelativePoseFactor>(m));
+            WithCovarianceScale(FactorType::kLidar, std::make_unique<RelativePoseFactor>(m)));
   return NumFactors() - 1;
 }
 
@@ -213,9 +214,10 @@ int KeyFrameGraph::AddImu(int i, int j, std::shared_ptr<ImuPreintegration> prein
 }
 
 int KeyFrameGraph::AddLoopClosure(int i, int j, const RelativePoseMeasurement& measurement) {
-  AddFactor(FactorType::kLoop, {{i, Block::kPose}, {j, Block::kPose}},
-            std::make_unique<RelativePoseFactor>(measurement),
-            MakeLoss(config_.loop_loss, config_.loop_loss_scale));
+  AddFactor(
+      FactorType::kLoop, {{i, Block::kPose}, {j, Block::kPose}},
+      WithCovarianceScale(FactorType::kLoop, std::make_unique<RelativePoseFactor>(measurement)),
+      MakeLoss(config_.loop_loss, config_.loop_loss_scale));
   return NumFactors() - 1;
 }
 

@@ -71,7 +71,7 @@ void KeyFrameGraph::OfferNewFactors() {
         problem_->AddParameterBlock(b, 7, const_cast<PoseManifold*>(&manifold_));
       }
     }
-    problem_->AddResidualBlock(f.cost.get(), f.loss.get(), f.blocks);
+    f.residual_id = problem_->AddResidualBlock(f.cost.get(), f.loss.get(), f.blocks);
     f.in_problem = true;
   }
 }

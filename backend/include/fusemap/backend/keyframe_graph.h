@@ -16,6 +16,10 @@
 // (config.solver.solver "fusemap", the default) or ceres::Solve ("ceres"); the ceres::Problem is
 // kept in both cases for the marginal covariances.
 //
+// Consistency() measures chi^2 per factor type against its dimension and its redundancy
+// (consistency.h). The lidar odometry and loop covariances carry a scale per type
+// (SetCovarianceScale, 1 to start) that CalibrateCovarianceScales estimates from the residuals.
+//
 // Optimization is incremental (Optimize() warm-starts from the current states and adds the
 // factors that arrived since the last call; OptimizationDue() says when N new key frames have
 // arrived) or one-shot (add everything, call Optimize(SolveKind::kBatch) once). Before every solve
@@ -26,6 +30,7 @@
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 
+#include <array>
 #include <deque>
 #include <functional>
 #include <memory>
@@ -33,6 +38,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "fusemap/backend/consistency.h"
 #include "fusemap/backend/factor_switches.h"
 #include "fusemap/backend/solve_report.h"
 #include "fusemap/backend/solver_options.h"
@@ -122,6 +128,22 @@ class KeyFrameGraph {
   /// them.
   std::vector<Matrix6d> PoseCovariances(const std::vector<int>& keyframes);
 
+  /// chi^2 per factor type over the factors in the problem, at the current states; with
+  /// `redundancy`, also what the parameters leave of each type's dimension (one sparse
+  /// factorization of J^T J and a few solves). Throws NumericError when J^T J cannot be factored.
+  ConsistencyReport Consistency(bool redundancy = true);
+  /// Scales the covariances of every factor of `type` (kLidar or kLoop; Error otherwise) by
+  /// `scale` relative to the ones they were added with (finite, > 0; ConfigError otherwise).
+  void SetCovarianceScale(FactorType type, double scale);
+  double CovarianceScale(FactorType type) const;
+  /// Variance-component estimation: per round, each of `types` (kLidar, kLoop) with a redundancy
+  /// of at least min_redundancy gets scale *= robust chi^2 / redundancy, and the whole graph is
+  /// solved again (SolveKind::kBatch, appended to reports()). Stops after max_rounds or when no
+  /// scale moved by more than `tolerance` (relative). Returns the rounds.
+  std::vector<CovarianceCalibrationRound> CalibrateCovarianceScales(
+      const std::vector<FactorType>& types, int max_rounds, double tolerance = 0.02,
+      double min_redundancy = 6.0);
+
   int NumKeyFrames() const { return static_cast<int>(states_.size()); }
   int NumFactors() const { return static_cast<int>(factors_.size()); }
   NavState State(int k) const;
@@ -149,6 +171,7 @@ class KeyFrameGraph {
     Relinearize relinearize;
     bool needs_imu = false;  // the speed-bias prior: only meaningful with the IMU on
     bool in_problem = false;
+    ceres::ResidualBlockId residual_id = nullptr;  // once in_problem
   };
 
   void CheckIndex(int k, const char* what) const;
@@ -161,6 +184,11 @@ class KeyFrameGraph {
                     std::unique_ptr<ceres::CostFunction> cost,
                     std::unique_ptr<ceres::LossFunction> loss = nullptr);
   std::string FactorName(const Factor& f) const;
+  /// `cost` behind the covariance scale of `type` (ScaledCovarianceCost).
+  std::unique_ptr<ceres::CostFunction> WithCovarianceScale(
+      FactorType type, std::unique_ptr<ceres::CostFunction> cost);
+  /// Adds each type's absorbed dimension tr(J_t H^-1 J_t^T) to `report` (the redundancies).
+  void AddRedundancy(const std::vector<const Factor*>& factors, ConsistencyReport& report);
   void CheckFinite(const Factor& f) const;
 
   /// The key frames a solve may move (k0 on) and the older blocks it holds.
@@ -191,6 +219,7 @@ class KeyFrameGraph {
   PoseManifold manifold_;
   std::unique_ptr<ceres::Problem> problem_;
   double wheel_scale_ = 1.0;
+  std::array<double, 7> covariance_scales_{1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0};  // by FactorType
   int keyframes_at_last_solve_ = 0;
   bool gauge_held_ = false;
   std::vector<SolveReport> reports_;

@@ -1,0 +1,59 @@
+// How well the noise model of a solved key-frame graph fits its residuals, per factor type: the
+// sum of squared whitened residuals (chi^2) against the residual dimension and against the
+// redundancy, the part of that dimension the estimated states do not absorb.
+//
+// For a linear Gaussian problem with the stated covariances, E[chi^2 of type t] = m_t - a_t with
+// m_t the residual dimension and a_t = tr(J_t H^-1 J_t^T) what the parameters absorb (H = J^T J,
+// whitened); the redundancies of all types add up to m - n (n estimated parameters). So
+// chi2 / redundancy near 1 says the type's covariances are right; chi2 / dof is always below it.
+#pragma once
+
+#include <map>
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+#include <vector>
+
+namespace fusemap {
+
+struct FactorTypeConsistency {
+  int factors = 0;
+  int dof = 0;               ///< residual dimension (not reduced by the parameters)
+  double chi2 = 0.0;         ///< sum of |r|^2, whitened, without the robust loss
+  double robust_chi2 = 0.0;  ///< sum of rho(|r|^2), the robust loss applied (= chi2 without one)
+  /// dof minus what the parameters absorb, tr(J_t H^-1 J_t^T) with the robust weights of the
+  /// solution: exact for types of at most ConsistencyReport::kExactRows rows, else a
+  /// Hutchinson estimate with `probes` seeded sign vectors. Negative when not computed.
+  double redundancy = -1.0;
+  /// The factor type's covariances are the configured ones times this (KeyFrameGraph::
+  /// SetCovarianceScale, CalibrateCovarianceScales).
+  double covariance_scale = 1.0;
+  double chi2_per_dof() const { return dof > 0 ? chi2 / dof : 0.0; }
+  double robust_chi2_per_dof() const { return dof > 0 ? robust_chi2 / dof : 0.0; }
+  /// robust_chi2 / redundancy; 0 when the redundancy is not positive or not computed.
+  double robust_chi2_per_redundancy() const {
+    return redundancy > 0.0 ? robust_chi2 / redundancy : 0.0;
+  }
+};
+
+struct ConsistencyReport {
+  std::map<std::string, FactorTypeConsistency> by_type;  ///< FactorTypeName -> figures
+  int parameters = 0;  ///< estimated parameters (tangent dimension of the variable blocks)
+  bool redundancy_computed = false;
+  static constexpr int kExactRows = 96;  ///< types with at most this many rows: exact
+  int probes = 0;                        ///< Hutchinson probes per larger type
+};
+
+/// One round of CalibrateCovarianceScales: the figures it started from and the scales after it.
+struct CovarianceCalibrationRound {
+  ConsistencyReport before;
+  std::map<std::string, double> scales;  ///< type -> covariance scale after the round
+};
+
+nlohmann::json ToJson(const FactorTypeConsistency& c);
+nlohmann::json ToJson(const ConsistencyReport& report);
+
+/// One line per factor type, e.g. "lidar: 119 factors, dof 714, chi2/dof 0.52, chi2/redundancy
+/// 1.01 (robust), covariance scale 1".
+std::vector<std::string> FormatConsistency(const ConsistencyReport& report);
+
+}  // namespace fusemap

@@ -1,0 +1,48 @@
+#include "fusemap/backend/consistency.h"
+
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+namespace fusemap {
+
+nlohmann::json ToJson(const FactorTypeConsistency& c) {
+  nlohmann::json j = {{"factors", c.factors},
+                      {"dof", c.dof},
+                      {"chi2", c.chi2},
+                      {"chi2_per_dof", c.chi2_per_dof()},
+                      {"robust_chi2", c.robust_chi2},
+                      {"robust_chi2_per_dof", c.robust_chi2_per_dof()},
+                      {"covariance_scale", c.covariance_scale}};
+  if (c.redundancy >= 0.0) {
+    j["redundancy"] = c.redundancy;
+    j["robust_chi2_per_redundancy"] = c.robust_chi2_per_redundancy();
+  }
+  return j;
+}
+
+nlohmann::json ToJson(const ConsistencyReport& report) {
+  nlohmann::json types = nlohmann::json::object();
+  for (const auto& [name, c] : report.by_type) types[name] = ToJson(c);
+  return {{"by_type", types},
+          {"parameters", report.parameters},
+          {"redundancy_computed", report.redundancy_computed},
+          {"redundancy_probes", report.probes},
+          {"redundancy_exact_rows", ConsistencyReport::kExactRows},
+          {"dof_is", "residual dimension; redundancy = dof - tr(J_t H^-1 J_t^T)"}};
+}
+
+std::vector<std::string> FormatConsistency(const ConsistencyReport& report) {
+  std::vector<std::string> lines;
+  for (const auto& [name, c] : report.by_type) {
+    char buf[256];
+    std::snprintf(buf, sizeof(buf),
+                  "%-8s %5d factors, dof %6d, chi2/dof %.3g (robust %.3g), chi2/redundancy %.3g, "
+                  "covariance scale %.3g",
+                  name.c_str(), c.factors, c.dof, c.chi2_per_dof(), c.robust_chi2_per_dof(),
+                  c.robust_chi2_per_redundancy(), c.covariance_scale);
+    lines.emplace_back(buf);
+  }
+  return lines;
+}
+
+}  // namespace fusemap
