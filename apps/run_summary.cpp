@@ -69,6 +69,20 @@ void PrintProgressBar(const pipeline::Progress& p) {
   if (done) std::fprintf(stderr, "\n");
 }
 
+// chi^2 per factor type after the final solve; dof is the residual dimension, the redundancy
+// what the estimated states leave of it (chi^2 / redundancy ~ 1: consistent).
+void PrintConsistency(std::FILE* out, const pipeline::RunResult& r) {
+  if (r.consistency.by_type.empty()) return;
+  std::fprintf(out, "noise-model consistency after the final solve%s:\n",
+               r.calibration.empty() ? ""
+                                     : (" (lidar and loop covariances calibrated in " +
+                                        std::to_string(r.calibration.size()) + " round(s))")
+                                           .c_str());
+  for (const std::string& line : FormatConsistency(r.consistency)) {
+    std::fprintf(out, "  %s\n", line.c_str());
+  }
+}
+
 void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
   std::fprintf(out,
                "%s: %zu scans (%d skipped), %d key frames, %d loops, %d GNSS, %d IMU, %d wheel "
@@ -96,6 +110,7 @@ void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
     std::fprintf(out, "%zu optimizations, last: cost %.4g -> %.4g\n", r.solves.size(),
                  r.solves.back().cost_before, r.solves.back().cost_after);
   }
+  PrintConsistency(out, r);
   if (r.evaluated_against == "reference, not ground truth") {
     std::fprintf(out, "evaluated against %s: a reference, not ground truth\n",
                  r.reference_path.c_str());

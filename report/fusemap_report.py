@@ -680,6 +680,39 @@ figcaption{font-size:12px;color:#555}
 """
 
 
+def consistency_section(report):
+    """The noise-model table: chi^2 per factor type after the final solve (report.json
+    "consistency"), and the lidar and loop covariance scales used."""
+    c = report.get("consistency")
+    if not isinstance(c, dict) or not isinstance(c.get("by_type"), dict) or not c["by_type"]:
+        return [missing("report.json has no noise-model consistency figures.")]
+    rows = []
+    for name in sorted(c["by_type"]):
+        t = c["by_type"][name]
+        if not isinstance(t, dict):
+            continue
+        rows.append([html.escape(name), esc(t.get("factors")), esc(t.get("dof")),
+                     esc(t.get("chi2_per_dof"), 3), esc(t.get("robust_chi2_per_dof"), 3),
+                     esc(t.get("redundancy", "-"), 1),
+                     esc(t.get("robust_chi2_per_redundancy", "-"), 3),
+                     esc(t.get("covariance_scale"), 3)])
+    out = ["<h3>Noise-model consistency</h3>",
+           "<p>After the final solve, per factor type: chi&sup2; is the sum of the squared "
+           "whitened residuals; dof the residual dimension; the redundancy what the estimated "
+           "states leave of it. chi&sup2; / redundancy near 1: the type's covariances fit.</p>",
+           table(["factor type", "factors", "dof", "\u03c7\u00b2/dof", "robust \u03c7\u00b2/dof",
+                  "redundancy", "robust \u03c7\u00b2/redundancy", "covariance scale"], rows)]
+    lc = c.get("lidar_covariance")
+    if isinstance(lc, dict):
+        out.append("<p>Lidar covariance: configured scale %s; used for lidar odometry %s, for "
+                   "loops %s (%s).</p>"
+                   % (esc(lc.get("configured_scale"), 4), esc(lc.get("lidar_scale_used"), 4),
+                      esc(lc.get("loop_scale_used"), 4),
+                      "calibrated from the residuals in %d round(s)" % len(lc.get("rounds", []))
+                      if lc.get("calibrated") is True else "not calibrated"))
+    return out
+
+
 def build(out_dir):
     global RUN
     RUN = None
@@ -808,6 +841,7 @@ def build(out_dir):
     if isinstance(loops, dict) and loops:
         body.append(table(["loop candidates", "count"],
                           [[html.escape(k), esc(loops[k])] for k in loops]))
+    body.extend(consistency_section(report))
 
     # Timing.
     body.append("<h2>Timing</h2>")

@@ -73,35 +73,44 @@ ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
     c.robust_chi2 += rho[0];
     c.covariance_scale = covariance_scales_[static_cast<size_t>(f.type)];
   }
-  if (redundancy && !active.empty()) AddRedundancy(active, report);
+  if (!redundancy || active.empty()) return report;
+  std::vector<std::string> group;
+  for (const Factor* f : active) group.emplace_back(FactorTypeName(f->type));
+  const std::map<std::string, double> absorbed =
+      AbsorbedDimensions(active, group, /*apply_loss=*/true, &report.parameters);
+  for (auto& [name, c] : report.by_type) c.redundancy = c.dof - absorbed.at(name);
+  report.redundancy_computed = true;
+  report.probes = kProbes;
   return report;
 }
 
-// a_t = tr(J_t H^-1 J_t^T) = sum over columns u of J_t^T E of u^T H^-1 u, with E the identity
+// a_g = tr(J_g H^-1 J_g^T) = sum over columns u of J_g^T E of u^T H^-1 u, with E the identity
 // (exact) or kProbes random sign columns divided by their number (Hutchinson: E[z z^T] = I).
-void KeyFrameGraph::AddRedundancy(const std::vector<const Factor*>& factors,
-                                  ConsistencyReport& report) {
+std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
+    const std::vector<const Factor*>& factors, const std::vector<std::string>& group,
+    bool apply_loss, int* parameters) {
   std::vector<double*> blocks;
   problem_->GetParameterBlocks(&blocks);
   ceres::Problem::EvaluateOptions eo;
+  eo.apply_loss_function = apply_loss;
+  *parameters = 0;
   for (double* b : blocks) {
     if (problem_->IsParameterBlockConstant(b)) continue;
     eo.parameter_blocks.push_back(b);
-    report.parameters += problem_->ParameterBlockTangentSize(b);
+    *parameters += problem_->ParameterBlockTangentSize(b);
   }
-  std::map<std::string, std::vector<int>> rows_of;  // type -> its rows of J
+  std::map<std::string, std::vector<int>> rows_of;  // group -> its rows of J
   int row = 0;
-  for (const Factor* f : factors) {
-    eo.residual_blocks.push_back(f->residual_id);
-    std::vector<int>& rows = rows_of[FactorTypeName(f->type)];
-    for (int n = 0; n < f->cost->num_residuals(); ++n) rows.push_back(row++);
+  for (size_t i = 0; i < factors.size(); ++i) {
+    eo.residual_blocks.push_back(factors[i]->residual_id);
+    std::vector<int>* rows = group[i].empty() ? nullptr : &rows_of[group[i]];
+    for (int n = 0; n < factors[i]->cost->num_residuals(); ++n, ++row) {
+      if (rows) rows->push_back(row);
+    }
   }
-  report.redundancy_computed = true;
-  report.probes = kProbes;
-  if (eo.parameter_blocks.empty()) {
-    for (auto& [name, c] : report.by_type) c.redundancy = c.dof;
-    return;
-  }
+  std::map<std::string, double> absorbed;
+  for (const auto& [name, rows] : rows_of) absorbed[name] = 0.0;
+  if (eo.parameter_blocks.empty()) return absorbed;
   eo.num_threads = std::max(1, config_.solver.num_threads);
   ceres::CRSMatrix crs;
   if (!problem_->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) {
@@ -122,8 +131,7 @@ void KeyFrameGraph::AddRedundancy(const std::vector<const Factor*>& factors,
   if (ldlt.info() != Eigen::Success) {
     throw NumericError("KeyFrameGraph: J^T J could not be factored for the redundancy");
   }
-  for (auto& [name, c] : report.by_type) {
-    const std::vector<int>& rows = rows_of[name];
+  for (const auto& [name, rows] : rows_of) {
     const bool exact = static_cast<int>(rows.size()) <= ConsistencyReport::kExactRows;
     const int cols = exact ? static_cast<int>(rows.size()) : kProbes;
     std::mt19937 rng(static_cast<std::mt19937::result_type>(rows.size()));
@@ -138,44 +146,81 @@ void KeyFrameGraph::AddRedundancy(const std::vector<const Factor*>& factors,
       for (RowMajor::InnerIterator it(J, rows[n]); it; ++it) U.row(it.col()) += it.value() * z;
     }
     const Eigen::MatrixXd X = ldlt.solve(U);
-    const double absorbed = (U.cwiseProduct(X)).sum() / (exact ? 1.0 : kProbes);
-    if (!std::isfinite(absorbed)) {
+    const double a = (U.cwiseProduct(X)).sum() / (exact ? 1.0 : kProbes);
+    if (!std::isfinite(a)) {
       throw NumericError("KeyFrameGraph: the redundancy of the " + name + " factors is not finite");
     }
-    c.redundancy = c.dof - absorbed;
+    absorbed[name] = a;
   }
+  return absorbed;
+}
+
+// One variance-component step for `type`: chi^2 (no robust loss) over the factors whose
+// chi^2 is within the 99.9 % quantile of their dimension (the others count as outliers), over
+// the redundancy of those factors without the loss's weights. A robust loss caps each
+// factor's robust chi^2 whatever its scale (Cauchy: log(1 + s)), so the robust figures cannot
+// tell the scale; the quantile gate keeps the outliers out instead.
+KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(FactorType type) {
+  std::vector<const Factor*> active;
+  std::vector<std::string> group;
+  CalibrationStep step;
+  std::vector<double> r;
+  for (const Factor& f : factors_) {
+    if (!f.in_problem) continue;
+    active.push_back(&f);
+    group.emplace_back();
+    if (f.type != type) continue;
+    r.assign(static_cast<size_t>(f.cost->num_residuals()), 0.0);
+    if (!f.cost->Evaluate(f.blocks.data(), r.data(), nullptr)) {
+      throw NumericError(FactorName(f) + ": residual could not be evaluated");
+    }
+    double s = 0.0;
+    for (const double v : r) s += v * v;
+    const double m = static_cast<double>(r.size());
+    const double a = 2.0 / (9.0 * m);  // Wilson-Hilferty, z = 3.09 (99.9 %)
+    if (s > m * std::pow(1.0 - a + 3.09 * std::sqrt(a), 3)) {
+      ++step.outliers;
+      continue;
+    }
+    group.back() = "in";
+    step.chi2 += s;
+    step.dof += static_cast<int>(r.size());
+  }
+  if (step.dof == 0) return step;
+  int parameters = 0;
+  step.redundancy = step.dof - AbsorbedDimensions(active, group, false, &parameters)["in"];
+  return step;
 }
 
 std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales(
-    const std::vector<FactorType>& types, int max_rounds, double tolerance, double min_redundancy) {
+    const std::vector<FactorType>& types, int max_rounds, double tolerance, double min_redundancy,
+    double min_fraction) {
   for (const FactorType t : types) CheckScalable(t);
   if (max_rounds < 1) throw Error("KeyFrameGraph: calibration needs at least 1 round");
   if (!(tolerance > 0.0)) throw Error("KeyFrameGraph: calibration tolerance must be > 0");
   std::vector<CovarianceCalibrationRound> rounds;
   for (int n = 0; n < max_rounds; ++n) {
     CovarianceCalibrationRound round;
-    round.before = Consistency(true);
+    std::map<FactorType, double> next;
     bool moved = false;
     for (const FactorType t : types) {
-      const auto it = round.before.by_type.find(FactorTypeName(t));
-      if (it == round.before.by_type.end() || it->second.redundancy < min_redundancy) continue;
-      const double ratio = it->second.robust_chi2 / it->second.redundancy;
+      const CalibrationStep step = StepFor(t);
+      const std::string name = FactorTypeName(t);
+      round.outliers[name] = step.outliers;
+      if (step.redundancy < min_redundancy || step.redundancy < min_fraction * step.dof) continue;
+      const double ratio = step.chi2 / step.redundancy;
+      round.chi2_per_redundancy[name] = ratio;
       if (!std::isfinite(ratio)) continue;
-      const double step = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
-      round.scales[it->first] = CovarianceScale(t) * step;
-      moved = moved || std::abs(step - 1.0) > tolerance;
+      const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
+      next[t] = CovarianceScale(t) * change;
+      moved = moved || std::abs(change - 1.0) > tolerance;
     }
-    if (!moved) {
-      round.scales.clear();
-      for (const FactorType t : types) round.scales[FactorTypeName(t)] = CovarianceScale(t);
-      rounds.push_back(round);
-      break;
+    if (moved) {
+      for (const auto& [t, scale] : next) SetCovarianceScale(t, scale);
     }
-    for (const FactorType t : types) {
-      const auto it = round.scales.find(FactorTypeName(t));
-      if (it != round.scales.end()) SetCovarianceScale(t, it->second);
-    }
+    for (const FactorType t : types) round.scales[FactorTypeName(t)] = CovarianceScale(t);
     rounds.push_back(round);
+    if (!moved) break;
     Optimize(SolveKind::kBatch);
   }
   return rounds;

@@ -46,6 +46,7 @@ std::vector<AblationRow> RunAblation(const SessionContext& ctx, const GraphSessi
       row.loops = main.loops();
       row.solves = static_cast<int>(main.solves().size());
       row.time_s = main.time_s();
+      row.consistency = main.consistency();
     } else {
       GraphSession s(ctx, row.requested);
       for (const KeyFrameInput& in : keyframes) s.AddKeyFrame(in);
@@ -54,6 +55,7 @@ std::vector<AblationRow> RunAblation(const SessionContext& ctx, const GraphSessi
       row.loops = s.loops();
       row.solves = static_cast<int>(s.solves().size());
       row.time_s = s.time_s();
+      row.consistency = s.consistency();
     }
     WriteTumTrajectory((partial / "ablation" / (row.slug + ".tum")).string(),
                        TrajectoryFromStampedPoses(traj, row.slug));

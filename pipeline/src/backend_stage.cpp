@@ -89,6 +89,8 @@ void FinishBackEnd(GraphSession* main, RunResult* result) {
   result->wheel_factors = main->wheel_factors();
   result->odometry_factors = main->odometry_factors();
   result->solves = main->solves();
+  result->consistency = main->consistency();
+  result->calibration = main->calibration();
   result->backend_time_s = main->time_s();
 }
 

@@ -144,11 +144,31 @@ void GraphSession::Optimize(bool final_solve) {
     solves_.push_back(graph_.Optimize(SolveKind::kWindow, b.window_keyframes));
     moved_from = std::max(0, n - b.window_keyframes);
   }
-  for (int k = moved_from; k < n; ++k) {
+  PullEstimates(moved_from);
+}
+
+void GraphSession::PullEstimates(int from) {
+  for (int k = from; k < graph_.NumKeyFrames(); ++k) {
     est_body_[static_cast<size_t>(k)] = graph_.Pose(k);
     est_lidar_[static_cast<size_t>(k)] = est_body_[static_cast<size_t>(k)] * ctx_.T_b_l;
   }
   correction_ = est_body_.back() * odo_body_.back().Inverse();
+}
+
+double GraphSession::LidarCovarianceScale(FactorType type) const {
+  return ctx_.config->noise.lidar_covariance_scale * graph_.CovarianceScale(type);
+}
+
+void GraphSession::CalibrateCovariances() {
+  std::vector<FactorType> types;
+  if (use_.lidar) types.push_back(FactorType::kLidar);
+  if (use_.loop && loops_ > 0) types.push_back(FactorType::kLoop);
+  if (types.empty()) return;
+  calibration_ = graph_.CalibrateCovarianceScales(types, ctx_.config->noise.calibration_rounds);
+  for (size_t i = solves_.size(); i < graph_.reports().size(); ++i) {
+    solves_.push_back(graph_.reports()[i]);
+  }
+  PullEstimates(0);
 }
 
 void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
@@ -355,6 +375,13 @@ void GraphSession::Finish() {
   if (graph_.NumKeyFrames() == 0) return;
   const auto t0 = Clock::now();
   Optimize(true);
+  if (ctx_.config->noise.calibrate_lidar) CalibrateCovariances();
+  try {
+    consistency_ = graph_.Consistency();
+  } catch (const NumericError& e) {
+    consistency_ = graph_.Consistency(/*redundancy=*/false);
+    notes_.push_back(std::string("consistency without redundancy: ") + e.what());
+  }
   for (int k = 0; k < graph_.NumKeyFrames(); ++k) g2o_.vertices[k] = graph_.Pose(k);
   time_s_ += Seconds(t0);
 }

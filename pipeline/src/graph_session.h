@@ -87,8 +87,16 @@ class GraphSession {
   void Finish();
 
   const FactorSwitches& use() const { return use_; }
+  const PipelineConfig& config() const { return *ctx_.config; }
   const KeyFrameGraph& graph() const { return graph_; }
   const std::vector<SolveReport>& solves() const { return solves_; }
+  /// chi^2 per factor type after Finish() (consistency.h).
+  const ConsistencyReport& consistency() const { return consistency_; }
+  /// The covariance calibration's rounds (noise.calibrate_lidar), after Finish().
+  const std::vector<CovarianceCalibrationRound>& calibration() const { return calibration_; }
+  /// The covariance scale the final solve used for `type` (kLidar, kLoop): the configured
+  /// noise.lidar_covariance_scale times the calibrated factor (1 without calibration).
+  double LidarCovarianceScale(FactorType type) const;
   const PoseGraph& g2o() const { return g2o_; }
   const frontend::LoopStats& loop_stats() const { return closer_.stats(); }
   int loops() const { return loops_; }
@@ -107,6 +115,11 @@ class GraphSession {
   /// Global (every key frame) when final, when the graph fits the window, or after a loop far
   /// from the estimate once backend.global_every_keyframes have passed; else a window solve.
   void Optimize(bool final_solve = false);
+  /// noise.calibrate_lidar: the lidar odometry and loop covariance scales from the residuals of
+  /// the final solve, each round solved again; the solves join solves_.
+  void CalibrateCovariances();
+  /// The key-frame estimates from the graph, k = from on.
+  void PullEstimates(int from);
   void AddGnss(int k, const KeyFrameInput& kf);
   /// The ground truth's mean velocity over 0.1 s around t_ns (zero when it has none there).
   Eigen::Vector3d StartVelocity(int64_t t_ns) const;
@@ -143,6 +156,8 @@ class GraphSession {
   double path_length_ = 0.0;
   PoseGraph g2o_;
   std::vector<SolveReport> solves_;
+  ConsistencyReport consistency_;
+  std::vector<CovarianceCalibrationRound> calibration_;
   int loops_ = 0;
   double path_at_loop_ = -std::numeric_limits<double>::infinity();  ///< at the last accepted loop
   bool loop_needs_global_ = false;  ///< a loop far from the estimate since the last global solve

@@ -78,6 +78,8 @@ RunResult RunWithoutLidar(const PipelineConfig& config, bool bag, SensorLog log,
   result.imu_factors = main.imu_factors();
   result.wheel_factors = main.wheel_factors();
   result.solves = main.solves();
+  result.consistency = main.consistency();
+  result.calibration = main.calibration();
   result.backend_time_s = main.time_s();
 
   const auto t_outputs = Clock::now();

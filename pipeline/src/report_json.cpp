@@ -50,11 +50,30 @@ nlohmann::json AblationJson(const std::vector<AblationRow>& ablation) {
                           {"solves", r.solves},
                           {"time_s", r.time_s},
                           {"keyframes_error", ToJson(r.keyframes_error)},
+                          {"consistency", fusemap::ToJson(r.consistency)},
                           {"trajectory", "ablation/" + r.slug + ".tum"}};
     if (r.keyframes_error.available) row["errors_csv"] = "ablation/" + r.slug + "_errors.csv";
     rows.push_back(row);
   }
   return rows;
+}
+
+// chi^2 per factor type after the final solve, and the lidar odometry and loop covariance
+// scales it used: configured, or calibrated from the residuals round by round.
+nlohmann::json ConsistencyJson(const RunResult& result, const GraphSession& main) {
+  nlohmann::json j = fusemap::ToJson(result.consistency);
+  nlohmann::json rounds = nlohmann::json::array();
+  for (const CovarianceCalibrationRound& r : result.calibration) {
+    rounds.push_back({{"chi2_per_redundancy_before", r.chi2_per_redundancy},
+                      {"outliers", r.outliers},
+                      {"scale_factors_after", r.scales}});
+  }
+  j["lidar_covariance"] = {{"configured_scale", main.config().noise.lidar_covariance_scale},
+                           {"calibrated", !result.calibration.empty()},
+                           {"lidar_scale_used", main.LidarCovarianceScale(FactorType::kLidar)},
+                           {"loop_scale_used", main.LidarCovarianceScale(FactorType::kLoop)},
+                           {"rounds", rounds}};
+  return j;
 }
 
 nlohmann::json Solves(const std::vector<SolveReport>& reports) {
@@ -141,6 +160,7 @@ nlohmann::json RunReport(const RunResult& result, const GraphSession& main,
   AddEvaluation(result, &j);
   if (result.keyframes_error.available) j["errors_csv"] = "errors/keyframes.csv";
   j["solves"] = Solves(result.solves);
+  j["consistency"] = ConsistencyJson(result, main);
   const frontend::LoopStats& ls = main.loop_stats();
   j["loop_candidates"] = {{"candidates", ls.candidates},
                           {"accepted", ls.accepted},
@@ -181,6 +201,7 @@ nlohmann::json MotionReport(const RunResult& result, const GraphSession& main,
   if (!fixes.is_null()) j["gnss_fix_distance"] = fixes;
   j["odometry"] = "odometry.tum: the IMU + wheel dead reckoning (no lidar)";
   j["solves"] = Solves(result.solves);
+  j["consistency"] = ConsistencyJson(result, main);
   j["notes"] = result.notes;
   return j;
 }

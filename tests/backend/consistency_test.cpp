@@ -192,7 +192,8 @@ TEST(KeyFrameGraphConsistency, CalibrationRecoversMisstatedCovarianceScales) {
   EXPECT_NEAR(g->CovarianceScale(FactorType::kLidar), 1.0, 0.12);
   EXPECT_NEAR(g->CovarianceScale(FactorType::kLoop), 1.0, 0.5);
   for (const char* name : {"lidar", "loop"}) {
-    EXPECT_NEAR(after.by_type.at(name).robust_chi2_per_redundancy(), 1.0, 0.05) << name;
+    EXPECT_NEAR(rounds.back().chi2_per_redundancy.at(name), 1.0, 0.05) << name;
+    EXPECT_LE(rounds.back().outliers.at(name), 3) << name;  // the 99.9 % gate: ~0.1 % of them
     std::cout << name << ": chi2/redundancy "
               << before.by_type.at(name).robust_chi2_per_redundancy() << " -> "
               << after.by_type.at(name).robust_chi2_per_redundancy() << ", scale "

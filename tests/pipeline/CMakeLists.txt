@@ -15,3 +15,5 @@ fusemap_test(test_pipeline_bag SOURCES pipeline_bag_test.cpp
 if(TARGET test_pipeline_bag)
   target_include_directories(test_pipeline_bag PRIVATE ${CMAKE_SOURCE_DIR}/io/src)
 endif()
+fusemap_test(test_pipeline_consistency SOURCES noise_consistency_run_test.cpp
+  DEPS fusemap::pipeline fusemap::sim fusemap::io)

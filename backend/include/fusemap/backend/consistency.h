@@ -43,10 +43,13 @@ struct ConsistencyReport {
   int probes = 0;                        ///< Hutchinson probes per larger type
 };
 
-/// One round of CalibrateCovarianceScales: the figures it started from and the scales after it.
+/// One round of CalibrateCovarianceScales, per calibrated type: chi^2 / redundancy of its
+/// factors within the gate at the start of the round, how many were outside it, and the
+/// covariance scale after the round.
 struct CovarianceCalibrationRound {
-  ConsistencyReport before;
-  std::map<std::string, double> scales;  ///< type -> covariance scale after the round
+  std::map<std::string, double> chi2_per_redundancy;
+  std::map<std::string, int> outliers;
+  std::map<std::string, double> scales;
 };
 
 nlohmann::json ToJson(const FactorTypeConsistency& c);

@@ -33,6 +33,7 @@
 #include <array>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <unordered_set>
@@ -136,13 +137,16 @@ class KeyFrameGraph {
   /// `scale` relative to the ones they were added with (finite, > 0; ConfigError otherwise).
   void SetCovarianceScale(FactorType type, double scale);
   double CovarianceScale(FactorType type) const;
-  /// Variance-component estimation: per round, each of `types` (kLidar, kLoop) with a redundancy
-  /// of at least min_redundancy gets scale *= robust chi^2 / redundancy, and the whole graph is
-  /// solved again (SolveKind::kBatch, appended to reports()). Stops after max_rounds or when no
-  /// scale moved by more than `tolerance` (relative). Returns the rounds.
+  /// Variance-component estimation: per round, each of `types` (kLidar, kLoop) whose factors
+  /// within the 99.9 % chi^2 quantile of their dimension (without the robust loss; the others
+  /// count as outliers) keep a redundancy of at least min_redundancy and min_fraction of their
+  /// dimension gets scale *= chi^2 / redundancy over them, and the whole graph is solved again
+  /// (SolveKind::kBatch, appended to reports()). A type with less redundancy is left alone:
+  /// its scale trades off against the others' (lidar odometry with loops only). Stops after
+  /// max_rounds or when no scale moved by more than `tolerance` (relative). Returns the rounds.
   std::vector<CovarianceCalibrationRound> CalibrateCovarianceScales(
       const std::vector<FactorType>& types, int max_rounds, double tolerance = 0.02,
-      double min_redundancy = 6.0);
+      double min_redundancy = 6.0, double min_fraction = 0.25);
 
   int NumKeyFrames() const { return static_cast<int>(states_.size()); }
   int NumFactors() const { return static_cast<int>(factors_.size()); }
@@ -187,8 +191,19 @@ class KeyFrameGraph {
   /// `cost` behind the covariance scale of `type` (ScaledCovarianceCost).
   std::unique_ptr<ceres::CostFunction> WithCovarianceScale(
       FactorType type, std::unique_ptr<ceres::CostFunction> cost);
-  /// Adds each type's absorbed dimension tr(J_t H^-1 J_t^T) to `report` (the redundancies).
-  void AddRedundancy(const std::vector<const Factor*>& factors, ConsistencyReport& report);
+  /// tr(J_g H^-1 J_g^T) for each group g of `factors` (group[i] names factors[i]'s group; ""
+  /// for none) over every variable block of the problem, with or without the robust losses'
+  /// weights; *parameters is the tangent dimension of those blocks.
+  std::map<std::string, double> AbsorbedDimensions(const std::vector<const Factor*>& factors,
+                                                   const std::vector<std::string>& group,
+                                                   bool apply_loss, int* parameters);
+  struct CalibrationStep {
+    double chi2 = 0.0;
+    int dof = 0;
+    double redundancy = 0.0;
+    int outliers = 0;
+  };
+  CalibrationStep StepFor(FactorType type);
   void CheckFinite(const Factor& f) const;
 
   /// The key frames a solve may move (k0 on) and the older blocks it holds.

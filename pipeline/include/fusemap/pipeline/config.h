@@ -58,6 +58,11 @@ struct NoiseConfig {
   ImuNoise imu;
   /// Lidar odometry and loop covariances are the registration's inverse information times this.
   double lidar_covariance_scale = 10.0;
+  /// After the final solve, estimate the lidar odometry and loop covariance scales (on top of
+  /// lidar_covariance_scale) from the residuals, chi^2 / redundancy per type, re-solving after
+  /// each of at most calibration_rounds rounds (KeyFrameGraph::CalibrateCovarianceScales).
+  bool calibrate_lidar = false;
+  int calibration_rounds = 5;
   double prior_position_sigma_m = 0.1;
   double prior_rotation_sigma_deg = 1.0;
   double prior_speed_sigma_mps = 5.0;

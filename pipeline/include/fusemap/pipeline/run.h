@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "fusemap/backend/consistency.h"
 #include "fusemap/backend/factor_switches.h"
 #include "fusemap/backend/solve_report.h"
 #include "fusemap/eval/reference_check.h"
@@ -54,7 +55,8 @@ struct AblationRow {
   FactorSwitches used;  ///< after the log's availability (no IMU samples -> no IMU factors ...)
   int loops = 0;
   int solves = 0;
-  double time_s = 0.0;  ///< back end incl. loop detection
+  double time_s = 0.0;            ///< back end incl. loop detection
+  ConsistencyReport consistency;  ///< after the variant's final solve (and calibration)
   TrajectoryErrors keyframes_error;
 };
 
@@ -109,6 +111,10 @@ struct RunResult {
   double output_time_s = 0.0;      ///< trajectories, map (tiles), graph and timing files
   double evaluation_time_s = 0.0;  ///< errors against the ground truth (without the ablation)
   std::vector<SolveReport> solves;
+  /// chi^2 per factor type after the final solve (and the covariance calibration, when on).
+  ConsistencyReport consistency;
+  /// The rounds of noise.calibrate_lidar (empty when off).
+  std::vector<CovarianceCalibrationRound> calibration;
   /// What the errors are against: "ground truth", "reference, not ground truth" or "none".
   std::string evaluated_against = "none";
   std::string reference_path;        ///< RunOptions::reference_path when it was used

@@ -1,0 +1,111 @@
+// The noise-model figures of a pipeline run (chi^2 per factor type in report.json) and the
+// lidar covariance calibration (noise.calibrate_lidar) on a short simulated drive: its ablation
+// with the calibrated scales, each added sensor compared with the variant without it.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "fusemap/pipeline/config.h"
+#include "fusemap/pipeline/run.h"
+#include "fusemap/sim/kitti_writer.h"
+#include "fusemap/sim/simulate.h"
+#include "sim_test_util.h"
+
+namespace fusemap::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() /
+                     ("fusemap_consistency_test_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+// ~450 m round two 60 m blocks (streets driven again: loops), the coarse test lidar.
+const std::string& LoopDrive() {
+  static const std::string drive = [] {
+    sim::SimConfig c = sim::test::ShortDrive(5, 450.0);
+    c.city.stationary_start_s = 1.0;
+    return sim::WriteKittiRaw(sim::SimulateDrive(c), TempDir("drive").string()).drive_dir;
+  }();
+  return drive;
+}
+
+const AblationRow& Row(const RunResult& r, const std::string& slug) {
+  for (const AblationRow& a : r.ablation) {
+    if (a.slug == slug) return a;
+  }
+  throw std::runtime_error("no ablation row " + slug);
+}
+
+TEST(NoiseConsistencyRun, ReportCarriesChi2PerFactorTypeAndTheScalesUsed) {
+  PipelineConfig c;
+  c.input.max_scans = 120;
+  const fs::path out = TempDir("plain");
+  const RunResult r = RunPipeline(c, LoopDrive(), out.string());
+  std::ifstream in(out / "report.json");
+  const nlohmann::json j = nlohmann::json::parse(in).at("consistency");
+  for (const char* type : {"prior", "lidar", "imu", "gnss"}) {
+    const nlohmann::json& t = j.at("by_type").at(type);
+    EXPECT_GT(t.at("factors").get<int>(), 0) << type;
+    EXPECT_GT(t.at("dof").get<int>(), 0) << type;
+    EXPECT_NEAR(t.at("chi2_per_dof").get<double>(),
+                t.at("chi2").get<double>() / t.at("dof").get<double>(), 1e-9)
+        << type;
+    EXPECT_LE(t.at("redundancy").get<double>(), t.at("dof").get<double>() + 1e-6) << type;
+  }
+  EXPECT_EQ(j.at("by_type").at("lidar").at("factors").get<int>(), r.keyframes - 1);
+  EXPECT_FALSE(j.at("lidar_covariance").at("calibrated").get<bool>());
+  EXPECT_DOUBLE_EQ(j.at("lidar_covariance").at("lidar_scale_used").get<double>(),
+                   c.noise.lidar_covariance_scale);
+  EXPECT_EQ(r.consistency.by_type.at("imu").factors, r.imu_factors);
+}
+
+// With the calibrated scales, no added sensor may make the key frames worse than the variant
+// without it by more than 10 % of the APE (SE(3)-aligned, vs the simulator's ground truth).
+TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
+  PipelineConfig c;
+  c.noise.calibrate_lidar = true;
+  RunOptions o;
+  o.ablation = true;
+  const RunResult r = RunPipeline(c, LoopDrive(), TempDir("calibrated").string(), {}, o);
+  ASSERT_FALSE(r.calibration.empty());
+  // The main run (every factor) calibrated its lidar scale: it moved, and its gated chi^2 /
+  // redundancy ended within the 2 % tolerance of 1 or the rounds ran out.
+  EXPECT_NE(r.consistency.by_type.at("lidar").covariance_scale, 1.0);
+  for (const AblationRow& a : r.ablation) {
+    ASSERT_TRUE(a.keyframes_error.available) << a.name;
+    std::printf(
+        "%-16s APE %.4f m, lidar scale %.3g, loop scale %.3g, loops %d\n", a.name.c_str(),
+        a.keyframes_error.ape_rmse_se3,
+        a.consistency.by_type.count("lidar") ? a.consistency.by_type.at("lidar").covariance_scale
+                                             : 0.0,
+        a.consistency.by_type.count("loop") ? a.consistency.by_type.at("loop").covariance_scale
+                                            : 0.0,
+        a.loops);
+  }
+  constexpr double kTol = 0.10;
+  const std::vector<std::pair<const char*, const char*>> added = {{"loops", "lidar"},
+                                                                  {"imu", "loops"},
+                                                                  {"imu_encoder", "imu"},
+                                                                  {"gnss", "loops"},
+                                                                  {"all", "imu_encoder"}};
+  for (const auto& [with, without] : added) {
+    const double a = Row(r, with).keyframes_error.ape_rmse_se3;
+    const double b = Row(r, without).keyframes_error.ape_rmse_se3;
+    std::printf("%s vs %s: %.4f / %.4f m\n", with, without, a, b);
+    // Measured 0.0070 / 0.0129 (loops), 0.0076 / 0.0070 (IMU: +9 %, the closest), 0.0076 /
+    // 0.0076 (encoder), 0.0071 / 0.0070 (GNSS), 0.0073 / 0.0076 m (all).
+    EXPECT_LT(a, b * (1.0 + kTol)) << with << " vs " << without;
+  }
+}
+
+}  // namespace
+}  // namespace fusemap::pipeline
