@@ -29,6 +29,12 @@ constexpr int kProbes = 32;            // Hutchinson probes for types above kExa
 constexpr double kMaxStep = 100.0;     // a calibration round changes a scale by at most this
 constexpr double kRegularize = 1e-10;  // of the largest diagonal entry of J^T J
 
+/// Quantile of chi^2(m) at the standard normal quantile z (Wilson-Hilferty).
+double Chi2Quantile(double m, double z) {
+  const double a = 2.0 / (9.0 * m);
+  return m * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+
 }  // namespace
 
 std::unique_ptr<ceres::CostFunction> KeyFrameGraph::WithCovarianceScale(
@@ -155,20 +161,22 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
   return absorbed;
 }
 
-// One variance-component step for `type`: chi^2 (no robust loss) over the factors whose
-// chi^2 is within the 99.9 % quantile of their dimension (the others count as outliers), over
-// the redundancy of those factors without the loss's weights. A robust loss caps each
-// factor's robust chi^2 whatever its scale (Cauchy: log(1 + s)), so the robust figures cannot
-// tell the scale; the quantile gate keeps the outliers out instead.
+// One variance-component step for `type`: chi^2 (no robust loss) over the factors within the
+// gate, over the redundancy of those factors without the loss's weights. A robust loss caps
+// each factor's robust chi^2 whatever its scale (Cauchy: log(1 + s)), so the robust figures
+// cannot tell the scale; the gate keeps the outliers out instead. It is the 99.9 % quantile of
+// chi^2(m) times the type's median chi^2 over the median of chi^2(m): it follows the scale the
+// residuals show, so a scale far off does not make every factor an outlier.
 KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(FactorType type) {
   std::vector<const Factor*> active;
-  std::vector<std::string> group;
-  CalibrationStep step;
+  std::vector<double> chi2, dim;  // per factor of `type`, -1 for the others
+  std::vector<double> ratios;     // chi2 / median of chi^2(m) of the factors of `type`
   std::vector<double> r;
   for (const Factor& f : factors_) {
     if (!f.in_problem) continue;
     active.push_back(&f);
-    group.emplace_back();
+    chi2.push_back(-1.0);
+    dim.push_back(0.0);
     if (f.type != type) continue;
     r.assign(static_cast<size_t>(f.cost->num_residuals()), 0.0);
     if (!f.cost->Evaluate(f.blocks.data(), r.data(), nullptr)) {
@@ -176,15 +184,24 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(FactorType type) {
     }
     double s = 0.0;
     for (const double v : r) s += v * v;
-    const double m = static_cast<double>(r.size());
-    const double a = 2.0 / (9.0 * m);  // Wilson-Hilferty, z = 3.09 (99.9 %)
-    if (s > m * std::pow(1.0 - a + 3.09 * std::sqrt(a), 3)) {
+    chi2.back() = s;
+    dim.back() = static_cast<double>(r.size());
+    ratios.push_back(s / Chi2Quantile(dim.back(), 0.0));
+  }
+  CalibrationStep step;
+  if (ratios.empty()) return step;
+  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+  const double spread = ratios[ratios.size() / 2];
+  std::vector<std::string> group(active.size());
+  for (size_t i = 0; i < active.size(); ++i) {
+    if (chi2[i] < 0.0) continue;
+    if (spread > 0.0 && chi2[i] > spread * Chi2Quantile(dim[i], 3.09)) {
       ++step.outliers;
       continue;
     }
-    group.back() = "in";
-    step.chi2 += s;
-    step.dof += static_cast<int>(r.size());
+    group[i] = "in";
+    step.chi2 += chi2[i];
+    step.dof += static_cast<int>(dim[i]);
   }
   if (step.dof == 0) return step;
   int parameters = 0;

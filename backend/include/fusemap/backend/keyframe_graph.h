@@ -138,8 +138,9 @@ class KeyFrameGraph {
   void SetCovarianceScale(FactorType type, double scale);
   double CovarianceScale(FactorType type) const;
   /// Variance-component estimation: per round, each of `types` (kLidar, kLoop) whose factors
-  /// within the 99.9 % chi^2 quantile of their dimension (without the robust loss; the others
-  /// count as outliers) keep a redundancy of at least min_redundancy and min_fraction of their
+  /// within the gate (chi^2 without the robust loss below the 99.9 % quantile of chi^2 of their
+  /// dimension, times the type's median chi^2 over chi^2's median; the others count as
+  /// outliers) keep a redundancy of at least min_redundancy and min_fraction of their
   /// dimension gets scale *= chi^2 / redundancy over them, and the whole graph is solved again
   /// (SolveKind::kBatch, appended to reports()). A type with less redundancy is left alone:
   /// its scale trades off against the others' (lidar odometry with loops only). Stops after
