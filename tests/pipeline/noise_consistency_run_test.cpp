@@ -101,8 +101,8 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
     const double a = Row(r, with).keyframes_error.ape_rmse_se3;
     const double b = Row(r, without).keyframes_error.ape_rmse_se3;
     std::printf("%s vs %s: %.4f / %.4f m\n", with, without, a, b);
-    // Measured 0.0070 / 0.0129 (loops), 0.0076 / 0.0070 (IMU: +9 %, the closest), 0.0076 /
-    // 0.0076 (encoder), 0.0071 / 0.0070 (GNSS), 0.0073 / 0.0076 m (all).
+    // Measured 0.0070 / 0.0129 (loops), 0.0069 / 0.0070 (IMU), 0.0069 / 0.0069 (encoder),
+    // 0.0071 / 0.0070 (GNSS: +1 %, the closest), 0.0068 / 0.0069 m (all).
     EXPECT_LT(a, b * (1.0 + kTol)) << with << " vs " << without;
   }
 }

@@ -275,6 +275,8 @@ TEST(Report, DemoPrintsTheTableAndItsReportRenders) {
   }
   const std::string html = ReadAll(run / "report.html");
   EXPECT_NE(html.find("+ IMU + encoder"), std::string::npos);
+  EXPECT_NE(html.find("Noise-model consistency"), std::string::npos);
+  EXPECT_NE(r.out.find("noise-model consistency after the final solve"), std::string::npos);
   ExpectImagesExist(run, Images(html));
   ExpectRendersInChromium(run / "report.html", scratch);
   if (!HasFailure()) fs::remove_all(scratch);
