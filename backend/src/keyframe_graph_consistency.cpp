@@ -1,0 +1,246 @@
+// KeyFrameGraph's noise-model checks: chi^2 per factor type, the redundancy of each type (what
+// the estimated states leave of its residual dimension), the covariance scales of the lidar
+// odometry and loop factors and their estimation from the residuals (variance components).
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "fusemap/backend/keyframe_graph.h"
+#include "fusemap/core/error.h"
+#include "scaled_covariance_cost.h"
+
+namespace fusemap {
+namespace {
+
+bool HasCovarianceScale(FactorType type) {
+  return type == FactorType::kLidar || type == FactorType::kLoop;
+}
+
+void CheckScalable(FactorType type) {
+  if (!HasCovarianceScale(type)) {
+    throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) +
+                " factors have no covariance scale (only lidar and loop factors do)");
+  }
+}
+
+constexpr int kProbes = 32;            // Hutchinson probes for types above kExactRows rows
+constexpr double kMaxStep = 100.0;     // a calibration round changes a scale by at most this
+constexpr double kRegularize = 1e-10;  // of the largest diagonal entry of J^T J
+
+/// Quantile of chi^2(m) at the standard normal quantile z (Wilson-Hilferty).
+double Chi2Quantile(double m, double z) {
+  const double a = 2.0 / (9.0 * m);
+  return m * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+
+}  // namespace
+
+std::unique_ptr<ceres::CostFunction> KeyFrameGraph::WithCovarianceScale(
+    FactorType type, std::unique_ptr<ceres::CostFunction> cost) {
+  return std::make_unique<ScaledCovarianceCost>(std::move(cost),
+                                                &covariance_scales_[static_cast<size_t>(type)]);
+}
+
+void KeyFrameGraph::SetCovarianceScale(FactorType type, double scale) {
+  CheckScalable(type);
+  if (!(scale > 0.0) || !std::isfinite(scale)) {
+    throw ConfigError(std::string("covariance_scale.") + FactorTypeName(type),
+                      "must be finite and > 0, got " + std::to_string(scale));
+  }
+  covariance_scales_[static_cast<size_t>(type)] = scale;
+}
+
+double KeyFrameGraph::CovarianceScale(FactorType type) const {
+  return covariance_scales_[static_cast<size_t>(type)];
+}
+
+ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
+  ConsistencyReport report;
+  std::vector<const Factor*> active;
+  std::vector<double> r;
+  for (const Factor& f : factors_) {
+    if (!f.in_problem) continue;
+    active.push_back(&f);
+    r.assign(static_cast<size_t>(f.cost->num_residuals()), 0.0);
+    if (!f.cost->Evaluate(f.blocks.data(), r.data(), nullptr)) {
+      throw NumericError(FactorName(f) + ": residual could not be evaluated");
+    }
+    double s = 0.0;
+    for (const double v : r) s += v * v;
+    if (!std::isfinite(s)) throw NumericError(FactorName(f) + ": residual is not finite");
+    double rho[3] = {s, 1.0, 0.0};
+    if (f.loss) f.loss->Evaluate(s, rho);
+    FactorTypeConsistency& c = report.by_type[FactorTypeName(f.type)];
+    ++c.factors;
+    c.dof += static_cast<int>(r.size());
+    c.chi2 += s;
+    c.robust_chi2 += rho[0];
+    c.covariance_scale = covariance_scales_[static_cast<size_t>(f.type)];
+  }
+  if (!redundancy || active.empty()) return report;
+  std::vector<std::string> group;
+  for (const Factor* f : active) group.emplace_back(FactorTypeName(f->type));
+  const std::map<std::string, double> absorbed =
+      AbsorbedDimensions(active, group, /*apply_loss=*/true, &report.parameters);
+  for (auto& [name, c] : report.by_type) c.redundancy = c.dof - absorbed.at(name);
+  report.redundancy_computed = true;
+  report.probes = kProbes;
+  return report;
+}
+
+// a_g = tr(J_g H^-1 J_g^T) = sum over columns u of J_g^T E of u^T H^-1 u, with E the identity
+// (exact) or kProbes random sign columns divided by their number (Hutchinson: E[z z^T] = I).
+std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
+    const std::vector<const Factor*>& factors, const std::vector<std::string>& group,
+    bool apply_loss, int* parameters) {
+  std::vector<double*> blocks;
+  problem_->GetParameterBlocks(&blocks);
+  ceres::Problem::EvaluateOptions eo;
+  eo.apply_loss_function = apply_loss;
+  *parameters = 0;
+  for (double* b : blocks) {
+    if (problem_->IsParameterBlockConstant(b)) continue;
+    eo.parameter_blocks.push_back(b);
+    *parameters += problem_->ParameterBlockTangentSize(b);
+  }
+  std::map<std::string, std::vector<int>> rows_of;  // group -> its rows of J
+  int row = 0;
+  for (size_t i = 0; i < factors.size(); ++i) {
+    eo.residual_blocks.push_back(factors[i]->residual_id);
+    std::vector<int>* rows = group[i].empty() ? nullptr : &rows_of[group[i]];
+    for (int n = 0; n < factors[i]->cost->num_residuals(); ++n, ++row) {
+      if (rows) rows->push_back(row);
+    }
+  }
+  std::map<std::string, double> absorbed;
+  for (const auto& [name, rows] : rows_of) absorbed[name] = 0.0;
+  if (eo.parameter_blocks.empty()) return absorbed;
+  eo.num_threads = std::max(1, config_.solver.num_threads);
+  ceres::CRSMatrix crs;
+  if (!problem_->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) {
+    throw NumericError("KeyFrameGraph: the Jacobian for the redundancy could not be evaluated");
+  }
+  using RowMajor = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
+  const RowMajor J =
+      Eigen::Map<RowMajor>(crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()),
+                           crs.rows.data(), crs.cols.data(), crs.values.data());
+  const Eigen::SparseMatrix<double> Jc = J;
+  Eigen::SparseMatrix<double> H = Jc.transpose() * Jc;
+  double max_diag = 0.0;
+  for (int n = 0; n < H.cols(); ++n) max_diag = std::max(max_diag, H.coeff(n, n));
+  Eigen::SparseMatrix<double> eye(H.rows(), H.cols());
+  eye.setIdentity();
+  H += kRegularize * std::max(max_diag, 1e-300) * eye;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H);
+  if (ldlt.info() != Eigen::Success) {
+    throw NumericError("KeyFrameGraph: J^T J could not be factored for the redundancy");
+  }
+  for (const auto& [name, rows] : rows_of) {
+    const bool exact = static_cast<int>(rows.size()) <= ConsistencyReport::kExactRows;
+    const int cols = exact ? static_cast<int>(rows.size()) : kProbes;
+    std::mt19937 rng(static_cast<std::mt19937::result_type>(rows.size()));
+    Eigen::MatrixXd U = Eigen::MatrixXd::Zero(crs.num_cols, cols);
+    for (size_t n = 0; n < rows.size(); ++n) {
+      Eigen::RowVectorXd z = Eigen::RowVectorXd::Zero(cols);
+      if (exact) {
+        z(static_cast<Eigen::Index>(n)) = 1.0;
+      } else {
+        for (int k = 0; k < cols; ++k) z(k) = (rng() & 1u) ? 1.0 : -1.0;
+      }
+      for (RowMajor::InnerIterator it(J, rows[n]); it; ++it) U.row(it.col()) += it.value() * z;
+    }
+    const Eigen::MatrixXd X = ldlt.solve(U);
+    const double a = (U.cwiseProduct(X)).sum() / (exact ? 1.0 : kProbes);
+    if (!std::isfinite(a)) {
+      throw NumericError("KeyFrameGraph: the redundancy of the " + name + " factors is not finite");
+    }
+    absorbed[name] = a;
+  }
+  return absorbed;
+}
+
+// One variance-component step for `type`: chi^2 (no robust loss) over the factors within the
+// gate, over the redundancy of those factors without the loss's weights. A robust loss caps
+// each factor's robust chi^2 whatever its scale (Cauchy: log(1 + s)), so the robust figures
+// cannot tell the scale; the gate keeps the outliers out instead. It is the 99.9 % quantile of
+// chi^2(m) times the type's median chi^2 over the median of chi^2(m): it follows the scale the
+// residuals show, so a scale far off does not make every factor an outlier.
+KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(FactorType type) {
+  std::vector<const Factor*> active;
+  std::vector<double> chi2, dim;  // per factor of `type`, -1 for the others
+  std::vector<double> ratios;     // chi2 / median of chi^2(m) of the factors of `type`
+  std::vector<double> r;
+  for (const Factor& f : factors_) {
+    if (!f.in_problem) continue;
+    active.push_back(&f);
+    chi2.push_back(-1.0);
+    dim.push_back(0.0);
+    if (f.type != type) continue;
+    r.assign(static_cast<size_t>(f.cost->num_residuals()), 0.0);
+    if (!f.cost->Evaluate(f.blocks.data(), r.data(), nullptr)) {
+      throw NumericError(FactorName(f) + ": residual could not be evaluated");
+    }
+    double s = 0.0;
+    for (const double v : r) s += v * v;
+    chi2.back() = s;
+    dim.back() = static_cast<double>(r.size());
+    ratios.push_back(s / Chi2Quantile(dim.back(), 0.0));
+  }
+  CalibrationStep step;
+  if (ratios.empty()) return step;
+  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+  const double spread = ratios[ratios.size() / 2];
+  std::vector<std::string> group(active.size());
+  for (size_t i = 0; i < active.size(); ++i) {
+    if (chi2[i] < 0.0) continue;
+    if (spread > 0.0 && chi2[i] > spread * Chi2Quantile(dim[i], 3.09)) {
+      ++step.outliers;
+      continue;
+    }
+    group[i] = "in";
+    step.chi2 += chi2[i];
+    step.dof += static_cast<int>(dim[i]);
+  }
+  if (step.dof == 0) return step;
+  int parameters = 0;
+  step.redundancy = step.dof - AbsorbedDimensions(active, group, false, &parameters)["in"];
+  return step;
+}
+
+std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales(
+    const std::vector<FactorType>& types, int max_rounds, double tolerance, double min_redundancy,
+    double min_fraction) {
+  for (const FactorType t : types) CheckScalable(t);
+  if (max_rounds < 1) throw Error("KeyFrameGraph: calibration needs at least 1 round");
+  if (!(tolerance > 0.0)) throw Error("KeyFrameGraph: calibration tolerance must be > 0");
+  std::vector<CovarianceCalibrationRound> rounds;
+  for (int n = 0; n < max_rounds; ++n) {
+    CovarianceCalibrationRound round;
+    std::map<FactorType, double> next;
+    bool moved = false;
+    for (const FactorType t : types) {
+      const CalibrationStep step = StepFor(t);
+      const std::string name = FactorTypeName(t);
+      round.outliers[name] = step.outliers;
+      if (step.redundancy < min_redundancy || step.redundancy < min_fraction * step.dof) continue;
+      const double ratio = step.chi2 / step.redundancy;
+      round.chi2_per_redundancy[name] = ratio;
+      if (!std::isfinite(ratio)) continue;
+      const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
+      next[t] = CovarianceScale(t) * change;
+      moved = moved || std::abs(change - 1.0) > tolerance;
+    }
+    if (moved) {
+      for (const auto& [t, scale] : next) SetCovarianceScale(t, scale);
+    }
+    for (const FactorType t : types) round.scales[FactorTypeName(t)] = CovarianceScale(t);
+    rounds.push_back(round);
+    if (!moved) break;
+    Optimize(SolveKind::kBatch);
+  }
+  return rounds;
+}
+
+}  // namespace fusemap
