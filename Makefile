@@ -4,7 +4,9 @@
 #   make fuzz   builds the libFuzzer targets with clang (build-fuzz/) and fuzzes each reader for
 #               FUZZ_SECONDS; `make fuzz-ci` runs each a few seconds on its corpus (fails on a
 #               crash; FUZZ_KEEP_GOING=1 goes on after one); `make sanitize-readers` runs the
-#               readers' tests under ASan/UBSan; `make format` applies .clang-format and
+#               readers' tests under ASan/UBSan (GCC, its own build); `make fuzz-reader-tests`
+#               (in CI) runs them in the clang fuzz build, whose readers are already built with
+#               ASan/UBSan; `make format` applies .clang-format and
 #               `make format-check` (in CI) fails on any source that differs from it
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
@@ -16,12 +18,12 @@ FUZZ_SECONDS ?= 60
 FUZZ_CI_SECONDS ?= 4
 SANITIZE_READERS_DIR ?= build-asan-readers
 # The readers' test binaries (io and core) that `make sanitize-readers` builds and runs.
-READER_TESTS ?= core/test_core io/test_io_kitti io/test_io_readers io/test_io_files \
+READER_TESTS ?= core/test_core io/test_io_kitti io/test_io_readers io/test_io_files io/test_io_g2o \
   io/test_io_rosbag_reader io/test_io_rosbag_regressions io/test_io_scan_folder \
   io/test_io_rosbag2 io/test_io_rosbag
 
 .PHONY: all deps configure build test test-long demo bench format format-check clean sanitize \
-  fuzz-build fuzz fuzz-ci sanitize-readers
+  fuzz-build fuzz fuzz-ci fuzz-reader-tests sanitize-readers
 
 all: build
 
@@ -52,7 +54,7 @@ sanitize:
 
 fuzz-build: deps
 	@CC=clang CXX=clang++ cmake -S . -B $(FUZZ_BUILD_DIR) -DCMAKE_BUILD_TYPE=Debug -DFUSEMAP_FUZZ=ON \
-	  -DFUSEMAP_BUILD_TESTS=OFF -DFUSEMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) \
+	  -DFUSEMAP_BUILD_TESTS=ON -DFUSEMAP_BUILD_BENCH=OFF $(CMAKE_FLAGS) \
 	  > $(FUZZ_BUILD_DIR).configure.log 2>&1 || (cat $(FUZZ_BUILD_DIR).configure.log; exit 1)
 	@cmake --build $(FUZZ_BUILD_DIR) -j $(JOBS) --target fusemap_fuzzers
 	@bash fuzz/seed_corpus.sh $(FUZZ_BUILD_DIR)
@@ -62,6 +64,15 @@ fuzz: fuzz-build
 
 fuzz-ci: fuzz-build
 	@FUZZ_RUNS=$(FUZZ_CI_RUNS) bash fuzz/run_fuzz.sh $(FUZZ_BUILD_DIR) $(FUZZ_CI_SECONDS)
+
+# The readers' tests linked against the fuzz build's io and core (clang, ASan + UBSan, no
+# recovery): only the test sources compile on top of the fuzzers' libraries.
+fuzz-reader-tests: fuzz-build
+	@cmake --build $(FUZZ_BUILD_DIR) -j $(JOBS) --target $(notdir $(READER_TESTS))
+	@for t in $(READER_TESTS); do \
+	  echo "fuzz-reader-tests: $$t"; \
+	  $(FUZZ_BUILD_DIR)/tests/$$t --gtest_brief=1 || exit 1; \
+	done
 
 # ASan + UBSan (GCC) on the readers only: io and core, their tests, no other layer.
 sanitize-readers: deps
