@@ -339,6 +339,38 @@ ScanWarning Check(const RegistrationResult& r, const SE3& T_start, const Odometr
 }
 }  // namespace
 
+RegistrationResult LidarOdometry::RotationFirstSolve(const std::vector<Eigen::Vector3d>& source,
+                                                     const RegistrationOptions& ro,
+                                                     const SE3& T_pred) const {
+  RegistrationOptions rot = ro;
+  rot.rotation_only = true;
+  const RegistrationResult r0 = RegisterPointToPlane(source, map_, T_pred, rot);
+  if (!r0.T_target_source.p.allFinite() || !r0.T_target_source.q.coeffs().allFinite()) {
+    return RegistrationResult{};
+  }
+  RegistrationOptions local = ro;
+  local.kernel_scale_start = options_.rotation_first_kernel;
+  return RegisterPointToPlane(source, map_, r0.T_target_source, local, &T_pred);
+}
+
+bool LidarOdometry::RotationFirst(const std::vector<Eigen::Vector3d>& source,
+                                  const RegistrationOptions& ro, OdometryStep* step) {
+  if (!(options_.rotation_first_distance > 0.0)) return false;
+  const RegistrationResult& first = step->registration;
+  const double dev_first = (step->T_pred.Inverse() * first.T_target_source).p.norm();
+  if (dev_first <= options_.rotation_first_distance) return false;
+  RegistrationResult r1 = RotationFirstSolve(source, ro, step->T_pred);
+  if (Check(r1, step->T_pred, options_) != ScanWarning::kNone) return false;
+  // Near-ties keep the result nearer the prediction; the farther one must have clearly more.
+  const double dev_r1 = (step->T_pred.Inverse() * r1.T_target_source).p.norm();
+  const int margin = (dev_r1 < dev_first ? -1 : 1) * first.num_inliers / 20;
+  if (r1.num_inliers <= first.num_inliers + margin) return false;
+  step->registration = std::move(r1);
+  step->rotation_first = true;
+  ++warnings_.rotation_first;
+  return true;
+}
+
 ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, bool from_prior,
                                     OdometryStep* step) {
   RegistrationOptions ro = options_.registration;
@@ -350,6 +382,7 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   const SE3* anchor = &step->T_pred;
   step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro, anchor);
   const ScanWarning first = Check(step->registration, step->T_pred, options_);
+  if (first == ScanWarning::kNone) RotationFirst(source, ro, step);
   if (!options_.retry) return first;
   // A result that holds is taken as it is unless it overlaps poorly and moved far (a third of
   // the jump gates) from the prediction: then it competes with the other hypotheses (a
@@ -400,6 +433,9 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   if (first == ScanWarning::kNone) {
     best = step->registration;
     from_first = true;
+  }
+  if (first != ScanWarning::kNone && options_.rotation_first_distance > 0.0) {
+    consider(RotationFirstSolve(source, ro, step->T_pred), step->T_pred);
   }
   for (size_t i = 0; i < starts.size(); ++i) {
     if (i == 0 && step->registration.iterations < ro.max_iterations) continue;  // settled already

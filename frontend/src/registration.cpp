@@ -135,7 +135,9 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
   if (source.empty() || target.Empty()) return res;
   const double gate = options.max_correspondence_distance;
   const double kernel_min = std::min(options.kernel_scale_min, gate / 3.0);
-  double kernel = gate / 3.0;
+  double kernel = options.kernel_scale_start > 0.0
+                      ? std::clamp(options.kernel_scale_start, kernel_min, gate / 3.0)
+                      : gate / 3.0;
   const double tight = 3.0 * kernel_min;
   const bool degeneracy_on = options.degeneracy_threshold > 0.0;
   res.lever_arm = RmsRange(source);
@@ -150,7 +152,12 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
                              ? Analyse(a.H, a.w_sum, res.lever_arm, options.degeneracy_threshold)
                              : Degeneracy{};
     if (d.k == 6) break;  // nothing constrained
-    dx = d.k > 0 ? ConstrainedStep(d, a.b, a.w_sum) : Vector6d(a.H.ldlt().solve(-a.b));
+    if (options.rotation_only) {
+      dx.setZero();
+      dx.tail<3>() = a.H.bottomRightCorner<3, 3>().ldlt().solve(-a.b.tail<3>());
+    } else {
+      dx = d.k > 0 ? ConstrainedStep(d, a.b, a.w_sum) : Vector6d(a.H.ldlt().solve(-a.b));
+    }
     if (!dx.allFinite()) break;
     T = SE3(T.q * so3::ExpQ(dx.tail<3>()), T.p + T.R() * dx.head<3>());
     last_rot = dx.tail<3>().norm();

@@ -75,6 +75,16 @@ struct OdometryOptions {
   /// than a third of the jump gates from the prediction also competes with the other hypotheses
   /// (kept when none has clearly more inliers).
   double retry_below_overlap = 0.5;
+  /// A registration from the prediction that holds but moved more than this from it in
+  /// translation [m] is checked against a rotation-first solve: the rotation alone from the
+  /// prediction (its translation kept), then the full pose from there. That result replaces the
+  /// first when it has clearly (5 %) more inliers: a prediction off in rotation (a hand-held
+  /// sensor turning unevenly) otherwise settles in a minimum slid along a weakly constrained
+  /// direction. 0: off.
+  double rotation_first_distance = 0.3;
+  /// Kernel scale the full solve after the rotation starts at [m] (a refinement in the basin
+  /// of the rotated prediction rather than the wide annealing of the first solve).
+  double rotation_first_kernel = 0.2;
   /// After this many failed scans in a row the local map is started anew at the prediction (a
   /// new segment; counted). 0: never.
   int max_failures_before_reset = 3;
@@ -125,9 +135,10 @@ struct OdometryStep {
   double threshold = 0.0;  ///< correspondence gate used [m]
   /// Directions the registration left at the prediction (registration.degenerate_directions).
   int num_degenerate = 0;
-  double source_voxel = 0.0;  ///< downsampling of the registered scan used [m]
-  bool retried = false;       ///< registered only by a wider retry
-  int segment = 0;            ///< local-map segment the scan belongs to
+  double source_voxel = 0.0;    ///< downsampling of the registered scan used [m]
+  bool retried = false;         ///< registered only by a wider retry
+  bool rotation_first = false;  ///< the rotation-first solve replaced the first result
+  int segment = 0;              ///< local-map segment the scan belongs to
 };
 
 struct KeyFrame {
@@ -151,9 +162,10 @@ struct OdometryWarnings {
   int registration_failed = 0;
   int implausible_jump = 0;
   size_t dropped_points = 0;  ///< non-finite or out-of-range points over all scans
-  int segments = 0;    ///< local maps started (1 + re-initialisations after repeated failures)
-  int recovered = 0;   ///< scans registered only by a wider retry
-  int degenerate = 0;  ///< tracked scans with at least one degenerate direction (not skipped)
+  int segments = 0;        ///< local maps started (1 + re-initialisations after repeated failures)
+  int recovered = 0;       ///< scans registered only by a wider retry
+  int degenerate = 0;      ///< tracked scans with at least one degenerate direction (not skipped)
+  int rotation_first = 0;  ///< scans whose rotation-first solve replaced the first result
   /// Scans skipped: the counts above (a scan that starts a new segment is counted as well:
   /// its pose is only the prediction).
   int new_segment = 0;
@@ -196,6 +208,13 @@ class LidarOdometry {
   /// (kNone otherwise).
   ScanWarning Register(const std::vector<Eigen::Vector3d>& source, bool from_prior,
                        OdometryStep* step);
+  /// The rotation-first check of a first result that holds (see rotation_first_distance);
+  /// true when it replaced step->registration.
+  bool RotationFirst(const std::vector<Eigen::Vector3d>& source, const RegistrationOptions& ro,
+                     OdometryStep* step);
+  /// The rotation alone from T_pred, then the full pose from there at rotation_first_kernel.
+  RegistrationResult RotationFirstSolve(const std::vector<Eigen::Vector3d>& source,
+                                        const RegistrationOptions& ro, const SE3& T_pred) const;
   /// Starts a new local map at `T_w_l` with this scan's points as its first key frame.
   void StartSegment(const std::vector<Eigen::Vector3d>& pts, const std::vector<float>& intensity,
                     const SE3& T_w_l, int64_t t_ns, OdometryStep* step);

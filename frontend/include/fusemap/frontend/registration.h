@@ -22,6 +22,9 @@ struct RegistrationOptions {
   /// and halves each time the solution settles, down to `kernel_scale_min` (the noise of a good
   /// point-to-plane match), where the final convergence is reached.
   double kernel_scale_min = 0.05;
+  /// Kernel scale the annealing starts at [m]; 0: max_correspondence_distance / 3. A small
+  /// start keeps the solve in the basin of its initial pose (a refinement).
+  double kernel_scale_start = 0.0;
   /// Measurement noise of one point along the plane normal [m]. When > 0, each correspondence
   /// is weighted by noise^2 / (noise^2 + thickness^2), so sharp planes count more than rough
   /// ones (the normal-direction part of a GICP-style covariance). 0 = equal weights.
@@ -36,6 +39,10 @@ struct RegistrationOptions {
   /// anchor -- the prediction -- in the others) and `information` carries nothing there.
   /// 0: off.
   double degeneracy_threshold = 0.0;
+  /// Solve for the rotation only (the translation stays at T_init's): a first stage for a
+  /// prediction whose rotation is off, where a full solve would trade the rotation error for a
+  /// slide along a weakly constrained direction.
+  bool rotation_only = false;
 };
 
 /// The outcome of one registration, as a value.
