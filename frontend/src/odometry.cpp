@@ -308,6 +308,8 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
     ++deviation_count_;
   }
   last_step_ = motion;
+  recent_steps_.push_back(motion.p.norm());
+  if (recent_steps_.size() > 5) recent_steps_.pop_front();
   v_l_ = motion.p / dt;
   omega_l_ = so3::LogQ(motion.q) / dt;
   has_velocity_ = true;
@@ -355,7 +357,6 @@ RegistrationResult LidarOdometry::RotationFirstSolve(const std::vector<Eigen::Ve
 
 bool LidarOdometry::RotationFirst(const std::vector<Eigen::Vector3d>& source,
                                   const RegistrationOptions& ro, OdometryStep* step) {
-  if (!(options_.rotation_first_distance > 0.0)) return false;
   const RegistrationResult& first = step->registration;
   const double dev_first = (step->T_pred.Inverse() * first.T_target_source).p.norm();
   if (dev_first <= options_.rotation_first_distance) return false;
@@ -382,7 +383,13 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   const SE3* anchor = &step->T_pred;
   step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro, anchor);
   const ScanWarning first = Check(step->registration, step->T_pred, options_);
-  if (first == ScanWarning::kNone) RotationFirst(source, ro, step);
+  // A prior's prediction is not the motion model's: its rotation is not the part that is off.
+  // Nor is it for a sensor that moves far between scans: there the translation is off.
+  const bool rotation_first = !from_prior && options_.rotation_first_distance > 0.0 &&
+                              !recent_steps_.empty() &&
+                              *std::max_element(recent_steps_.begin(), recent_steps_.end()) <
+                                  options_.rotation_first_max_step;
+  if (rotation_first && first == ScanWarning::kNone) RotationFirst(source, ro, step);
   if (!options_.retry) return first;
   // A result that holds is taken as it is unless it overlaps poorly and moved far (a third of
   // the jump gates) from the prediction: then it competes with the other hypotheses (a
@@ -434,7 +441,7 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
     best = step->registration;
     from_first = true;
   }
-  if (first != ScanWarning::kNone && options_.rotation_first_distance > 0.0) {
+  if (rotation_first && first != ScanWarning::kNone) {
     consider(RotationFirstSolve(source, ro, step->T_pred), step->T_pred);
   }
   for (size_t i = 0; i < starts.size(); ++i) {

@@ -80,11 +80,16 @@ struct OdometryOptions {
   /// prediction (its translation kept), then the full pose from there. That result replaces the
   /// first when it has clearly (5 %) more inliers: a prediction off in rotation (a hand-held
   /// sensor turning unevenly) otherwise settles in a minimum slid along a weakly constrained
-  /// direction. 0: off.
+  /// direction. When the first solve fails, the rotation-first solve is one of the retried
+  /// hypotheses. Only for the motion model's prediction (not a prior's). 0: off.
   double rotation_first_distance = 0.3;
   /// Kernel scale the full solve after the rotation starts at [m] (a refinement in the basin
   /// of the rotated prediction rather than the wide annealing of the first solve).
   double rotation_first_kernel = 0.2;
+  /// The rotation-first solve only when each of the last five tracked scans moved less than
+  /// this [m]: a sensor moving little between scans, whose prediction is off mostly in rotation
+  /// (a vehicle 6 m per scan is off in translation, where fixing it would mislead the rotation).
+  double rotation_first_max_step = 1.0;
   /// After this many failed scans in a row the local map is started anew at the prediction (a
   /// new segment; counted). 0: never.
   int max_failures_before_reset = 3;
@@ -235,7 +240,8 @@ class LidarOdometry {
   Eigen::Vector3d v_l_ = Eigen::Vector3d::Zero();      ///< lidar velocity in its own frame [m/s]
   Eigen::Vector3d omega_l_ = Eigen::Vector3d::Zero();  ///< [rad/s]
   bool has_velocity_ = false;
-  SE3 last_step_;  ///< motion of the last tracked scan from the scan before
+  SE3 last_step_;                    ///< motion of the last tracked scan from the scan before
+  std::deque<double> recent_steps_;  ///< translation of the last five tracked scans [m]
   double deviation_sq_sum_ = 0.0;
   int deviation_count_ = 0;
   double gate_range_ = 0.0;  ///< range the gate's rotation part is taken at [m]
