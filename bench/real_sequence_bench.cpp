@@ -6,11 +6,13 @@
 // peer's optimized poses (SE(3)-aligned), the loop gap (first to last key frame) and the map
 // sharpness of the same scans placed by fusemap's and by the peer's poses.
 //
-//   real_sequence_bench FOLDER [--prior] [--no-backend] [--degeneracy X] [--verbose]
+//   real_sequence_bench FOLDER [--prior] [--no-backend] [--degeneracy X] [--rotation-first X]
+//                       [--verbose]
 //     --prior: odom_poses.txt as the odometry prior of every scan (the prediction of the front
 //              end, and odometry factors between key frames in the back end, as `fusemap run
 //              --odometry` does)
 //     --degeneracy X: odometry.degeneracy_threshold (default: the front end's)
+//     --rotation-first X: odometry.rotation_first_distance (default: the front end's; 0 off)
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -86,6 +88,9 @@ int main(int argc, char** argv) {
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--degeneracy" && i + 1 < argc) oo.degeneracy_threshold = std::atof(argv[++i]);
+    if (a == "--rotation-first" && i + 1 < argc) {
+      oo.rotation_first_distance = std::atof(argv[++i]);
+    }
     if (a == "--prior") use_prior = true;
     if (a == "--no-backend") backend_on = false;
     if (a == "--verbose") verbose = true;
@@ -113,9 +118,11 @@ int main(int argc, char** argv) {
     scans[i].t_ns = scans[i].t_start_ns = scans[i].t_end_ns = t_ns[i];
     points += scans[i].points.size();
   }
-  std::printf("%s: %zu scans, %.0f points per scan, prior %s, degeneracy threshold %g\n",
-              dir.c_str(), n, static_cast<double>(points) / static_cast<double>(n),
-              use_prior ? "on" : "off", oo.degeneracy_threshold);
+  std::printf(
+      "%s: %zu scans, %.0f points per scan, prior %s, degeneracy threshold %g, rotation-first "
+      "distance %g m\n",
+      dir.c_str(), n, static_cast<double>(points) / static_cast<double>(n),
+      use_prior ? "on" : "off", oo.degeneracy_threshold, oo.rotation_first_distance);
 
   oo.deskew = false;
   oo.keep_keyframe_points = false;
@@ -193,6 +200,7 @@ int main(int argc, char** argv) {
               w.segments);
   for (const auto& [why, count] : reasons) std::printf("  skipped: %4d  %s\n", count, why.c_str());
   std::printf("  retries that rescued a scan: %d\n", w.recovered);
+  std::printf("  rotation-first solves that replaced the first result: %d\n", w.rotation_first);
   std::printf("  tracked scans with degenerate directions: %d\n", w.degenerate);
   std::printf("odometry APE vs peer optimized (SE(3)-aligned, %zu poses): %.3f m\n", used_t.size(),
               Ape(used_t, used_peer, used_est));

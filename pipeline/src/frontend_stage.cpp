@@ -115,6 +115,8 @@ frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, DatasetKi
   oo.retry = c.retry;
   oo.max_failures_before_reset = c.max_failures_before_reset;
   oo.degeneracy_threshold = c.degeneracy_threshold;
+  oo.rotation_first_distance = c.rotation_first_distance_m;
+  oo.rotation_first_max_step = c.rotation_first_max_step_m;
   oo.use_imu = c.use_imu_rotation && has_imu;
   oo.T_b_l = T_b_l;
   oo.keep_keyframe_points = false;  // the cloud store holds them, within its memory budget

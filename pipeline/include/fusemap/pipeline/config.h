@@ -49,6 +49,11 @@ struct OdometryConfig {
   /// Registration directions constrained less than this (eigenvalue of the range-scaled,
   /// weight-normalised Hessian) keep the prediction and carry no information; 0 off.
   double degeneracy_threshold = 0.0;
+  /// A result further than this from the motion model's prediction [m] is checked against a
+  /// rotation-first solve (rotation alone, then the pose); 0 off.
+  double rotation_first_distance_m = 0.3;
+  /// ... only while each of the last five tracked scans moved less than this [m].
+  double rotation_first_max_step_m = 1.0;
 };
 
 /// Which factor types enter the graph (all on by default).
