@@ -308,6 +308,8 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<Imu
     ++deviation_count_;
   }
   last_step_ = motion;
+  recent_steps_.push_back(motion.p.norm());
+  if (recent_steps_.size() > 5) recent_steps_.pop_front();
   v_l_ = motion.p / dt;
   omega_l_ = so3::LogQ(motion.q) / dt;
   has_velocity_ = true;
@@ -339,6 +341,37 @@ ScanWarning Check(const RegistrationResult& r, const SE3& T_start, const Odometr
 }
 }  // namespace
 
+RegistrationResult LidarOdometry::RotationFirstSolve(const std::vector<Eigen::Vector3d>& source,
+                                                     const RegistrationOptions& ro,
+                                                     const SE3& T_pred) const {
+  RegistrationOptions rot = ro;
+  rot.rotation_only = true;
+  const RegistrationResult r0 = RegisterPointToPlane(source, map_, T_pred, rot);
+  if (!r0.T_target_source.p.allFinite() || !r0.T_target_source.q.coeffs().allFinite()) {
+    return RegistrationResult{};
+  }
+  RegistrationOptions local = ro;
+  local.kernel_scale_start = options_.rotation_first_kernel;
+  return RegisterPointToPlane(source, map_, r0.T_target_source, local, &T_pred);
+}
+
+bool LidarOdometry::RotationFirst(const std::vector<Eigen::Vector3d>& source,
+                                  const RegistrationOptions& ro, OdometryStep* step) {
+  const RegistrationResult& first = step->registration;
+  const double dev_first = (step->T_pred.Inverse() * first.T_target_source).p.norm();
+  if (dev_first <= options_.rotation_first_distance) return false;
+  RegistrationResult r1 = RotationFirstSolve(source, ro, step->T_pred);
+  if (Check(r1, step->T_pred, options_) != ScanWarning::kNone) return false;
+  // Near-ties keep the result nearer the prediction; the farther one must have clearly more.
+  const double dev_r1 = (step->T_pred.Inverse() * r1.T_target_source).p.norm();
+  const int margin = (dev_r1 < dev_first ? -1 : 1) * first.num_inliers / 20;
+  if (r1.num_inliers <= first.num_inliers + margin) return false;
+  step->registration = std::move(r1);
+  step->rotation_first = true;
+  ++warnings_.rotation_first;
+  return true;
+}
+
 ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, bool from_prior,
                                     OdometryStep* step) {
   RegistrationOptions ro = options_.registration;
@@ -350,6 +383,13 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   const SE3* anchor = &step->T_pred;
   step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro, anchor);
   const ScanWarning first = Check(step->registration, step->T_pred, options_);
+  // A prior's prediction is not the motion model's: its rotation is not the part that is off.
+  // Nor is it for a sensor that moves far between scans: there the translation is off.
+  const bool rotation_first = !from_prior && options_.rotation_first_distance > 0.0 &&
+                              !recent_steps_.empty() &&
+                              *std::max_element(recent_steps_.begin(), recent_steps_.end()) <
+                                  options_.rotation_first_max_step;
+  if (rotation_first && first == ScanWarning::kNone) RotationFirst(source, ro, step);
   if (!options_.retry) return first;
   // A result that holds is taken as it is unless it overlaps poorly and moved far (a third of
   // the jump gates) from the prediction: then it competes with the other hypotheses (a
@@ -400,6 +440,9 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   if (first == ScanWarning::kNone) {
     best = step->registration;
     from_first = true;
+  }
+  if (rotation_first && first != ScanWarning::kNone) {
+    consider(RotationFirstSolve(source, ro, step->T_pred), step->T_pred);
   }
   for (size_t i = 0; i < starts.size(); ++i) {
     if (i == 0 && step->registration.iterations < ro.max_iterations) continue;  // settled already
