@@ -8,7 +8,10 @@
 // the same three with the stated densities on every axis (noise.from_rest: false), and the bag's
 // own wheel odometry (its integrated pose), aligned to the fixes of the same first 60 s. Prints
 // the horizontal distance to the fixes: (a) over all of them, the others over those after 60 s,
-// which (b) and (c) did not see; then the IMU noise the bag shows at rest and while driving.
+// which (b) and (c) did not see; then (a) and (b) with gnss.correlation_time_s 0, 12, 20, 30 and
+// 40 s (HUSKY_BENCH_TAU_S=X: 0 and X only), each (a) with the autocorrelation of its fix
+// residuals (the correlation time the data show against that solution); then the IMU noise the
+// bag shows at rest and while driving.
 //
 //   husky_bench [BAG]      (default: <data>/rosbag/husky_outdoor_imu_wheel_gps.bag)
 #include <nav_msgs/Odometry.h>
@@ -20,6 +23,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -30,6 +34,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/io/geodetic.h"
 #include "fusemap/io/rosbag_reader.h"
+#include "fusemap/io/trajectory_io.h"
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/preintegration/rest_noise.h"
@@ -109,15 +114,61 @@ Figures FromJson(const nlohmann::json& j) {
           j["max_m"].get<double>()};
 }
 
-nlohmann::json Run(const std::string& bag, const std::string& yaml, const std::string& name) {
+nlohmann::json Run(const std::string& bag, const std::string& yaml, const std::string& name,
+                   Trajectory* keyframes = nullptr) {
   const fs::path out = fs::temp_directory_path() /
                        ("fusemap_husky_bench_" + std::to_string(::getpid()) + "_" + name);
   pipeline::RunPipeline(pipeline::ParsePipelineConfig(yaml), bag, out.string());
   std::ifstream in(out / "report.json");
   nlohmann::json j = nlohmann::json::parse(in);
+  if (keyframes) *keyframes = ReadTumTrajectory((out / "keyframes.tum").string());
   std::error_code ec;
   fs::remove_all(out, ec);
   return j;
+}
+
+// The correlation time of the fixes' errors, from the data: the horizontal residuals of the
+// fixes against an every-fix key-frame trajectory (interpolated to each fix's time), their
+// normalized autocorrelation (east and north pooled, mean removed) on the fixes' own spacing,
+// and the first lag where it falls below 1/e (the e-folding time of a first-order Gauss-Markov
+// process). The trajectory follows the fixes in part, which removes the slowest error, so this
+// is a lower bound of the errors' correlation time.
+void PrintFixCorrelation(const SensorLog& log, const Trajectory& kf) {
+  const Geodetic origin{log.gnss[0].lat_deg, log.gnss[0].lon_deg, log.gnss[0].alt_m};
+  std::vector<Vector2d> e;
+  for (const GnssFix& g : log.gnss) {
+    auto it = std::lower_bound(kf.t_ns.begin(), kf.t_ns.end(), g.t_ns);
+    if (it == kf.t_ns.begin() || it == kf.t_ns.end()) continue;
+    const size_t i = static_cast<size_t>(it - kf.t_ns.begin());
+    const double s = static_cast<double>(g.t_ns - kf.t_ns[i - 1]) /
+                     static_cast<double>(kf.t_ns[i] - kf.t_ns[i - 1]);
+    const Vector2d p = (1.0 - s) * kf.T_w_b[i - 1].block<2, 1>(0, 3) + s * kf.T_w_b[i].block<2, 1>(0, 3);
+    e.push_back(GeodeticToEnu(origin, {g.lat_deg, g.lon_deg, g.alt_m}).head<2>() - p);
+  }
+  if (e.size() < 20) return;
+  Vector2d mean = Vector2d::Zero();
+  for (const Vector2d& x : e) mean += x / static_cast<double>(e.size());
+  const double dt = NsToSec(log.gnss.back().t_ns - log.gnss.front().t_ns) /
+                    static_cast<double>(log.gnss.size() - 1);
+  auto acf = [&](size_t lag) {
+    double num = 0, den = 0;
+    for (size_t k = 0; k < e.size(); ++k) {
+      den += (e[k] - mean).squaredNorm();
+      if (k + lag < e.size()) num += (e[k] - mean).dot(e[k + lag] - mean);
+    }
+    return num / den;
+  };
+  std::printf("fix residuals: %zu fixes %.2f s apart, autocorrelation", e.size(), dt);
+  size_t fold = 0;
+  for (size_t lag = 1; lag < e.size() / 2; ++lag) {
+    const double r = acf(lag);
+    if (lag % 10 == 0 || (fold == 0 && r < std::exp(-1.0))) {
+      std::printf(" %.0f s: %.2f,", static_cast<double>(lag) * dt, r);
+    }
+    if (fold == 0 && r < std::exp(-1.0)) fold = lag;
+    if (lag * dt > 60.0 && fold) break;
+  }
+  std::printf(" below 1/e at %.1f s\n", static_cast<double>(fold) * dt);
 }
 
 // The IMU noise of the bag: the standstill's per-axis densities (what noise.from_rest takes),
@@ -175,24 +226,46 @@ int Main(int argc, char** argv) {
        "noise:\n  from_rest: false\ngnss:\n  use_until_s: 60\n", "b'"},
       {"(c') as (c), stated noise on every axis",
        "noise:\n  from_rest: false\ngnss:\n  use_until_s: 60\nfactors:\n  imu: false\n", "c'"}};
+  RosbagOptions opt;
+  opt.select_by_type = true;
+  const SensorLog log = ReadRosbag(path, opt);
   double b_rms = 0.0, c_rms = 0.0;
-  for (const Case& c : cases) {
-    const nlohmann::json j = Run(path, c.yaml, c.slug[1] ? std::string(c.slug, 1) + "s" : c.slug);
+  Trajectory every_fix;
+  auto run_case = [&](const char* name, const std::string& yaml, const std::string& slug) {
+    Trajectory kf;
+    const nlohmann::json j = Run(path, yaml, slug[1] ? slug.substr(0, 1) + "s" : slug,
+                                 slug[0] == 'a' ? &kf : nullptr);
+    if (slug == "a") every_fix = kf;
     const nlohmann::json& d = j["gnss_fix_distance"];
-    const Figures f = FromJson(c.slug[0] == 'a' ? d["all_good_fixes"] : d["unused_fixes"]);
+    const Figures f = FromJson(slug[0] == 'a' ? d["all_good_fixes"] : d["unused_fixes"]);
     char extra[160];
     std::snprintf(extra, sizeof(extra), "; %d key frames, %d GNSS factors, encoder scale %.4f",
                   j["counts"]["keyframes"].get<int>(), j["counts"]["gnss_factors"].get<int>(),
                   j.value("wheel_scale", 1.0));
-    Print(c.name, f, extra);
-    if (std::string(c.slug) == "b") b_rms = f.rms;
-    if (std::string(c.slug) == "c") c_rms = f.rms;
+    Print(name, f, extra);
+    if (slug == "at") PrintFixCorrelation(log, kf);
+    return f.rms;
+  };
+  for (const Case& c : cases) {
+    const double rms = run_case(c.name, c.yaml, c.slug);
+    if (std::string(c.slug) == "b") b_rms = rms;
+    if (std::string(c.slug) == "c") c_rms = rms;
+  }
+  const char* tau_env = std::getenv("HUSKY_BENCH_TAU_S");
+  const double taus[] = {0.0, 12.0, 20.0, 30.0, 40.0};
+  for (double tau : taus) {
+    if (tau_env && tau != std::atof(tau_env) && tau != 0.0) continue;
+    std::printf("gnss.correlation_time_s: %g\n", tau);
+    char yaml[160], name[80];
+    for (const char* which : {"a", "b"}) {
+      std::snprintf(yaml, sizeof(yaml), "gnss:\n  correlation_time_s: %g\n%s", tau,
+                    which[0] == 'b' ? "  use_until_s: 60\n" : "");
+      std::snprintf(name, sizeof(name), "(%s) with gnss.correlation_time_s: %g", which, tau);
+      run_case(name, yaml, std::string(which) + "t");
+    }
   }
 
   // The bag's own wheel odometry, aligned on the fixes of the first 60 s.
-  RosbagOptions opt;
-  opt.select_by_type = true;
-  const SensorLog log = ReadRosbag(path, opt);
   std::string odom_topic;
   for (const BagTopicInfo& t : ReadBagInfo(path).topics) {
     if (t.type == "nav_msgs/Odometry") odom_topic = t.topic;
@@ -224,6 +297,8 @@ int Main(int argc, char** argv) {
               b_rms < w.rms ? "yes" : "NO", b_rms, w.rms);
   std::printf("(b) no worse than (c), wheel + gyro (rms): %s (%.2f vs %.2f m)\n",
               b_rms <= c_rms ? "yes" : "NO", b_rms, c_rms);
+  std::printf("(a) every fix, white: ");
+  PrintFixCorrelation(log, every_fix);
   PrintImuNoise(log);
   return 0;
 }

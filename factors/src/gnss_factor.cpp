@@ -1,12 +1,27 @@
 #include "fusemap/factors/gnss_factor.h"
 
 #include <Eigen/Geometry>
+#include <cmath>
+#include <string>
+
+#include "fusemap/core/error.h"
 
 #include "fusemap/core/so3.h"
 #include "fusemap/factors/pose_manifold.h"
 #include "fusemap/factors/sqrt_information.h"
 
 namespace fusemap {
+
+double GnssCorrelationScale(double tau_s, double dt_s) {
+  if (!std::isfinite(tau_s) || tau_s < 0.0) {
+    throw NumericError("GNSS correlation time must be finite and >= 0, got " +
+                       std::to_string(tau_s));
+  }
+  if (tau_s == 0.0 || !(dt_s > 0.0)) return 1.0;
+  // (1 + rho) / (1 - rho) = coth(dt / (2 tau)); expm1 keeps it exact for dt << tau.
+  const double one_minus_rho = -std::expm1(-dt_s / tau_s);
+  return (2.0 - one_minus_rho) / one_minus_rho;
+}
 
 GnssPositionFactor::GnssPositionFactor(const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu,
                                        const Eigen::Vector3d& p_b_a)

@@ -8,6 +8,7 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
+#include "fusemap/factors/gnss_factor.h"
 #include "fusemap/factors/odometer_factor.h"
 #include "fusemap/factors/sqrt_information.h"
 #include "standstill_factor.h"
@@ -390,7 +391,9 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
   if (PoseAt(kf.odometry, fix.t_ns, &odo_at_fix)) {
     p += correction_.q * (kf.odo_body * p_b_a - odo_at_fix * p_b_a);
   }
-  graph_.AddGnss(k, p, fix.cov_enu);
+  // Correlated errors: a fix close behind the previous one adds little new information.
+  const double dt_s = any_fix_ ? NsToSec(fix.t_ns - last_fix_ns_) : 0.0;
+  graph_.AddGnss(k, p, GnssCorrelationScale(c.gnss.correlation_time_s, dt_s) * fix.cov_enu);
   ++gnss_factors_;
   last_fix_ns_ = fix.t_ns;
   any_fix_ = true;

@@ -13,6 +13,15 @@
 
 namespace fusemap {
 
+/// Covariance scale of a GNSS fix whose error is correlated with the previous used fix's as a
+/// first-order Gauss-Markov process of correlation time tau_s, dt_s after it (docs/math.md,
+/// "Correlated GNSS errors"): (1 + rho) / (1 - rho), rho = exp(-dt_s / tau_s). Weighed by it,
+/// N fixes carry the information of the generalized least-squares mean of a constant under
+/// such errors, 1 + (N - 1) (1 - rho) / (1 + rho) independent fixes, instead of N. The first fix
+/// of a run (dt_s <= 0 means none before) and tau_s == 0 (white errors) give 1. Throws
+/// NumericError when tau_s is negative or not finite.
+double GnssCorrelationScale(double tau_s, double dt_s);
+
 class GnssPositionFactor final : public ceres::SizedCostFunction<3, 7> {
  public:
   /// Throws NumericError when the covariance is not positive definite.

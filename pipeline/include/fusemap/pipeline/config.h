@@ -136,6 +136,9 @@ struct GnssDegradationConfig {
   /// the whitened residual (fix covariance).
   std::string loss = "huber";
   double loss_scale = 2.8;
+  /// The log's fixes: correlation time of their errors [s] (first-order Gauss-Markov); each fix
+  /// after the first has its covariance scaled by GnssCorrelationScale. 0: white errors.
+  double correlation_time_s = 0.0;
 };
 
 struct MapConfig {
