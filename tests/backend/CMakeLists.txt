@@ -5,3 +5,5 @@ fusemap_test(test_keyframe_graph SOURCES keyframe_graph_test.cpp nees_test.cpp
 fusemap_test(test_sparse_lm SOURCES sparse_lm_test.cpp DEPS fusemap::backend)
 fusemap_test(test_chordal_initialization SOURCES chordal_initialization_test.cpp DEPS fusemap::backend)
 fusemap_test(test_damping_switch SOURCES damping_switch_test.cpp DEPS fusemap::backend)
+fusemap_test(test_gnss_correlation_graph SOURCES gnss_correlation_graph_test.cpp
+  DEPS fusemap::backend fusemap::sim)

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <vector>
@@ -51,6 +52,8 @@ TEST(GnssCorrelationScale, MonteCarloVarianceOfTheMean) {
     sq += m * m;
   }
   const double measured = sq / runs;
+  std::printf("variance of the mean: measured / claimed %.3f, measured / white claim %.1f\n",
+              measured / claimed, measured * n / (sigma * sigma));
   EXPECT_NEAR(measured / claimed, 1.0, 0.10);
   const double white_claim = sigma * sigma / n;
   EXPECT_GT(measured / white_claim, 20.0);

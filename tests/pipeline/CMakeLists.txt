@@ -17,5 +17,3 @@ if(TARGET test_pipeline_bag)
 endif()
 fusemap_test(test_pipeline_reference_inputs SOURCES reference_inputs_test.cpp
   DEPS fusemap::pipeline fusemap::sim fusemap::io)
-fusemap_test(test_pipeline_gnss_correlation SOURCES gnss_correlation_run_test.cpp
-  DEPS fusemap::pipeline fusemap::sim fusemap::io)
