@@ -8,10 +8,10 @@
 // the same three with the stated densities on every axis (noise.from_rest: false), and the bag's
 // own wheel odometry (its integrated pose), aligned to the fixes of the same first 60 s. Prints
 // the horizontal distance to the fixes: (a) over all of them, the others over those after 60 s,
-// which (b) and (c) did not see; then (a) and (b) with gnss.correlation_time_s 0, 12, 20, 30 and
-// 40 s (HUSKY_BENCH_TAU_S=X: 0 and X only), each (a) with the autocorrelation of its fix
-// residuals (the correlation time the data show against that solution); then the IMU noise the
-// bag shows at rest and while driving.
+// which (b) and (c) did not see; then the correlation time of the fixes' errors from the data
+// (PrintFixCorrelation, iterated) and (a), (b) with gnss.correlation_time_s 0, that value and
+// 10, 20, 30, 40 s (HUSKY_BENCH_TAU_S=X: 0, that value and X); then the IMU noise the bag shows
+// at rest and while driving.
 //
 //   husky_bench [BAG]      (default: <data>/rosbag/husky_outdoor_imu_wheel_gps.bag)
 #include <nav_msgs/Odometry.h>
@@ -133,7 +133,7 @@ nlohmann::json Run(const std::string& bag, const std::string& yaml, const std::s
 // and the first lag where it falls below 1/e (the e-folding time of a first-order Gauss-Markov
 // process). The trajectory follows the fixes in part, which removes the slowest error, so this
 // is a lower bound of the errors' correlation time.
-void PrintFixCorrelation(const SensorLog& log, const Trajectory& kf) {
+double PrintFixCorrelation(const SensorLog& log, const Trajectory& kf) {
   const Geodetic origin{log.gnss[0].lat_deg, log.gnss[0].lon_deg, log.gnss[0].alt_m};
   std::vector<Vector2d> e;
   for (const GnssFix& g : log.gnss) {
@@ -145,7 +145,7 @@ void PrintFixCorrelation(const SensorLog& log, const Trajectory& kf) {
     const Vector2d p = (1.0 - s) * kf.T_w_b[i - 1].block<2, 1>(0, 3) + s * kf.T_w_b[i].block<2, 1>(0, 3);
     e.push_back(GeodeticToEnu(origin, {g.lat_deg, g.lon_deg, g.alt_m}).head<2>() - p);
   }
-  if (e.size() < 20) return;
+  if (e.size() < 20) return 0.0;
   Vector2d mean = Vector2d::Zero();
   for (const Vector2d& x : e) mean += x / static_cast<double>(e.size());
   const double dt = NsToSec(log.gnss.back().t_ns - log.gnss.front().t_ns) /
@@ -163,12 +163,13 @@ void PrintFixCorrelation(const SensorLog& log, const Trajectory& kf) {
   for (size_t lag = 1; lag < e.size() / 2; ++lag) {
     const double r = acf(lag);
     if (lag % 10 == 0 || (fold == 0 && r < std::exp(-1.0))) {
-      std::printf(" %.0f s: %.2f,", static_cast<double>(lag) * dt, r);
+      std::printf(" %.1f s: %.2f,", static_cast<double>(lag) * dt, r);
     }
     if (fold == 0 && r < std::exp(-1.0)) fold = lag;
     if (lag * dt > 60.0 && fold) break;
   }
   std::printf(" below 1/e at %.1f s\n", static_cast<double>(fold) * dt);
+  return static_cast<double>(fold) * dt;
 }
 
 // The IMU noise of the bag: the standstill's per-axis densities (what noise.from_rest takes),
@@ -230,12 +231,8 @@ int Main(int argc, char** argv) {
   opt.select_by_type = true;
   const SensorLog log = ReadRosbag(path, opt);
   double b_rms = 0.0, c_rms = 0.0;
-  Trajectory every_fix;
   auto run_case = [&](const char* name, const std::string& yaml, const std::string& slug) {
-    Trajectory kf;
-    const nlohmann::json j = Run(path, yaml, slug[1] ? slug.substr(0, 1) + "s" : slug,
-                                 slug[0] == 'a' ? &kf : nullptr);
-    if (slug == "a") every_fix = kf;
+    const nlohmann::json j = Run(path, yaml, slug[1] ? slug.substr(0, 1) + "s" : slug);
     const nlohmann::json& d = j["gnss_fix_distance"];
     const Figures f = FromJson(slug[0] == 'a' ? d["all_good_fixes"] : d["unused_fixes"]);
     char extra[160];
@@ -243,7 +240,6 @@ int Main(int argc, char** argv) {
                   j["counts"]["keyframes"].get<int>(), j["counts"]["gnss_factors"].get<int>(),
                   j.value("wheel_scale", 1.0));
     Print(name, f, extra);
-    if (slug == "at") PrintFixCorrelation(log, kf);
     return f.rms;
   };
   for (const Case& c : cases) {
@@ -251,16 +247,32 @@ int Main(int argc, char** argv) {
     if (std::string(c.slug) == "b") b_rms = rms;
     if (std::string(c.slug) == "c") c_rms = rms;
   }
+  // The correlation time from the data: start from independent fixes, take the 1/e time of the
+  // residuals' autocorrelation against (a) solved with the current value, and repeat until it
+  // settles (the residuals against a solution that follows the fixes less show more of their
+  // slow error). Then (a) and (b) with it, and with fixed values to show the sensitivity.
+  double tau = 0.0;
+  Trajectory kf;
+  for (int it = 0; it < 8; ++it) {
+    char yaml[96];
+    std::snprintf(yaml, sizeof(yaml), "gnss:\n  correlation_time_s: %.1f\n", tau);
+    Run(path, yaml, "tau", &kf);
+    std::printf("correlation_time_s %4.1f: ", tau);
+    const double next = PrintFixCorrelation(log, kf);
+    if (std::abs(next - tau) < 0.5) break;
+    tau = next;
+  }
+  std::printf("correlation time from the data: %.1f s\n", tau);
   const char* tau_env = std::getenv("HUSKY_BENCH_TAU_S");
-  const double taus[] = {0.0, 12.0, 20.0, 30.0, 40.0};
-  for (double tau : taus) {
-    if (tau_env && tau != std::atof(tau_env) && tau != 0.0) continue;
-    std::printf("gnss.correlation_time_s: %g\n", tau);
+  std::vector<double> taus = {0.0, tau};
+  if (tau_env) taus.push_back(std::atof(tau_env));
+  else taus.insert(taus.end(), {10.0, 20.0, 30.0, 40.0});
+  for (double t : taus) {
     char yaml[160], name[80];
     for (const char* which : {"a", "b"}) {
-      std::snprintf(yaml, sizeof(yaml), "gnss:\n  correlation_time_s: %g\n%s", tau,
+      std::snprintf(yaml, sizeof(yaml), "gnss:\n  correlation_time_s: %.1f\n%s", t,
                     which[0] == 'b' ? "  use_until_s: 60\n" : "");
-      std::snprintf(name, sizeof(name), "(%s) with gnss.correlation_time_s: %g", which, tau);
+      std::snprintf(name, sizeof(name), "(%s) with gnss.correlation_time_s: %.1f", which, t);
       run_case(name, yaml, std::string(which) + "t");
     }
   }
@@ -297,8 +309,6 @@ int Main(int argc, char** argv) {
               b_rms < w.rms ? "yes" : "NO", b_rms, w.rms);
   std::printf("(b) no worse than (c), wheel + gyro (rms): %s (%.2f vs %.2f m)\n",
               b_rms <= c_rms ? "yes" : "NO", b_rms, c_rms);
-  std::printf("(a) every fix, white: ");
-  PrintFixCorrelation(log, every_fix);
   PrintImuNoise(log);
   return 0;
 }
