@@ -142,7 +142,8 @@ double PrintFixCorrelation(const SensorLog& log, const Trajectory& kf) {
     const size_t i = static_cast<size_t>(it - kf.t_ns.begin());
     const double s = static_cast<double>(g.t_ns - kf.t_ns[i - 1]) /
                      static_cast<double>(kf.t_ns[i] - kf.t_ns[i - 1]);
-    const Vector2d p = (1.0 - s) * kf.T_w_b[i - 1].block<2, 1>(0, 3) + s * kf.T_w_b[i].block<2, 1>(0, 3);
+    const Vector2d p =
+        (1.0 - s) * kf.T_w_b[i - 1].block<2, 1>(0, 3) + s * kf.T_w_b[i].block<2, 1>(0, 3);
     e.push_back(GeodeticToEnu(origin, {g.lat_deg, g.lon_deg, g.alt_m}).head<2>() - p);
   }
   if (e.size() < 20) return 0.0;
@@ -265,8 +266,11 @@ int Main(int argc, char** argv) {
   std::printf("correlation time from the data: %.1f s\n", tau);
   const char* tau_env = std::getenv("HUSKY_BENCH_TAU_S");
   std::vector<double> taus = {0.0, tau};
-  if (tau_env) taus.push_back(std::atof(tau_env));
-  else taus.insert(taus.end(), {10.0, 20.0, 30.0, 40.0});
+  if (tau_env) {
+    taus.push_back(std::atof(tau_env));
+  } else {
+    taus.insert(taus.end(), {10.0, 20.0, 30.0, 40.0});
+  }
   for (double t : taus) {
     char yaml[160], name[80];
     for (const char* which : {"a", "b"}) {

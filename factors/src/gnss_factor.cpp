@@ -5,7 +5,6 @@
 #include <string>
 
 #include "fusemap/core/error.h"
-
 #include "fusemap/core/so3.h"
 #include "fusemap/factors/pose_manifold.h"
 #include "fusemap/factors/sqrt_information.h"
