@@ -17,3 +17,5 @@ if(TARGET test_pipeline_bag)
 endif()
 fusemap_test(test_pipeline_reference_inputs SOURCES reference_inputs_test.cpp
   DEPS fusemap::pipeline fusemap::sim fusemap::io)
+fusemap_test(test_husky_gnss_correlation SOURCES husky_gnss_correlation_test.cpp
+  DEPS fusemap::pipeline)
