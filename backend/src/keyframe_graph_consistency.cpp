@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <set>
 
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/core/error.h"
@@ -95,15 +96,19 @@ ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
 std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
     const std::vector<const Factor*>& factors, const std::vector<std::string>& group,
     bool apply_loss, int* parameters) {
-  std::vector<double*> blocks;
-  problem_->GetParameterBlocks(&blocks);
+  // The columns in the order the factors first use the blocks: Problem::GetParameterBlocks
+  // follows the blocks' addresses, which differ from run to run, and with them the
+  // factorization's rounding.
   ceres::Problem::EvaluateOptions eo;
   eo.apply_loss_function = apply_loss;
   *parameters = 0;
-  for (double* b : blocks) {
-    if (problem_->IsParameterBlockConstant(b)) continue;
-    eo.parameter_blocks.push_back(b);
-    *parameters += problem_->ParameterBlockTangentSize(b);
+  std::set<const double*> seen;
+  for (const Factor* f : factors) {
+    for (double* b : f->blocks) {
+      if (!seen.insert(b).second || problem_->IsParameterBlockConstant(b)) continue;
+      eo.parameter_blocks.push_back(b);
+      *parameters += problem_->ParameterBlockTangentSize(b);
+    }
   }
   std::map<std::string, std::vector<int>> rows_of;  // group -> its rows of J
   int row = 0;

@@ -68,6 +68,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.lidar_covariance_scale", c.noise.lidar_covariance_scale, kTiny, 1e12);
   v("noise.calibrate_lidar", c.noise.calibrate_lidar);
   v("noise.calibration_rounds", c.noise.calibration_rounds, 1, 20);
+  v("noise.calibration_min_factors", c.noise.calibration_min_factors, 1, 1000000);
   v("noise.prior_position_sigma_m", c.noise.prior_position_sigma_m, kTiny, 1e6);
   v("noise.prior_rotation_sigma_deg", c.noise.prior_rotation_sigma_deg, kTiny, 180.0);
   v("noise.prior_speed_sigma_mps", c.noise.prior_speed_sigma_mps, kTiny, 1e3);

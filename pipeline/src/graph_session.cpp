@@ -170,9 +170,22 @@ double GraphSession::LidarCovarianceScale(FactorType type) const {
 }
 
 void GraphSession::CalibrateCovariances() {
+  // A scale estimated from a handful of factors is mostly their noise: a type with fewer than
+  // calibration_min_factors keeps its configured covariance.
+  const int min_factors = ctx_.config->noise.calibration_min_factors;
   std::vector<FactorType> types;
-  if (use_.lidar) types.push_back(FactorType::kLidar);
-  if (use_.loop && loops_ > 0) types.push_back(FactorType::kLoop);
+  const auto offer = [&](bool used, int count, FactorType type) {
+    if (!used || count == 0) return;
+    if (count >= min_factors) {
+      types.push_back(type);
+      return;
+    }
+    notes_.push_back(std::string(FactorTypeName(type)) + " covariance not calibrated: " +
+                     std::to_string(count) + " factors, below noise.calibration_min_factors (" +
+                     std::to_string(min_factors) + ")");
+  };
+  offer(use_.lidar, graph_.NumKeyFrames() - 1, FactorType::kLidar);
+  offer(use_.loop, loops_, FactorType::kLoop);
   if (types.empty()) return;
   calibration_ = graph_.CalibrateCovarianceScales(types, ctx_.config->noise.calibration_rounds);
   for (size_t i = solves_.size(); i < graph_.reports().size(); ++i) {

@@ -48,6 +48,7 @@ const AblationRow& Row(const RunResult& r, const std::string& slug) {
 TEST(NoiseConsistencyRun, ReportCarriesChi2PerFactorTypeAndTheScalesUsed) {
   PipelineConfig c;
   c.input.max_scans = 120;
+  c.noise.calibrate_lidar = false;  // the configured scale, reported as used
   const fs::path out = TempDir("plain");
   const RunResult r = RunPipeline(c, LoopDrive(), out.string());
   std::ifstream in(out / "report.json");

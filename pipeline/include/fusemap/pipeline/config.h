@@ -71,8 +71,10 @@ struct NoiseConfig {
   /// After the final solve, estimate the lidar odometry and loop covariance scales (on top of
   /// lidar_covariance_scale) from the residuals, chi^2 / redundancy per type, re-solving after
   /// each of at most calibration_rounds rounds (KeyFrameGraph::CalibrateCovarianceScales).
-  bool calibrate_lidar = false;
+  bool calibrate_lidar = true;
   int calibration_rounds = 5;
+  /// A factor type with fewer factors than this keeps its configured covariance (noted).
+  int calibration_min_factors = 20;
   double prior_position_sigma_m = 0.1;
   double prior_rotation_sigma_deg = 1.0;
   double prior_speed_sigma_mps = 5.0;
