@@ -180,9 +180,9 @@ void GraphSession::CalibrateCovariances() {
       types.push_back(type);
       return;
     }
-    notes_.push_back(std::string(FactorTypeName(type)) + " covariance not calibrated: " +
-                     std::to_string(count) + " factors, below noise.calibration_min_factors (" +
-                     std::to_string(min_factors) + ")");
+    notes_.push_back(
+        std::string(FactorTypeName(type)) + " covariance not calibrated: " + std::to_string(count) +
+        " factors, below noise.calibration_min_factors (" + std::to_string(min_factors) + ")");
   };
   offer(use_.lidar, graph_.NumKeyFrames() - 1, FactorType::kLidar);
   offer(use_.loop, loops_, FactorType::kLoop);
