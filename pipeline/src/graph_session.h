@@ -188,6 +188,9 @@ class GraphSession {
   double time_s_ = 0.0;
   std::vector<std::string> notes_;
   bool start_speed_pending_ = false;  ///< key frame 0's speed prior waits for key frame 1
+  /// Standard deviation of a prior's components that it leaves free (a speed prior on key frame
+  /// 0 added after its pose prior): large enough to carry no information.
+  static constexpr double kFreeSigma = 1e4;
   bool k0_velocity_from_truth_ = false;
   std::string start_velocity_source_;
 };

@@ -1,0 +1,39 @@
+// The session's lidar and loop covariances: the scale they are used at, and their calibration
+// from the residuals after the final solve (KeyFrameGraph::CalibrateCovarianceScales).
+#include <string>
+#include <vector>
+
+#include "graph_session.h"
+
+namespace fusemap::pipeline {
+
+double GraphSession::LidarCovarianceScale(FactorType type) const {
+  return ctx_.config->noise.lidar_covariance_scale * graph_.CovarianceScale(type);
+}
+
+void GraphSession::CalibrateCovariances() {
+  // A scale estimated from a handful of factors is mostly their noise: a type with fewer than
+  // calibration_min_factors keeps its configured covariance.
+  const int min_factors = ctx_.config->noise.calibration_min_factors;
+  std::vector<FactorType> types;
+  const auto offer = [&](bool used, int count, FactorType type) {
+    if (!used || count == 0) return;
+    if (count >= min_factors) {
+      types.push_back(type);
+      return;
+    }
+    notes_.push_back(
+        std::string(FactorTypeName(type)) + " covariance not calibrated: " + std::to_string(count) +
+        " factors, below noise.calibration_min_factors (" + std::to_string(min_factors) + ")");
+  };
+  offer(use_.lidar, graph_.NumKeyFrames() - 1, FactorType::kLidar);
+  offer(use_.loop, loops_, FactorType::kLoop);
+  if (types.empty()) return;
+  calibration_ = graph_.CalibrateCovarianceScales(types, ctx_.config->noise.calibration_rounds);
+  for (size_t i = solves_.size(); i < graph_.reports().size(); ++i) {
+    solves_.push_back(graph_.reports()[i]);
+  }
+  PullEstimates(0);
+}
+
+}  // namespace fusemap::pipeline
