@@ -51,6 +51,7 @@ fusemap_fuzz_target(pipeline_config SOURCES fuzz_pipeline_config.cpp ${src}/pipe
 # clang (not GCC) warns about config.cpp's unused kInf constant.
 target_compile_options(fuzz_pipeline_config PRIVATE -Wno-unused-const-variable)
 fusemap_fuzz_target(sim_config SOURCES fuzz_sim_config.cpp ${src}/sim/src/sim_config.cpp
+                                       ${src}/sim/src/sim_presets.cpp
   INCLUDES ${src}/sim/include DEPS fusemap::preintegration yaml-cpp)
 fusemap_fuzz_target(imu_noise_yaml SOURCES fuzz_imu_noise_yaml.cpp INCLUDES ${src}/apps
   DEPS fusemap::io fusemap::preintegration yaml-cpp fmt::fmt nlohmann_json::nlohmann_json)
