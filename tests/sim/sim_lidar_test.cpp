@@ -12,15 +12,7 @@
 namespace fusemap::sim {
 namespace {
 
-// T_w_b at t_ns from the IMU-rate ground truth (linear position, slerp rotation).
-SE3 TruthAt(const SimResult& r, int64_t t_ns) {
-  const int64_t dt = r.truth[1].t_ns - r.truth[0].t_ns;
-  const size_t i = static_cast<size_t>((t_ns - r.truth[0].t_ns) / dt);
-  const NavState& a = r.truth[i];
-  const NavState& b = r.truth[i + 1];
-  const double f = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-  return SE3(a.q.slerp(f, b.q), a.p + f * (b.p - a.p));
-}
+using test::TruthAt;
 
 struct MapError {
   double rms = 0.0, max = 0.0;
