@@ -6,11 +6,15 @@
 // peer's optimized poses (SE(3)-aligned), the loop gap (first to last key frame) and the map
 // sharpness of the same scans placed by fusemap's and by the peer's poses.
 //
-//   real_sequence_bench FOLDER [--prior] [--no-backend] [--degeneracy X] [--rotation-first X]
+//   real_sequence_bench FOLDER [--prior] [--no-backend] [--no-place] [--no-prior-gate]
+//                       [--degeneracy X] [--rotation-first X]
 //                       [--verbose]
 //     --prior: odom_poses.txt as the odometry prior of every scan (the prediction of the front
 //              end, and odometry factors between key frames in the back end, as `fusemap run
 //              --odometry` does)
+//     --no-place: with --prior, a scan that fails to register is skipped (odometry.place_by_prior
+//                 false) rather than placed by the prior
+//     --no-prior-gate: with --prior, a registration is not checked against the prior's noise
 //     --degeneracy X: odometry.degeneracy_threshold (default: the front end's)
 //     --rotation-first X: odometry.rotation_first_distance (default: the front end's; 0 off)
 #include <cstdio>
@@ -83,7 +87,7 @@ int main(int argc, char** argv) {
   }
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures survive an interrupted run
   const std::string dir = argv[1];
-  bool use_prior = false, backend_on = true, verbose = false;
+  bool use_prior = false, backend_on = true, verbose = false, prior_gate = true;
   frontend::OdometryOptions oo;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -93,6 +97,8 @@ int main(int argc, char** argv) {
     }
     if (a == "--prior") use_prior = true;
     if (a == "--no-backend") backend_on = false;
+    if (a == "--no-place") oo.place_by_prior = false;
+    if (a == "--no-prior-gate") prior_gate = false;
     if (a == "--verbose") verbose = true;
   }
   std::vector<int64_t> t_ns;
@@ -126,6 +132,11 @@ int main(int argc, char** argv) {
 
   oo.deskew = false;
   oo.keep_keyframe_points = false;
+  if (prior_gate) {  // the prior's noise as `fusemap run` gives it (odometry_prior)
+    const pipeline::OdometryPriorConfig prior_noise;
+    oo.prior_sigma_translation = prior_noise.sigma_translation_m;
+    oo.prior_sigma_rotation_deg = prior_noise.sigma_rotation_deg;
+  }
   frontend::LidarOdometry odo(oo);
   pipeline::PipelineConfig config;
   config.factors.imu = config.factors.gnss = config.factors.wheel = false;
@@ -188,6 +199,7 @@ int main(int argc, char** argv) {
       in.odo_body = kf.T_w_l;
       in.T_prev_this = kf.T_prev_this;
       in.information = kf.information;
+      in.placed_by_prior = kf.placed_by_prior;
       in.odometry.push_back({kf.t_ns, kf.T_w_l.q, kf.T_w_l.p});
       if (use_prior) in.prior_T_w_l = prior[i];
       if (backend_on) session.AddKeyFrame(in);
@@ -199,6 +211,10 @@ int main(int argc, char** argv) {
               100.0 * static_cast<double>(used_t.size()) / static_cast<double>(n), kf_scan.size(),
               w.segments);
   for (const auto& [why, count] : reasons) std::printf("  skipped: %4d  %s\n", count, why.c_str());
+  std::printf("  placed by the prior, not registered: %d (registered: %zu of %zu, %.1f %%)\n",
+              w.placed_by_prior, used_t.size() - static_cast<size_t>(w.placed_by_prior), n,
+              100.0 * static_cast<double>(used_t.size() - static_cast<size_t>(w.placed_by_prior)) /
+                  static_cast<double>(n));
   std::printf("  retries that rescued a scan: %d\n", w.recovered);
   std::printf("  rotation-first solves that replaced the first result: %d\n", w.rotation_first);
   std::printf("  tracked scans with degenerate directions: %d\n", w.degenerate);

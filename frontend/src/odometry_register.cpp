@@ -13,13 +13,25 @@
 namespace fusemap::frontend {
 
 namespace {
-// Why a registration started at T_start is not accepted (kNone: accepted).
-ScanWarning Check(const RegistrationResult& r, const SE3& T_start, const OdometryOptions& o) {
+// 99.9 % quantile of the chi-square distribution with 6 degrees of freedom.
+constexpr double kChi2Dof6P999 = 22.458;
+
+// Why a registration started at T_start is not accepted (kNone: accepted). from_prior: T_start
+// is the prior's prediction, and a result the prior's own noise cannot explain is not taken
+// either (see OdometryOptions::prior_sigma_translation).
+ScanWarning Check(const RegistrationResult& r, const SE3& T_start, const OdometryOptions& o,
+                  bool from_prior = false) {
   if (!r.usable) return ScanWarning::kRegistrationFailed;
   const SE3 dev = T_start.Inverse() * r.T_target_source;
-  if (dev.p.norm() > o.max_jump_translation ||
-      so3::LogQ(dev.q).norm() > o.max_jump_rotation_deg * M_PI / 180.0) {
+  const double dev_rot = so3::LogQ(dev.q).norm();
+  if (dev.p.norm() > o.max_jump_translation || dev_rot > o.max_jump_rotation_deg * M_PI / 180.0) {
     return ScanWarning::kImplausibleJump;
+  }
+  if (from_prior && o.prior_sigma_translation > 0.0 && o.prior_sigma_rotation_deg > 0.0) {
+    const double st = o.prior_sigma_translation;
+    const double sr = o.prior_sigma_rotation_deg * M_PI / 180.0;
+    const double d2 = dev.p.squaredNorm() / (st * st) + dev_rot * dev_rot / (sr * sr);
+    if (d2 > kChi2Dof6P999) return ScanWarning::kImplausibleJump;
   }
   return ScanWarning::kNone;
 }
@@ -64,9 +76,8 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   ro.degeneracy_threshold = options_.degeneracy_threshold;
   step->threshold = gate;
   // Every hypothesis keeps the prediction in the directions the geometry leaves open.
-  const SE3* anchor = &step->T_pred;
-  step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro, anchor);
-  const ScanWarning first = Check(step->registration, step->T_pred, options_);
+  step->registration = RegisterPointToPlane(source, map_, step->T_pred, ro, &step->T_pred);
+  const ScanWarning first = Check(step->registration, step->T_pred, options_, from_prior);
   // A prior's prediction is not the motion model's: its rotation is not the part that is off.
   // Nor is it for a sensor that moves far between scans: there the translation is off.
   const bool rotation_first = !from_prior && options_.rotation_first_distance > 0.0 &&
@@ -84,14 +95,15 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
                      3.0 * so3::LogQ(dev.q).norm() > options_.max_jump_rotation_deg * M_PI / 180.0;
     if (!far || step->registration.overlap >= options_.retry_below_overlap) return first;
   }
+  return Retry(source, ro, from_prior, first, rotation_first, step);
+}
 
-  // Coarse to fine from each hypothesis: the prediction and (when it moved) the last pose, each
-  // turned about the sensor's z axis; a wide gate first, then the normal one.
+std::vector<SE3> LidarOdometry::RetryStarts(bool from_prior, const SE3& T_pred) const {
   // Key-frame logs (scans chosen by motion, irregular in time) move by about the same step per
   // scan rather than at a constant velocity: the last step repeated is a hypothesis too.
   // A prior's prediction is the only start: the last pose and the last step are what the prior
   // already corrected (a result near them but far from the prior is a wrong minimum).
-  std::vector<SE3> starts{step->T_pred};
+  std::vector<SE3> starts{T_pred};
   if (!from_prior) {
     starts.push_back(T_last_ * last_step_);
     starts.push_back(T_last_);
@@ -105,17 +117,30 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
       }
     }
   }
+  return starts;
+}
+
+ScanWarning LidarOdometry::Retry(const std::vector<Eigen::Vector3d>& source,
+                                 const RegistrationOptions& ro, bool from_prior, ScanWarning first,
+                                 bool rotation_first, OdometryStep* step) {
+  // Coarse to fine from each hypothesis: the prediction and (when it moved) the last pose, each
+  // turned about the sensor's z axis; a wide gate first, then the normal one.
+  const std::vector<SE3> starts = RetryStarts(from_prior, step->T_pred);
+  const SE3* anchor = &step->T_pred;
   // First the hypotheses as they are at the normal gate (twice the iterations), then, when
   // none holds, each turned about the sensor's z axis with a wide gate and refined.
   RegistrationOptions patient = ro;
   patient.max_iterations = 2 * ro.max_iterations;
   RegistrationOptions wide = patient;
-  wide.max_correspondence_distance = std::max(options_.initial_threshold, 2.0 * gate);
+  wide.max_correspondence_distance =
+      std::max(options_.initial_threshold, 2.0 * ro.max_correspondence_distance);
   RegistrationResult best;
   bool from_first = false;
   // Later hypotheses must beat the earlier ones clearly: near-ties keep the nearer prediction.
   auto consider = [&](const RegistrationResult& r, const SE3& T0) {
-    if (Check(r, from_prior ? step->T_pred : T0, options_) != ScanWarning::kNone) return;
+    if (Check(r, from_prior ? step->T_pred : T0, options_, from_prior) != ScanWarning::kNone) {
+      return;
+    }
     if (!best.usable || r.num_inliers > best.num_inliers + best.num_inliers / 20) {
       best = r;
       from_first = false;

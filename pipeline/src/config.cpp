@@ -52,6 +52,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("odometry.degeneracy_threshold", c.odometry.degeneracy_threshold, 0.0, 1.0);
   v("odometry.rotation_first_distance_m", c.odometry.rotation_first_distance_m, 0.0, 100.0);
   v("odometry.rotation_first_max_step_m", c.odometry.rotation_first_max_step_m, 0.0, 1000.0);
+  v("odometry.place_by_prior", c.odometry.place_by_prior);
   v("factors.prior", c.factors.prior);
   v("factors.lidar", c.factors.lidar);
   v("factors.gnss", c.factors.gnss);

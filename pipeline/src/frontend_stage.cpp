@@ -93,8 +93,12 @@ bool ScanFaultReason(const std::string& reason) {
   return true;
 }
 
+// odometry_factor: the graph takes the prior's odometry factor, which alone places a key frame
+// placed by the prior (place_by_prior needs it).
 frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, DatasetKind kind,
-                                              bool has_imu, const SE3& T_b_l) {
+                                              bool has_imu, const SE3& T_b_l,
+                                              const OdometryPriorConfig& prior,
+                                              bool odometry_factor) {
   frontend::OdometryOptions oo;
   // A scan folder's scans are taken as already motion-compensated (key-frame exports).
   oo.deskew = c.deskew && kind != DatasetKind::kScanFolder;
@@ -117,6 +121,9 @@ frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, DatasetKi
   oo.degeneracy_threshold = c.degeneracy_threshold;
   oo.rotation_first_distance = c.rotation_first_distance_m;
   oo.rotation_first_max_step = c.rotation_first_max_step_m;
+  oo.place_by_prior = c.place_by_prior && odometry_factor;
+  oo.prior_sigma_translation = prior.sigma_translation_m;
+  oo.prior_sigma_rotation_deg = prior.sigma_rotation_deg;
   oo.use_imu = c.use_imu_rotation && has_imu;
   oo.T_b_l = T_b_l;
   oo.keep_keyframe_points = false;  // the cloud store holds them, within its memory budget
@@ -136,7 +143,8 @@ FrontEnd::FrontEnd(const PipelineConfig& config, const SensorLog& log, DatasetKi
                    : log.scans.size()),
       has_imu_(has_imu),
       has_wheel_(has_wheel),
-      options_(OdometryOptionsFrom(config.odometry, kind, has_imu, inputs.T_b_l)),
+      options_(OdometryOptionsFrom(config.odometry, kind, has_imu, inputs.T_b_l,
+                                   config.odometry_prior, config.factors.odometry)),
       prev_scan_ns_(log.scans.front().t_ns) {
   odometry_ = std::make_unique<frontend::LidarOdometry>(options_, T_w_b0 * inputs.T_b_l);
   frontend::KeyFrameStoreOptions so;
@@ -211,6 +219,7 @@ KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t 
   in.odo_body = kf.T_w_l * T_l_b_;
   in.T_prev_this = kf.T_prev_this;
   in.information = kf.information;
+  in.placed_by_prior = kf.placed_by_prior;
   if (inputs_.prior) in.prior_T_w_l = inputs_.prior->T_w_l[scan];
   in.odometry.assign(odom_traj_.begin() + static_cast<std::ptrdiff_t>(odometry_from_),
                      odom_traj_.end());
@@ -267,6 +276,19 @@ void FrontEnd::Summarize(RunResult* result) const {
   result->scans = n_scans_;
   result->segments = odometry_->warnings().segments;
   result->recovered_scans = odometry_->warnings().recovered;
+  result->placed_by_prior_scans = odometry_->warnings().placed_by_prior;
+  if (result->placed_by_prior_scans > 0) {
+    const int placed = result->placed_by_prior_scans;
+    const int registered = static_cast<int>(n_scans_) - skipped_ - placed;
+    char text[320];
+    std::snprintf(text, sizeof(text),
+                  "%d of %zu scans (%.1f %%) placed by the odometry prior, not registered; %d "
+                  "(%.1f %%) registered (the first scan included); %d of %zu (%.1f %%) used",
+                  placed, n_scans_, 100.0 * placed / static_cast<double>(n_scans_), registered,
+                  100.0 * registered / static_cast<double>(n_scans_), placed + registered, n_scans_,
+                  100.0 * (placed + registered) / static_cast<double>(n_scans_));
+    result->notes.push_back(text);
+  }
   if (result->skipped_scans * 20 > static_cast<int>(n_scans_)) {
     std::string why;
     for (const auto& [reason, count] : result->skipped_scans_by_reason) {

@@ -38,6 +38,9 @@ struct KeyFrameInput {
   std::vector<StampedPose> odometry;
   /// The external odometry's lidar pose of this key frame's scan (`--odometry`), when given.
   std::optional<SE3> prior_T_w_l;
+  /// Placed by prior_T_w_l's motion, not registered: no lidar odometry factor when the odometry
+  /// factor is in the graph (`information` is then not used).
+  bool placed_by_prior = false;
   /// The IMU and wheel data since the previous key frame, cut by the front end. Not cut: the
   /// session cuts them from SessionContext::log itself (the motion stage's key frames).
   KeyFrameSlices sensors;

@@ -11,6 +11,7 @@ nlohmann::json Counts(const RunResult& result) {
           {"skipped_scans", result.skipped_scans},
           {"segments", result.segments},
           {"recovered_scans", result.recovered_scans},
+          {"placed_by_prior_scans", result.placed_by_prior_scans},
           {"keyframes", result.keyframes},
           {"loops", result.loops},
           {"gnss_factors", result.gnss_factors},

@@ -93,6 +93,20 @@ struct OdometryOptions {
   /// After this many failed scans in a row the local map is started anew at the prediction (a
   /// new segment; counted). 0: never.
   int max_failures_before_reset = 3;
+  /// With a prior (Process given T_prior_l): a scan whose registration and retries all fail is
+  /// placed by the prior's motion since the last placed scan instead of being skipped, and
+  /// becomes a key frame (KeyFrame::placed_by_prior) whose points join the local map, so the
+  /// next scans register against it; nothing of the registration goes into its information.
+  /// Counted apart (OdometryWarnings::placed_by_prior), never as registered. false: such a
+  /// scan is skipped as without a prior (and after max_failures_before_reset a new segment).
+  bool place_by_prior = true;
+  /// With a prior: the standard deviations of its motion between scans, per axis ([m], [deg]).
+  /// A registration (or retry) whose deviation from the prior's prediction lies beyond the
+  /// 99.9 % chi-square bound of 6 degrees of freedom under them is not accepted
+  /// (kImplausibleJump): the prior's own noise cannot explain it, so the registration settled
+  /// in a wrong minimum. 0: only the jump gates above.
+  double prior_sigma_translation = 0.0;
+  double prior_sigma_rotation_deg = 0.0;
   /// Degeneracy-aware registration (RegistrationOptions::degeneracy_threshold, which this
   /// sets): directions the scan's geometry constrains less than this keep the prediction (from
   /// the prior when Process is given one, else from the motion model) and the key frame's
@@ -112,6 +126,9 @@ enum class ScanStatus {
   kInitialized,  ///< first usable scan: defines the map frame
   kTracked,      ///< registered
   kSkipped,      ///< not used; `warning` says why, the pose is the prediction, nothing jumped
+  /// Not registered (`warning` says why) but placed at the prior's prediction as a key frame
+  /// (OdometryOptions::place_by_prior).
+  kPlacedByPrior,
 };
 
 enum class ScanWarning {
@@ -158,6 +175,9 @@ struct KeyFrame {
   /// Segment of the local map (0 at the start); the first key frame of a later segment is placed
   /// at the prediction only, its `information` a weak default (see kNewSegmentInformation).
   int segment = 0;
+  /// Placed by the prior's relative motion, not registered: `information` is the weak
+  /// NewSegmentInformation(), and the back end takes the prior's odometry factor alone.
+  bool placed_by_prior = false;
 };
 
 struct OdometryWarnings {
@@ -174,6 +194,8 @@ struct OdometryWarnings {
   /// Scans skipped: the counts above (a scan that starts a new segment is counted as well:
   /// its pose is only the prediction).
   int new_segment = 0;
+  /// Scans placed by the prior, not registered (place_by_prior): neither skipped nor tracked.
+  int placed_by_prior = 0;
   int total() const {
     return no_finite_points + too_few_points + stamp_not_increasing + registration_failed +
            implausible_jump + new_segment;
@@ -202,6 +224,31 @@ class LidarOdometry {
   const OdometryOptions& options() const { return options_; }
 
  private:
+  /// A scan's valid points (finite, within range), their times and intensities.
+  struct ScanPoints {
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<float> times, intensity;
+    bool timed = false;  ///< per-point times given or derived from the azimuth
+  };
+  /// This scan's prediction (T_w_l0 for the first): constant velocity, the gyro's rotation when
+  /// asked, the prior's motion since the last placed scan when given.
+  SE3 Predict(double dt, const std::vector<ImuSample>& imu, const SE3* T_prior_l) const;
+  void ValidPoints(const LidarScan& scan, ScanPoints* sp) const;
+  /// Deskews sp->pts to the scan stamp t_ns (constant velocity, or the gyro).
+  void Deskew(const std::vector<ImuSample>& imu, int64_t t_ns, ScanPoints* sp) const;
+  /// The first usable scan: the map's voxel from its size (adapt_to_scan), the first segment.
+  void Initialize(const ScanPoints& sp, const SE3* T_prior_l, int64_t t_ns, OdometryStep* step);
+  /// A scan not registered: skipped, or (after max_failures_before_reset) a new segment.
+  OdometryStep Failed(ScanWarning failed, const ScanPoints& sp, const SE3* T_prior_l, int64_t t_ns,
+                      OdometryStep step);
+  /// A scan not registered, placed at the prior's prediction as a key frame (place_by_prior).
+  void PlaceByPrior(ScanWarning failed, const ScanPoints& sp, double dt, const SE3* T_prior_l,
+                    int64_t t_ns, OdometryStep* step);
+  /// A registered scan: the gate's statistics, the motion model, a key frame when due.
+  void Accept(const ScanPoints& sp, double dt, const SE3* T_prior_l, int64_t t_ns,
+              OdometryStep* step);
+  /// The motion model and the last pose (and prior pose) after a scan placed at T_w_l.
+  void Moved(const SE3& T_w_l, double dt, const SE3* T_prior_l, int64_t t_ns);
   double Threshold() const;
   /// Downsampled source points (adaptive voxel when adapt_to_scan); sets step->source_voxel.
   std::vector<Eigen::Vector3d> Source(const std::vector<Eigen::Vector3d>& pts,
@@ -213,6 +260,13 @@ class LidarOdometry {
   /// (kNone otherwise).
   ScanWarning Register(const std::vector<Eigen::Vector3d>& source, bool from_prior,
                        OdometryStep* step);
+  /// The retries of a registration from the prediction that failed (`first`) or holds but
+  /// overlaps poorly far from it; the warning when none is accepted (kNone otherwise).
+  ScanWarning Retry(const std::vector<Eigen::Vector3d>& source, const RegistrationOptions& ro,
+                    bool from_prior, ScanWarning first, bool rotation_first, OdometryStep* step);
+  /// The retries' starts: the prediction and, without a prior, the last step repeated and the
+  /// last pose (near-duplicates dropped).
+  std::vector<SE3> RetryStarts(bool from_prior, const SE3& T_pred) const;
   /// The rotation-first check of a first result that holds (see rotation_first_distance);
   /// true when it replaced step->registration.
   bool RotationFirst(const std::vector<Eigen::Vector3d>& source, const RegistrationOptions& ro,

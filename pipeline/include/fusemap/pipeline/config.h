@@ -59,6 +59,9 @@ struct OdometryConfig {
   double rotation_first_distance_m = 0.3;
   /// ... only while each of the last five tracked scans moved less than this [m].
   double rotation_first_max_step_m = 1.0;
+  /// With --odometry: a scan that cannot be registered is placed by the prior's motion as a key
+  /// frame with the odometry factor alone (counted apart) instead of being skipped.
+  bool place_by_prior = true;
 };
 
 /// Which factor types enter the graph (all on by default).

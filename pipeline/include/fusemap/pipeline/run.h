@@ -88,6 +88,9 @@ struct RunResult {
   int skipped_scans = 0;
   int segments = 0;         ///< local maps the front end started (1 when never lost)
   int recovered_scans = 0;  ///< registered only by a wider retry
+  /// Not registered but placed by the --odometry prior's motion (odometry.place_by_prior):
+  /// neither skipped nor registered.
+  int placed_by_prior_scans = 0;
   /// Skipped scans by reason: the front end's (every reason, zeros included: "too_few_points",
   /// "registration_failed", "new_segment", ...), the run's checks ("beyond_sensor_range",
   /// "all_at_one_point", "non_physical_spread") and
