@@ -1,7 +1,7 @@
 // With an odometry prior, a scan that cannot be registered is placed by the prior's motion as a
 // key frame (counted apart, never as registered or skipped) and tracking goes on in the same
 // local map; without a prior, or with place_by_prior off, the same scans are skipped and start a
-// new segment.
+// new segment. A registration the prior's stated noise cannot explain is not taken.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -117,6 +117,36 @@ TEST(PlaceByPrior, OffOrWithoutAPriorTheScansAreSkippedAndANewSegmentStarts) {
     EXPECT_GE(r.warnings.new_segment, 1) << with_prior;
     EXPECT_EQ(r.warnings.segments, 1 + r.warnings.new_segment) << with_prior;
     for (const KeyFrame& kf : r.keyframes) EXPECT_FALSE(kf.placed_by_prior);
+  }
+}
+
+TEST(PlaceByPrior, ARegistrationThePriorsNoiseCannotExplainIsNotTaken) {
+  // The prior says scan 2 moved 0.6 m further than it did: the registration finds the truth,
+  // 0.6 m from the prior's prediction, beyond the 99.9 % bound of 0.1 m / 1 deg (0.47 m).
+  for (const bool gate : {true, false}) {
+    OdometryOptions o;
+    o.deskew = false;
+    o.min_range = 0.5;
+    if (gate) {
+      o.prior_sigma_translation = 0.1;
+      o.prior_sigma_rotation_deg = 1.0;
+    }
+    LidarOdometry odo(o);
+    const std::vector<double> truth = {0.0, 0.3, 0.6}, prior_x = {0.0, 0.3, 1.2};
+    OdometryStep last;
+    for (size_t i = 0; i < truth.size(); ++i) {
+      const int64_t t = 1'000'000'000 + static_cast<int64_t>(i) * 100'000'000;
+      const SE3 prior(Eigen::Quaterniond::Identity(), Eigen::Vector3d(prior_x[i], 0.0, 0.0));
+      last = odo.Process(RoomScan(t, truth[i], 7 + static_cast<uint32_t>(i)), {}, &prior);
+    }
+    if (gate) {
+      EXPECT_EQ(last.status, ScanStatus::kPlacedByPrior);
+      EXPECT_EQ(last.warning, ScanWarning::kImplausibleJump);
+      EXPECT_NEAR(last.T_w_l.p.x(), 1.2, 0.03);  // the prior's word, flagged as such
+    } else {
+      EXPECT_EQ(last.status, ScanStatus::kTracked);
+      EXPECT_NEAR(last.T_w_l.p.x(), 0.6, 0.03);
+    }
   }
 }
 
