@@ -11,6 +11,7 @@
 
 #include "fusemap/backend/sparse_lm.h"
 #include "fusemap/core/error.h"
+#include "fusemap/factors/gnss_bias_factor.h"
 #include "fusemap/factors/gnss_factor.h"
 #include "scaled_covariance_cost.h"
 
@@ -145,7 +146,10 @@ KeyFrameGraph::Factor& KeyFrameGraph::AddFactor(FactorType type,
   for (size_t n = 0; n < blocks.size(); ++n) {
     const BlockRef& b = blocks[n];
     CheckIndex(b.keyframe, FactorTypeName(type));
-    const int expected = b.kind == Block::kPose ? 7 : b.kind == Block::kSpeedBias ? 9 : 1;
+    const int expected = b.kind == Block::kPose        ? 7
+                         : b.kind == Block::kSpeedBias ? 9
+                         : b.kind == Block::kGnssError ? 3
+                                                       : 1;
     if (sizes[n] != expected) {
       throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) + " factor block " +
                   std::to_string(n) + " has size " + std::to_string(sizes[n]) + ", expected " +
@@ -154,8 +158,10 @@ KeyFrameGraph::Factor& KeyFrameGraph::AddFactor(FactorType type,
     StateBlocks& s = states_[b.keyframe];
     f.blocks.push_back(b.kind == Block::kPose        ? s.pose
                        : b.kind == Block::kSpeedBias ? s.speed_bias
+                       : b.kind == Block::kGnssError ? s.gnss_error
                                                      : &wheel_scale_);
     f.is_speed_bias.push_back(b.kind == Block::kSpeedBias);
+    f.is_gnss_error.push_back(b.kind == Block::kGnssError);
     if (b.kind != Block::kScale && (f.keyframes.empty() || f.keyframes.back() != b.keyframe)) {
       f.keyframes.push_back(b.keyframe);
     }
@@ -199,6 +205,35 @@ int KeyFrameGraph::AddGnss(int k, const Eigen::Vector3d& p_n, const Eigen::Matri
             std::make_unique<GnssPositionFactor>(p_n, cov_enu, config_.p_b_a),
             MakeLoss(config_.gnss_loss, config_.gnss_loss_scale));
   return NumFactors() - 1;
+}
+
+int KeyFrameGraph::AddGnssWithError(int k, const Eigen::Vector3d& p_n,
+                                    const Eigen::Matrix3d& cov_white) {
+  if (!p_n.allFinite())
+    throw NumericError("KeyFrameGraph: GNSS position at key frame " + std::to_string(k) +
+                       " is not finite");
+  AddFactor(FactorType::kGnss, {{k, Block::kPose}, {k, Block::kGnssError}},
+            std::make_unique<GnssBiasedPositionFactor>(p_n, cov_white, config_.p_b_a),
+            MakeLoss(config_.gnss_loss, config_.gnss_loss_scale));
+  return NumFactors() - 1;
+}
+
+int KeyFrameGraph::AddGnssErrorPrior(int k, const Eigen::Matrix3d& cov_error) {
+  AddFactor(FactorType::kGnss, {{k, Block::kGnssError}},
+            std::make_unique<GnssBiasPriorFactor>(cov_error));
+  return NumFactors() - 1;
+}
+
+int KeyFrameGraph::AddGnssErrorLink(int i, int j, double dt_s, double tau_s,
+                                    const Eigen::Matrix3d& cov_error) {
+  AddFactor(FactorType::kGnss, {{i, Block::kGnssError}, {j, Block::kGnssError}},
+            std::make_unique<GnssBiasLinkFactor>(dt_s, tau_s, cov_error));
+  return NumFactors() - 1;
+}
+
+Eigen::Vector3d KeyFrameGraph::GnssError(int k) const {
+  CheckIndex(k, "GNSS error request");
+  return Eigen::Vector3d(states_[k].gnss_error);
 }
 
 int KeyFrameGraph::AddImu(int i, int j, std::shared_ptr<ImuPreintegration> preintegration) {

@@ -34,8 +34,8 @@ KeyFrameGraph::Window KeyFrameGraph::SelectWindow(SolveKind kind, int window_key
       if (!w.Reaches(f)) continue;
       for (int k : f.keyframes) {
         if (k >= w.k0) continue;
-        for (double* b :
-             {states_[static_cast<size_t>(k)].pose, states_[static_cast<size_t>(k)].speed_bias}) {
+        StateBlocks& s = states_[static_cast<size_t>(k)];
+        for (double* b : {s.pose, s.speed_bias, s.gnss_error}) {
           if (seen.insert(b).second) w.held.push_back(b);
         }
       }
@@ -64,6 +64,8 @@ void KeyFrameGraph::OfferNewFactors() {
       if (problem_->HasParameterBlock(b)) continue;
       if (b == &wheel_scale_) {
         problem_->AddParameterBlock(b, 1);
+      } else if (f.is_gnss_error[n]) {
+        problem_->AddParameterBlock(b, 3);
       } else if (f.is_speed_bias[n]) {
         problem_->AddParameterBlock(b, 9);
         if (!config_.use.imu) problem_->SetParameterBlockConstant(b);
@@ -84,7 +86,7 @@ void KeyFrameGraph::UpdateGauge(const Window& w, SolveReport& report) {
     const Factor& f = factors_[i];
     if (!w.Active(f)) continue;
     if (f.type == FactorType::kPrior) ++active_priors;
-    if (f.type == FactorType::kGnss) ++active_gnss;
+    if (f.type == FactorType::kGnss && !f.is_gnss_error[0]) ++active_gnss;  // fixes only
   }
   double* first_pose = states_.front().pose;
   const bool need_gauge = active_priors == 0 && active_gnss < 3 && w.held.empty();
@@ -157,7 +159,7 @@ void KeyFrameGraph::SolveWithCeres(const Window& w, SolveReport& report) {
   }
   std::vector<double*> made_constant;
   for (size_t k = 0; k < static_cast<size_t>(w.k0); ++k) {
-    for (double* b : {states_[k].pose, states_[k].speed_bias}) {
+    for (double* b : {states_[k].pose, states_[k].speed_bias, states_[k].gnss_error}) {
       if (problem_->HasParameterBlock(b) && !problem_->IsParameterBlockConstant(b)) {
         problem_->SetParameterBlockConstant(b);
         made_constant.push_back(b);
@@ -202,6 +204,9 @@ void KeyFrameGraph::SolveWithSparseLm(SolveKind kind, const Window& w, SolveRepo
       if (inserted) {
         if (b == &wheel_scale_) {
           it->second = lm.AddParameterBlock(b, 1);
+        } else if (f.is_gnss_error[n]) {
+          it->second = lm.AddParameterBlock(b, 3);
+          if (w.held_set.count(b)) lm.SetParameterBlockConstant(it->second);
         } else if (f.is_speed_bias[n]) {
           it->second = lm.AddParameterBlock(b, 9);
           if (!config_.use.imu || w.held_set.count(b)) lm.SetParameterBlockConstant(it->second);

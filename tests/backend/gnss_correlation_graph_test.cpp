@@ -50,7 +50,9 @@ const Drive& CorrelatedFixDrive() {
 
 // Odometry between consecutive key frames: the true relative pose times seeded noise of the
 // covariance it is given with (5 cm, 0.2 mrad per axis and step).
-double HorizontalRms(double correlation_time_s, uint64_t seed) {
+// error_state: the slow error in the state (AddGnssWithError) with the simulator's split of each
+// fix's stated variance into multipath and white noise, instead of the covariance scaling.
+double HorizontalRms(double correlation_time_s, uint64_t seed, bool error_state = false) {
   const Drive& d = CorrelatedFixDrive();
   KeyFrameGraphConfig gc;
   gc.use.lidar = gc.use.imu = gc.use.loop = gc.use.wheel = false;
@@ -84,7 +86,20 @@ double HorizontalRms(double correlation_time_s, uint64_t seed) {
       g.AddPrior(0, d.truth[0], Matrix6d::Identity() * 100.0, Matrix9d::Identity());
     }
     const double dt_s = k == 0 ? 0.0 : NsToSec(d.truth[k].t_ns - d.truth[k - 1].t_ns);
-    g.AddGnss(static_cast<int>(k), d.fixes[k].p_w_a_measured,
+    const int ki = static_cast<int>(k);
+    if (error_state) {
+      const Eigen::Matrix3d cov_w = Eigen::Vector3d(0.09, 0.09, 0.36).asDiagonal();
+      const Eigen::Matrix3d cov_e =
+          d.fixes[k].fix.cov_enu - cov_w + 1e-4 * Eigen::Matrix3d::Identity();
+      g.AddGnssWithError(ki, d.fixes[k].p_w_a_measured, cov_w);
+      if (k == 0) {
+        g.AddGnssErrorPrior(0, cov_e);
+      } else {
+        g.AddGnssErrorLink(ki - 1, ki, dt_s, correlation_time_s, cov_e);
+      }
+      continue;
+    }
+    g.AddGnss(ki, d.fixes[k].p_w_a_measured,
               GnssCorrelationScale(correlation_time_s, dt_s) * d.fixes[k].fix.cov_enu);
   }
   g.Optimize(SolveKind::kBatch);
@@ -103,9 +118,12 @@ TEST(GnssCorrelationGraph, CorrelationWeightedFixesBeatIndependentFixes) {
   for (uint64_t seed : {1, 2, 3}) {
     const double white = HorizontalRms(0.0, seed);
     const double corr = HorizontalRms(20.0, seed);
-    std::printf("seed %d: horizontal rms, independent fixes %.3f m, tau 20 s %.3f m\n",
-                static_cast<int>(seed), white, corr);
+    const double state = HorizontalRms(20.0, seed, true);
+    std::printf(
+        "seed %d: horizontal rms, independent fixes %.3f m, tau 20 s %.3f m, error state %.3f m\n",
+        static_cast<int>(seed), white, corr, state);
     EXPECT_LT(corr, 0.8 * white) << seed;
+    EXPECT_LT(state, 0.8 * white) << seed;
   }
 }
 

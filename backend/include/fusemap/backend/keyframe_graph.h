@@ -101,6 +101,16 @@ class KeyFrameGraph {
   /// GNSS antenna position in the local ENU (= world) frame with the fix covariance [m^2], with
   /// the configured robust loss (gnss_loss).
   int AddGnss(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu);
+  // ---- GNSS with its slow error in the state (gnss_bias_factor.h): a 3-vector per key frame
+  // ---- that carries a fix, the fix measuring antenna + error with its white part only.
+  /// The fix at key frame k with the white part of its covariance (robust loss gnss_loss).
+  int AddGnssWithError(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_white);
+  /// The stationary prior of the error at key frame k (the first fix of a run).
+  int AddGnssErrorPrior(int k, const Eigen::Matrix3d& cov_error);
+  /// The Gauss-Markov transition of the error from key frame i to j, dt_s apart.
+  int AddGnssErrorLink(int i, int j, double dt_s, double tau_s, const Eigen::Matrix3d& cov_error);
+  /// The estimated GNSS error at key frame k (zero when none was added there).
+  Eigen::Vector3d GnssError(int k) const;
   /// IMU pre-integration between consecutive key frames i and j.
   int AddImu(int i, int j, std::shared_ptr<ImuPreintegration> preintegration);
   /// Loop closure T_bi_bj in the body frame, with the configured robust loss.
@@ -163,6 +173,7 @@ class KeyFrameGraph {
     int64_t t_ns = 0;
     double pose[7];
     double speed_bias[9];
+    double gnss_error[3] = {0.0, 0.0, 0.0};
   };
   struct Factor {
     FactorType type;
@@ -171,6 +182,7 @@ class KeyFrameGraph {
     std::unique_ptr<ceres::CostFunction> cost;
     std::unique_ptr<ceres::LossFunction> loss;
     std::vector<bool> is_speed_bias;  // per block
+    std::vector<bool> is_gnss_error;  // per block
     /// Pre-integrated factors (IMU, wheel): re-integrates at the current bias (and scale) when
     /// it moved too far from the linearization point; true when it did.
     Relinearize relinearize;
@@ -180,7 +192,7 @@ class KeyFrameGraph {
   };
 
   void CheckIndex(int k, const char* what) const;
-  enum class Block { kPose, kSpeedBias, kScale };
+  enum class Block { kPose, kSpeedBias, kScale, kGnssError };
   struct BlockRef {
     int keyframe;
     Block kind;
