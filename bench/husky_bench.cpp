@@ -133,7 +133,7 @@ nlohmann::json Run(const std::string& bag, const std::string& yaml, const std::s
 // and the first lag where it falls below 1/e (the e-folding time of a first-order Gauss-Markov
 // process). The trajectory follows the fixes in part, which removes the slowest error, so this
 // is a lower bound of the errors' correlation time.
-double PrintFixCorrelation(const SensorLog& log, const Trajectory& kf) {
+double PrintFixCorrelation(const SensorLog& log, const Trajectory& kf, double* slow_share) {
   const Geodetic origin{log.gnss[0].lat_deg, log.gnss[0].lon_deg, log.gnss[0].alt_m};
   std::vector<Vector2d> e;
   for (const GnssFix& g : log.gnss) {
@@ -170,6 +170,13 @@ double PrintFixCorrelation(const SensorLog& log, const Trajectory& kf) {
     if (lag * dt > 60.0 && fold) break;
   }
   std::printf(" below 1/e at %.1f s\n", static_cast<double>(fold) * dt);
+  // The white part: at one spacing a Gauss-Markov error keeps exp(-dt / tau) of its
+  // correlation, so acf(1) / exp(-dt / tau) is the slow part's share of the residual variance.
+  if (fold > 0) {
+    *slow_share = acf(1) / std::exp(-dt / (static_cast<double>(fold) * dt));
+    std::printf("fix residuals: acf at %.2f s %.3f, slow share of the variance %.2f\n", dt, acf(1),
+                *slow_share);
+  }
   return static_cast<double>(fold) * dt;
 }
 
@@ -252,18 +259,19 @@ int Main(int argc, char** argv) {
   // residuals' autocorrelation against (a) solved with the current value, and repeat until it
   // settles (the residuals against a solution that follows the fixes less show more of their
   // slow error). Then (a) and (b) with it, and with fixed values to show the sensitivity.
-  double tau = 0.0;
+  double tau = 0.0, share = 0.0;
   Trajectory kf;
   for (int it = 0; it < 8; ++it) {
-    char yaml[96];
-    std::snprintf(yaml, sizeof(yaml), "gnss:\n  correlation_time_s: %.1f\n", tau);
+    char yaml[128];
+    std::snprintf(yaml, sizeof(yaml),
+                  "gnss:\n  correlation_time_s: %.1f\n  correlated_fraction: 0\n", tau);
     Run(path, yaml, "tau", &kf);
     std::printf("correlation_time_s %4.1f: ", tau);
-    const double next = PrintFixCorrelation(log, kf);
+    const double next = PrintFixCorrelation(log, kf, &share);
     if (std::abs(next - tau) < 0.5) break;
     tau = next;
   }
-  std::printf("correlation time from the data: %.1f s\n", tau);
+  std::printf("correlation time from the data: %.1f s, slow share %.2f\n", tau, share);
   const char* tau_env = std::getenv("HUSKY_BENCH_TAU_S");
   std::vector<double> taus = {0.0, tau};
   if (tau_env) {
@@ -274,11 +282,22 @@ int Main(int argc, char** argv) {
   for (double t : taus) {
     char yaml[160], name[80];
     for (const char* which : {"a", "b"}) {
-      std::snprintf(yaml, sizeof(yaml), "gnss:\n  correlation_time_s: %.1f\n%s", t,
+      std::snprintf(yaml, sizeof(yaml),
+                    "gnss:\n  correlation_time_s: %.1f\n  correlated_fraction: 0\n%s", t,
                     which[0] == 'b' ? "  use_until_s: 60\n" : "");
       std::snprintf(name, sizeof(name), "(%s) with gnss.correlation_time_s: %.1f", which, t);
       run_case(name, yaml, std::string(which) + "t");
     }
+  }
+  // The error in the state (gnss.correlated_fraction) with the data's figures.
+  for (const char* which : {"a", "b"}) {
+    char yaml[160], name[96];
+    std::snprintf(yaml, sizeof(yaml),
+                  "gnss:\n  correlation_time_s: %.1f\n  correlated_fraction: %.2f\n%s", tau,
+                  std::min(share, 0.99), which[0] == 'b' ? "  use_until_s: 60\n" : "");
+    std::snprintf(name, sizeof(name), "(%s) error state, tau %.1f s, fraction %.2f", which, tau,
+                  std::min(share, 0.99));
+    run_case(name, yaml, std::string(which) + "s");
   }
 
   // The bag's own wheel odometry, aligned on the fixes of the first 60 s.

@@ -317,7 +317,20 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
   }
   // Correlated errors: a fix close behind the previous one adds little new information.
   const double dt_s = any_fix_ ? NsToSec(fix.t_ns - last_fix_ns_) : 0.0;
-  graph_.AddGnss(k, p, GnssCorrelationScale(c.gnss.correlation_time_s, dt_s) * fix.cov_enu);
+  const double tau = c.gnss.correlation_time_s, f = c.gnss.correlated_fraction;
+  if (tau > 0.0 && f > 0.0) {
+    // The slow part in the state: a prior on the first fix's, a transition to each later one.
+    const Eigen::Matrix3d cov_err = f * fix.cov_enu;
+    graph_.AddGnssWithError(k, p, (1.0 - f) * fix.cov_enu);
+    if (last_error_k_ < 0 || !(dt_s > 0.0)) {
+      graph_.AddGnssErrorPrior(k, cov_err);
+    } else {
+      graph_.AddGnssErrorLink(last_error_k_, k, dt_s, tau, cov_err);
+    }
+    last_error_k_ = k;
+  } else {
+    graph_.AddGnss(k, p, GnssCorrelationScale(tau, dt_s) * fix.cov_enu);
+  }
   ++gnss_factors_;
   last_fix_ns_ = fix.t_ns;
   any_fix_ = true;

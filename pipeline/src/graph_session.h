@@ -164,7 +164,8 @@ class GraphSession {
   std::normal_distribution<double> normal_{0.0, 1.0};
   int64_t last_fix_ns_ = 0;
   bool any_fix_ = false;
-  size_t next_fix_ = 0;  ///< kLog: first fix of ctx_.gnss_world not yet considered
+  int last_error_k_ = -1;  ///< the key frame of the previous fix's error state, -1: none
+  size_t next_fix_ = 0;    ///< kLog: first fix of ctx_.gnss_world not yet considered
 
   std::vector<SE3> odo_body_;   ///< odometry body pose of each key frame
   std::vector<SE3> est_body_;   ///< current estimate of each key frame

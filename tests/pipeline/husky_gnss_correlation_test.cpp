@@ -29,6 +29,7 @@ double UnusedFixRms(double correlation_time_s, const std::string& name) {
   PipelineConfig c;
   c.gnss.use_until_s = 60.0;
   c.gnss.correlation_time_s = correlation_time_s;
+  c.gnss.correlated_fraction = 0.0;  // the covariance scaling, not the error state
   RunPipeline(c, (test::DataDir() / kHusky).string(), out.string());
   std::ifstream in(out / "report.json");
   const nlohmann::json j = nlohmann::json::parse(in);

@@ -148,9 +148,14 @@ struct GnssDegradationConfig {
   /// the whitened residual (fix covariance).
   std::string loss = "huber";
   double loss_scale = 2.8;
-  /// The log's fixes: correlation time of their errors [s] (first-order Gauss-Markov); each fix
-  /// after the first has its covariance scaled by GnssCorrelationScale. 0: white errors.
-  double correlation_time_s = 0.0;
+  /// The log's fixes: correlation time of their errors [s] (first-order Gauss-Markov); 14.4 s is
+  /// what the Husky bag's fix residuals show (husky_bench). 0: white errors.
+  double correlation_time_s = 14.4;
+  /// With correlation_time_s > 0: the part of each fix's stated variance that is the slow
+  /// error, estimated in the state (KeyFrameGraph::AddGnssWithError); the fix keeps the rest as
+  /// white noise. 0.99: the Husky residuals' share (husky_bench: 1.02, clamped). 0: no error
+  /// state, each fix's covariance scaled by GnssCorrelationScale instead.
+  double correlated_fraction = 0.99;
 };
 
 struct MapConfig {
