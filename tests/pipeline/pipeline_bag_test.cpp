@@ -225,14 +225,22 @@ nlohmann::json RunHusky(const std::string& name, const PipelineConfig& config) {
   return ReadJson(out / "report.json");
 }
 
-PipelineConfig StatedNoiseOnly() {
+// The noise comparisons below were measured with independent fixes (gnss.correlation_time_s 0);
+// the GNSS error state, the default since, is compared in husky_gnss_correlation_test.cpp.
+PipelineConfig WhiteFixes() {
   PipelineConfig c;
+  c.gnss.correlation_time_s = 0.0;
+  return c;
+}
+
+PipelineConfig StatedNoiseOnly() {
+  PipelineConfig c = WhiteFixes();
   c.noise.from_rest = false;
   return c;
 }
 
 PipelineConfig FixesUntil60s(bool from_rest, bool imu) {
-  PipelineConfig c;
+  PipelineConfig c = WhiteFixes();
   c.noise.from_rest = from_rest;
   c.factors.imu = imu;
   c.gnss.use_until_s = 60.0;
@@ -254,13 +262,14 @@ TEST(PipelineBag, HuskyWithTheStatedNoiseFollowsTheFixes) {
   EXPECT_EQ(j["gnss_fix_distance"]["all_good_fixes"]["fixes"], 989);
 }
 
-// Without configuration the per-axis densities of the bag's standstill (noise.from_rest) apply.
+// Without noise configuration the per-axis densities of the bag's standstill (noise.from_rest)
+// apply.
 // After the fixes end at 60 s, IMU + wheel then beat wheel + gyro without the IMU factor, and
 // beat IMU + wheel with the stated density on every axis by more than half; with every fix the
 // stiffer heading follows the fixes' correlated errors less closely, by at most 0.4 m rms.
 TEST(PipelineBag, HuskyStandstillNoiseHelpsOnceTheFixesEnd) {
   FUSEMAP_REQUIRE_DATA(kHusky);
-  const nlohmann::json all = RunHusky("husky_rest_all", PipelineConfig{});
+  const nlohmann::json all = RunHusky("husky_rest_all", WhiteFixes());
   const nlohmann::json all_stated = RunHusky("husky_stated_all", StatedNoiseOnly());
   const double imu_wheel = Rms(RunHusky("husky_rest_b", FixesUntil60s(true, true)), "unused_fixes");
   const double gyro_wheel =
