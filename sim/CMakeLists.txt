@@ -4,4 +4,4 @@ file(GLOB sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 fusemap_library(sim
   SOURCES ${sim_sources}
   DEPS fusemap::core fusemap::preintegration Eigen3::Eigen
-  PRIVATE_DEPS yaml-cpp TBB::tbb fusemap_geographiclib)
+  PRIVATE_DEPS fusemap::io yaml-cpp TBB::tbb fusemap_geographiclib)

@@ -143,21 +143,12 @@ std::vector<Vector2d> Resample(const std::vector<Vector2d>& p, double ds) {
   return out;
 }
 
-}  // namespace
+constexpr double kDs = 0.5;     // path resampling step [m]
+constexpr double kRate = 20.0;  // motion samples [Hz]
 
-CityDrive BuildCityDrive(const SimConfig& config) {
-  const CityConfig& c = config.city;
-  CityDrive drive;
-  std::mt19937_64 route_rng = Stream(config.seed, 1);
-  drive.route = RandomRoute(c, route_rng, &drive.repeated_streets);
-
-  // Lane path, smoothed (curvature continuous), resampled every 0.5 m; world origin at its start.
-  constexpr double kDs = 0.5;
-  std::vector<Vector2d> path = Resample(Smooth(LanePath(drive.route, c, 0.25), 12.0), kDs);
-  const Vector2d start = path.front();
-  for (Vector2d& q : path) q -= start;
+// Heading of each path point (central differences), unwrapped.
+std::vector<double> PathHeadings(const std::vector<Vector2d>& path) {
   const size_t n = path.size();
-  if (n < 10) throw Error("city route too short");
   std::vector<double> heading(n);
   for (size_t i = 0; i < n; ++i) {
     const Vector2d d = path[std::min(i + 1, n - 1)] - path[i == 0 ? 0 : i - 1];
@@ -167,9 +158,13 @@ CityDrive BuildCityDrive(const SimConfig& config) {
       while (heading[i] - heading[i - 1] < -M_PI) heading[i] += 2.0 * M_PI;
     }
   }
-  drive.route_length_m = kDs * static_cast<double>(n - 1);
+  return heading;
+}
 
-  // Speed profile over arc length: curvature limit, then acceleration limits both ways.
+// Speed profile over arc length (curvature limit, then acceleration limits both ways), as the
+// time at each path point.
+std::vector<double> TimesAlongPath(const std::vector<double>& heading, const CityConfig& c) {
+  const size_t n = heading.size();
   std::vector<double> v(n);
   for (size_t i = 0; i < n; ++i) {
     const double kappa =
@@ -183,9 +178,32 @@ CityDrive BuildCityDrive(const SimConfig& config) {
     v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2.0 * c.max_decel * kDs));
   std::vector<double> t_of_s(n, 0.0);
   for (size_t i = 1; i < n; ++i) t_of_s[i] = t_of_s[i - 1] + 2.0 * kDs / (v[i - 1] + v[i]);
+  return t_of_s;
+}
 
-  // s(t) at 20 Hz with the stationary parts, smoothed in time (sigma 0.4 s) for gentle jerk.
-  constexpr double kRate = 20.0;
+// Gaussian smoothing in time (sigma 0.4 s, ends held) for gentle jerk.
+std::vector<double> SmoothInTime(const std::vector<double>& s_t) {
+  const size_t m = s_t.size();
+  const double sig = 0.4 * kRate;
+  const int w = static_cast<int>(std::ceil(3.0 * sig));
+  std::vector<double> sm(m);
+  for (size_t k = 0; k < m; ++k) {
+    double acc = 0.0, ws = 0.0;
+    for (int q = -w; q <= w; ++q) {
+      const int idx = std::clamp(static_cast<int>(k) + q, 0, static_cast<int>(m) - 1);
+      const double wt = std::exp(-0.5 * q * q / (sig * sig));
+      acc += wt * s_t[static_cast<size_t>(idx)];
+      ws += wt;
+    }
+    sm[k] = acc / ws;
+  }
+  return sm;
+}
+
+// s(t) at kRate with the stationary parts at both ends, smoothed in time.
+std::vector<double> ArcLengthOverTime(const std::vector<double>& t_of_s, double route_length_m,
+                                      const CityConfig& c) {
+  const size_t n = t_of_s.size();
   const double t_drive = t_of_s.back();
   const double t_total = c.stationary_start_s + t_drive + c.stationary_end_s + 1.0;
   const size_t m = static_cast<size_t>(std::ceil(t_total * kRate)) + 1;
@@ -198,34 +216,26 @@ CityDrive BuildCityDrive(const SimConfig& config) {
       continue;
     }
     if (t >= t_drive) {
-      s_t[k] = drive.route_length_m;
+      s_t[k] = route_length_m;
       continue;
     }
     while (j + 2 < n && t_of_s[j + 1] < t) ++j;
     const double f = (t - t_of_s[j]) / (t_of_s[j + 1] - t_of_s[j]);
     s_t[k] = kDs * (static_cast<double>(j) + f);
   }
-  {
-    const double sig = 0.4 * kRate;
-    const int w = static_cast<int>(std::ceil(3.0 * sig));
-    std::vector<double> sm(m);
-    for (size_t k = 0; k < m; ++k) {
-      double acc = 0.0, ws = 0.0;
-      for (int q = -w; q <= w; ++q) {
-        const int idx = std::clamp(static_cast<int>(k) + q, 0, static_cast<int>(m) - 1);
-        const double wt = std::exp(-0.5 * q * q / (sig * sig));
-        acc += wt * s_t[static_cast<size_t>(idx)];
-        ws += wt;
-      }
-      sm[k] = acc / ws;
-    }
-    s_t = sm;
-  }
+  return SmoothInTime(s_t);
+}
 
-  Terrain terrain(c.terrain_amplitude_m, c.terrain_wavelength_m, config.seed);
-  terrain.Anchor(0.0, 0.0, -c.imu_height_m);
-  drive.samples.reserve(m);
-  for (size_t k = 0; k < m; ++k) {
+// The motion samples: position on the path at s(t), on the terrain at the IMU height, pitched and
+// rolled with its slope.
+std::vector<MotionSample> SamplesAlongPath(const std::vector<Vector2d>& path,
+                                           const std::vector<double>& heading,
+                                           const std::vector<double>& s_t, const Terrain& terrain,
+                                           const CityConfig& c) {
+  const size_t n = path.size();
+  std::vector<MotionSample> samples;
+  samples.reserve(s_t.size());
+  for (size_t k = 0; k < s_t.size(); ++k) {
     const double x = s_t[k] / kDs;
     const size_t i = std::min(static_cast<size_t>(x), n - 2);
     const double f = x - static_cast<double>(i);
@@ -239,11 +249,16 @@ CityDrive BuildCityDrive(const SimConfig& config) {
     ms.p = {q.x(), q.y(), h + c.imu_height_m};
     ms.pitch = -std::atan(g.dot(fwd));
     ms.roll = std::atan(g.dot(left));
-    drive.samples.push_back(ms);
+    samples.push_back(ms);
   }
+  return samples;
+}
 
-  // The world: blocks (one ring beyond the route's grid) lined with facades, streets with
-  // furniture; origin shifted like the path.
+// The world: blocks (one ring beyond the route's grid) lined with facades, streets with
+// furniture; origin shifted like the path.
+std::vector<Primitive> CityPrimitives(const SimConfig& config, const Vector2d& start,
+                                      const Terrain& terrain) {
+  const CityConfig& c = config.city;
   std::vector<Primitive> prims;
   const double B = c.block_m;
   const auto keep = [](const Vector2d&, double) { return true; };
@@ -278,7 +293,32 @@ CityDrive BuildCityDrive(const SimConfig& config) {
       }
     }
   }
-  drive.world = World(terrain, std::move(prims));
+  return prims;
+}
+
+}  // namespace
+
+CityDrive BuildCityDrive(const SimConfig& config) {
+  const CityConfig& c = config.city;
+  CityDrive drive;
+  std::mt19937_64 route_rng = Stream(config.seed, 1);
+  drive.route = RandomRoute(c, route_rng, &drive.repeated_streets);
+
+  // Lane path, smoothed (curvature continuous), resampled every 0.5 m; world origin at its start.
+  std::vector<Vector2d> path = Resample(Smooth(LanePath(drive.route, c, 0.25), 12.0), kDs);
+  const Vector2d start = path.front();
+  for (Vector2d& q : path) q -= start;
+  const size_t n = path.size();
+  if (n < 10) throw Error("city route too short");
+  const std::vector<double> heading = PathHeadings(path);
+  drive.route_length_m = kDs * static_cast<double>(n - 1);
+  const std::vector<double> s_t =
+      ArcLengthOverTime(TimesAlongPath(heading, c), drive.route_length_m, c);
+
+  Terrain terrain(c.terrain_amplitude_m, c.terrain_wavelength_m, config.seed);
+  terrain.Anchor(0.0, 0.0, -c.imu_height_m);
+  drive.samples = SamplesAlongPath(path, heading, s_t, terrain, c);
+  drive.world = World(terrain, CityPrimitives(config, start, terrain));
   drive.world.SetTraffic(PlaceTraffic(config, start, drive.samples));
   return drive;
 }

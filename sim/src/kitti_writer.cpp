@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "fusemap/core/error.h"
+#include "fusemap/io/kitti_time.h"
 #include "fusemap/sim/sim_config.h"
 
 namespace fusemap::sim {
@@ -118,41 +119,17 @@ const char* kGnssFormat =
 
 }  // namespace
 
-std::string KittiStamp(int64_t t_ns) {
-  int64_t sec = t_ns / 1000000000LL, ns = t_ns % 1000000000LL;
-  if (ns < 0) ns += 1000000000LL, --sec;
-  int64_t days = sec / 86400, rem = sec % 86400;
-  if (rem < 0) rem += 86400, --days;
-  // civil_from_days (H. Hinnant)
-  days += 719468;
-  const int64_t era = (days >= 0 ? days : days - 146096) / 146097;
-  const unsigned doe = static_cast<unsigned>(days - era * 146097);
-  const unsigned yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const unsigned doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const unsigned mp = (5 * doy + 2) / 153;
-  const unsigned d = doy - (153 * mp + 2) / 5 + 1;
-  const unsigned m = mp < 10 ? mp + 3 : mp - 9;
-  const int64_t y = static_cast<int64_t>(yoe) + era * 400 + (m <= 2 ? 1 : 0);
-  return Fmt("%04lld-%02u-%02u %02lld:%02lld:%02lld.%09lld", static_cast<long long>(y), m, d,
-             static_cast<long long>(rem / 3600), static_cast<long long>(rem / 60 % 60),
-             static_cast<long long>(rem % 60), static_cast<long long>(ns));
-}
+std::string KittiStamp(int64_t t_ns) { return FormatKittiTimestamp(t_ns); }
 
 std::string DriveFolderName(const SimConfig& config) {
   return Fmt("%s_drive_%04d_extract", config.date.c_str(), config.drive);
 }
 
-WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
-  const SimConfig& cfg = res.config;
-  const fs::path root(out_dir);
-  const fs::path date_dir = root / cfg.date;
-  const fs::path drive = date_dir / DriveFolderName(cfg);
-  WriteSummary sum;
-  sum.drive_dir = drive.string();
-  MakeDir(drive / "oxts" / "data");
-  MakeDir(drive / "gnss" / "data");
+namespace {
 
-  // Calibration files of the date folder.
+// The calibration files of the date folder: the simulated lidar extrinsics and a nominal camera
+// rig (no images are simulated).
+void WriteCalibFiles(const fs::path& date_dir, const SimResult& res, WriteSummary* sum) {
   const SE3 T_l_b = res.T_b_l.Inverse();
   const Eigen::Matrix3d Rlb = T_l_b.R();
   const char* calib_time = "calib_time: 01-Jan-2030 00:00:00\n";
@@ -162,7 +139,7 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
     o.Write(Fmt("R: %.15e %.15e %.15e %.15e %.15e %.15e %.15e %.15e %.15e\n", Rlb(0, 0), Rlb(0, 1),
                 Rlb(0, 2), Rlb(1, 0), Rlb(1, 1), Rlb(1, 2), Rlb(2, 0), Rlb(2, 1), Rlb(2, 2)));
     o.Write(Fmt("T: %.15e %.15e %.15e\n", T_l_b.p.x(), T_l_b.p.y(), T_l_b.p.z()));
-    sum.bytes += o.Close();
+    sum->bytes += o.Close();
   }
   {
     // Nominal camera 0 behind the lidar: x_cam = -y_velo, y_cam = -z_velo, z_cam = x_velo.
@@ -173,7 +150,7 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
         "1.000000e+00 0.000000e+00 0.000000e+00\n");
     o.Write("T: -4.000000e-03 -7.600000e-02 -2.720000e-01\n");
     o.Write("delta_f: 0.000000e+00 0.000000e+00\ndelta_c: 0.000000e+00 0.000000e+00\n");
-    sum.bytes += o.Close();
+    sum->bytes += o.Close();
   }
   {
     Out o(date_dir / "calib_cam_to_cam.txt");
@@ -203,15 +180,18 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
               "0.000000e+00\n",
               c, 7.215377e+02 * bx));
     }
-    sum.bytes += o.Close();
+    sum->bytes += o.Close();
   }
+}
 
-  // OXTS at the IMU rate: true pose and velocity, simulated IMU, wheel speed as vf.
+// OXTS at the IMU rate: true pose and velocity, simulated IMU, wheel speed as vf.
+void WriteOxts(const fs::path& drive, const SimResult& res, WriteSummary* sum) {
+  const SimConfig& cfg = res.config;
   const GeographicLib::LocalCartesian enu(cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.alt_m);
   {
     Out f(drive / "oxts" / "dataformat.txt");
     f.Write(kOxtsFormat);
-    sum.bytes += f.Close();
+    sum->bytes += f.Close();
     Out ts(drive / "oxts" / "timestamps.txt");
     for (size_t k = 0; k < res.truth.size(); ++k) {
       const NavState& x = res.truth[k];
@@ -239,37 +219,42 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
               lat, lon, alt, rpy.x(), rpy.y(), WrapPi(yaw), v_loc.y(), v_loc.x(),
               res.wheel[k].speed, vl, v_loc.z(), m.acc.x(), m.acc.y(), m.acc.z(), a_l.x(), a_l.y(),
               a_l.z(), m.gyro.x(), m.gyro.y(), m.gyro.z(), w_l.x(), w_l.y(), w_l.z()));
-      sum.bytes += o.Close();
+      sum->bytes += o.Close();
       ts.Write(KittiStamp(x.t_ns) + "\n");
     }
-    sum.bytes += ts.Close();
-    sum.oxts_packets = res.truth.size();
+    sum->bytes += ts.Close();
+    sum->oxts_packets = res.truth.size();
   }
+}
 
-  // GNSS fixes, each epoch its own file like oxts/.
+// GNSS fixes, each epoch its own file like oxts/.
+void WriteGnss(const fs::path& drive, const SimResult& res, WriteSummary* sum) {
+  const SimConfig& cfg = res.config;
   {
     Out f(drive / "gnss" / "dataformat.txt");
     f.Write(kGnssFormat);
-    sum.bytes += f.Close();
+    sum->bytes += f.Close();
     Out a(drive / "gnss" / "antenna.txt");
     a.Write(Fmt("p_b_a: %.15g %.15g %.15g\n", cfg.gnss.p_b_a.x(), cfg.gnss.p_b_a.y(),
                 cfg.gnss.p_b_a.z()));
-    sum.bytes += a.Close();
+    sum->bytes += a.Close();
     Out ts(drive / "gnss" / "timestamps.txt");
     for (size_t k = 0; k < res.gnss.size(); ++k) {
       const GnssFix& g = res.gnss[k].fix;
       Out o(drive / "gnss" / "data" / Name(k, "txt"));
       o.Write(Fmt("%.15g %.15g %.15g %.15g %.15g %d\n", g.lat_deg, g.lon_deg, g.alt_m,
                   std::sqrt(g.cov_enu(0, 0)), std::sqrt(g.cov_enu(2, 2)), g.status));
-      sum.bytes += o.Close();
+      sum->bytes += o.Close();
       ts.Write(KittiStamp(g.t_ns) + "\n");
     }
-    sum.bytes += ts.Close();
-    sum.gnss_fixes = res.gnss.size();
+    sum->bytes += ts.Close();
+    sum->gnss_fixes = res.gnss.size();
   }
+}
 
-  // Velodyne sweeps: stamps, then the points (ray-cast here, in parallel).
-  if (cfg.lidar.enabled) {
+// Velodyne sweeps: stamps, then the points (ray-cast here, in parallel).
+void WriteVelodyne(const fs::path& drive, const SimResult& res, WriteSummary* sum) {
+  if (res.config.lidar.enabled) {
     const fs::path vel = drive / "velodyne_points";
     MakeDir(vel / "data");
     Out t0(vel / "timestamps_start.txt"), t1(vel / "timestamps.txt"),
@@ -279,7 +264,7 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
       t1.Write(KittiStamp(s.t_ns) + "\n");
       t2.Write(KittiStamp(s.t_end_ns) + "\n");
     }
-    sum.bytes += t0.Close() + t1.Close() + t2.Close();
+    sum->bytes += t0.Close() + t1.Close() + t2.Close();
     std::atomic<size_t> points{0};
     std::atomic<uint64_t> bytes{0};
     tbb::parallel_for(size_t{0}, res.sweeps.size(), [&](size_t k) {
@@ -297,13 +282,17 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
       bytes += o.Close();
       points += s.scan.points.size();
     });
-    sum.scans = res.sweeps.size();
-    sum.points = points;
-    sum.bytes += bytes;
+    sum->scans = res.sweeps.size();
+    sum->points = points;
+    sum->bytes += bytes;
   }
+}
 
-  // Ground truth and the configuration, in the drive folder (where the KITTI reader looks) and
-  // ground_truth.txt and sim.yaml once more at the top of OUT.
+// Ground truth and the configuration, in the drive folder (where the KITTI reader looks) and
+// ground_truth.txt and sim.yaml once more at the top of OUT.
+void WriteTruthAndConfig(const fs::path& root, const fs::path& drive, const SimResult& res,
+                         WriteSummary* sum) {
+  const SimConfig& cfg = res.config;
   {
     Out gt(drive / "ground_truth.txt");
     Out st(drive / "ground_truth_states.txt");
@@ -319,16 +308,34 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
                           x.v.y(), x.v.z(), x.ba.x(), x.ba.y(), x.ba.z(), x.bg.x(), x.bg.y(),
                           x.bg.z()));
     }
-    sum.bytes += gt.Close() + st.Close();
+    sum->bytes += gt.Close() + st.Close();
     Out y(drive / "sim.yaml");
     y.Write(SimConfigToYaml(cfg));
-    sum.bytes += y.Close();
+    sum->bytes += y.Close();
     std::error_code ec;
     for (const char* f : {"ground_truth.txt", "sim.yaml"}) {
       fs::copy_file(drive / f, root / f, fs::copy_options::overwrite_existing, ec);
       if (ec) throw InputError((root / f).string(), 0, "cannot write: " + ec.message());
     }
   }
+}
+
+}  // namespace
+
+WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
+  const SimConfig& cfg = res.config;
+  const fs::path root(out_dir);
+  const fs::path date_dir = root / cfg.date;
+  const fs::path drive = date_dir / DriveFolderName(cfg);
+  WriteSummary sum;
+  sum.drive_dir = drive.string();
+  MakeDir(drive / "oxts" / "data");
+  MakeDir(drive / "gnss" / "data");
+  WriteCalibFiles(date_dir, res, &sum);
+  WriteOxts(drive, res, &sum);
+  WriteGnss(drive, res, &sum);
+  WriteVelodyne(drive, res, &sum);
+  WriteTruthAndConfig(root, drive, res, &sum);
   return sum;
 }
 
