@@ -24,7 +24,6 @@
 
 #include "fusemap/frontend/keyframe_store.h"
 #include "fusemap/frontend/loop_closure.h"
-#include "fusemap/frontend/map_builder.h"
 #include "fusemap/frontend/odometry.h"
 #include "fusemap/frontend/voxel.h"
 #include "fusemap/io/kitti_raw.h"
@@ -169,8 +168,8 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
       1e3 * t_loop / static_cast<double>(nkf), RssMiB().second);
   const auto stats = closer.stats();
   std::printf("loops: %d candidates, %d accepted\n", stats.candidates, stats.accepted);
-  // The map at 0.2 m from the odometry poses: one BuildMap over every cloud, or tile by tile from
-  // the store (100 m tiles, 1 m overview).
+  // The map at 0.2 m from the odometry poses: one BuildVoxelMap over every cloud, or tile by tile
+  // from the store (100 m tiles, 1 m overview).
   const double hwm_before = RssMiB().second;
   const auto t0 = Clock::now();
   std::vector<SE3> poses;
@@ -190,11 +189,13 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
         RssMiB().second);
     std::filesystem::remove_all(out);
   } else {
-    std::vector<const std::vector<LidarPoint>*> clouds;
-    for (const auto& kf : odo.keyframes()) clouds.push_back(&kf.points);
-    const std::vector<LidarPoint> map = frontend::BuildMap(clouds, poses, 0.2);
-    std::printf("BuildMap: %zu points, %.1f s, peak RSS %.0f -> %.0f MiB\n", map.size(), Since(t0),
-                hwm_before, RssMiB().second);
+    MapClouds mc;
+    mc.count = poses.size();
+    mc.T_w_l = poses;
+    mc.load = [&odo](size_t k) { return odo.keyframes()[k].points; };
+    const std::vector<LidarPoint> map = BuildVoxelMap(mc, 0.2);
+    std::printf("BuildVoxelMap: %zu points, %.1f s, peak RSS %.0f -> %.0f MiB\n", map.size(),
+                Since(t0), hwm_before, RssMiB().second);
   }
   return 0;
 }

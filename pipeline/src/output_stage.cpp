@@ -7,7 +7,6 @@
 
 #include "fusemap/core/error.h"
 #include "fusemap/eval/map_sharpness.h"
-#include "fusemap/frontend/map_builder.h"
 #include "fusemap/io/g2o.h"
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/tiled_map.h"
@@ -60,12 +59,7 @@ void WriteMap(const fs::path& partial, const MapConfig& config, const MapClouds&
     result->map_tile_points = tiles.tile_points;
     return;
   }
-  std::vector<std::vector<LidarPoint>> loaded;
-  std::vector<const std::vector<LidarPoint>*> ptrs;
-  loaded.reserve(clouds.count);
-  for (size_t k = 0; k < clouds.count; ++k) loaded.push_back(clouds.load(k));
-  for (const auto& c : loaded) ptrs.push_back(&c);
-  const std::vector<LidarPoint> map = frontend::BuildMap(ptrs, clouds.T_w_l, config.voxel_m);
+  const std::vector<LidarPoint> map = BuildVoxelMap(clouds, config.voxel_m);
   result->map_points = map.size();
   WritePcdBinary((partial / "map.pcd").string(), map);
 }

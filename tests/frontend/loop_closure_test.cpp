@@ -1,18 +1,14 @@
 // Scan Context and loop verification on real KITTI scans: a scan rotated in yaw matches itself
 // with the right shift; a revisit whose estimate drifted by a few metres is found and corrected
 // to the true relative pose; the same scan presented as a look-alike place far beyond the
-// drift bound is rejected; the map of key frames is voxel-filtered and round-trips through PCD.
+// drift bound is rejected.
 #include "fusemap/frontend/loop_closure.h"
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
-
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
-#include "fusemap/frontend/map_builder.h"
 #include "fusemap/io/kitti_velodyne.h"
-#include "fusemap/io/pcd.h"
 #include "test_support.h"
 
 namespace fusemap::frontend {
@@ -127,31 +123,6 @@ TEST(LoopClosure, LookAlikeBeyondTheDriftBoundIsRejected) {
   Revisit r = MakeRevisit(T_true, estimate);
   // Put the old frame 0 where a look-alike would be found by distance too: it is not.
   EXPECT_TRUE(r.closer.Detect(8, r.poses).empty());
-}
-
-TEST(MapBuilder, VoxelFilteredMapRoundTripsThroughPcd) {
-  std::vector<LidarPoint> a(1000), b(1000);
-  for (int i = 0; i < 1000; ++i) {
-    a[static_cast<size_t>(i)].x = 0.01f * static_cast<float>(i);  // a 10 m line along x
-    a[static_cast<size_t>(i)].intensity = 2.f;
-    b[static_cast<size_t>(i)] = a[static_cast<size_t>(i)];
-    b[static_cast<size_t>(i)].intensity = 4.f;
-  }
-  // The second cloud is the same line seen from 5 m further along x: the map overlaps them.
-  const std::vector<SE3> poses{SE3(),
-                               SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-5, 0, 0))};
-  const auto map = BuildMap({&a, &b}, poses, 0.5);
-  EXPECT_EQ(map.size(), 30u);  // x in [-5, 10): 30 voxels of 0.5 m
-  for (const auto& p : map) {
-    EXPECT_GE(p.intensity, 2.f);
-    EXPECT_LE(p.intensity, 4.f);
-  }
-  const auto dir = std::filesystem::path(FUSEMAP_BINARY_DIR) / "tests_tmp";
-  std::filesystem::create_directories(dir);
-  WritePcdBinary((dir / "map.pcd").string(), map);
-  EXPECT_EQ(ReadPcd((dir / "map.pcd").string()).points.size(), map.size());
-  EXPECT_THROW(BuildMap({&a}, poses, 0.5), Error);
-  EXPECT_THROW(BuildMap({&a, &b}, poses, 0.0), ConfigError);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // The tiled map: every point lands in the tile of its world x-y (boundaries belong to the upper
 // tile), tiles.csv lists exactly the written tiles, the overview holds one point per overview
-// voxel, and no clouds give an empty index and an empty overview.
+// voxel, and no clouds give an empty index and an empty overview; the single map of BuildVoxelMap
+// is voxel-filtered, round-trips through PCD and equals a tile when it lies within one.
 #include "fusemap/io/tiled_map.h"
 
 #include <gtest/gtest.h>
@@ -239,6 +240,58 @@ TEST(TiledMap, BadOptionsAreConfigErrors) {
   mc.T_w_l = {SE3()};
   o.tile_voxel_m = 0.1;
   EXPECT_THROW(WriteTiledMap("/nonexistent", mc, o), Error);
+}
+
+TEST(VoxelMap, VoxelFilteredMapRoundTripsThroughPcd) {
+  std::vector<std::vector<LidarPoint>> clouds(2, std::vector<LidarPoint>(1000));
+  for (size_t i = 0; i < 1000; ++i) {
+    clouds[0][i] = Pt(0.01f * static_cast<float>(i), 0.f, 0.f, 2.f);  // a 10 m line along x
+    clouds[1][i] = Pt(0.01f * static_cast<float>(i), 0.f, 0.f, 4.f);
+  }
+  // The second cloud is the same line seen from 5 m further along x: the map overlaps them.
+  const std::vector<SE3> poses{SE3(),
+                               SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-5, 0, 0))};
+  const std::vector<LidarPoint> map = BuildVoxelMap(FromVectors(clouds, poses), 0.5);
+  EXPECT_EQ(map.size(), 30u);  // x in [-5, 10): 30 voxels of 0.5 m
+  for (const LidarPoint& p : map) {
+    EXPECT_GE(p.intensity, 2.f);
+    EXPECT_LE(p.intensity, 4.f);
+  }
+  const fs::path dir = Scratch("voxel_map");
+  fs::create_directories(dir);
+  WritePcdBinary((dir / "map.pcd").string(), map);
+  EXPECT_EQ(ReadPcd((dir / "map.pcd").string()).points.size(), map.size());
+  fs::remove_all(dir);
+  EXPECT_THROW(BuildVoxelMap(FromVectors({clouds[0]}, poses), 0.5), Error);
+  EXPECT_THROW(BuildVoxelMap(FromVectors(clouds, poses), 0.0), ConfigError);
+}
+
+TEST(VoxelMap, AMapWithinOneTileIsThatTile) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.5f, 40.f);
+  std::vector<std::vector<LidarPoint>> clouds(3, std::vector<LidarPoint>(2000));
+  for (auto& c : clouds) {
+    for (LidarPoint& p : c) p = Pt(u(rng), u(rng), 0.1f * u(rng), u(rng));
+  }
+  const std::vector<SE3> poses{SE3(), SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(3, 2, 0)),
+                               SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(7, 1, 0))};
+  const MapClouds mc = FromVectors(clouds, poses);
+  const fs::path out = Scratch("one_tile");
+  TiledMapOptions o;
+  o.tile_voxel_m = 0.5;
+  const TiledMapSummary s = WriteTiledMap(out.string(), mc, o);
+  ASSERT_EQ(s.tiles.size(), 1u);
+  const std::vector<LidarPoint> map = BuildVoxelMap(mc, 0.5);
+  const std::vector<LidarPoint> tile =
+      ReadPcd((out / "map_tiles" / s.tiles[0].file).string()).points;
+  ASSERT_EQ(map.size(), tile.size());
+  for (size_t i = 0; i < map.size(); ++i) {
+    EXPECT_EQ(map[i].x, tile[i].x);
+    EXPECT_EQ(map[i].y, tile[i].y);
+    EXPECT_EQ(map[i].z, tile[i].z);
+    EXPECT_EQ(map[i].intensity, tile[i].intensity);
+  }
+  fs::remove_all(out);
 }
 
 }  // namespace

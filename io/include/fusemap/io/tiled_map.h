@@ -1,7 +1,8 @@
 // The map of a long drive as square tiles of the world x-y plane: DIR/map_tiles/tile_<ix>_<iy>.pcd
 // (binary PCD, one centroid per voxel within the tile), an index DIR/map_tiles/tiles.csv, and one
 // coarser overview DIR/map.pcd. Built tile by tile from key-frame clouds loaded on demand, so
-// memory follows the densest tile, not the drive.
+// memory follows the densest tile, not the drive. BuildVoxelMap is the same assembly as one
+// map in memory (map.pcd of an untiled run).
 #pragma once
 
 #include <Eigen/Geometry>
@@ -66,5 +67,11 @@ int TileIndex(double x, const TiledMapOptions& options);
 /// cannot be written.
 TiledMapSummary WriteTiledMap(const std::string& out_dir, const MapClouds& clouds,
                               const TiledMapOptions& options = {});
+
+/// The whole map at `voxel_m`: every cloud loaded once, in order, placed by T_w_l, one centroid
+/// (mean intensity) per occupied voxel in first-seen order; non-finite points are skipped. The
+/// accumulation is that of the tiles, so a map within one tile equals that tile. Throws
+/// ConfigError for a non-positive voxel and Error when the counts differ.
+std::vector<LidarPoint> BuildVoxelMap(const MapClouds& clouds, double voxel_m);
 
 }  // namespace fusemap
