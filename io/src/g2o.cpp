@@ -59,6 +59,75 @@ SE3 PoseFromValues(const std::vector<double>& v, const std::string& name, int li
   return {q, Eigen::Vector3d(v[0], v[1], v[2])};
 }
 
+// EDGE_SE3:QUAT from to x y z qx qy qz qw, then the upper triangle of the 6x6 information; one
+// that is not positive definite is projected (or refused when strict).
+PoseGraphEdge ParseEdge(std::istringstream& ss, const std::string& name, int line,
+                        const std::string& tag, const G2oReadOptions& options, PoseGraph* graph) {
+  PoseGraphEdge e;
+  e.line = line;
+  e.from = ReadId(ss, name, line, tag);
+  e.to = ReadId(ss, name, line, tag);
+  const std::vector<double> v = ReadNumbers(ss, 7 + 21, name, line, tag);
+  if (e.from == e.to)
+    throw InputError(name, line, "edge from vertex " + std::to_string(e.from) + " to itself");
+  e.T_from_to = PoseFromValues(v, name, line, tag);
+  int k = 7;
+  for (int r = 0; r < 6; ++r) {
+    for (int c = r; c < 6; ++c) {
+      e.information(r, c) = v[k];
+      e.information(c, r) = v[k];
+      ++k;
+    }
+  }
+  if (!IsPositiveDefinite<6>(e.information)) {
+    const std::string edge =
+        "information matrix of edge " + std::to_string(e.from) + " -> " + std::to_string(e.to);
+    if (options.strict_information)
+      throw InputError(name, line, edge + " is not positive definite");
+    if (ProjectInformation(e.information) != InformationCheck::kProjected) {
+      throw InputError(name, line, edge + " has no positive eigenvalue to keep");
+    }
+    e.information_projected = true;
+    if (graph->projected_information++ < 10) graph->projected_information_lines.push_back(line);
+  }
+  return e;
+}
+
+// The ids of a FIX line, each with the line it came from.
+void ParseFix(std::istringstream& ss, const std::string& name, int line, const std::string& tag,
+              std::vector<int>* fix_ids, std::vector<int>* fix_lines) {
+  std::string token;
+  bool any = false;
+  while (ss >> token) {
+    std::istringstream one(token);
+    fix_ids->push_back(ReadId(one, name, line, tag));
+    fix_lines->push_back(line);
+    any = true;
+  }
+  if (!any) throw InputError(name, line, "FIX: missing vertex id");
+}
+
+// Every edge and FIX names vertices the file holds.
+void CheckReferences(const std::string& name, const std::vector<int>& fix_ids,
+                     const std::vector<int>& fix_lines, PoseGraph* graph) {
+  for (const PoseGraphEdge& e : graph->edges) {
+    for (const int id : {e.from, e.to}) {
+      if (!graph->vertices.count(id)) {
+        throw InputError(name, e.line,
+                         "edge " + std::to_string(e.from) + " -> " + std::to_string(e.to) +
+                             " refers to missing vertex " + std::to_string(id));
+      }
+    }
+  }
+  for (size_t k = 0; k < fix_ids.size(); ++k) {
+    if (!graph->vertices.count(fix_ids[k])) {
+      throw InputError(name, fix_lines[k],
+                       "FIX refers to missing vertex " + std::to_string(fix_ids[k]));
+    }
+    graph->fixed.insert(fix_ids[k]);
+  }
+}
+
 }  // namespace
 
 PoseGraph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptions& options) {
@@ -79,46 +148,9 @@ PoseGraph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptio
         throw InputError(name, line, "duplicate vertex id " + std::to_string(id));
       }
     } else if (tag == kEdgeTag) {
-      PoseGraphEdge e;
-      e.line = line;
-      e.from = ReadId(ss, name, line, tag);
-      e.to = ReadId(ss, name, line, tag);
-      const std::vector<double> v = ReadNumbers(ss, 7 + 21, name, line, tag);
-      if (e.from == e.to)
-        throw InputError(name, line, "edge from vertex " + std::to_string(e.from) + " to itself");
-      e.T_from_to = PoseFromValues(v, name, line, tag);
-      int k = 7;
-      for (int r = 0; r < 6; ++r) {
-        for (int c = r; c < 6; ++c) {
-          e.information(r, c) = v[k];
-          e.information(c, r) = v[k];
-          ++k;
-        }
-      }
-      if (!IsPositiveDefinite<6>(e.information)) {
-        const std::string edge =
-            "information matrix of edge " + std::to_string(e.from) + " -> " + std::to_string(e.to);
-        if (options.strict_information)
-          throw InputError(name, line, edge + " is not positive definite");
-        if (ProjectInformation(e.information) != InformationCheck::kProjected) {
-          throw InputError(name, line, edge + " has no positive eigenvalue to keep");
-        }
-        e.information_projected = true;
-        if (graph.projected_information++ < 10) graph.projected_information_lines.push_back(line);
-      }
-      graph.edges.push_back(e);
+      graph.edges.push_back(ParseEdge(ss, name, line, tag, options, &graph));
     } else if (tag == kFixTag) {
-      int id = 0;
-      std::string token;
-      bool any = false;
-      while (ss >> token) {
-        std::istringstream one(token);
-        id = ReadId(one, name, line, tag);
-        fix_ids.push_back(id);
-        fix_lines.push_back(line);
-        any = true;
-      }
-      if (!any) throw InputError(name, line, "FIX: missing vertex id");
+      ParseFix(ss, name, line, tag, &fix_ids, &fix_lines);
     } else {
       throw InputError(name, line,
                        "unsupported tag '" + tag + "' (fusemap reads " + kVertexTag + ", " +
@@ -126,22 +158,7 @@ PoseGraph ParseG2o(std::istream& in, const std::string& name, const G2oReadOptio
     }
   }
   if (in.bad()) throw InputError(name, line, "read error");
-  for (const PoseGraphEdge& e : graph.edges) {
-    for (const int id : {e.from, e.to}) {
-      if (!graph.vertices.count(id)) {
-        throw InputError(name, e.line,
-                         "edge " + std::to_string(e.from) + " -> " + std::to_string(e.to) +
-                             " refers to missing vertex " + std::to_string(id));
-      }
-    }
-  }
-  for (size_t k = 0; k < fix_ids.size(); ++k) {
-    if (!graph.vertices.count(fix_ids[k])) {
-      throw InputError(name, fix_lines[k],
-                       "FIX refers to missing vertex " + std::to_string(fix_ids[k]));
-    }
-    graph.fixed.insert(fix_ids[k]);
-  }
+  CheckReferences(name, fix_ids, fix_lines, &graph);
   return graph;
 }
 

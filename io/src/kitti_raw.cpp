@@ -183,6 +183,110 @@ std::vector<GnssFix> ReadGnssFolder(const fs::path& dir, const KittiReadOptions&
   return fixes;
 }
 
+// The IMU, the odometer (vf) and the INS's fixes (spaced by gnss_min_interval_ns) of each packet.
+void AddOxtsStreams(const std::vector<OxtsPacket>& oxts, const KittiReadOptions& options,
+                    SensorLog* log) {
+  log->imu.reserve(oxts.size());
+  log->wheel.reserve(oxts.size());
+  for (const OxtsPacket& p : oxts) {
+    ImuSample s;
+    s.t_ns = p.t_ns;
+    s.acc = {p.ax, p.ay, p.az};
+    s.gyro = {p.wx, p.wy, p.wz};
+    log->imu.push_back(s);
+    log->wheel.push_back({p.t_ns, p.vf});
+
+    if (!log->gnss.empty() && p.t_ns - log->gnss.back().t_ns < options.gnss_min_interval_ns)
+      continue;
+    GnssFix f;
+    f.t_ns = p.t_ns;
+    f.lat_deg = p.lat;
+    f.lon_deg = p.lon;
+    f.alt_m = p.alt;
+    const double sh = std::max(p.pos_accuracy, options.min_pos_accuracy_m);
+    const double sv = options.vertical_accuracy_factor * sh;
+    f.cov_enu = Eigen::Vector3d(sh * sh, sh * sh, sv * sv).asDiagonal();
+    f.status = p.navstat == kOxtsNavstatLocked ? p.posmode : 0;
+    log->gnss.push_back(f);
+  }
+}
+
+// Where each stream comes from; a gnss/ folder (a receiver of the log's own) replaces the INS's
+// fixes.
+void AddStreamSourcesAndGnss(const fs::path& drive, const KittiReadOptions& options,
+                             SensorLog* log) {
+  // A simulated drive (sim.yaml beside oxts/) writes its simulated wheel encoder into vf; a
+  // recorded one has the INS's forward velocity there, which is the reference, not an encoder.
+  const bool simulated = fs::exists(drive / "sim.yaml");
+  log->stream_sources.imu = {simulated ? "oxts ax..az, wx..wz: the simulated IMU"
+                                       : "oxts ax..az, wx..wz: the INS's own accelerometers and "
+                                         "gyros",
+                             false};
+  log->stream_sources.wheel = {simulated
+                                   ? "oxts vf: the simulated wheel encoder"
+                                   : "oxts vf: the INS's forward velocity (reference-derived)",
+                               !simulated};
+  log->stream_sources.gnss = {"oxts lat/lon/alt: the INS's solution, the ground truth itself",
+                              true};
+  const fs::path gnss_dir = drive / "gnss";
+  if (fs::exists(gnss_dir)) {
+    log->gnss = ReadGnssFolder(gnss_dir, options);
+    log->gnss_independent = true;
+    log->stream_sources.gnss = {"gnss/: the log's own receiver fixes", false};
+    if (fs::exists(gnss_dir / "antenna.txt")) {
+      const std::vector<double> p =
+          ReadKittiCalibValues((gnss_dir / "antenna.txt").string(), "p_b_a", 3);
+      log->extrinsics.p_b_a = {p[0], p[1], p[2]};
+    }
+  }
+}
+
+// The lidar extrinsics and the scan index (frames without a file are skipped, with a note).
+void AddVelodyne(const fs::path& drive, const fs::path& calib_dir, const KittiReadOptions& options,
+                 SensorLog* log) {
+  const fs::path velo = drive / "velodyne_points";
+  const bool has_velo = options.read_velodyne && fs::exists(velo);
+  const fs::path imu_to_velo = calib_dir / "calib_imu_to_velo.txt";
+  if (has_velo || fs::exists(imu_to_velo)) {
+    log->extrinsics.T_b_l = ReadKittiRigidCalib(imu_to_velo.string()).Inverse();
+  }
+  if (!has_velo) return;
+  std::vector<size_t> missing;
+  log->scans = ReadVelodyneIndex(velo, &missing);
+  if (!missing.empty()) {
+    log->skipped_scans_by_reason["missing_file"] = missing.size();
+    std::string frames;
+    for (size_t i = 0; i < missing.size() && i < 10; ++i) {
+      frames += (i ? ", " : "") + std::to_string(missing[i]);
+    }
+    if (missing.size() > 10) frames += ", ...";
+    log->notes.push_back(std::to_string(missing.size()) + " of " +
+                         std::to_string(missing.size() + log->scans.size()) +
+                         " stamps in velodyne_points/timestamps.txt have no scan file (frames " +
+                         frames + "): those scans are skipped");
+  }
+  log->loader = std::make_shared<KittiVelodyneLoader>();
+}
+
+// The simulator's ground_truth.txt when asked for and present, else the OXTS poses in ENU.
+void AddGroundTruth(const fs::path& drive, const std::vector<OxtsPacket>& oxts,
+                    const KittiReadOptions& options, SensorLog* log) {
+  const fs::path gt_file = drive / "ground_truth.txt";
+  if (options.use_ground_truth_file && fs::exists(gt_file)) {
+    log->ground_truth = ReadGroundTruthTum(gt_file.string());
+  } else {
+    log->ground_truth = OxtsPosesEnu(oxts);
+    // The OXTS states no height accuracy; GNSS height is about half as good as its position.
+    for (const OxtsPacket& p : oxts) {
+      log->ground_truth_motion.push_back({Eigen::Vector3d(p.ve, p.vn, p.vu), p.pos_accuracy,
+                                          options.vertical_accuracy_factor * p.pos_accuracy,
+                                          p.vel_accuracy});
+    }
+  }
+  // Both ground truths (OXTS in ENU, the simulator's file) are anchored at the first packet.
+  if (!oxts.empty()) log->world_origin = Geodetic{oxts[0].lat, oxts[0].lon, oxts[0].alt};
+}
+
 }  // namespace
 
 SensorLog ReadKittiRaw(const std::string& drive_dir, const KittiReadOptions& options) {
@@ -193,95 +297,13 @@ SensorLog ReadKittiRaw(const std::string& drive_dir, const KittiReadOptions& opt
   if (options.min_pos_accuracy_m <= 0.0 || options.vertical_accuracy_factor <= 0.0) {
     throw ConfigError("min_pos_accuracy_m/vertical_accuracy_factor", "must be > 0");
   }
-
   SensorLog log;
   log.source = drive.string();
-
   const std::vector<OxtsPacket> oxts = ReadOxts((drive / "oxts").string());
-  log.imu.reserve(oxts.size());
-  log.wheel.reserve(oxts.size());
-  for (const OxtsPacket& p : oxts) {
-    ImuSample s;
-    s.t_ns = p.t_ns;
-    s.acc = {p.ax, p.ay, p.az};
-    s.gyro = {p.wx, p.wy, p.wz};
-    log.imu.push_back(s);
-    log.wheel.push_back({p.t_ns, p.vf});
-
-    if (!log.gnss.empty() && p.t_ns - log.gnss.back().t_ns < options.gnss_min_interval_ns) continue;
-    GnssFix f;
-    f.t_ns = p.t_ns;
-    f.lat_deg = p.lat;
-    f.lon_deg = p.lon;
-    f.alt_m = p.alt;
-    const double sh = std::max(p.pos_accuracy, options.min_pos_accuracy_m);
-    const double sv = options.vertical_accuracy_factor * sh;
-    f.cov_enu = Eigen::Vector3d(sh * sh, sh * sh, sv * sv).asDiagonal();
-    f.status = p.navstat == kOxtsNavstatLocked ? p.posmode : 0;
-    log.gnss.push_back(f);
-  }
-
-  // A simulated drive (sim.yaml beside oxts/) writes its simulated wheel encoder into vf; a
-  // recorded one has the INS's forward velocity there, which is the reference, not an encoder.
-  const bool simulated = fs::exists(drive / "sim.yaml");
-  log.stream_sources.imu = {simulated ? "oxts ax..az, wx..wz: the simulated IMU"
-                                      : "oxts ax..az, wx..wz: the INS's own accelerometers and "
-                                        "gyros",
-                            false};
-  log.stream_sources.wheel = {simulated ? "oxts vf: the simulated wheel encoder"
-                                        : "oxts vf: the INS's forward velocity (reference-derived)",
-                              !simulated};
-  log.stream_sources.gnss = {"oxts lat/lon/alt: the INS's solution, the ground truth itself", true};
-  const fs::path gnss_dir = drive / "gnss";
-  if (fs::exists(gnss_dir)) {
-    log.gnss = ReadGnssFolder(gnss_dir, options);
-    log.gnss_independent = true;
-    log.stream_sources.gnss = {"gnss/: the log's own receiver fixes", false};
-    if (fs::exists(gnss_dir / "antenna.txt")) {
-      const std::vector<double> p =
-          ReadKittiCalibValues((gnss_dir / "antenna.txt").string(), "p_b_a", 3);
-      log.extrinsics.p_b_a = {p[0], p[1], p[2]};
-    }
-  }
-
-  const fs::path velo = drive / "velodyne_points";
-  const bool has_velo = options.read_velodyne && fs::exists(velo);
-  const fs::path imu_to_velo = calib_dir / "calib_imu_to_velo.txt";
-  if (has_velo || fs::exists(imu_to_velo)) {
-    log.extrinsics.T_b_l = ReadKittiRigidCalib(imu_to_velo.string()).Inverse();
-  }
-  if (has_velo) {
-    std::vector<size_t> missing;
-    log.scans = ReadVelodyneIndex(velo, &missing);
-    if (!missing.empty()) {
-      log.skipped_scans_by_reason["missing_file"] = missing.size();
-      std::string frames;
-      for (size_t i = 0; i < missing.size() && i < 10; ++i) {
-        frames += (i ? ", " : "") + std::to_string(missing[i]);
-      }
-      if (missing.size() > 10) frames += ", ...";
-      log.notes.push_back(std::to_string(missing.size()) + " of " +
-                          std::to_string(missing.size() + log.scans.size()) +
-                          " stamps in velodyne_points/timestamps.txt have no scan file (frames " +
-                          frames + "): those scans are skipped");
-    }
-    log.loader = std::make_shared<KittiVelodyneLoader>();
-  }
-
-  const fs::path gt_file = drive / "ground_truth.txt";
-  if (options.use_ground_truth_file && fs::exists(gt_file)) {
-    log.ground_truth = ReadGroundTruthTum(gt_file.string());
-  } else {
-    log.ground_truth = OxtsPosesEnu(oxts);
-    // The OXTS states no height accuracy; GNSS height is about half as good as its position.
-    for (const OxtsPacket& p : oxts) {
-      log.ground_truth_motion.push_back({Eigen::Vector3d(p.ve, p.vn, p.vu), p.pos_accuracy,
-                                         options.vertical_accuracy_factor * p.pos_accuracy,
-                                         p.vel_accuracy});
-    }
-  }
-  // Both ground truths (OXTS in ENU, the simulator's file) are anchored at the first packet.
-  if (!oxts.empty()) log.world_origin = Geodetic{oxts[0].lat, oxts[0].lon, oxts[0].alt};
+  AddOxtsStreams(oxts, options, &log);
+  AddStreamSourcesAndGnss(drive, options, &log);
+  AddVelodyne(drive, calib_dir, options, &log);
+  AddGroundTruth(drive, oxts, options, &log);
   return log;
 }
 

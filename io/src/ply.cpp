@@ -28,115 +28,121 @@ int PlyTypeSize(const std::string& t) {
   if (t == "double" || t == "float64") return 8;
   return 0;
 }
-}  // namespace
 
-LidarScan ReadPly(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, 0, "cannot open PLY file");
+struct PlyProp {
+  std::string name;
+  int size;
+  bool is_float;
+};
+
+// What the header declares: the format, the vertex count and properties, and where the x, y, z
+// and intensity properties sit in a binary record.
+struct PlyHeader {
+  std::string format;
+  size_t n = 0;
+  std::vector<PlyProp> props;
+  std::vector<size_t> off;
+  size_t record = 0;
+  int ix = -1, iy = -1, iz = -1, ii = -1;
+};
+
+// Reads the header lines up to end_header; *line_no is left at that line.
+PlyHeader ParsePlyHeader(std::istream& in, const std::string& path, int* line_no) {
   std::string line;
-  int line_no = 0;
   if (!std::getline(in, line) || line.rfind("ply", 0) != 0) {
     throw InputError(path, 1, "not a PLY file (no 'ply' magic)");
   }
-  ++line_no;
-  std::string format;
-  size_t n = 0;
+  ++*line_no;
+  PlyHeader h;
   bool in_vertex = false;
-  struct Prop {
-    std::string name;
-    int size;
-    bool is_float;
-  };
-  std::vector<Prop> props;
   while (std::getline(in, line)) {
-    ++line_no;
+    ++*line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream ss(line);
     std::string key;
     ss >> key;
     if (key == "format") {
-      ss >> format;
+      ss >> h.format;
     } else if (key == "element") {
       std::string name;
       ss >> name;
       in_vertex = name == "vertex";
       if (in_vertex)
-        ss >> n;
-      else if (n == 0)
-        throw InputError(path, line_no, "PLY element before 'vertex' unsupported");
+        ss >> h.n;
+      else if (h.n == 0)
+        throw InputError(path, *line_no, "PLY element before 'vertex' unsupported");
     } else if (key == "property" && in_vertex) {
       std::string type, name;
       ss >> type >> name;
-      if (type == "list") throw InputError(path, line_no, "PLY vertex list property unsupported");
+      if (type == "list") throw InputError(path, *line_no, "PLY vertex list property unsupported");
       const int size = PlyTypeSize(type);
-      if (size == 0) throw InputError(path, line_no, "PLY property type '" + type + "' unknown");
-      props.push_back({name, size, type == "float" || type == "float32"});
+      if (size == 0) throw InputError(path, *line_no, "PLY property type '" + type + "' unknown");
+      h.props.push_back({name, size, type == "float" || type == "float32"});
     } else if (key == "end_header") {
       break;
     }
   }
-  if (format != "binary_little_endian" && format != "ascii") {
-    throw InputError(path, 0, "PLY format '" + format + "' unsupported");
+  return h;
+}
+
+// A supported format, x/y/z present, the point properties float32.
+void LocateProperties(PlyHeader* header, const std::string& path) {
+  PlyHeader& h = *header;
+  if (h.format != "binary_little_endian" && h.format != "ascii") {
+    throw InputError(path, 0, "PLY format '" + h.format + "' unsupported");
   }
-  int ix = -1, iy = -1, iz = -1, ii = -1;
-  size_t record = 0;
-  std::vector<size_t> off(props.size());
-  for (size_t k = 0; k < props.size(); ++k) {
-    off[k] = record;
-    record += static_cast<size_t>(props[k].size);
+  h.off.resize(h.props.size());
+  for (size_t k = 0; k < h.props.size(); ++k) {
+    h.off[k] = h.record;
+    h.record += static_cast<size_t>(h.props[k].size);
     const int idx = static_cast<int>(k);
-    if (props[k].name == "x") ix = idx;
-    if (props[k].name == "y") iy = idx;
-    if (props[k].name == "z") iz = idx;
-    if (props[k].name == "intensity") ii = idx;
+    if (h.props[k].name == "x") h.ix = idx;
+    if (h.props[k].name == "y") h.iy = idx;
+    if (h.props[k].name == "z") h.iz = idx;
+    if (h.props[k].name == "intensity") h.ii = idx;
   }
-  if (ix < 0 || iy < 0 || iz < 0) throw InputError(path, 0, "PLY vertex has no x/y/z");
-  for (int idx : {ix, iy, iz, ii}) {
-    if (idx >= 0 && !props[static_cast<size_t>(idx)].is_float) {
+  if (h.ix < 0 || h.iy < 0 || h.iz < 0) throw InputError(path, 0, "PLY vertex has no x/y/z");
+  for (int idx : {h.ix, h.iy, h.iz, h.ii}) {
+    if (idx >= 0 && !h.props[static_cast<size_t>(idx)].is_float) {
       throw InputError(
-          path, 0, "PLY property '" + props[static_cast<size_t>(idx)].name + "' is not float32");
+          path, 0, "PLY property '" + h.props[static_cast<size_t>(idx)].name + "' is not float32");
     }
   }
-  // Refused before anything is allocated: more vertices than the rest of the file can hold
-  // (`record` bytes each in binary, a character per value in ascii).
-  const uint64_t remaining = detail::RemainingBytes(in);
-  size_t least = 0;
-  if (__builtin_mul_overflow(n, format == "ascii" ? props.size() : record, &least) ||
-      least > remaining) {
-    throw InputError(path, line_no,
-                     "PLY declares " + std::to_string(n) + " vertices, more than the " +
-                         std::to_string(remaining) + " bytes after the header hold");
+}
+
+// A vertex with a coordinate or intensity that is not a finite float is refused, naming it.
+void CheckVertex(size_t k, const LidarPoint& p, const std::string& path) {
+  if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) &&
+        std::isfinite(p.intensity))) {
+    throw InputError(
+        path, 0,
+        "PLY vertex " + std::to_string(k) + " has a non-finite value (or one beyond float)");
   }
-  // A vertex with a coordinate or intensity that is not a finite float is refused, naming it.
-  const auto check = [&](size_t k, const LidarPoint& p) {
-    if (!(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) &&
-          std::isfinite(p.intensity))) {
-      throw InputError(
-          path, 0,
-          "PLY vertex " + std::to_string(k) + " has a non-finite value (or one beyond float)");
+}
+
+void ReadAsciiVertices(std::istream& in, const PlyHeader& h, const std::string& path, int line_no,
+                       LidarScan* scan) {
+  std::string line;
+  for (size_t k = 0; k < h.n; ++k) {
+    if (!std::getline(in, line)) throw InputError(path, line_no, "PLY body truncated");
+    ++line_no;
+    std::istringstream ss(line);
+    std::vector<double> v(h.props.size());
+    for (auto& x : v) {
+      if (!(ss >> x)) throw InputError(path, line_no, "PLY vertex has too few values");
     }
-  };
-  LidarScan scan;
-  scan.points.resize(n);
-  if (format == "ascii") {
-    for (size_t k = 0; k < n; ++k) {
-      if (!std::getline(in, line)) throw InputError(path, line_no, "PLY body truncated");
-      ++line_no;
-      std::istringstream ss(line);
-      std::vector<double> v(props.size());
-      for (auto& x : v) {
-        if (!(ss >> x)) throw InputError(path, line_no, "PLY vertex has too few values");
-      }
-      auto& p = scan.points[k];
-      p.x = static_cast<float>(v[static_cast<size_t>(ix)]);
-      p.y = static_cast<float>(v[static_cast<size_t>(iy)]);
-      p.z = static_cast<float>(v[static_cast<size_t>(iz)]);
-      if (ii >= 0) p.intensity = static_cast<float>(v[static_cast<size_t>(ii)]);
-      check(k, p);
-    }
-    return scan;
+    auto& p = scan->points[k];
+    p.x = static_cast<float>(v[static_cast<size_t>(h.ix)]);
+    p.y = static_cast<float>(v[static_cast<size_t>(h.iy)]);
+    p.z = static_cast<float>(v[static_cast<size_t>(h.iz)]);
+    if (h.ii >= 0) p.intensity = static_cast<float>(v[static_cast<size_t>(h.ii)]);
+    CheckVertex(k, p, path);
   }
-  std::vector<unsigned char> body(n * record);
+}
+
+void ReadBinaryVertices(std::istream& in, const PlyHeader& h, const std::string& path,
+                        LidarScan* scan) {
+  std::vector<unsigned char> body(h.n * h.record);
   in.read(reinterpret_cast<char*>(body.data()), static_cast<std::streamsize>(body.size()));
   if (static_cast<size_t>(in.gcount()) != body.size()) {
     throw InputError(path, 0,
@@ -145,16 +151,43 @@ LidarScan ReadPly(const std::string& path) {
   }
   auto getf = [&](size_t k, int idx) {
     float v;
-    std::memcpy(&v, body.data() + k * record + off[static_cast<size_t>(idx)], 4);
+    std::memcpy(&v, body.data() + k * h.record + h.off[static_cast<size_t>(idx)], 4);
     return v;
   };
-  for (size_t k = 0; k < n; ++k) {
-    auto& p = scan.points[k];
-    p.x = getf(k, ix);
-    p.y = getf(k, iy);
-    p.z = getf(k, iz);
-    if (ii >= 0) p.intensity = getf(k, ii);
-    check(k, p);
+  for (size_t k = 0; k < h.n; ++k) {
+    auto& p = scan->points[k];
+    p.x = getf(k, h.ix);
+    p.y = getf(k, h.iy);
+    p.z = getf(k, h.iz);
+    if (h.ii >= 0) p.intensity = getf(k, h.ii);
+    CheckVertex(k, p, path);
+  }
+}
+
+}  // namespace
+
+LidarScan ReadPly(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "cannot open PLY file");
+  int line_no = 0;
+  PlyHeader h = ParsePlyHeader(in, path, &line_no);
+  LocateProperties(&h, path);
+  // Refused before anything is allocated: more vertices than the rest of the file can hold
+  // (`record` bytes each in binary, a character per value in ascii).
+  const uint64_t remaining = detail::RemainingBytes(in);
+  size_t least = 0;
+  if (__builtin_mul_overflow(h.n, h.format == "ascii" ? h.props.size() : h.record, &least) ||
+      least > remaining) {
+    throw InputError(path, line_no,
+                     "PLY declares " + std::to_string(h.n) + " vertices, more than the " +
+                         std::to_string(remaining) + " bytes after the header hold");
+  }
+  LidarScan scan;
+  scan.points.resize(h.n);
+  if (h.format == "ascii") {
+    ReadAsciiVertices(in, h, path, line_no, &scan);
+  } else {
+    ReadBinaryVertices(in, h, path, &scan);
   }
   return scan;
 }

@@ -135,101 +135,126 @@ class Checker {
     if (!in || std::memcmp(magic, "#ROSBAG V2.0\n", 13) != 0) {
       throw InputError(path_, 0, "not a ROS bag of format 2.0 (no '#ROSBAG V2.0' line)");
     }
-    uint64_t pos = 13, index_pos = 0;
-    std::set<uint32_t> last_chunk_msgs;
-    std::set<uint64_t> chunk_starts, chunk_info_targets, record_starts;
-    bool header_seen = false;
+    uint64_t pos = 13;
     std::vector<uint8_t> header, data;
     while (pos < file_size) {
       const uint64_t start = pos;
-      record_starts.insert(start);
-      uint32_t hlen = 0, dlen = 0;
-      if (file_size - pos < 4) Fail(pos, "record cut short (truncated bag?)");
-      in.read(reinterpret_cast<char*>(&hlen), 4);
-      pos += 4;
-      if (hlen > kMaxHeader || hlen > file_size - pos)
-        Fail(start, "record header overruns the file (truncated bag?)");
-      header.resize(hlen);
-      in.read(reinterpret_cast<char*>(header.data()), hlen);
-      pos += hlen;
-      const Fields f = ParseHeader(header.data(), hlen, start);
-      if (file_size - pos < 4) Fail(start, "record data length cut short (truncated bag?)");
-      in.read(reinterpret_cast<char*>(&dlen), 4);
-      pos += 4;
-      if (dlen > file_size - pos) Fail(start, "record data overruns the file (truncated bag?)");
-      const uint8_t op = static_cast<uint8_t>(f.at("op")[0]);
-      if (op == kChunk || op == kIndexData || op == kChunkInfo) {
-        data.resize(dlen);
-        in.read(reinterpret_cast<char*>(data.data()), dlen);
-      } else {
-        in.seekg(dlen, std::ios::cur);
-      }
-      if (!in) Fail(start, "read error");
-      pos += dlen;
+      const Fields f = ReadRecord(in, file_size, &pos, &header, &data);
+      CheckRecord(f, data, start);
+    }
+    CheckReferences(file_size);
+  }
 
-      if (!header_seen && op != kBagHeader) Fail(start, "the first record is not the bag header");
-      switch (op) {
-        case kBagHeader:
-          if (header_seen) Fail(start, "a second bag header");
-          header_seen = true;
-          index_pos = Get<uint64_t>(f, "index_pos", start);
-          if (f.count("encryptor") && !f.at("encryptor").empty() &&
-              f.at("encryptor") != "rosbag/NoEncryptor") {
-            throw InputError(path_, 0,
-                             "encrypted bags are not supported (" + f.at("encryptor") + ")");
-          }
-          break;
-        case kChunk: {
-          if (!f.count("compression")) Fail(start, "chunk without compression field");
-          chunk_starts.insert(start);
-          last_chunk_msgs = CheckChunkBody(Decompress(f, data, start), start);
-          break;
-        }
-        case kIndexData: {
-          if (Get<uint32_t>(f, "ver", start) != 1) Fail(start, "index data of unknown version");
-          used_conns_.insert(Get<uint32_t>(f, "conn", start));
-          const uint32_t count = Get<uint32_t>(f, "count", start);
-          if (static_cast<uint64_t>(count) * 12 != data.size())
-            Fail(start, "index count does not match its data");
-          for (uint32_t k = 0; k < count; ++k) {
-            uint32_t offset;
-            std::memcpy(&offset, &data[12 * k + 8], 4);
-            if (!last_chunk_msgs.count(offset))
-              Fail(start, "index entry points outside its chunk's messages");
-          }
-          break;
-        }
-        case kChunkInfo: {
-          if (Get<uint32_t>(f, "ver", start) != 1) Fail(start, "chunk info of unknown version");
-          chunk_info_targets.insert(Get<uint64_t>(f, "chunk_pos", start));
-          const uint32_t count = Get<uint32_t>(f, "count", start);
-          if (static_cast<uint64_t>(count) * 8 != data.size())
-            Fail(start, "chunk info count does not match its data");
-          for (uint32_t k = 0; k < count; ++k) {
-            uint32_t conn;
-            std::memcpy(&conn, &data[8 * k], 4);
-            used_conns_.insert(conn);
-          }
-          break;
-        }
-        case kConnection:
-          conns_.insert(Get<uint32_t>(f, "conn", start));
-          if (!f.count("topic")) Fail(start, "connection without a topic");
-          break;
-        case kMsgData:
-          Fail(start, "message record outside a chunk");
-        default:
-          Fail(start, "unknown record op " + std::to_string(op));
-      }
+ private:
+  // Reads the record at *pos (its data only when a later check needs it) and moves past it.
+  Fields ReadRecord(std::ifstream& in, uint64_t file_size, uint64_t* pos,
+                    std::vector<uint8_t>* header, std::vector<uint8_t>* data) {
+    const uint64_t start = *pos;
+    record_starts_.insert(start);
+    uint32_t hlen = 0, dlen = 0;
+    if (file_size - *pos < 4) Fail(*pos, "record cut short (truncated bag?)");
+    in.read(reinterpret_cast<char*>(&hlen), 4);
+    *pos += 4;
+    if (hlen > kMaxHeader || hlen > file_size - *pos)
+      Fail(start, "record header overruns the file (truncated bag?)");
+    header->resize(hlen);
+    in.read(reinterpret_cast<char*>(header->data()), hlen);
+    *pos += hlen;
+    const Fields f = ParseHeader(header->data(), hlen, start);
+    if (file_size - *pos < 4) Fail(start, "record data length cut short (truncated bag?)");
+    in.read(reinterpret_cast<char*>(&dlen), 4);
+    *pos += 4;
+    if (dlen > file_size - *pos) Fail(start, "record data overruns the file (truncated bag?)");
+    const uint8_t op = static_cast<uint8_t>(f.at("op")[0]);
+    if (op == kChunk || op == kIndexData || op == kChunkInfo) {
+      data->resize(dlen);
+      in.read(reinterpret_cast<char*>(data->data()), dlen);
+    } else {
+      in.seekg(dlen, std::ios::cur);
     }
-    if (!header_seen) throw InputError(path_, 0, "empty bag (no bag header)");
-    if (index_pos == 0)
+    if (!in) Fail(start, "read error");
+    *pos += dlen;
+    return f;
+  }
+
+  void CheckRecord(const Fields& f, std::vector<uint8_t>& data, uint64_t start) {
+    const uint8_t op = static_cast<uint8_t>(f.at("op")[0]);
+    if (!header_seen_ && op != kBagHeader) Fail(start, "the first record is not the bag header");
+    switch (op) {
+      case kBagHeader:
+        CheckBagHeader(f, start);
+        break;
+      case kChunk:
+        if (!f.count("compression")) Fail(start, "chunk without compression field");
+        chunk_starts_.insert(start);
+        last_chunk_msgs_ = CheckChunkBody(Decompress(f, data, start), start);
+        break;
+      case kIndexData:
+        CheckIndexData(f, data, start);
+        break;
+      case kChunkInfo:
+        CheckChunkInfo(f, data, start);
+        break;
+      case kConnection:
+        conns_.insert(Get<uint32_t>(f, "conn", start));
+        if (!f.count("topic")) Fail(start, "connection without a topic");
+        break;
+      case kMsgData:
+        Fail(start, "message record outside a chunk");
+      default:
+        Fail(start, "unknown record op " + std::to_string(op));
+    }
+  }
+
+  void CheckBagHeader(const Fields& f, uint64_t start) {
+    if (header_seen_) Fail(start, "a second bag header");
+    header_seen_ = true;
+    index_pos_ = Get<uint64_t>(f, "index_pos", start);
+    if (f.count("encryptor") && !f.at("encryptor").empty() &&
+        f.at("encryptor") != "rosbag/NoEncryptor") {
+      throw InputError(path_, 0, "encrypted bags are not supported (" + f.at("encryptor") + ")");
+    }
+  }
+
+  // Index data follows its chunk: each entry must point at one of that chunk's messages.
+  void CheckIndexData(const Fields& f, const std::vector<uint8_t>& data, uint64_t start) {
+    if (Get<uint32_t>(f, "ver", start) != 1) Fail(start, "index data of unknown version");
+    used_conns_.insert(Get<uint32_t>(f, "conn", start));
+    const uint32_t count = Get<uint32_t>(f, "count", start);
+    if (static_cast<uint64_t>(count) * 12 != data.size())
+      Fail(start, "index count does not match its data");
+    for (uint32_t k = 0; k < count; ++k) {
+      uint32_t offset;
+      std::memcpy(&offset, &data[12 * k + 8], 4);
+      if (!last_chunk_msgs_.count(offset))
+        Fail(start, "index entry points outside its chunk's messages");
+    }
+  }
+
+  void CheckChunkInfo(const Fields& f, const std::vector<uint8_t>& data, uint64_t start) {
+    if (Get<uint32_t>(f, "ver", start) != 1) Fail(start, "chunk info of unknown version");
+    chunk_info_targets_.insert(Get<uint64_t>(f, "chunk_pos", start));
+    const uint32_t count = Get<uint32_t>(f, "count", start);
+    if (static_cast<uint64_t>(count) * 8 != data.size())
+      Fail(start, "chunk info count does not match its data");
+    for (uint32_t k = 0; k < count; ++k) {
+      uint32_t conn;
+      std::memcpy(&conn, &data[8 * k], 4);
+      used_conns_.insert(conn);
+    }
+  }
+
+  // After the last record: the header's index position, the chunk infos' chunks and every used
+  // connection exist.
+  void CheckReferences(uint64_t file_size) const {
+    if (!header_seen_) throw InputError(path_, 0, "empty bag (no bag header)");
+    if (index_pos_ == 0)
       throw InputError(path_, 0, "the bag has no index (not closed when recorded?)");
-    if (index_pos != file_size && !record_starts.count(index_pos)) {
-      Fail(index_pos, "the bag header's index position is not at a record");
+    if (index_pos_ != file_size && !record_starts_.count(index_pos_)) {
+      Fail(index_pos_, "the bag header's index position is not at a record");
     }
-    for (uint64_t c : chunk_info_targets) {
-      if (!chunk_starts.count(c)) Fail(c, "chunk info points at no chunk");
+    for (uint64_t c : chunk_info_targets_) {
+      if (!chunk_starts_.count(c)) Fail(c, "chunk info points at no chunk");
     }
     for (uint32_t c : used_conns_) {
       if (!conns_.count(c))
@@ -237,9 +262,12 @@ class Checker {
     }
   }
 
- private:
   std::string path_;
   std::set<uint32_t> conns_, used_conns_;
+  uint64_t index_pos_ = 0;
+  bool header_seen_ = false;
+  std::set<uint32_t> last_chunk_msgs_;
+  std::set<uint64_t> chunk_starts_, chunk_info_targets_, record_starts_;
 };
 
 }  // namespace
