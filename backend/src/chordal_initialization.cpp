@@ -88,43 +88,37 @@ double RotationWeight(const PoseGraphEdge& e) {
   return e.information.bottomRightCorner<3, 3>().diagonal().mean();
 }
 
-}  // namespace
+// The vertices to solve for (those not held), numbered in id order.
+struct Unknowns {
+  std::map<int, int> index;
+  int slot(int id) const {
+    const auto it = index.find(id);
+    return it == index.end() ? -1 : it->second;
+  }
+  int size() const { return static_cast<int>(index.size()); }
+};
 
-std::map<int, SE3> ChordalInitialization(const PoseGraph& graph, const std::set<int>& held) {
-  // Unknowns: vertices not held, in id order.
-  std::map<int, int> unknown;
-  for (const auto& [id, T] : graph.vertices) {
-    if (!held.count(id)) unknown.emplace(id, static_cast<int>(unknown.size()));
-  }
-  const int n = static_cast<int>(unknown.size());
-  std::map<int, SE3> result = graph.vertices;
-  if (n == 0) return result;
-  auto slot = [&](int id) {
-    const auto it = unknown.find(id);
-    return it == unknown.end() ? -1 : it->second;
-  };
-  // The weak priors: kPrior of the mean edge weight of each system.
-  constexpr double kPrior = 1e-12;
-  double rotation_weight = 0.0, translation_weight = 0.0;
-  for (const PoseGraphEdge& e : graph.edges) {
-    rotation_weight += RotationWeight(e);
-    translation_weight += e.information.topLeftCorner<3, 3>().diagonal().mean();
-  }
+// The weak priors: kPrior of the mean edge weight of each system.
+constexpr double kPrior = 1e-12;
+
+// Rotations. Row a of R_j equals row a of R_i times R_ij: with x = (row a)^T, x_j = R_ij^T x_i.
+// The three rows share the system and give its three right-hand sides.
+std::map<int, Eigen::Matrix3d> SolveRotations(const PoseGraph& graph, const Unknowns& unknown) {
+  const int n = unknown.size();
+  double rotation_weight = 0.0;
+  for (const PoseGraphEdge& e : graph.edges) rotation_weight += RotationWeight(e);
   const double edges = static_cast<double>(std::max<size_t>(1, graph.edges.size()));
-  double prior = kPrior * std::max(rotation_weight / edges, 1e-300);
-
-  // Rotations. Row a of R_j equals row a of R_i times R_ij: with x = (row a)^T, x_j = R_ij^T x_i.
-  // The three rows share the system and give its three right-hand sides.
+  const double prior = kPrior * std::max(rotation_weight / edges, 1e-300);
   Triplets t;
   Eigen::MatrixXd B = Eigen::MatrixXd::Zero(3 * n, 3);
-  for (const auto& [id, k] : unknown) {
+  for (const auto& [id, k] : unknown.index) {
     AddBlock(t, k, k, prior * Eigen::Matrix3d::Identity());
     B.middleRows<3>(3 * k) += prior * graph.vertices.at(id).R().transpose();
   }
   for (const PoseGraphEdge& e : graph.edges) {
     const double w = RotationWeight(e);
     const Eigen::Matrix3d M = e.T_from_to.R().transpose();  // residual x_j - M x_i
-    const int i = slot(e.from), j = slot(e.to);
+    const int i = unknown.slot(e.from), j = unknown.slot(e.to);
     const Eigen::Matrix3d Ri_T = graph.vertices.at(e.from).R().transpose();
     const Eigen::Matrix3d Rj_T = graph.vertices.at(e.to).R().transpose();
     if (i >= 0) AddBlock(t, i, i, w * Eigen::Matrix3d::Identity());
@@ -141,16 +135,26 @@ std::map<int, SE3> ChordalInitialization(const PoseGraph& graph, const std::set<
   const Eigen::MatrixXd X = SolveSystem(n, t, B, "rotation");
   std::map<int, Eigen::Matrix3d> R;
   for (const auto& [id, T] : graph.vertices) {
-    const int k = slot(id);
+    const int k = unknown.slot(id);
     R[id] = k < 0 ? T.R() : NearestRotation(X.middleRows<3>(3 * k).transpose());
   }
+  return R;
+}
 
-  // Translations with the rotations held: e = A (p_j - p_i) - c, A = R_z^T R_i^T, c = R_z^T t_z,
-  // weighted by the translation block of the information.
-  t.clear();
-  prior = kPrior * std::max(translation_weight / edges, 1e-300);
+// Translations with the rotations held: e = A (p_j - p_i) - c, A = R_z^T R_i^T, c = R_z^T t_z,
+// weighted by the translation block of the information.
+Eigen::MatrixXd SolveTranslations(const PoseGraph& graph, const Unknowns& unknown,
+                                  const std::map<int, Eigen::Matrix3d>& R) {
+  const int n = unknown.size();
+  double translation_weight = 0.0;
+  for (const PoseGraphEdge& e : graph.edges) {
+    translation_weight += e.information.topLeftCorner<3, 3>().diagonal().mean();
+  }
+  const double edges = static_cast<double>(std::max<size_t>(1, graph.edges.size()));
+  const double prior = kPrior * std::max(translation_weight / edges, 1e-300);
+  Triplets t;
   Eigen::MatrixXd b = Eigen::MatrixXd::Zero(3 * n, 1);
-  for (const auto& [id, k] : unknown) {
+  for (const auto& [id, k] : unknown.index) {
     AddBlock(t, k, k, prior * Eigen::Matrix3d::Identity());
     b.middleRows<3>(3 * k) += prior * graph.vertices.at(id).p;
   }
@@ -160,7 +164,7 @@ std::map<int, SE3> ChordalInitialization(const PoseGraph& graph, const std::set<
     const Eigen::Matrix3d W = e.information.topLeftCorner<3, 3>();
     const Eigen::Matrix3d H = A.transpose() * W * A;
     const Eigen::Vector3d g = A.transpose() * W * (Rz_T * e.T_from_to.p);
-    const int i = slot(e.from), j = slot(e.to);
+    const int i = unknown.slot(e.from), j = unknown.slot(e.to);
     const Eigen::Vector3d pi = graph.vertices.at(e.from).p, pj = graph.vertices.at(e.to).p;
     if (i >= 0) AddBlock(t, i, i, H);
     if (j >= 0) AddBlock(t, j, j, H);
@@ -175,8 +179,21 @@ std::map<int, SE3> ChordalInitialization(const PoseGraph& graph, const std::set<
       b.middleRows<3>(3 * j) += H * pi + g;
     }
   }
-  const Eigen::MatrixXd P = SolveSystem(n, t, b, "translation");
-  for (const auto& [id, k] : unknown) {
+  return SolveSystem(n, t, b, "translation");
+}
+
+}  // namespace
+
+std::map<int, SE3> ChordalInitialization(const PoseGraph& graph, const std::set<int>& held) {
+  Unknowns unknown;
+  for (const auto& [id, T] : graph.vertices) {
+    if (!held.count(id)) unknown.index.emplace(id, unknown.size());
+  }
+  std::map<int, SE3> result = graph.vertices;
+  if (unknown.size() == 0) return result;
+  const std::map<int, Eigen::Matrix3d> R = SolveRotations(graph, unknown);
+  const Eigen::MatrixXd P = SolveTranslations(graph, unknown, R);
+  for (const auto& [id, k] : unknown.index) {
     result[id] = SE3(R.at(id), Eigen::Vector3d(P.middleRows<3>(3 * k)));
   }
   return result;

@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "fusemap/core/error.h"
+#include "sparse_lm_region.h"
 #include "sparse_lm_system.h"
 
 namespace fusemap {
@@ -28,32 +29,6 @@ const char* FactorizationName(SparseFactorization kind) {
          : kind == SparseFactorization::kCholmodSimplicial ? "cholmod_simplicial"
                                                            : "eigen_simplicial";
 }
-
-// The trust region and the state the iterations carry from one to the next.
-struct Region {
-  bool gauss_newton = false;  // undamped steps until the first poor or rejected one
-  double radius = 0.0;
-  double decrease_factor = 2.0;
-  double x_norm = -1.0;  // as in Ceres: only known after the first accepted step
-  int invalid_steps = 0;
-  bool have_factor = false;  // the solver holds a factorization of an earlier iteration
-
-  void EndGaussNewton(const SparseLmOptions& o) {
-    gauss_newton = false;
-    radius = o.initial_trust_region_radius;
-  }
-  // Shrinks the region after a rejected or invalid step; true when it has become too small.
-  bool Shrink(const SparseLmOptions& o) {
-    radius /= decrease_factor;
-    decrease_factor *= 2.0;
-    return radius <= o.min_trust_region_radius;
-  }
-  // Grows it after an accepted step of the given quality, as Ceres does.
-  void Grow(const SparseLmOptions& o, double quality) {
-    radius = std::min(o.max_trust_region_radius,
-                      radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
-  }
-};
 
 // One solve: the system, the options, the summary being filled and the loop's buffers.
 class LmLoop {
@@ -84,7 +59,7 @@ class LmLoop {
   double fixed_cost_ = 0.0;
   double cost_ = 0.0;
   std::unique_ptr<sparse_lm::LinearSolver> solver_;
-  Region region_;
+  sparse_lm::Region region_;
   std::vector<double> minus_g_, damping_, scaled_step_, backup_, scratch_block_;
 };
 

@@ -121,6 +121,103 @@ void sparse_lm::BlockSystem::PlusJacobians() {
   }
 }
 
+namespace {
+
+using System = sparse_lm::BlockSystem;
+
+// Sizes the ambient and tangent Jacobian scratch of one residual and points jac_ptrs at the
+// ambient rows of each variable slot; returns the ambient width.
+int PrepareJacobians(const System& sys, const System::Work& w, System::Scratch& s) {
+  const size_t slots = w.var.size();
+  int ambient_total = 0, tangent_total = 0;
+  for (size_t k = 0; k < slots; ++k) {
+    if (w.var[k] < 0) continue;
+    const System::Block& b = sys.blocks[sys.var_blocks[w.var[k]]];
+    ambient_total += b.size;
+    tangent_total += b.tangent;
+  }
+  s.jac_ambient.resize(static_cast<size_t>(w.m * ambient_total));
+  s.jac_tangent.resize(static_cast<size_t>(w.m * tangent_total));
+  int at = 0;
+  for (size_t k = 0; k < slots; ++k) {
+    if (w.var[k] < 0) continue;
+    s.jac_ptrs[k] = s.jac_ambient.data() + at;
+    at += w.m * sys.blocks[sys.var_blocks[w.var[k]]].size;
+  }
+  return ambient_total;
+}
+
+// The loss correction of Ceres' Corrector for a residual of squared norm sq.
+struct LossCorrection {
+  double sqrt_rho1 = 1.0, alpha_sq_norm = 0.0, residual_scaling = 1.0;
+};
+
+LossCorrection CorrectionOf(double sq, const double rho[3]) {
+  LossCorrection c;
+  c.sqrt_rho1 = std::sqrt(rho[1]);
+  if (sq == 0.0 || rho[2] <= 0.0) {
+    c.residual_scaling = c.sqrt_rho1;
+  } else {
+    const double d = 1.0 + 2.0 * sq * rho[2] / rho[1];
+    const double alpha = 1.0 - std::sqrt(d);
+    c.residual_scaling = c.sqrt_rho1 / (1.0 - alpha);
+    c.alpha_sq_norm = alpha / sq;
+  }
+  return c;
+}
+
+// Tangent Jacobians of each variable slot into s.jt, corrected for the loss when there is one.
+void TangentJacobians(const System& sys, const System::Work& w, bool loss, const LossCorrection& c,
+                      const Eigen::Map<Eigen::VectorXd>& r, System::Scratch& s) {
+  const size_t slots = w.var.size();
+  s.jt.assign(slots, nullptr);
+  std::vector<double*>& jt = s.jt;
+  int at = 0;
+  for (size_t k = 0; k < slots; ++k) {
+    const int v = w.var[k];
+    if (v < 0) continue;
+    const System::Block& b = sys.blocks[sys.var_blocks[v]];
+    jt[k] = s.jac_tangent.data() + at;
+    at += w.m * b.tangent;
+    Eigen::Map<RowMajor> J(jt[k], w.m, b.tangent);
+    if (b.manifold) {
+      TangentJacobian(s.jac_ptrs[k], sys.plus_jacobians.data() + sys.var_plus_at[v], w.m, b.size,
+                      b.tangent, jt[k]);
+    } else {
+      J = Eigen::Map<const RowMajor>(s.jac_ptrs[k], w.m, b.size);
+    }
+    if (loss) {
+      if (c.alpha_sq_norm == 0.0) {
+        J *= c.sqrt_rho1;
+      } else {
+        const Eigen::RowVectorXd rtJ = r.transpose() * J;
+        J = c.sqrt_rho1 * (J - c.alpha_sq_norm * r * rtJ);
+      }
+    }
+  }
+}
+
+// J^T r into gv and J^T J into hv, pair by pair.
+void AccumulateNormalEquations(const System& sys, const System::Work& w,
+                               const Eigen::Map<Eigen::VectorXd>& r, System::Scratch& s, double* hv,
+                               double* gv) {
+  const std::vector<double*>& jt = s.jt;
+  for (size_t k = 0; k < w.var.size(); ++k) {
+    const int v = w.var[k];
+    if (v < 0) continue;
+    const int t = sys.blocks[sys.var_blocks[v]].tangent;
+    Eigen::Map<Eigen::VectorXd>(gv + sys.var_tangent_at[v], t).noalias() +=
+        Eigen::Map<const RowMajor>(jt[k], w.m, t).transpose() * r;
+  }
+  for (const System::Pair& p : w.pairs) {
+    AddPair(jt[p.lo], jt[p.hi], w.m, sys.blocks[sys.var_blocks[w.var[p.lo]]].tangent,
+            sys.blocks[sys.var_blocks[w.var[p.hi]]].tangent, p.diagonal, hv,
+            sys.colptr.data() + p.col, p.offset, s.pair_buffer);
+  }
+}
+
+}  // namespace
+
 // Evaluates work[begin, end): cost into s.cost; with `jacobians`, adds J^T J into hv and J^T r
 // into gv. Records the first residual that is not finite in s.failed.
 void sparse_lm::BlockSystem::EvaluateRange(size_t begin, size_t end, bool at_x, bool jacobians,
@@ -128,26 +225,9 @@ void sparse_lm::BlockSystem::EvaluateRange(size_t begin, size_t end, bool at_x, 
   for (size_t i = begin; i < end; ++i) {
     const Work& w = work[i];
     const Residual& res = residuals[static_cast<size_t>(w.index)];
-    const size_t slots = w.var.size();
     s.r.resize(static_cast<size_t>(w.m));
-    s.jac_ptrs.assign(slots, nullptr);
-    int ambient_total = 0, tangent_total = 0;
-    if (jacobians) {
-      for (size_t k = 0; k < slots; ++k) {
-        if (w.var[k] < 0) continue;
-        const Block& b = blocks[var_blocks[w.var[k]]];
-        ambient_total += b.size;
-        tangent_total += b.tangent;
-      }
-      s.jac_ambient.resize(static_cast<size_t>(w.m * ambient_total));
-      s.jac_tangent.resize(static_cast<size_t>(w.m * tangent_total));
-      int at = 0;
-      for (size_t k = 0; k < slots; ++k) {
-        if (w.var[k] < 0) continue;
-        s.jac_ptrs[k] = s.jac_ambient.data() + at;
-        at += w.m * blocks[var_blocks[w.var[k]]].size;
-      }
-    }
+    s.jac_ptrs.assign(w.var.size(), nullptr);
+    const int ambient_total = jacobians ? PrepareJacobians(*this, w, s) : 0;
     const std::vector<const double*>& params = at_x ? w.at_x : w.at_candidate;
     bool ok =
         res.cost->Evaluate(params.data(), s.r.data(), jacobians ? s.jac_ptrs.data() : nullptr);
@@ -164,58 +244,10 @@ void sparse_lm::BlockSystem::EvaluateRange(size_t begin, size_t end, bool at_x, 
     if (res.loss) res.loss->Evaluate(sq, rho);
     s.cost += 0.5 * rho[0];
     if (!jacobians) continue;
-
-    // Tangent Jacobians, corrected for the loss as Ceres' Corrector does.
-    double sqrt_rho1 = 1.0, alpha_sq_norm = 0.0, residual_scaling = 1.0;
-    if (res.loss) {
-      sqrt_rho1 = std::sqrt(rho[1]);
-      if (sq == 0.0 || rho[2] <= 0.0) {
-        residual_scaling = sqrt_rho1;
-      } else {
-        const double d = 1.0 + 2.0 * sq * rho[2] / rho[1];
-        const double alpha = 1.0 - std::sqrt(d);
-        residual_scaling = sqrt_rho1 / (1.0 - alpha);
-        alpha_sq_norm = alpha / sq;
-      }
-    }
-    s.jt.assign(slots, nullptr);
-    std::vector<double*>& jt = s.jt;
-    int at = 0;
-    for (size_t k = 0; k < slots; ++k) {
-      const int v = w.var[k];
-      if (v < 0) continue;
-      const Block& b = blocks[var_blocks[v]];
-      jt[k] = s.jac_tangent.data() + at;
-      at += w.m * b.tangent;
-      Eigen::Map<RowMajor> J(jt[k], w.m, b.tangent);
-      if (b.manifold) {
-        TangentJacobian(s.jac_ptrs[k], plus_jacobians.data() + var_plus_at[v], w.m, b.size,
-                        b.tangent, jt[k]);
-      } else {
-        J = Eigen::Map<const RowMajor>(s.jac_ptrs[k], w.m, b.size);
-      }
-      if (res.loss) {
-        if (alpha_sq_norm == 0.0) {
-          J *= sqrt_rho1;
-        } else {
-          const Eigen::RowVectorXd rtJ = r.transpose() * J;
-          J = sqrt_rho1 * (J - alpha_sq_norm * r * rtJ);
-        }
-      }
-    }
-    if (res.loss) r *= residual_scaling;
-    for (size_t k = 0; k < slots; ++k) {
-      const int v = w.var[k];
-      if (v < 0) continue;
-      const int t = blocks[var_blocks[v]].tangent;
-      Eigen::Map<Eigen::VectorXd>(gv + var_tangent_at[v], t).noalias() +=
-          Eigen::Map<const RowMajor>(jt[k], w.m, t).transpose() * r;
-    }
-    for (const Pair& p : w.pairs) {
-      AddPair(jt[p.lo], jt[p.hi], w.m, blocks[var_blocks[w.var[p.lo]]].tangent,
-              blocks[var_blocks[w.var[p.hi]]].tangent, p.diagonal, hv, colptr.data() + p.col,
-              p.offset, s.pair_buffer);
-    }
+    const LossCorrection c = res.loss ? CorrectionOf(sq, rho) : LossCorrection{};
+    TangentJacobians(*this, w, res.loss != nullptr, c, r, s);
+    if (res.loss) r *= c.residual_scaling;
+    AccumulateNormalEquations(*this, w, r, s, hv, gv);
   }
 }
 

@@ -45,6 +45,30 @@ bool ImuFactor::RelinearizeIfNeeded(const double* speed_bias_i) {
   return true;
 }
 
+namespace {
+
+// d r / d (dv_i, dba_i, dbg_i), unweighted.
+Eigen::Matrix<double, 15, 9> SpeedBiasIJacobian(const ImuPreintegration& pre, const Matrix3d& Ri_T,
+                                                const Matrix3d& Jr_inv, const Vector3d& r_theta,
+                                                const Vector3d& phi, const Matrix3d& d_theta_d_bg) {
+  const double dt = pre.dt();
+  Eigen::Matrix<double, 15, 9> d_r_d_sb_i = Eigen::Matrix<double, 15, 9>::Zero();
+  d_r_d_sb_i.block<3, 3>(es::kP, 0) = -Ri_T * dt;
+  d_r_d_sb_i.block<3, 3>(es::kP, 3) = -pre.d_alpha_d_ba();
+  d_r_d_sb_i.block<3, 3>(es::kP, 6) = -pre.d_alpha_d_bg();
+  d_r_d_sb_i.block<3, 3>(es::kTheta, 6) = -Jr_inv *
+                                          so3::ExpQ(r_theta).toRotationMatrix().transpose() *
+                                          so3::RightJacobian(phi) * d_theta_d_bg;
+  d_r_d_sb_i.block<3, 3>(es::kV, 0) = -Ri_T;
+  d_r_d_sb_i.block<3, 3>(es::kV, 3) = -pre.d_beta_d_ba();
+  d_r_d_sb_i.block<3, 3>(es::kV, 6) = -pre.d_beta_d_bg();
+  d_r_d_sb_i.block<3, 3>(es::kBa, 3) = -Matrix3d::Identity();
+  d_r_d_sb_i.block<3, 3>(es::kBg, 6) = -Matrix3d::Identity();
+  return d_r_d_sb_i;
+}
+
+}  // namespace
+
 bool ImuFactor::Evaluate(double const* const* parameters, double* residuals,
                          double** jacobians) const {
   const Vector3d p_i(parameters[0]);
@@ -99,18 +123,8 @@ bool ImuFactor::Evaluate(double const* const* parameters, double* residuals,
     AmbientFromTangent<15>(weighted, parameters[0], jacobians[0]);
   }
   if (jacobians[1]) {  // d r / d (dv_i, dba_i, dbg_i)
-    Eigen::Matrix<double, 15, 9> d_r_d_sb_i = Eigen::Matrix<double, 15, 9>::Zero();
-    d_r_d_sb_i.block<3, 3>(es::kP, 0) = -Ri_T * dt;
-    d_r_d_sb_i.block<3, 3>(es::kP, 3) = -pre.d_alpha_d_ba();
-    d_r_d_sb_i.block<3, 3>(es::kP, 6) = -pre.d_alpha_d_bg();
-    d_r_d_sb_i.block<3, 3>(es::kTheta, 6) = -Jr_inv *
-                                            so3::ExpQ(r_theta).toRotationMatrix().transpose() *
-                                            so3::RightJacobian(phi) * d_theta_d_bg;
-    d_r_d_sb_i.block<3, 3>(es::kV, 0) = -Ri_T;
-    d_r_d_sb_i.block<3, 3>(es::kV, 3) = -pre.d_beta_d_ba();
-    d_r_d_sb_i.block<3, 3>(es::kV, 6) = -pre.d_beta_d_bg();
-    d_r_d_sb_i.block<3, 3>(es::kBa, 3) = -Matrix3d::Identity();
-    d_r_d_sb_i.block<3, 3>(es::kBg, 6) = -Matrix3d::Identity();
+    const Eigen::Matrix<double, 15, 9> d_r_d_sb_i =
+        SpeedBiasIJacobian(pre, Ri_T, Jr_inv, r_theta, phi, d_theta_d_bg);
     Eigen::Map<Eigen::Matrix<double, 15, 9, Eigen::RowMajor>>{jacobians[1]} =
         sqrt_info_ * d_r_d_sb_i;
   }

@@ -19,7 +19,8 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTiny = 1e-12;  // lower bound of "strictly positive"
 
-// Every field once, in file order: the visitor parses, validates or writes it.
+// Every field once, in file order: the visitor parses, validates or writes it. It stays one long
+// list on purpose: it is the single place that names each field, and its order is the file's.
 template <class Config, class Visitor>
 void VisitFields(Config& c, Visitor& v) {
   v("input.max_scans", c.input.max_scans, 0, 100000000);

@@ -66,25 +66,9 @@ class PointHash {
   std::unordered_map<int64_t, std::vector<std::pair<Vector2d, double>>> map_;
 };
 
-}  // namespace
-
-World BuildWorldAlongRoute(const std::vector<MotionSample>& route, const SimConfig& config) {
-  const double imu_h = config.city.imu_height_m;
-  // The route every ~1 m, with its ground height.
-  std::vector<Vector2d> pts;
-  std::vector<double> ground;
-  for (const MotionSample& s : route) {
-    const Vector2d q = s.p.head<2>();
-    if (pts.empty() || (q - pts.back()).norm() >= 1.0) {
-      pts.push_back(q);
-      ground.push_back(s.p.z() - imu_h);
-    }
-  }
-  if (pts.size() < 2) throw Error("the given trajectory does not move (under 1 m)");
-  PointHash road(8.0);
-  for (size_t i = 0; i < pts.size(); ++i) road.Add(pts[i], ground[i]);
-
-  // Height field: Gaussian-weighted route ground heights, the nearest one far from the route.
+// Height field: Gaussian-weighted route ground heights, the nearest one far from the route.
+Terrain TerrainAlongRoute(const std::vector<Vector2d>& pts, const std::vector<double>& ground,
+                          const PointHash& road) {
   constexpr double kRes = 4.0, kMargin = 120.0, kSigma = 8.0;
   Vector2d lo = pts.front(), hi = pts.front();
   for (const Vector2d& p : pts) {
@@ -120,7 +104,27 @@ World BuildWorldAlongRoute(const std::vector<MotionSample>& route, const SimConf
       h[static_cast<size_t>(j) * nx + i] = z;
     }
   }
-  Terrain terrain = Terrain::FromGrid(lo.x(), lo.y(), kRes, nx, ny, std::move(h));
+  return Terrain::FromGrid(lo.x(), lo.y(), kRes, nx, ny, std::move(h));
+}
+
+}  // namespace
+
+World BuildWorldAlongRoute(const std::vector<MotionSample>& route, const SimConfig& config) {
+  const double imu_h = config.city.imu_height_m;
+  // The route every ~1 m, with its ground height.
+  std::vector<Vector2d> pts;
+  std::vector<double> ground;
+  for (const MotionSample& s : route) {
+    const Vector2d q = s.p.head<2>();
+    if (pts.empty() || (q - pts.back()).norm() >= 1.0) {
+      pts.push_back(q);
+      ground.push_back(s.p.z() - imu_h);
+    }
+  }
+  if (pts.size() < 2) throw Error("the given trajectory does not move (under 1 m)");
+  PointHash road(8.0);
+  for (size_t i = 0; i < pts.size(); ++i) road.Add(pts[i], ground[i]);
+  Terrain terrain = TerrainAlongRoute(pts, ground, road);
 
   // Objects along straight-ish 30 m stretches, kept clear of the route and of each other.
   std::vector<Primitive> prims;

@@ -30,6 +30,7 @@ Bounds Above(double lo, double hi) { return {lo, hi, true}; }
 // dot sits at the top level. Bounds may use other fields: they are only checked once the whole
 // file is read (SimConfig::Validate), when every field holds its final value. The checks that
 // are not a range (the date's form, the slope, the extrinsics' size, ...) follow in Validate.
+// It stays one long list on purpose: the single place that names each field, in file order.
 template <class Config, class V>
 void VisitFields(Config& c, V& v) {
   v("preset", c.preset);
