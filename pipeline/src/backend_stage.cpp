@@ -71,12 +71,13 @@ void BackendThread::Loop() {
   }
 }
 
-void BackendThread::Run(const KeyFrameInput& in) {
+void BackendThread::Run(KeyFrameInput& in) {
   if (before_keyframe_) before_keyframe_(in.id);
   const auto t0 = Clock::now();
   session_.AddKeyFrame(in);
   seconds_.push_back(Seconds(t0));
   loops_.store(session_.loops());
+  if (keep_) kept_.push_back(std::move(in));
 }
 
 void FinishBackEnd(GraphSession* main, RunResult* result) {

@@ -35,10 +35,15 @@ class BackendThread {
   bool busy() const { return busy_.load(std::memory_order_relaxed); }
   /// Back-end time of each key frame (complete after Drain()).
   const std::vector<double>& seconds() const { return seconds_; }
+  /// Keeps each key frame once the session has it (for the ablation's replay), so that the key
+  /// frames are moved through the queue and kept, not copied first. Call before the first Push.
+  void KeepKeyFrames() { keep_ = true; }
+  /// The kept key frames in order (after Drain()).
+  std::vector<KeyFrameInput> TakeKeyFrames() { return std::move(kept_); }
 
  private:
   void Loop();
-  void Run(const KeyFrameInput& in);
+  void Run(KeyFrameInput& in);
 
   GraphSession& session_;
   const bool threaded_;
@@ -48,6 +53,8 @@ class BackendThread {
   std::atomic<int> loops_{0};
   std::atomic<bool> busy_{false};
   std::vector<double> seconds_;
+  bool keep_ = false;
+  std::vector<KeyFrameInput> kept_;  // the back end's own until Drain()
   std::thread thread_;  // started in the constructor body, once the members above exist
 };
 

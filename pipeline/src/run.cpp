@@ -59,21 +59,22 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   const StartPose start = LidarStartPose(log, ctx, in, &result.notes);
   const SE3& T_w_b0 = start.T_w_b0;
 
-  // Scans -> front end -> key frames -> back end (its own thread); the ablation keeps a copy.
+  // Scans -> front end -> key frames -> back end (its own thread), which keeps them for the
+  // ablation.
   FrontEnd front(config, log, kind, in, T_w_b0, out_dir, ctx.has_imu, ctx.has_wheel);
   ctx.cloud_xyz = front.CloudSource();
   GraphSession main(ctx, config.factors);
   BackendThread back(main, 64, config.backend.threaded, options.before_backend_keyframe);
-  std::vector<KeyFrameInput> replay;
+  if (options.ablation) back.KeepKeyFrames();
   for (size_t i = 0; i < front.scans(); ++i) {
     std::optional<KeyFrameInput> kf = front.Step(i, back.busy());
-    if (kf && options.ablation) replay.push_back(*kf);
     if (kf) back.Push(std::move(*kf));
     if (progress) {
       progress({i + 1, front.scans(), front.keyframes(), back.loops(), Seconds(t_start)});
     }
   }
   back.Drain();
+  const std::vector<KeyFrameInput> replay = back.TakeKeyFrames();
   front.NoteSkips(&result);
   if (main.graph().NumKeyFrames() < 2) throw front.NothingToMap(main.graph().NumKeyFrames());
   FinishBackEnd(&main, &result);
