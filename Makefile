@@ -7,7 +7,8 @@
 #               readers' tests under ASan/UBSan (GCC, its own build); `make fuzz-reader-tests`
 #               (in CI) runs them in the clang fuzz build, whose readers are already built with
 #               ASan/UBSan; `make format` applies .clang-format and
-#               `make format-check` (in CI) fails on any source that differs from it
+#               `make format-check` (in CI) fails on any source that differs from it;
+#               `make tidy` runs clang-tidy 14 (.clang-tidy) over the library sources
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
@@ -22,7 +23,7 @@ READER_TESTS ?= core/test_core io/test_io_kitti io/test_io_readers io/test_io_fi
   io/test_io_rosbag_reader io/test_io_rosbag_regressions io/test_io_scan_folder \
   io/test_io_rosbag2 io/test_io_rosbag
 
-.PHONY: all deps configure build test test-long demo bench format format-check clean sanitize \
+.PHONY: all deps configure build test test-long demo bench format format-check tidy clean sanitize \
   fuzz-build fuzz fuzz-ci fuzz-reader-tests sanitize-readers
 
 all: build
@@ -96,6 +97,18 @@ format: deps
 # Fails, naming each line, when a source differs from .clang-format.
 format-check: deps
 	@clang-format --dry-run -Werror $(FORMAT_FILES) && echo "format-check: $(words $(FORMAT_FILES)) files follow .clang-format"
+
+# clang-tidy over the library sources with build/'s compile database and the checks of
+# .clang-tidy (warnings are errors). Not in CI: on this 2-core machine it takes longer than the
+# 2 minutes CI allows it (about 2.5 s CPU per file, 115 files).
+TIDY_DIRS ?= core preintegration factors backend frontend io sim eval pipeline
+TIDY_FILES = $(shell find $(TIDY_DIRS) -path '*/src/*' -name '*.cpp' 2>/dev/null | sort)
+
+tidy: configure
+	@cmake -S . -B $(BUILD_DIR) -DCMAKE_EXPORT_COMPILE_COMMANDS=ON > /dev/null
+	@run-clang-tidy-14 -p $(BUILD_DIR) -j $(JOBS) -quiet $(TIDY_FILES) > $(BUILD_DIR).tidy.log 2>&1 \
+	  || (grep -E 'warning:|error:' $(BUILD_DIR).tidy.log; exit 1)
+	@echo "tidy: $(words $(TIDY_FILES)) files pass .clang-tidy"
 
 clean:
 	@rm -rf $(BUILD_DIR) $(BUILD_DIR).configure.log

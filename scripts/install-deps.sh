@@ -25,6 +25,7 @@ packages=(
   chromium
   clang libclang-rt-14-dev  # make fuzz: clang with its libFuzzer and ASan/UBSan runtimes
   clang-format              # make format / format-check (.clang-format)
+  clang-tidy                # make tidy (.clang-tidy)
 )
 if [[ "${FUSEMAP_WITH_PCL:-0}" == "1" ]]; then
   packages+=(libpcl-dev)

@@ -22,6 +22,7 @@ constexpr double kTiny = 1e-12;  // lower bound of "strictly positive"
 // Every field once, in file order: the visitor parses, validates or writes it. It stays one long
 // list on purpose: it is the single place that names each field, and its order is the file's.
 template <class Config, class Visitor>
+// NOLINTNEXTLINE(readability-function-size)
 void VisitFields(Config& c, Visitor& v) {
   v("input.max_scans", c.input.max_scans, 0, 100000000);
   v("input.topic_imu", c.input.topic_imu);

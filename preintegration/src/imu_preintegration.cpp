@@ -106,6 +106,7 @@ inline Matrix3d TimesSkew(const Matrix3d& M, const Vector3d& v) {
 // One mid-point step, kept in one piece (about 115 lines): the covariance's block products reuse
 // a dozen of the step's terms, which pieces would pass around, and the order of the updates
 // (Jacobians and covariance before the nominal deltas) is part of the math.
+// NOLINTNEXTLINE(readability-function-size)
 void ImuPreintegration::IntegrateStep(const ImuSample& a, const ImuSample& b) {
   const double dt = NsToSec(b.t_ns - a.t_ns);
   const double dt2 = dt * dt;

@@ -32,6 +32,7 @@ Bounds Above(double lo, double hi) { return {lo, hi, true}; }
 // are not a range (the date's form, the slope, the extrinsics' size, ...) follow in Validate.
 // It stays one long list on purpose: the single place that names each field, in file order.
 template <class Config, class V>
+// NOLINTNEXTLINE(readability-function-size)
 void VisitFields(Config& c, V& v) {
   v("preset", c.preset);
   v("seed", c.seed);
