@@ -19,6 +19,7 @@
 #include "fusemap/pipeline/run.h"
 #include "fusemap/sim/kitti_writer.h"
 #include "fusemap/sim/simulate.h"
+#include "pipeline_test_util.h"
 #include "sim_test_util.h"
 #include "test_support.h"
 
@@ -27,28 +28,15 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("fusemap_refinputs_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path TempDir(const std::string& name) { return test::TempDir("fusemap_refinputs_test", name); }
 
 // ~150 m round two blocks, standing 1 s first; written once for the file's cases.
 const std::string& SimDrive() {
-  static const std::string drive = [] {
-    sim::SimConfig c = sim::test::ShortDrive(3, 150.0);
-    c.city.stationary_start_s = 1.0;
-    return sim::WriteKittiRaw(sim::SimulateDrive(c), TempDir("sim").string()).drive_dir;
-  }();
+  static const std::string drive = test::WriteLoopDrive(150.0, TempDir("sim"));
   return drive;
 }
 
-nlohmann::json ReadJson(const fs::path& p) {
-  std::ifstream in(p);
-  return nlohmann::json::parse(in);
-}
+using test::ReadJson;
 
 PipelineConfig WithoutReferenceInputs() {
   PipelineConfig c;

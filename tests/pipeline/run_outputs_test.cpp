@@ -17,6 +17,7 @@
 #include "fusemap/pipeline/run_files.h"
 #include "fusemap/sim/kitti_writer.h"
 #include "fusemap/sim/simulate.h"
+#include "pipeline_test_util.h"
 #include "sim_test_util.h"
 
 namespace fusemap::pipeline {
@@ -24,28 +25,15 @@ namespace {
 
 namespace fs = std::filesystem;
 
-fs::path Fresh(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("fusemap_outputs_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path Fresh(const std::string& name) { return test::TempDir("fusemap_outputs_test", name); }
 
 // ~100 m round two blocks, written once per process.
 const std::string& Drive() {
-  static const std::string drive = [] {
-    sim::SimConfig c = sim::test::ShortDrive(3, 100.0);
-    c.city.stationary_start_s = 1.0;
-    return sim::WriteKittiRaw(sim::SimulateDrive(c), Fresh("drive").string()).drive_dir;
-  }();
+  static const std::string drive = test::WriteLoopDrive(100.0, Fresh("drive"));
   return drive;
 }
 
-nlohmann::json ReadJson(const fs::path& p) {
-  std::ifstream in(p);
-  return nlohmann::json::parse(in);
-}
+using test::ReadJson;
 
 // Every regular file below `dir`, relative, '/'-separated.
 std::set<std::string> Files(const fs::path& dir) {
