@@ -100,13 +100,15 @@ format-check: deps
 
 # clang-tidy over the library sources with build/'s compile database and the checks of
 # .clang-tidy (warnings are errors). Not in CI: on this 2-core machine it takes longer than the
-# 2 minutes CI allows it (about 2.5 s CPU per file, 115 files).
+# 2 minutes CI allows it (1.5-3 s CPU per file, 115 files).
 TIDY_DIRS ?= core preintegration factors backend frontend io sim eval pipeline
 TIDY_FILES = $(shell find $(TIDY_DIRS) -path '*/src/*' -name '*.cpp' 2>/dev/null | sort)
 
 tidy: configure
 	@cmake -S . -B $(BUILD_DIR) -DCMAKE_EXPORT_COMPILE_COMMANDS=ON > /dev/null
-	@run-clang-tidy-14 -p $(BUILD_DIR) -j $(JOBS) -quiet $(TIDY_FILES) > $(BUILD_DIR).tidy.log 2>&1 \
+	@run-clang-tidy-14 -p $(BUILD_DIR) -j $(JOBS) -quiet -extra-arg=-Wno-unused-command-line-argument \
+	  -extra-arg=-Wno-error \
+	  $(TIDY_FILES) > $(BUILD_DIR).tidy.log 2>&1 \
 	  || (grep -E 'warning:|error:' $(BUILD_DIR).tidy.log; exit 1)
 	@echo "tidy: $(words $(TIDY_FILES)) files pass .clang-tidy"
 

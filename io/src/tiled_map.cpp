@@ -76,7 +76,7 @@ void CheckClouds(const MapClouds& clouds) {
 
 // Creates the tiles folder and removes the tile files of an earlier map in it.
 fs::path PrepareTilesFolder(const std::string& out_dir, const TiledMapOptions& options) {
-  const fs::path tiles_dir = fs::path(out_dir) / options.tiles_folder;
+  fs::path tiles_dir = fs::path(out_dir) / options.tiles_folder;
   std::error_code ec;
   fs::create_directories(tiles_dir, ec);
   if (ec || !fs::is_directory(tiles_dir)) {

@@ -16,7 +16,6 @@
 namespace fusemap::pipeline {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTiny = 1e-12;  // lower bound of "strictly positive"
 
 // Every field once, in file order: the visitor parses, validates or writes it. It stays one long
