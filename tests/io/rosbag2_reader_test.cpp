@@ -16,6 +16,7 @@
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/io/rosbag_reader.h"
+#include "ros1_test_messages.h"
 #include "rosbag2_log_compare.h"
 #include "rosbag2_test_writer.h"
 
@@ -34,44 +35,10 @@ fs::path TempDir() {
   return d;
 }
 
-std_msgs::Header Header(double s, const char* frame) {
-  std_msgs::Header h;
-  h.stamp = ros::Time(s);
-  h.frame_id = frame;
-  return h;
-}
+using test::Header;
 
-// The cloud of the ROS 1 reader's test: x y z intensity (float32), ring (uint16), time (float32).
-sensor_msgs::PointCloud2 Cloud(double stamp, int n) {
-  sensor_msgs::PointCloud2 c;
-  c.header = Header(stamp, "lidar");
-  c.height = 1;
-  c.width = n;
-  const char* names[] = {"x", "y", "z", "intensity", "ring", "time"};
-  const uint8_t types[] = {7, 7, 7, 7, 4, 7};  // FLOAT32, UINT16
-  const uint32_t offsets[] = {0, 4, 8, 12, 16, 20};
-  for (int i = 0; i < 6; ++i) {
-    sensor_msgs::PointField f;
-    f.name = names[i];
-    f.offset = offsets[i];
-    f.datatype = types[i];
-    f.count = 1;
-    c.fields.push_back(f);
-  }
-  c.point_step = 24;
-  c.row_step = c.point_step * n;
-  c.data.resize(c.row_step);
-  for (int k = 0; k < n; ++k) {
-    float v[4] = {1.0f + k, 2.0f * k, -0.5f, 10.0f + k};
-    if (k == 3) v[0] = NAN;  // dropped
-    const uint16_t r = static_cast<uint16_t>(k % 16);
-    const float t = -0.05f + 0.1f * k / (n - 1);
-    std::memcpy(&c.data[k * 24], v, 16);
-    std::memcpy(&c.data[k * 24 + 16], &r, 2);
-    std::memcpy(&c.data[k * 24 + 20], &t, 4);
-  }
-  return c;
-}
+// x y z intensity (float32), ring (uint16), time (float32 s): the cloud both readers are tested on.
+sensor_msgs::PointCloud2 Cloud(double stamp, int n) { return test::RingTimeCloud(stamp, n); }
 
 struct BagPair {
   fs::path ros1;

@@ -13,6 +13,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/io/rosbag_reader.h"
 #include "fusemap/io/topic_select.h"
+#include "ros1_test_messages.h"
 #include "rosbag_tf.h"
 
 namespace fusemap {
@@ -165,18 +166,7 @@ sensor_msgs::PointCloud2 DriverCloud(Driver d, const std::string& frame) {
 }
 
 geometry_msgs::TransformStamped Tf(const char* parent, const char* child, const SE3& T) {
-  geometry_msgs::TransformStamped t;
-  t.header.stamp = ros::Time(kStamp);
-  t.header.frame_id = parent;
-  t.child_frame_id = child;
-  t.transform.translation.x = T.p.x();
-  t.transform.translation.y = T.p.y();
-  t.transform.translation.z = T.p.z();
-  t.transform.rotation.x = T.q.x();
-  t.transform.rotation.y = T.q.y();
-  t.transform.rotation.z = T.q.z();
-  t.transform.rotation.w = T.q.w();
-  return t;
+  return test::Tf(parent, child, T, ros::Time(kStamp));
 }
 
 const SE3 kBaseImu(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())),

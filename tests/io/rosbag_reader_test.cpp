@@ -20,6 +20,7 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
+#include "ros1_test_messages.h"
 #include "test_support.h"
 
 namespace fusemap {
@@ -35,55 +36,10 @@ fs::path TempDir() {
 
 ros::Time T(double s) { return ros::Time(s); }
 
-std_msgs::Header Header(double s, const char* frame) {
-  std_msgs::Header h;
-  h.stamp = T(s);
-  h.frame_id = frame;
-  return h;
-}
+using test::Header;
 
-// A cloud of n points with fields x y z intensity (float32), ring (uint16), time (float32 s).
-sensor_msgs::PointCloud2 Cloud(double stamp, int n) {
-  sensor_msgs::PointCloud2 c;
-  c.header = Header(stamp, "lidar");
-  c.height = 1;
-  c.width = n;
-  const char* names[] = {"x", "y", "z", "intensity"};
-  for (int i = 0; i < 4; ++i) {
-    sensor_msgs::PointField f;
-    f.name = names[i];
-    f.offset = 4 * i;
-    f.datatype = sensor_msgs::PointField::FLOAT32;
-    f.count = 1;
-    c.fields.push_back(f);
-  }
-  sensor_msgs::PointField ring;
-  ring.name = "ring";
-  ring.offset = 16;
-  ring.datatype = sensor_msgs::PointField::UINT16;
-  ring.count = 1;
-  c.fields.push_back(ring);
-  sensor_msgs::PointField time;
-  time.name = "time";
-  time.offset = 20;
-  time.datatype = sensor_msgs::PointField::FLOAT32;
-  time.count = 1;
-  c.fields.push_back(time);
-  c.point_step = 24;
-  c.row_step = c.point_step * n;
-  c.is_dense = false;
-  c.data.resize(c.row_step);
-  for (int k = 0; k < n; ++k) {
-    float v[4] = {1.0f + k, 2.0f * k, -0.5f, 10.0f + k};
-    if (k == 3) v[0] = NAN;  // dropped
-    const uint16_t r = static_cast<uint16_t>(k % 16);
-    const float t = -0.05f + 0.1f * k / (n - 1);
-    std::memcpy(&c.data[k * 24], v, 16);
-    std::memcpy(&c.data[k * 24 + 16], &r, 2);
-    std::memcpy(&c.data[k * 24 + 20], &t, 4);
-  }
-  return c;
-}
+// x y z intensity (float32), ring (uint16), time (float32 s): the cloud both readers are tested on.
+sensor_msgs::PointCloud2 Cloud(double stamp, int n) { return test::RingTimeCloud(stamp, n); }
 
 // 2 s of IMU at 100 Hz, odometry at 10 Hz, twist at 10 Hz, fixes at 1 Hz, clouds at 2 Hz, and a
 // std_msgs/String topic. Record time = header stamp + 5 ms.

@@ -19,6 +19,7 @@
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/sim/simulate.h"
+#include "ros1_test_messages.h"
 #include "rosbag_tf.h"
 #include "sim_test_util.h"
 #include "test_support.h"
@@ -76,21 +77,7 @@ sensor_msgs::PointCloud2 ToCloud(const LidarScan& scan) {
   return c;
 }
 
-geometry_msgs::TransformStamped Tf(const std::string& parent, const std::string& child,
-                                   const SE3& T, ros::Time stamp) {
-  geometry_msgs::TransformStamped t;
-  t.header.stamp = stamp;
-  t.header.frame_id = parent;
-  t.child_frame_id = child;
-  t.transform.translation.x = T.p.x();
-  t.transform.translation.y = T.p.y();
-  t.transform.translation.z = T.p.z();
-  t.transform.rotation.x = T.q.x();
-  t.transform.rotation.y = T.q.y();
-  t.transform.rotation.z = T.q.z();
-  t.transform.rotation.w = T.q.w();
-  return t;
-}
+using test::Tf;
 
 // A simulated drive as a bag with only /points, /imu/data and /tf_static (imu_link -> velodyne).
 struct SimBag {
