@@ -206,7 +206,7 @@ int KeyFrameGraph::AddImu(int i, int j, std::shared_ptr<ImuPreintegration> prein
   ImuFactor* raw = factor.get();
   AddFactor(FactorType::kImu,
             {{i, Block::kPose}, {i, Block::kSpeedBias}, {j, Block::kPose}, {j, Block::kSpeedBias}},
-            std::move(factor))
+            WithCovarianceScale(FactorType::kImu, std::move(factor)))
       .relinearize = [raw](const double* speed_bias_i, const double*) {
     return raw->RelinearizeIfNeeded(speed_bias_i);
   };
@@ -232,7 +232,8 @@ int KeyFrameGraph::AddWheelFactor(int i, int j, std::unique_ptr<ceres::CostFunct
   if (!factor) throw Error("KeyFrameGraph: null wheel factor");
   std::vector<BlockRef> blocks = {{i, Block::kPose}, {i, Block::kSpeedBias}, {j, Block::kPose}};
   if (factor->parameter_block_sizes().size() == 4) blocks.push_back({i, Block::kScale});
-  AddFactor(FactorType::kWheel, blocks, std::move(factor)).relinearize = std::move(relinearize);
+  AddFactor(FactorType::kWheel, blocks, WithCovarianceScale(FactorType::kWheel, std::move(factor)))
+      .relinearize = std::move(relinearize);
   return NumFactors() - 1;
 }
 

@@ -1,6 +1,7 @@
 // KeyFrameGraph's noise-model checks: chi^2 per factor type, the redundancy of each type (what
 // the estimated states leave of its residual dimension), the covariance scales of the lidar
-// odometry and loop factors and their estimation from the residuals (variance components).
+// odometry, loop, IMU and wheel factors and their estimation from the residuals (variance
+// components).
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
@@ -16,13 +17,14 @@ namespace fusemap {
 namespace {
 
 bool HasCovarianceScale(FactorType type) {
-  return type == FactorType::kLidar || type == FactorType::kLoop;
+  return type == FactorType::kLidar || type == FactorType::kLoop || type == FactorType::kImu ||
+         type == FactorType::kWheel;
 }
 
 void CheckScalable(FactorType type) {
   if (!HasCovarianceScale(type)) {
     throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) +
-                " factors have no covariance scale (only lidar and loop factors do)");
+                " factors have no covariance scale (only lidar, loop, IMU and wheel factors do)");
   }
 }
 

@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# The KITTI 00 route, simulated once and mapped three ways:
+# The KITTI 00 route, simulated once and mapped three ways and as an ablation:
 #   bench/kitti00/run.sh BUILD_DIR [WORK_DIR]
 # simulates the route of KITTI odometry sequence 00 (poses/00.txt: 4541 scans, 3.7 km, 470 s) with
 # sim.yaml into WORK_DIR/drive (default WORK_DIR /tmp/fusemap-kitti00; kept and reused while
 # sim.yaml and the pose files are unchanged), then runs `fusemap run` with lidar_imu_loops.yaml,
 # all.yaml and lidar_loops.yaml, each under /usr/bin/time -v, and prints one table: APE RMSE of the
 # optimized key frames (SE(3)-aligned), RPE of consecutive key frames, key frames, loops, wall
-# time and peak RSS. Needs jq. The data folder is $FUSEMAP_DATA or ../shared/data beside the
+# time and peak RSS; then `fusemap run --ablation` with all.yaml and its rows (APE, chi^2 /
+# redundancy and covariance scale per factor type). Needs jq. The data folder is $FUSEMAP_DATA or ../shared/data beside the
 # repository.
 set -euo pipefail
 
@@ -77,4 +78,21 @@ done
 echo
 printf '%-16s %10s %9s %9s %6s %9s %9s\n' config "APE SE3 m" "RPE m" keyframes loops "wall s" "RSS MiB"
 for row in "${rows[@]}"; do echo "$row"; done
+
+# The ablation: the front end once, the back end on each factor subset (all.yaml otherwise), each
+# row's APE and chi^2 / redundancy per factor type (robust; covariance scale after calibration).
+out="$work/run-ablation"
+echo
+echo "== fusemap run --ablation (all.yaml)"
+if "$fusemap" run "$drive" --out "$out" --config "$here/all.yaml" --ablation \
+  > "$work/ablation.log" 2>&1; then
+  jq -r '.ablation[] | [.name, (.keyframes_error.ape_rmse_se3_aligned * 1000 | round / 1000 | tostring),
+      (.consistency.by_type | to_entries | map(.key + " " +
+        ((.value.robust_chi2_per_redundancy // 0) * 100 | round / 100 | tostring) + " (x" +
+        (.value.covariance_scale * 1000 | round / 1000 | tostring) + ")") | join(", "))]
+      | join(" | ")' "$out/report.json"
+else
+  echo "   failed: see $work/ablation.log" >&2
+  status=1
+fi
 exit $status

@@ -232,6 +232,12 @@ SensorLog ReadKittiRaw(const std::string& drive_dir, const KittiReadOptions& opt
                                         : "oxts vf: the INS's forward velocity (reference-derived)",
                               !simulated};
   log.stream_sources.gnss = {"oxts lat/lon/alt: the INS's solution, the ground truth itself", true};
+  // A simulated drive states its encoder's white-noise density (oxts/noise.txt).
+  const fs::path noise = drive / "oxts" / "noise.txt";
+  if (simulated && fs::exists(noise)) {
+    log.stated_noise.wheel_speed = ReadKittiCalibValues(noise.string(), "wheel_speed", 1)[0];
+    log.stated_noise.source = "oxts/noise.txt: the simulated encoder's stated density";
+  }
   const fs::path gnss_dir = drive / "gnss";
   if (fs::exists(gnss_dir)) {
     log.gnss = ReadGnssFolder(gnss_dir, options);

@@ -67,6 +67,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.gyro_white_xyz", c.noise.imu.gyro_white_xyz, 0.0, 100.0);
   v("noise.lidar_covariance_scale", c.noise.lidar_covariance_scale, kTiny, 1e12);
   v("noise.calibrate_lidar", c.noise.calibrate_lidar);
+  v("noise.calibrate_imu_wheel", c.noise.calibrate_imu_wheel);
   v("noise.calibration_rounds", c.noise.calibration_rounds, 1, 20);
   v("noise.calibration_min_factors", c.noise.calibration_min_factors, 1, 1000000);
   v("noise.prior_position_sigma_m", c.noise.prior_position_sigma_m, kTiny, 1e6);

@@ -1,5 +1,6 @@
-// The session's lidar and loop covariances: the scale they are used at, and their calibration
-// from the residuals after the final solve (KeyFrameGraph::CalibrateCovarianceScales).
+// The session's covariance scales: the lidar and loop ones as used, and the calibration of the
+// lidar, loop, IMU and wheel scales from the residuals after the final solve
+// (KeyFrameGraph::CalibrateCovarianceScales).
 #include <string>
 #include <vector>
 
@@ -28,6 +29,10 @@ void GraphSession::CalibrateCovariances() {
   };
   offer(use_.lidar, graph_.NumKeyFrames() - 1, FactorType::kLidar);
   offer(use_.loop, loops_, FactorType::kLoop);
+  if (ctx_.config->noise.calibrate_imu_wheel) {
+    offer(use_.imu, imu_factors_, FactorType::kImu);
+    offer(use_.wheel, wheel_factors_, FactorType::kWheel);
+  }
   if (types.empty()) return;
   calibration_ = graph_.CalibrateCovarianceScales(types, ctx_.config->noise.calibration_rounds);
   for (size_t i = solves_.size(); i < graph_.reports().size(); ++i) {

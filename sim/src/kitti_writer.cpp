@@ -244,6 +244,16 @@ WriteSummary WriteKittiRaw(const SimResult& res, const std::string& out_dir) {
     }
     sum.bytes += ts.Close();
     sum.oxts_packets = res.truth.size();
+    // The encoder's noise as the density fusemap's noise.wheel_speed takes: white noise of
+    // sigma_mps on each sample at the IMU period dt is a density of sigma_mps * sqrt(dt).
+    const double dt = static_cast<double>(std::llround(1e9 / cfg.imu.rate_hz)) * 1e-9;
+    Out n(drive / "oxts" / "noise.txt");
+    n.Write(Fmt("wheel_speed: %.9g\n", cfg.wheel.sigma_mps * std::sqrt(dt)));
+    n.Write(
+        "note: white-noise density of the simulated wheel encoder (vf) in m/s/sqrt(Hz), its "
+        "per-sample sigma times the square root of the sample period (scale error not "
+        "included)\n");
+    sum.bytes += n.Close();
   }
 
   // GNSS fixes, each epoch its own file like oxts/.

@@ -1,6 +1,6 @@
 // The key-frame graph's consistency figures (chi^2 per factor type against its dimension and its
 // redundancy) on graphs with noise drawn at the stated covariances, and the calibration of the
-// lidar and loop covariance scales from the residuals.
+// covariance scales (lidar, loop, IMU, wheel) from the residuals.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -202,9 +202,33 @@ TEST(KeyFrameGraphConsistency, CalibrationRecoversMisstatedCovarianceScales) {
   }
 }
 
-TEST(KeyFrameGraphConsistency, CovarianceScalesOnlyForLidarAndLoops) {
+// The IMU factors of the simulated drive keep ~0.3 % of their dimension: below the calibration's
+// floor (a quarter of it), so a misstated IMU scale is left as configured while the lidar scale
+// next to it is estimated.
+TEST(KeyFrameGraphConsistency, CalibrationLeavesATypeWithoutRedundancyAlone) {
+  const SimulatedDrive d = SimulateDrive(Drive(120, 43));
+  auto g = GraphOf(d);
+  g->SetCovarianceScale(FactorType::kImu, 4.0);
+  g->SetCovarianceScale(FactorType::kLidar, 4.0);
+  g->Optimize(SolveKind::kBatch);
+  g->Optimize(SolveKind::kBatch);
+  const auto rounds =
+      g->CalibrateCovarianceScales({FactorType::kLidar, FactorType::kImu}, /*max_rounds=*/4);
+  ASSERT_FALSE(rounds.empty());
+  EXPECT_EQ(rounds.back().chi2_per_redundancy.count("imu"), 0u);
+  EXPECT_DOUBLE_EQ(g->CovarianceScale(FactorType::kImu), 4.0);
+  EXPECT_NEAR(g->CovarianceScale(FactorType::kLidar), 1.0, 0.2);
+  EXPECT_DOUBLE_EQ(g->Consistency(false).by_type.at("imu").covariance_scale, 4.0);
+}
+
+TEST(KeyFrameGraphConsistency, CovarianceScalesForLidarLoopImuAndWheelOnly) {
   KeyFrameGraph g{KeyFrameGraphConfig{}};
-  EXPECT_THROW(g.SetCovarianceScale(FactorType::kImu, 2.0), Error);
+  g.SetCovarianceScale(FactorType::kImu, 2.0);
+  g.SetCovarianceScale(FactorType::kWheel, 0.5);
+  EXPECT_DOUBLE_EQ(g.CovarianceScale(FactorType::kImu), 2.0);
+  EXPECT_DOUBLE_EQ(g.CovarianceScale(FactorType::kWheel), 0.5);
+  EXPECT_THROW(g.SetCovarianceScale(FactorType::kGnss, 2.0), Error);
+  EXPECT_THROW(g.SetCovarianceScale(FactorType::kPrior, 2.0), Error);
   EXPECT_THROW(g.SetCovarianceScale(FactorType::kLidar, 0.0), ConfigError);
   EXPECT_THROW(g.SetCovarianceScale(FactorType::kLoop, std::nan("")), ConfigError);
   EXPECT_THROW(g.CalibrateCovarianceScales({FactorType::kGnss}, 2), Error);

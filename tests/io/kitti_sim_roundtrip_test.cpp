@@ -3,6 +3,7 @@
 // convention of the writer and the reader agree.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "fusemap/core/so3.h"
@@ -69,6 +70,18 @@ TEST(KittiSimRoundTrip, ImuWheelAndGnss) {
     ASSERT_EQ(a.status, b.status);
   }
   EXPECT_LT((log.extrinsics.p_b_a - Eigen::Vector3d(0.2, -0.1, 1.1)).norm(), 1e-12);
+}
+
+// The writer states the encoder's noise as a density (oxts/noise.txt): 0.05 m/s on each sample
+// at 100 Hz is 0.005 m/s/sqrt(Hz). The IMU densities are not stated (the configured ones stay).
+TEST(KittiSimRoundTrip, StatesTheEncoderNoiseDensity) {
+  const RoundTrip& rt = Shared();
+  const sim::SimConfig c = SmallDrive();
+  EXPECT_NEAR(rt.log.stated_noise.wheel_speed, c.wheel.sigma_mps / std::sqrt(c.imu.rate_hz), 1e-12);
+  EXPECT_NEAR(rt.log.stated_noise.wheel_speed, 0.005, 1e-12);
+  EXPECT_EQ(rt.log.stated_noise.gyro_white, 0.0);
+  EXPECT_EQ(rt.log.stated_noise.wheel_lateral, 0.0);
+  EXPECT_FALSE(rt.log.stated_noise.source.empty());
 }
 
 TEST(KittiSimRoundTrip, GroundTruthAndOxtsPoses) {

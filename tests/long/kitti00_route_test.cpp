@@ -1,10 +1,12 @@
 // The KITTI odometry 00 route simulated with bench/kitti00/sim.yaml and mapped with the three
 // configurations of bench/kitti00/ (as bench/kitti00/run.sh does): the APE targets of the
-// optimized key frames against the simulator's ground truth. One test case, so that the 3.7 km
+// optimized key frames against the simulator's ground truth, and the ablation of all.yaml (each
+// added sensor no worse than the variant without it). One test case, so that the 3.7 km
 // drive is simulated once; it is written to a folder unique to the process and removed after.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -49,9 +51,11 @@ TEST(Kitti00Route, AccuracyTargets) {
     drive = sim::WriteKittiRaw(sim_result, (scratch.path / "drive").string()).drive_dir;
   }
 
-  auto run = [&](const std::string& name) {
+  auto run = [&](const std::string& name, bool ablation) {
     const PipelineConfig c = LoadPipelineConfig((bench / (name + ".yaml")).string());
-    const RunResult r = RunPipeline(c, drive, (scratch.path / name).string());
+    RunOptions o;
+    o.ablation = ablation;
+    const RunResult r = RunPipeline(c, drive, (scratch.path / name).string(), {}, o);
     EXPECT_GT(r.keyframes, 1000) << name;
     EXPECT_GT(r.loops, 20) << name;
     EXPECT_TRUE(r.keyframes_error.available) << name;
@@ -60,9 +64,9 @@ TEST(Kitti00Route, AccuracyTargets) {
                 r.keyframes_error.rpe_rmse, r.time_s);
     return r;
   };
-  const RunResult imu = run("lidar_imu_loops");
-  const RunResult all = run("all");
-  const RunResult lidar = run("lidar_loops");
+  const RunResult imu = run("lidar_imu_loops", false);
+  const RunResult all = run("all", true);  // and the ablation on its front end
+  const RunResult lidar = run("lidar_loops", false);
   EXPECT_GT(imu.imu_factors, 1000);
   EXPECT_GT(all.gnss_factors, 300);
   EXPECT_EQ(lidar.imu_factors, 0);
@@ -71,6 +75,32 @@ TEST(Kitti00Route, AccuracyTargets) {
   EXPECT_LE(all.keyframes_error.ape_rmse_se3, 0.3);  // with GNSS (1 Hz, 1 m / 2 m)
   // The IMU must not make it worse than lidar and loops alone.
   EXPECT_LE(imu.keyframes_error.ape_rmse_se3, lidar.keyframes_error.ape_rmse_se3);
+
+  // The ablation: each sensor added along the chain no worse than the variant without it, with
+  // < without x (1 + 10 %), and lidar + loops + IMU the best row or within 10 % of it.
+  constexpr double kTol = 0.10;
+  auto ape = [&](const std::string& slug) {
+    for (const AblationRow& a : all.ablation) {
+      if (a.slug == slug) return a.keyframes_error.ape_rmse_se3;
+    }
+    ADD_FAILURE() << "no ablation row " << slug;
+    return 0.0;
+  };
+  double best = 1e9;
+  for (const AblationRow& a : all.ablation) {
+    ASSERT_TRUE(a.keyframes_error.available) << a.name;
+    std::printf("%-16s APE %.4f m\n", a.name.c_str(), a.keyframes_error.ape_rmse_se3);
+    best = std::min(best, a.keyframes_error.ape_rmse_se3);
+  }
+  const std::vector<std::pair<const char*, const char*>> added = {{"loops", "lidar"},
+                                                                  {"imu", "loops"},
+                                                                  {"imu_encoder", "imu"},
+                                                                  {"gnss", "loops"},
+                                                                  {"all", "imu_encoder"}};
+  for (const auto& [with, without] : added) {
+    EXPECT_LT(ape(with), ape(without) * (1.0 + kTol)) << with << " vs " << without;
+  }
+  EXPECT_LT(ape("imu"), best * (1.0 + kTol));
 }
 
 }  // namespace

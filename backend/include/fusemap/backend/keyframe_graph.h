@@ -17,7 +17,7 @@
 // kept in both cases for the marginal covariances.
 //
 // Consistency() measures chi^2 per factor type against its dimension and its redundancy
-// (consistency.h). The lidar odometry and loop covariances carry a scale per type
+// (consistency.h). The lidar odometry, loop, IMU and wheel covariances carry a scale per type
 // (SetCovarianceScale, 1 to start) that CalibrateCovarianceScales estimates from the residuals.
 //
 // Optimization is incremental (Optimize() warm-starts from the current states and adds the
@@ -133,11 +133,13 @@ class KeyFrameGraph {
   /// `redundancy`, also what the parameters leave of each type's dimension (one sparse
   /// factorization of J^T J and a few solves). Throws NumericError when J^T J cannot be factored.
   ConsistencyReport Consistency(bool redundancy = true);
-  /// Scales the covariances of every factor of `type` (kLidar or kLoop; Error otherwise) by
+  /// Scales the covariances of every factor of `type` (kLidar, kLoop, kImu or kWheel; Error
+  /// otherwise) by
   /// `scale` relative to the ones they were added with (finite, > 0; ConfigError otherwise).
   void SetCovarianceScale(FactorType type, double scale);
   double CovarianceScale(FactorType type) const;
-  /// Variance-component estimation: per round, each of `types` (kLidar, kLoop) whose factors
+  /// Variance-component estimation: per round, each of `types` (those of SetCovarianceScale) whose
+  /// factors
   /// within the gate (chi^2 without the robust loss below the 99.9 % quantile of chi^2 of their
   /// dimension, times the type's median chi^2 over chi^2's median; the others count as
   /// outliers) keep a redundancy of at least min_redundancy and min_fraction of their

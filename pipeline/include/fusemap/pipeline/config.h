@@ -72,6 +72,8 @@ struct NoiseConfig {
   /// lidar_covariance_scale) from the residuals, chi^2 / redundancy per type, re-solving after
   /// each of at most calibration_rounds rounds (KeyFrameGraph::CalibrateCovarianceScales).
   bool calibrate_lidar = true;
+  /// With calibrate_lidar, the IMU and wheel covariance scales too, by the same rounds and guards.
+  bool calibrate_imu_wheel = true;
   int calibration_rounds = 5;
   /// A factor type with fewer factors than this keeps its configured covariance (noted).
   int calibration_min_factors = 20;
