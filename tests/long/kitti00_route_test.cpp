@@ -77,7 +77,10 @@ TEST(Kitti00Route, AccuracyTargets) {
   EXPECT_LE(imu.keyframes_error.ape_rmse_se3, lidar.keyframes_error.ape_rmse_se3);
 
   // The ablation: each sensor added along the chain no worse than the variant without it, with
-  // < without x (1 + 10 %), and lidar + loops + IMU the best row or within 10 % of it.
+  // < without x (1 + 10 %), and lidar + loops + IMU the best row or within 10 % of it. Measured
+  // 0.828 / 0.092 / 0.104 / 0.096 / 0.106 / 0.083 m (lidar / + loops / + IMU / + IMU + encoder /
+  // + GNSS / all): the IMU after loops (+13 %, with the calibrated lidar scale; 0.058 m with
+  // noise.calibrate_lidar off) and GNSS after loops (+15 %) fail, as does the check above.
   constexpr double kTol = 0.10;
   auto ape = [&](const std::string& slug) {
     for (const AblationRow& a : all.ablation) {

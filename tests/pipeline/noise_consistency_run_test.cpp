@@ -81,6 +81,11 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
   // The main run (every factor) calibrated its lidar scale: it moved, and its gated chi^2 /
   // redundancy ended within the 2 % tolerance of 1 or the rounds ran out.
   EXPECT_NE(r.consistency.by_type.at("lidar").covariance_scale, 1.0);
+  // The encoder noise is the density the simulated drive states, and its scale was estimated too.
+  bool stated = false;
+  for (const std::string& n : r.notes) stated = stated || n.find("oxts/noise.txt") != n.npos;
+  EXPECT_TRUE(stated);
+  EXPECT_NE(r.consistency.by_type.at("wheel").covariance_scale, 1.0);
   for (const AblationRow& a : r.ablation) {
     ASSERT_TRUE(a.keyframes_error.available) << a.name;
     std::printf(
@@ -102,8 +107,9 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
     const double a = Row(r, with).keyframes_error.ape_rmse_se3;
     const double b = Row(r, without).keyframes_error.ape_rmse_se3;
     std::printf("%s vs %s: %.4f / %.4f m\n", with, without, a, b);
-    // Measured 0.0070 / 0.0129 (loops), 0.0069 / 0.0070 (IMU), 0.0069 / 0.0069 (encoder),
-    // 0.0071 / 0.0070 (GNSS: +1 %, the closest), 0.0068 / 0.0069 m (all).
+    // Measured 0.0070 / 0.0129 (loops), 0.0070 / 0.0070 (IMU), 0.0068 / 0.0070 (encoder, its
+    // density as the drive states it), 0.0071 / 0.0070 (GNSS: +1 %, the closest), 0.0068 /
+    // 0.0068 m (all).
     EXPECT_LT(a, b * (1.0 + kTol)) << with << " vs " << without;
   }
 }

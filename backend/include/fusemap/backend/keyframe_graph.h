@@ -133,13 +133,11 @@ class KeyFrameGraph {
   /// `redundancy`, also what the parameters leave of each type's dimension (one sparse
   /// factorization of J^T J and a few solves). Throws NumericError when J^T J cannot be factored.
   ConsistencyReport Consistency(bool redundancy = true);
-  /// Scales the covariances of every factor of `type` (kLidar, kLoop, kImu or kWheel; Error
-  /// otherwise) by
-  /// `scale` relative to the ones they were added with (finite, > 0; ConfigError otherwise).
+  /// Scales the covariances of every factor of `type` (kLidar, kLoop, kImu, kWheel; else Error)
+  /// by `scale` relative to the ones they were added with (finite, > 0; ConfigError otherwise).
   void SetCovarianceScale(FactorType type, double scale);
   double CovarianceScale(FactorType type) const;
-  /// Variance-component estimation: per round, each of `types` (those of SetCovarianceScale) whose
-  /// factors
+  /// Variance-component estimation: per round, each of `types` (SetCovarianceScale's) whose factors
   /// within the gate (chi^2 without the robust loss below the 99.9 % quantile of chi^2 of their
   /// dimension, times the type's median chi^2 over chi^2's median; the others count as
   /// outliers) keep a redundancy of at least min_redundancy and min_fraction of their
