@@ -31,7 +31,17 @@ void GraphSession::CalibrateCovariances() {
   offer(use_.loop, loops_, FactorType::kLoop);
   if (ctx_.config->noise.calibrate_imu_wheel) {
     offer(use_.imu, imu_factors_, FactorType::kImu);
-    offer(use_.wheel, wheel_factors_, FactorType::kWheel);
+    // A wheel noise the log states in full (a bag's twist covariance) is kept: one scale would
+    // override it. A simulated drive states the forward term only; the vehicle constraint's
+    // lateral and vertical terms are what the scale estimates there.
+    const StatedNoise& s = ctx_.log->stated_noise;
+    const bool stated = ctx_.config->noise.from_log && s.wheel_speed > 0.0 &&
+                        s.wheel_lateral > 0.0 && s.wheel_vertical > 0.0;
+    if (stated && use_.wheel) {
+      notes_.push_back("wheel covariance not calibrated: the log states its noise in full");
+    } else {
+      offer(use_.wheel, wheel_factors_, FactorType::kWheel);
+    }
   }
   if (types.empty()) return;
   calibration_ = graph_.CalibrateCovarianceScales(types, ctx_.config->noise.calibration_rounds);
