@@ -228,6 +228,12 @@ void AddStreamSourcesAndGnss(const fs::path& drive, const KittiReadOptions& opti
                                !simulated};
   log->stream_sources.gnss = {"oxts lat/lon/alt: the INS's solution, the ground truth itself",
                               true};
+  // A simulated drive states its encoder's white-noise density (oxts/noise.txt).
+  const fs::path noise = drive / "oxts" / "noise.txt";
+  if (simulated && fs::exists(noise)) {
+    log->stated_noise.wheel_speed = ReadKittiCalibValues(noise.string(), "wheel_speed", 1)[0];
+    log->stated_noise.source = "oxts/noise.txt: the simulated encoder's stated density";
+  }
   const fs::path gnss_dir = drive / "gnss";
   if (fs::exists(gnss_dir)) {
     log->gnss = ReadGnssFolder(gnss_dir, options);
