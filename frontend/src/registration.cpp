@@ -127,29 +127,47 @@ double RmsRange(const std::vector<Eigen::Vector3d>& source) {
 
 }  // namespace
 
-RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& source,
-                                        const VoxelPlaneMap& target, const SE3& T_init,
-                                        const RegistrationOptions& options, const SE3* T_anchor) {
-  RegistrationResult res;
-  res.T_target_source = T_init;
-  if (source.empty() || target.Empty()) return res;
-  const double gate = options.max_correspondence_distance;
-  const double kernel_min = std::min(options.kernel_scale_min, gate / 3.0);
-  double kernel = options.kernel_scale_start > 0.0
-                      ? std::clamp(options.kernel_scale_start, kernel_min, gate / 3.0)
-                      : gate / 3.0;
-  const double tight = 3.0 * kernel_min;
+namespace {
+
+// The robust kernel's annealing schedule of one registration.
+struct Schedule {
+  double gate = 0.0;        // correspondence gate [m]
+  double kernel_min = 0.0;  // finest kernel scale
+  double tight = 0.0;       // inlier distance counted as a tight correspondence
+  double kernel = 0.0;      // current kernel scale
+};
+
+Schedule MakeSchedule(const RegistrationOptions& options) {
+  Schedule s;
+  s.gate = options.max_correspondence_distance;
+  s.kernel_min = std::min(options.kernel_scale_min, s.gate / 3.0);
+  s.kernel = options.kernel_scale_start > 0.0
+                 ? std::clamp(options.kernel_scale_start, s.kernel_min, s.gate / 3.0)
+                 : s.gate / 3.0;
+  s.tight = 3.0 * s.kernel_min;
+  return s;
+}
+
+// The last step taken, for the acceptance of a solve that ran out of iterations.
+struct LastStep {
+  double rot = 0.0;
+  double trans = 0.0;
+};
+
+// Gauss-Newton iterations with kernel annealing; sets res->iterations and res->converged.
+SE3 Iterate(const std::vector<Eigen::Vector3d>& source, const VoxelPlaneMap& target,
+            const SE3& T_init, const RegistrationOptions& options, Schedule* sched, LastStep* last,
+            RegistrationResult* res) {
   const bool degeneracy_on = options.degeneracy_threshold > 0.0;
-  res.lever_arm = RmsRange(source);
   SE3 T = T_init;
-  double last_rot = 0.0, last_trans = 0.0;
   for (int it = 0; it < options.max_iterations; ++it) {
-    const Accum a = Linearize(source, target, T, gate, kernel, options.point_noise, tight);
-    res.iterations = it + 1;
+    const Accum a =
+        Linearize(source, target, T, sched->gate, sched->kernel, options.point_noise, sched->tight);
+    res->iterations = it + 1;
     if (a.n < 6) break;
     Vector6d dx;
     const Degeneracy d = degeneracy_on
-                             ? Analyse(a.H, a.w_sum, res.lever_arm, options.degeneracy_threshold)
+                             ? Analyse(a.H, a.w_sum, res->lever_arm, options.degeneracy_threshold)
                              : Degeneracy{};
     if (d.k == 6) break;  // nothing constrained
     if (options.rotation_only) {
@@ -160,27 +178,60 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
     }
     if (!dx.allFinite()) break;
     T = SE3(T.q * so3::ExpQ(dx.tail<3>()), T.p + T.R() * dx.head<3>());
-    last_rot = dx.tail<3>().norm();
-    last_trans = dx.head<3>().norm();
+    last->rot = dx.tail<3>().norm();
+    last->trans = dx.head<3>().norm();
     // Anneal the kernel once the step is small at the current scale; converge at the finest.
     const bool settled = dx.tail<3>().norm() < options.convergence_rotation &&
                          dx.head<3>().norm() < options.convergence_translation;
     const bool coarse_settled = dx.tail<3>().norm() < 1e-3 && dx.head<3>().norm() < 1e-2;
-    if (kernel > kernel_min && (settled || coarse_settled)) {
-      kernel = std::max(kernel_min, 0.5 * kernel);
+    if (sched->kernel > sched->kernel_min && (settled || coarse_settled)) {
+      sched->kernel = std::max(sched->kernel_min, 0.5 * sched->kernel);
     } else if (settled) {
-      res.converged = true;
+      res->converged = true;
       break;
     }
   }
+  return T;
+}
+
+// The information of the solution: the Gauss-Newton Hessian over the residual variance, with no
+// confidence where the geometry gives none (the degenerate eigen-components removed in the
+// scaled frame of the analysis, mapped back).
+void SetInformation(const Accum& a, const Degeneracy& d, RegistrationResult* res) {
+  const double sigma2 = std::max(a.w_r2 / a.w_sum, 1e-8);
+  Matrix6d H = a.H;
+  if (d.k > 0) {
+    Matrix6d Hy = Matrix6d::Zero();
+    for (int i = d.k; i < 6; ++i) Hy += d.lambda[i] * d.V.col(i) * d.V.col(i).transpose();
+    H = a.w_sum * d.e.asDiagonal() * Hy * d.e.asDiagonal();
+  }
+  res->information = H / sigma2;
+  Eigen::SelfAdjointEigenSolver<Matrix6d> es(a.H);
+  const double lmax = es.eigenvalues()[5];
+  res->conditioning = lmax > 0.0 ? es.eigenvalues()[0] / lmax : 0.0;
+}
+
+}  // namespace
+
+RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& source,
+                                        const VoxelPlaneMap& target, const SE3& T_init,
+                                        const RegistrationOptions& options, const SE3* T_anchor) {
+  RegistrationResult res;
+  res.T_target_source = T_init;
+  if (source.empty() || target.Empty()) return res;
+  Schedule sched = MakeSchedule(options);
+  res.lever_arm = RmsRange(source);
+  LastStep last;
+  SE3 T = Iterate(source, target, T_init, options, &sched, &last, &res);
   // Final statistics at the solution; in degenerate directions the pose is the anchor's.
-  Accum a = Linearize(source, target, T, gate, kernel, options.point_noise, tight);
+  Accum a =
+      Linearize(source, target, T, sched.gate, sched.kernel, options.point_noise, sched.tight);
   Degeneracy d;
   if (a.n > 6) {
     d = Analyse(a.H, a.w_sum, res.lever_arm, options.degeneracy_threshold);
     if (d.k > 0 && d.k < 6) {
       T = KeepAnchor(T, T_anchor ? *T_anchor : T_init, d);
-      a = Linearize(source, target, T, gate, kernel, options.point_noise, tight);
+      a = Linearize(source, target, T, sched.gate, sched.kernel, options.point_noise, sched.tight);
     }
     res.min_scaled_eigenvalue = d.lambda[0];
     res.num_degenerate = d.k;
@@ -192,22 +243,8 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
   res.fitness = a.n_tight > 0 ? std::sqrt(a.r2 / a.n_tight) : 0.0;
   // Out of iterations while still creeping (GN hopping between two correspondence sets at the
   // millimetre level) is accepted; a large last step is not.
-  const bool settled_enough = res.iterations > 0 && last_rot < 1e-3 && last_trans < 1e-2;
-  if (a.n > 6 && a.w_sum > 0.0) {
-    const double sigma2 = std::max(a.w_r2 / a.w_sum, 1e-8);
-    Matrix6d H = a.H;
-    if (d.k > 0) {
-      // No confidence where the geometry gives none: the degenerate eigen-components removed
-      // (in the scaled frame of the analysis, mapped back).
-      Matrix6d Hy = Matrix6d::Zero();
-      for (int i = d.k; i < 6; ++i) Hy += d.lambda[i] * d.V.col(i) * d.V.col(i).transpose();
-      H = a.w_sum * d.e.asDiagonal() * Hy * d.e.asDiagonal();
-    }
-    res.information = H / sigma2;
-    Eigen::SelfAdjointEigenSolver<Matrix6d> es(a.H);
-    const double lmax = es.eigenvalues()[5];
-    res.conditioning = lmax > 0.0 ? es.eigenvalues()[0] / lmax : 0.0;
-  }
+  const bool settled_enough = res.iterations > 0 && last.rot < 1e-3 && last.trans < 1e-2;
+  if (a.n > 6 && a.w_sum > 0.0) SetInformation(a, d, &res);
   res.usable = (res.converged || settled_enough) && a.n_tight >= options.min_correspondences &&
                d.k < 6 && res.information.allFinite() && T.p.allFinite() &&
                T.q.coeffs().allFinite();
