@@ -89,7 +89,7 @@ void PrintConsistency(std::FILE* out, const pipeline::RunResult& r) {
   if (r.consistency.by_type.empty()) return;
   std::fprintf(out, "noise-model consistency after the final solve%s:\n",
                r.calibration.empty() ? ""
-                                     : (" (lidar and loop covariances calibrated in " +
+                                     : (" (covariance scales calibrated in " +
                                         std::to_string(r.calibration.size()) + " round(s))")
                                            .c_str());
   for (const std::string& line : FormatConsistency(r.consistency)) {

@@ -258,7 +258,8 @@ int KeyFrameGraph::AddLoopClosure(int i, int j, const RelativePoseMeasurement& m
 
 int KeyFrameGraph::AddOdometry(int i, int j, const RelativePoseMeasurement& measurement) {
   AddFactor(FactorType::kOdometry, {{i, Block::kPose}, {j, Block::kPose}},
-            std::make_unique<RelativePoseFactor>(measurement));
+            WithCovarianceScale(FactorType::kOdometry,
+                                std::make_unique<RelativePoseFactor>(measurement)));
   return NumFactors() - 1;
 }
 

@@ -18,13 +18,13 @@ namespace {
 
 bool HasCovarianceScale(FactorType type) {
   return type == FactorType::kLidar || type == FactorType::kLoop || type == FactorType::kImu ||
-         type == FactorType::kWheel;
+         type == FactorType::kWheel || type == FactorType::kOdometry;
 }
 
 void CheckScalable(FactorType type) {
   if (!HasCovarianceScale(type)) {
     throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) +
-                " factors have no covariance scale (only lidar, loop, IMU and wheel factors do)");
+                " factors have no covariance scale (only lidar, loop, IMU, wheel and odometry factors do)");
   }
 }
 

@@ -29,6 +29,8 @@ void GraphSession::CalibrateCovariances() {
   };
   offer(use_.lidar, graph_.NumKeyFrames() - 1, FactorType::kLidar);
   offer(use_.loop, loops_, FactorType::kLoop);
+  // An external odometry's stated noise (odometry_prior sigmas) is a guess like the lidar's.
+  offer(use_.odometry, odometry_factors_, FactorType::kOdometry);
   if (ctx_.config->noise.calibrate_imu_wheel) {
     offer(use_.imu, imu_factors_, FactorType::kImu);
     // A wheel noise the log states in full (a bag's twist covariance) is kept: one scale would
