@@ -23,8 +23,9 @@ bool HasCovarianceScale(FactorType type) {
 
 void CheckScalable(FactorType type) {
   if (!HasCovarianceScale(type)) {
-    throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) +
-                " factors have no covariance scale (only lidar, loop, IMU, wheel and odometry factors do)");
+    throw Error(
+        std::string("KeyFrameGraph: ") + FactorTypeName(type) +
+        " factors have no covariance scale (only lidar, loop, IMU, wheel and odometry factors do)");
   }
 }
 
