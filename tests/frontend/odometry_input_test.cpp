@@ -8,35 +8,10 @@
 
 #include "fusemap/core/error.h"
 #include "fusemap/frontend/odometry.h"
+#include "room_scan.h"
 
 namespace fusemap::frontend {
 namespace {
-
-// A box-shaped room seen from inside, 20 x 16 x 6 m, with a pillar: enough planes to register.
-LidarScan RoomScan(int64_t t_ns, const Eigen::Vector3d& offset, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  LidarScan s;
-  s.t_ns = s.t_start_ns = s.t_end_ns = t_ns;
-  auto add = [&](const Eigen::Vector3d& p_w) {
-    const Eigen::Vector3d p = p_w - offset;
-    LidarPoint lp;
-    lp.x = static_cast<float>(p.x());
-    lp.y = static_cast<float>(p.y());
-    lp.z = static_cast<float>(p.z());
-    s.points.push_back(lp);
-  };
-  for (int i = 0; i < 6000; ++i) {
-    add({10.0 * u(rng), 8.0 * u(rng), -2.0});              // floor
-    add({10.0, 8.0 * u(rng), -2.0 + 3.0 + 3.0 * u(rng)});  // walls
-    add({-10.0, 8.0 * u(rng), 1.0 + 3.0 * u(rng)});
-    add({10.0 * u(rng), 8.0, 1.0 + 3.0 * u(rng)});
-    add({10.0 * u(rng), -8.0, 1.0 + 3.0 * u(rng)});
-    add({4.0 + 0.5 * u(rng), 3.0, 1.0 + 3.0 * u(rng)});  // pillar faces
-    add({4.0, 3.0 + 0.5 * u(rng), 1.0 + 3.0 * u(rng)});
-  }
-  return s;
-}
 
 OdometryOptions RoomOptions() {
   OdometryOptions o;

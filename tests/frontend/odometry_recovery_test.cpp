@@ -10,33 +10,11 @@
 #include "fusemap/core/so3.h"
 #include "fusemap/frontend/odometry.h"
 #include "fusemap/io/kitti_raw.h"
+#include "room_scan.h"
 #include "test_support.h"
 
 namespace fusemap::frontend {
 namespace {
-
-// A box-shaped room seen from inside, 20 x 16 x 6 m, with a pillar (as in odometry_input_test).
-LidarScan RoomScan(int64_t t_ns, const Eigen::Vector3d& offset, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  LidarScan s;
-  s.t_ns = s.t_start_ns = s.t_end_ns = t_ns;
-  auto add = [&](const Eigen::Vector3d& p_w) {
-    const Eigen::Vector3d p = p_w - offset;
-    s.points.push_back(
-        {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
-  };
-  for (int i = 0; i < 6000; ++i) {
-    add({10.0 * u(rng), 8.0 * u(rng), -2.0});
-    add({10.0, 8.0 * u(rng), 1.0 + 3.0 * u(rng)});
-    add({-10.0, 8.0 * u(rng), 1.0 + 3.0 * u(rng)});
-    add({10.0 * u(rng), 8.0, 1.0 + 3.0 * u(rng)});
-    add({10.0 * u(rng), -8.0, 1.0 + 3.0 * u(rng)});
-    add({4.0 + 0.5 * u(rng), 3.0, 1.0 + 3.0 * u(rng)});
-    add({4.0, 3.0 + 0.5 * u(rng), 1.0 + 3.0 * u(rng)});
-  }
-  return s;
-}
 
 OdometryOptions RoomOptions() {
   OdometryOptions o;

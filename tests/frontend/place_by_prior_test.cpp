@@ -7,32 +7,10 @@
 #include <random>
 
 #include "fusemap/frontend/odometry.h"
+#include "room_scan.h"
 
 namespace fusemap::frontend {
 namespace {
-
-// A box-shaped room seen from inside, 20 x 16 x 6 m, with a pillar (as in odometry_input_test).
-LidarScan RoomScan(int64_t t_ns, double x, uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  LidarScan s;
-  s.t_ns = s.t_start_ns = s.t_end_ns = t_ns;
-  auto add = [&](const Eigen::Vector3d& p_w) {
-    const Eigen::Vector3d p = p_w - Eigen::Vector3d(x, 0.0, 0.0);
-    s.points.push_back(
-        {static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z())});
-  };
-  for (int i = 0; i < 6000; ++i) {
-    add({10.0 * u(rng), 8.0 * u(rng), -2.0});
-    add({10.0, 8.0 * u(rng), 1.0 + 3.0 * u(rng)});
-    add({-10.0, 8.0 * u(rng), 1.0 + 3.0 * u(rng)});
-    add({10.0 * u(rng), 8.0, 1.0 + 3.0 * u(rng)});
-    add({10.0 * u(rng), -8.0, 1.0 + 3.0 * u(rng)});
-    add({4.0 + 0.5 * u(rng), 3.0, 1.0 + 3.0 * u(rng)});
-    add({4.0, 3.0 + 0.5 * u(rng), 1.0 + 3.0 * u(rng)});
-  }
-  return s;
-}
 
 // Scattered points: no plane of the map matches them.
 LidarScan NoiseScan(int64_t t_ns, uint32_t seed) {
@@ -66,7 +44,7 @@ DriveResult Drive(bool with_prior, bool place_by_prior) {
     const double x = 0.3 * i;
     const SE3 prior = G * SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(x, 0.0, 0.0));
     const bool noise = i >= 3 && i <= 5;
-    const LidarScan scan = noise ? NoiseScan(t, 40 + i) : RoomScan(t, x, 7 + i);
+    const LidarScan scan = noise ? NoiseScan(t, 40 + i) : RoomScan(t, {x, 0, 0}, 7 + i);
     r.steps.push_back(odo.Process(scan, {}, with_prior ? &prior : nullptr));
   }
   r.warnings = odo.warnings();
@@ -137,7 +115,7 @@ TEST(PlaceByPrior, ARegistrationThePriorsNoiseCannotExplainIsNotTaken) {
     for (size_t i = 0; i < truth.size(); ++i) {
       const int64_t t = 1'000'000'000 + static_cast<int64_t>(i) * 100'000'000;
       const SE3 prior(Eigen::Quaterniond::Identity(), Eigen::Vector3d(prior_x[i], 0.0, 0.0));
-      last = odo.Process(RoomScan(t, truth[i], 7 + static_cast<uint32_t>(i)), {}, &prior);
+      last = odo.Process(RoomScan(t, {truth[i], 0, 0}, 7 + static_cast<uint32_t>(i)), {}, &prior);
     }
     if (gate) {
       EXPECT_EQ(last.status, ScanStatus::kPlacedByPrior);
