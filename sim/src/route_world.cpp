@@ -55,8 +55,11 @@ class PointHash {
     return {static_cast<int>(std::floor(p.x() / cell_)),
             static_cast<int>(std::floor(p.y() / cell_))};
   }
+  // The two cells' 32-bit patterns side by side, shifted as unsigned: a left shift of a
+  // negative signed value is undefined before C++20 (UBSan flags it).
   static int64_t Pack(int x, int y) {
-    return (static_cast<int64_t>(x) << 32) ^ static_cast<uint32_t>(y);
+    const uint64_t hi = static_cast<uint64_t>(static_cast<uint32_t>(x)) << 32;
+    return static_cast<int64_t>(hi | static_cast<uint32_t>(y));
   }
   int64_t Key(const Vector2d& p) const {
     const auto [x, y] = Cell(p);
