@@ -1,13 +1,15 @@
-// fusemap's point-to-plane registration (VoxelPlaneMap target, coarse-to-fine gates) beside PCL's
+// fusemap's point-to-plane registration (VoxelPlaneMap target, annealed kernel) beside PCL's
 // NDT (resolution 1.0 m) and GICP on the same real scan pairs, time and error against a reference:
 //   KITTI 2011_09_26_drive_0048 consecutive pairs (OXTS poses as the reference), the HDL pair
 //   (relative.txt), the Ouster riverside key frames (consecutive pairs; optimized_poses.txt's
 //   relative motion as the reference, odom_poses.txt's as the initial guess; KITTI and HDL start
 //   from the identity).
 // Each method's time covers its target structure (plane map, NDT grid, GICP covariances), the
-// source downsampling and the alignment. Built only with -DFUSEMAP_PCL_BENCH=ON and PCL found.
+// source downsampling and the alignment; with --repeats R each is the least of R runs (the
+// results are deterministic). Built only with -DFUSEMAP_PCL_BENCH=ON and PCL found.
 //
-//   pcl_bench [data_dir] [--ouster-every N] [--no-gicp]
+//   pcl_bench [data_dir] [--ouster-every N] [--no-gicp] [--repeats R] [--previous]
+//             [--gates G1,G2,..] [--kernel-start M] [--fusemap-only] [--detail]
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -84,17 +86,52 @@ Cloud::Ptr Downsample(const Cloud::Ptr& in, double leaf) {
   return out;
 }
 
+// fusemap's schedule: one solve at the front end's initial gate (2 m) whose Geman-McClure
+// kernel starts at 0.1 m (twice the finest, 0.05 m) and halves once settled; it stops when a
+// step is below 1e-4 rad and 1 mm, a twentieth of the errors measured here. `--previous`: the
+// schedule before (four solves, gates 2, 1, 0.5, 0.2 m, each annealing from gate / 3, stopping
+// at 1e-5 rad and 0.1 mm).
+struct Schedule {
+  std::vector<double> gates{2.0};
+  double kernel_start = 0.1;
+  double stop_rotation = 1e-4, stop_translation = 1e-3;
+};
+Schedule g_schedule;
+bool g_detail = false;  // per pair: map, downsampling and solves on stderr
+
+double WallNow() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 SE3 FusemapRegister(const Pair& p) {
+  const double t0 = WallNow();
   frontend::VoxelPlaneMapOptions mo;
   mo.voxel_size = 1.0;
   frontend::VoxelPlaneMap map(mo);
   map.Insert(p.target);
+  const double t1 = WallNow();
   const Points source = frontend::VoxelDownsample(p.source, kSourceVoxel);
+  const double t2 = WallNow();
   frontend::RegistrationOptions ro;
+  ro.kernel_scale_start = g_schedule.kernel_start;
+  ro.convergence_rotation = g_schedule.stop_rotation;
+  ro.convergence_translation = g_schedule.stop_translation;
   SE3 T = p.init;
-  for (const double gate : {2.0, 1.0, 0.5, 0.2}) {
+  std::string solves;
+  for (const double gate : g_schedule.gates) {
     ro.max_correspondence_distance = gate;
-    T = frontend::RegisterPointToPlane(source, map, T, ro).T_target_source;
+    const double ts = WallNow();
+    const frontend::RegistrationResult r = frontend::RegisterPointToPlane(source, map, T, ro);
+    T = r.T_target_source;
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), " %.1f m: %d it %.1f ms", gate, r.iterations,
+                  1e3 * (WallNow() - ts));
+    solves += buf;
+  }
+  if (g_detail) {
+    std::fprintf(stderr, "  map %zu points, %zu planes, %.1f ms | source %zu -> %zu, %.1f ms |%s\n",
+                 p.target.size(), map.NumPlanes(), 1e3 * (t1 - t0), p.source.size(), source.size(),
+                 1e3 * (t2 - t1), solves.c_str());
   }
   return T;
 }
@@ -126,13 +163,24 @@ SE3 GicpRegister(const Pair& p) {
   return SE3::FromMatrix(gicp.getFinalTransformation().cast<double>());
 }
 
+int g_repeats = 1;
+bool g_fusemap_only = false;
+
+// The method run g_repeats times on the pair (deterministic: the same result each time); the
+// times are the least of the runs, the least disturbed by other processes on a shared machine.
 Outcome Measure(const Pair& p, const std::function<SE3(const Pair&)>& method) {
-  const double c0 = CpuSeconds();
-  const auto t0 = std::chrono::steady_clock::now();
-  const SE3 T = method(p);
   Outcome o;
-  o.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  o.cpu_s = CpuSeconds() - c0;
+  SE3 T;
+  for (int k = 0; k < g_repeats; ++k) {
+    const double c0 = CpuSeconds();
+    const auto t0 = std::chrono::steady_clock::now();
+    T = method(p);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu = CpuSeconds() - c0;
+    o.wall_s = k == 0 ? wall : std::min(o.wall_s, wall);
+    o.cpu_s = k == 0 ? cpu : std::min(o.cpu_s, cpu);
+  }
   const SE3 E = p.reference.Inverse() * T;
   o.err_m = E.p.norm();
   o.err_deg = so3::LogQ(E.q).norm() * 180.0 / M_PI;
@@ -189,6 +237,15 @@ std::vector<Pair> OusterPairs(const std::string& data, int every) {
   return pairs;
 }
 
+void PrintPair(size_t k, const Pair& p, const Outcome& fm, const Outcome& ndt) {
+  const SE3 E0 = p.reference.Inverse() * p.init;
+  std::fprintf(stderr,
+               "  pair %zu: motion %.2f m, start off by %.3f m %.3f deg | fusemap %.3f m %.3f deg "
+               "%.1f ms cpu | NDT %.3f m %.3f deg %.1f ms cpu\n",
+               k, p.reference.p.norm(), E0.p.norm(), so3::LogQ(E0.q).norm() * 180.0 / M_PI,
+               fm.err_m, fm.err_deg, 1e3 * fm.cpu_s, ndt.err_m, ndt.err_deg, 1e3 * ndt.cpu_s);
+}
+
 void Report(const char* set, const std::vector<Pair>& pairs, bool gicp) {
   if (pairs.empty()) {
     std::printf("%-8s skipped: data not found\n", set);
@@ -198,8 +255,10 @@ void Report(const char* set, const std::vector<Pair>& pairs, bool gicp) {
   int fusemap_worse = 0;
   for (const Pair& p : pairs) {
     fm.push_back(Measure(p, FusemapRegister));
-    ndt.push_back(Measure(p, NdtRegister));
+    if (!g_fusemap_only) ndt.push_back(Measure(p, NdtRegister));
     if (gicp) gi.push_back(Measure(p, GicpRegister));
+    if (g_detail) PrintPair(fm.size() - 1, p, fm.back(), ndt.empty() ? Outcome{} : ndt.back());
+    if (g_fusemap_only) continue;
     // Worse: by more than 1 mm in translation or 0.01 deg in rotation.
     if (fm.back().err_m > ndt.back().err_m + 1e-3 || fm.back().err_deg > ndt.back().err_deg + 1e-2)
       ++fusemap_worse;
@@ -222,13 +281,18 @@ void Report(const char* set, const std::vector<Pair>& pairs, bool gicp) {
   line("fusemap", fm);
   line("PCL NDT", ndt);
   line("PCL GICP", gi);
-  std::vector<double> ratio;
-  for (size_t k = 0; k < fm.size(); ++k) ratio.push_back(ndt[k].wall_s / fm[k].wall_s);
+  if (g_fusemap_only) return;
+  std::vector<double> ratio, cpu_ratio;
+  for (size_t k = 0; k < fm.size(); ++k) {
+    ratio.push_back(ndt[k].wall_s / fm[k].wall_s);
+    cpu_ratio.push_back(ndt[k].cpu_s / fm[k].cpu_s);
+  }
   std::printf(
-      "%-8s NDT / fusemap wall time: median %.1fx, smallest %.1fx; fusemap's error worse "
-      "than NDT's (> 1 mm or 0.01 deg) on %d of %zu pairs\n",
-      set, Median(ratio), *std::min_element(ratio.begin(), ratio.end()), fusemap_worse,
-      pairs.size());
+      "%-8s NDT / fusemap per pair: wall median %.1fx, smallest %.1fx; cpu median %.1fx, "
+      "smallest %.1fx; fusemap's error worse than NDT's (> 1 mm or 0.01 deg) on %d of %zu "
+      "pairs\n",
+      set, Median(ratio), *std::min_element(ratio.begin(), ratio.end()), Median(cpu_ratio),
+      *std::min_element(cpu_ratio.begin(), cpu_ratio.end()), fusemap_worse, pairs.size());
   std::fflush(stdout);
 }
 
@@ -241,6 +305,20 @@ int main(int argc, char** argv) {
   for (int a = 1; a < argc; ++a) {
     if (!std::strcmp(argv[a], "--ouster-every") && a + 1 < argc) {
       ouster_every = std::max(1, std::atoi(argv[++a]));
+    } else if (!std::strcmp(argv[a], "--gates") && a + 1 < argc) {
+      g_schedule.gates.clear();
+      for (char* t = std::strtok(argv[++a], ","); t; t = std::strtok(nullptr, ","))
+        g_schedule.gates.push_back(std::atof(t));
+    } else if (!std::strcmp(argv[a], "--kernel-start") && a + 1 < argc) {
+      g_schedule.kernel_start = std::atof(argv[++a]);
+    } else if (!std::strcmp(argv[a], "--previous")) {
+      g_schedule = Schedule{{2.0, 1.0, 0.5, 0.2}, 0.0, 1e-5, 1e-4};
+    } else if (!std::strcmp(argv[a], "--repeats") && a + 1 < argc) {
+      g_repeats = std::max(1, std::atoi(argv[++a]));
+    } else if (!std::strcmp(argv[a], "--fusemap-only")) {
+      g_fusemap_only = true;
+    } else if (!std::strcmp(argv[a], "--detail")) {
+      g_detail = true;
     } else if (!std::strcmp(argv[a], "--no-gicp")) {
       gicp = false;
     } else {
