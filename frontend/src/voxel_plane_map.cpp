@@ -4,6 +4,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <nanoflann.hpp>
 #include <string>
 
@@ -30,7 +32,7 @@ struct VoxelPlaneMap::Index {
   Tree tree;
   explicit Index(const std::vector<PlaneTarget>& t)
       : adaptor{t.data(), t.size()},
-        tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {
+        tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(6)) {
     tree.buildIndex();
   }
 };
@@ -183,6 +185,10 @@ int VoxelPlaneMap::Nearest(const Eigen::Vector3d& p, double max_dist_sq, double*
   double d2 = 0.0;
   nanoflann::KNNResultSet<double, uint32_t> result(1);
   result.init(&idx, &d2);
+  // The search starts with the gate as its worst distance (the least value above it, as a mean
+  // at exactly the gate is accepted): subtrees beyond it are pruned from the start. The nearest
+  // within the gate, and the visit order, are the same as for an unbounded search.
+  d2 = std::nextafter(max_dist_sq, std::numeric_limits<double>::infinity());
   index_->tree.findNeighbors(result, p.data(), nanoflann::SearchParams());
   if (result.size() == 0 || d2 > max_dist_sq) return -1;
   if (dist_sq) *dist_sq = d2;
