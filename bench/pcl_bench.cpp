@@ -9,7 +9,8 @@
 // results are deterministic). Built only with -DFUSEMAP_PCL_BENCH=ON and PCL found.
 //
 //   pcl_bench [data_dir] [--ouster-every N] [--no-gicp] [--repeats R] [--previous]
-//             [--gates G1,G2,..] [--kernel-start M] [--fusemap-only] [--detail]
+//             [--gates G1,G2,..] [--kernel-start M] [--stop RAD M] [--fine V G]
+//             [--fusemap-only] [--detail]
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -90,11 +91,13 @@ Cloud::Ptr Downsample(const Cloud::Ptr& in, double leaf) {
 // kernel starts at 0.1 m (twice the finest, 0.05 m) and halves once settled; it stops when a
 // step is below 1e-4 rad and 1 mm, a twentieth of the errors measured here. `--previous`: the
 // schedule before (four solves, gates 2, 1, 0.5, 0.2 m, each annealing from gate / 3, stopping
-// at 1e-5 rad and 0.1 mm).
+// at 1e-5 rad and 0.1 mm). `--fine V G`: then one more solve on a V-metre plane map at gate G,
+// the kernel at its finest from the start, stopping at 1e-4 rad and 1 mm.
 struct Schedule {
   std::vector<double> gates{2.0};
   double kernel_start = 0.1;
   double stop_rotation = 1e-4, stop_translation = 1e-3;
+  double fine_voxel = 0.0, fine_gate = 0.5;
 };
 Schedule g_schedule;
 bool g_detail = false;  // per pair: map, downsampling and solves on stderr
@@ -126,6 +129,21 @@ SE3 FusemapRegister(const Pair& p) {
     char buf[64];
     std::snprintf(buf, sizeof(buf), " %.1f m: %d it %.1f ms", gate, r.iterations,
                   1e3 * (WallNow() - ts));
+    solves += buf;
+  }
+  if (g_schedule.fine_voxel > 0.0) {  // its map's time is in the method's, not in "map" below
+    mo.voxel_size = g_schedule.fine_voxel;
+    frontend::VoxelPlaneMap fine(mo);
+    fine.Insert(p.target);
+    ro.max_correspondence_distance = g_schedule.fine_gate;
+    ro.kernel_scale_start = ro.kernel_scale_min;
+    ro.convergence_rotation = 1e-4;
+    ro.convergence_translation = 1e-3;
+    const frontend::RegistrationResult r = frontend::RegisterPointToPlane(source, fine, T, ro);
+    T = r.T_target_source;
+    char buf[96];
+    std::snprintf(buf, sizeof(buf), " | fine %zu planes, %.1f m: %d it", fine.NumPlanes(),
+                  g_schedule.fine_gate, r.iterations);
     solves += buf;
   }
   if (g_detail) {
@@ -311,6 +329,12 @@ int main(int argc, char** argv) {
         g_schedule.gates.push_back(std::atof(t));
     } else if (!std::strcmp(argv[a], "--kernel-start") && a + 1 < argc) {
       g_schedule.kernel_start = std::atof(argv[++a]);
+    } else if (!std::strcmp(argv[a], "--fine") && a + 2 < argc) {
+      g_schedule.fine_voxel = std::atof(argv[++a]);
+      g_schedule.fine_gate = std::atof(argv[++a]);
+    } else if (!std::strcmp(argv[a], "--stop") && a + 2 < argc) {
+      g_schedule.stop_rotation = std::atof(argv[++a]);
+      g_schedule.stop_translation = std::atof(argv[++a]);
     } else if (!std::strcmp(argv[a], "--previous")) {
       g_schedule = Schedule{{2.0, 1.0, 0.5, 0.2}, 0.0, 1e-5, 1e-4};
     } else if (!std::strcmp(argv[a], "--repeats") && a + 1 < argc) {
