@@ -1,10 +1,12 @@
 // The voxel maps' storage: the growable key index against std::unordered_map through a long
 // seeded run of inserts and erases, and a plane map whose key frames come and go against one
-// built afresh from the key frames it still holds.
+// built afresh from the key frames it still holds; the nearest plane within a gate against a
+// search over every plane.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <deque>
+#include <limits>
 #include <random>
 #include <tuple>
 #include <unordered_map>
@@ -128,6 +130,40 @@ TEST(VoxelPlaneMap, SlidingKeyFramesMatchAFreshMap) {
       EXPECT_NEAR(d_s, d_f, 1e-9);
     }
   }
+}
+
+TEST(VoxelPlaneMap, NearestWithinTheGateIsTheClosestMeanOfAll) {
+  std::mt19937_64 rng(5);
+  VoxelPlaneMap map;
+  map.Insert(Scene(Eigen::Vector3d::Zero(), &rng));
+  ASSERT_GT(map.NumPlanes(), 50u);
+  std::uniform_real_distribution<double> u(-14.0, 14.0);
+  int found = 0, none = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d q(u(rng), u(rng), 0.3 * u(rng));
+    const double gate_sq = (i % 2 == 0) ? 1.0 : 9.0;  // 1 m and 3 m
+    double best = std::numeric_limits<double>::infinity();
+    int expected = -1;
+    for (size_t k = 0; k < map.targets().size(); ++k) {
+      const double d2 = (map.targets()[k].mean - q).squaredNorm();
+      if (d2 <= gate_sq && d2 < best) {
+        best = d2;
+        expected = static_cast<int>(k);
+      }
+    }
+    double d2 = -1.0;
+    const int got = map.Nearest(q, gate_sq, &d2);
+    ASSERT_EQ(got, expected) << "query " << i;
+    if (got >= 0) {
+      EXPECT_EQ(d2, best);
+      ++found;
+    } else {
+      ++none;
+    }
+  }
+  // Both outcomes are exercised.
+  EXPECT_GT(found, 200);
+  EXPECT_GT(none, 200);
 }
 
 }  // namespace
