@@ -33,6 +33,8 @@ const char* FactorTypeName(FactorType type) {
       return "wheel";
     case FactorType::kOdometry:
       return "odometry";
+    case FactorType::kGnssError:
+      return "gnss_error";
   }
   return "unknown";
 }
@@ -50,6 +52,7 @@ bool FactorSwitches::Enabled(FactorType type) const {
     case FactorType::kLidar:
       return lidar;
     case FactorType::kGnss:
+    case FactorType::kGnssError:
       return gnss;
     case FactorType::kImu:
       return imu;
@@ -197,38 +200,55 @@ int KeyFrameGraph::AddLidarOdometry(int i, int j, const SE3& T_li_lj,
   return NumFactors() - 1;
 }
 
-int KeyFrameGraph::AddGnss(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu) {
-  if (!p_n.allFinite())
+int KeyFrameGraph::AddGnssFix(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov,
+                              bool with_error) {
+  if (!p_n.allFinite()) {
     throw NumericError("KeyFrameGraph: GNSS position at key frame " + std::to_string(k) +
                        " is not finite");
-  AddFactor(FactorType::kGnss, {{k, Block::kPose}},
-            std::make_unique<GnssPositionFactor>(p_n, cov_enu, config_.p_b_a),
+  }
+  std::vector<BlockRef> blocks = {{k, Block::kPose}};
+  if (with_error) blocks.push_back({k, Block::kGnssError});
+  const auto state =
+      with_error ? GnssPositionFactor::ErrorState::kInState : GnssPositionFactor::ErrorState::kNone;
+  AddFactor(FactorType::kGnss, blocks,
+            WithCovarianceScale(FactorType::kGnss, std::make_unique<GnssPositionFactor>(
+                                                       p_n, cov, config_.p_b_a, state)),
             MakeLoss(config_.gnss_loss, config_.gnss_loss_scale));
   return NumFactors() - 1;
+}
+
+int KeyFrameGraph::AddGnss(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu) {
+  return AddGnssFix(k, p_n, cov_enu, /*with_error=*/false);
 }
 
 int KeyFrameGraph::AddGnssWithError(int k, const Eigen::Vector3d& p_n,
                                     const Eigen::Matrix3d& cov_white) {
-  if (!p_n.allFinite())
-    throw NumericError("KeyFrameGraph: GNSS position at key frame " + std::to_string(k) +
-                       " is not finite");
-  AddFactor(FactorType::kGnss, {{k, Block::kPose}, {k, Block::kGnssError}},
-            std::make_unique<GnssBiasedPositionFactor>(p_n, cov_white, config_.p_b_a),
-            MakeLoss(config_.gnss_loss, config_.gnss_loss_scale));
-  return NumFactors() - 1;
+  return AddGnssFix(k, p_n, cov_white, /*with_error=*/true);
 }
 
 int KeyFrameGraph::AddGnssErrorPrior(int k, const Eigen::Matrix3d& cov_error) {
-  AddFactor(FactorType::kGnss, {{k, Block::kGnssError}},
-            std::make_unique<GnssBiasPriorFactor>(cov_error));
+  AddFactor(FactorType::kGnssError, {{k, Block::kGnssError}},
+            WithCovarianceScale(FactorType::kGnssError,
+                                std::make_unique<GnssBiasPriorFactor>(cov_error)));
   return NumFactors() - 1;
 }
 
 int KeyFrameGraph::AddGnssErrorLink(int i, int j, double dt_s, double tau_s,
                                     const Eigen::Matrix3d& cov_error) {
-  AddFactor(FactorType::kGnss, {{i, Block::kGnssError}, {j, Block::kGnssError}},
-            std::make_unique<GnssBiasLinkFactor>(dt_s, tau_s, cov_error));
+  AddFactor(FactorType::kGnssError, {{i, Block::kGnssError}, {j, Block::kGnssError}},
+            WithCovarianceScale(FactorType::kGnssError,
+                                std::make_unique<GnssBiasLinkFactor>(dt_s, tau_s, cov_error)));
   return NumFactors() - 1;
+}
+
+void KeyFrameGraph::SetGnssCorrelationTime(double tau_s) {
+  for (Factor& f : factors_) {
+    if (f.type != FactorType::kGnssError) continue;
+    auto& scaled = static_cast<ScaledCovarianceCost&>(*f.cost);
+    if (auto* link = dynamic_cast<GnssBiasLinkFactor*>(&scaled.mutable_inner())) {
+      link->SetCorrelationTime(tau_s);
+    }
+  }
 }
 
 Eigen::Vector3d KeyFrameGraph::GnssError(int k) const {

@@ -16,16 +16,12 @@
 namespace fusemap {
 namespace {
 
-bool HasCovarianceScale(FactorType type) {
-  return type == FactorType::kLidar || type == FactorType::kLoop || type == FactorType::kImu ||
-         type == FactorType::kWheel || type == FactorType::kOdometry;
-}
+bool HasCovarianceScale(FactorType type) { return type != FactorType::kPrior; }
 
 void CheckScalable(FactorType type) {
   if (!HasCovarianceScale(type)) {
-    throw Error(
-        std::string("KeyFrameGraph: ") + FactorTypeName(type) +
-        " factors have no covariance scale (only lidar, loop, IMU, wheel and odometry factors do)");
+    throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) +
+                " factors have no covariance scale (every type but the prior has one)");
   }
 }
 

@@ -86,7 +86,7 @@ void KeyFrameGraph::UpdateGauge(const Window& w, SolveReport& report) {
     const Factor& f = factors_[i];
     if (!w.Active(f)) continue;
     if (f.type == FactorType::kPrior) ++active_priors;
-    if (f.type == FactorType::kGnss && !f.is_gnss_error[0]) ++active_gnss;  // fixes only
+    if (f.type == FactorType::kGnss) ++active_gnss;  // the fixes, not their error state
   }
   double* first_pose = states_.front().pose;
   const bool need_gauge = active_priors == 0 && active_gnss < 3 && w.held.empty();

@@ -37,6 +37,7 @@ class ScaledCovarianceCost final : public ceres::CostFunction {
   }
 
   const ceres::CostFunction& inner() const { return *inner_; }
+  ceres::CostFunction& mutable_inner() { return *inner_; }
 
  private:
   std::unique_ptr<ceres::CostFunction> inner_;

@@ -23,23 +23,35 @@ double GnssCorrelationScale(double tau_s, double dt_s) {
 }
 
 GnssPositionFactor::GnssPositionFactor(const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu,
-                                       const Eigen::Vector3d& p_b_a)
+                                       const Eigen::Vector3d& p_b_a, ErrorState error)
     : p_n_(p_n),
       p_b_a_(p_b_a),
-      sqrt_info_(SqrtInformationFromCovariance<3>(cov_enu, "GNSS factor")) {}
+      sqrt_info_(SqrtInformationFromCovariance<3>(
+          cov_enu, error == ErrorState::kInState ? "GNSS factor (white part)" : "GNSS factor")),
+      error_(error) {
+  set_num_residuals(3);
+  mutable_parameter_block_sizes()->push_back(7);
+  if (error_ == ErrorState::kInState) mutable_parameter_block_sizes()->push_back(3);
+}
 
 bool GnssPositionFactor::Evaluate(double const* const* parameters, double* residuals,
                                   double** jacobians) const {
   const Eigen::Map<const Eigen::Vector3d> p(parameters[0]);
   const Eigen::Map<const Eigen::Quaterniond> q(parameters[0] + 3);
   const Eigen::Matrix3d R = q.toRotationMatrix();
-  Eigen::Map<Eigen::Vector3d>{residuals} = sqrt_info_ * (p + R * p_b_a_ - p_n_);
-  if (jacobians && jacobians[0]) {
+  Eigen::Vector3d e = p + R * p_b_a_ - p_n_;
+  if (has_error_block()) e += Eigen::Map<const Eigen::Vector3d>(parameters[1]);
+  Eigen::Map<Eigen::Vector3d>{residuals} = sqrt_info_ * e;
+  if (!jacobians) return true;
+  if (jacobians[0]) {
     // d r/d dp = I, d r/d dtheta = -R [p_b_a]x  (R Exp(d) p_b_a ~= R p_b_a + R (d x p_b_a)).
     Eigen::Matrix<double, 3, 6> d_r_d_pose;
     d_r_d_pose.leftCols<3>().setIdentity();
     d_r_d_pose.rightCols<3>() = -R * so3::Hat(p_b_a_);
     AmbientFromTangent<3>(sqrt_info_ * d_r_d_pose, parameters[0], jacobians[0]);
+  }
+  if (has_error_block() && jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>{jacobians[1]} = sqrt_info_;
   }
   return true;
 }

@@ -1,6 +1,7 @@
-// The GNSS error state (gnss_bias_factor.h): analytic Jacobians against central differences, and
-// a Monte-Carlo check that the key-frame graph with the error state claims the spread its
-// position estimate really has under Gauss-Markov fix errors.
+// The GNSS error state (gnss_bias_factor.h): analytic Jacobians against central differences, a
+// Monte-Carlo check that the key-frame graph with the error state claims the spread its
+// position estimate really has under Gauss-Markov fix errors (the split estimated from the fix
+// residuals: gnss_noise_estimate_test.cpp).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,11 +9,13 @@
 #include <random>
 #include <vector>
 
+#include "fusemap/backend/gnss_noise_estimate.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
 #include "fusemap/factors/gnss_bias_factor.h"
+#include "fusemap/factors/gnss_factor.h"
 #include "jacobian_check.h"
 
 namespace fusemap {
@@ -29,9 +32,23 @@ TEST(GnssErrorState, JacobiansMatchCentralDifferences) {
   PoseToArray(SE3(so3::ExpQ(Eigen::Vector3d(0.2, -0.4, 1.1)), Eigen::Vector3d(3.0, -2.0, 0.5)),
               pose);
   double bi[3] = {0.3, -0.7, 0.2}, bj[3] = {-0.1, 0.4, 0.9};
-  const GnssBiasedPositionFactor fix(Eigen::Vector3d(2.5, -1.0, 0.0), SomeCovariance(),
-                                     Eigen::Vector3d(0.4, -0.2, 0.9));
+  const GnssPositionFactor fix(Eigen::Vector3d(2.5, -1.0, 0.0), SomeCovariance(),
+                               Eigen::Vector3d(0.4, -0.2, 0.9),
+                               GnssPositionFactor::ErrorState::kInState);
+  ASSERT_EQ(fix.parameter_block_sizes(), (std::vector<int32_t>{7, 3}));
   EXPECT_LT(test::MaxJacobianError(fix, {{pose, true}, {bj, false}}), 1e-6);
+  // Without the error block: the same residual less the error.
+  const GnssPositionFactor plain(Eigen::Vector3d(2.5, -1.0, 0.0), SomeCovariance(),
+                                 Eigen::Vector3d(0.4, -0.2, 0.9));
+  ASSERT_EQ(plain.parameter_block_sizes(), (std::vector<int32_t>{7}));
+  EXPECT_LT(test::MaxJacobianError(plain, {{pose, true}}), 1e-6);
+  double zero[3] = {0.0, 0.0, 0.0};
+  const double* with_zero[2] = {pose, zero};
+  const double* pose_only[1] = {pose};
+  Eigen::Vector3d r_fix, r_plain;
+  fix.Evaluate(with_zero, r_fix.data(), nullptr);
+  plain.Evaluate(pose_only, r_plain.data(), nullptr);
+  EXPECT_LT((r_fix - r_plain).norm(), 1e-15);
   const GnssBiasLinkFactor link(0.4, 14.4, SomeCovariance());
   EXPECT_NEAR(link.rho(), std::exp(-0.4 / 14.4), 1e-15);
   EXPECT_LT(test::MaxJacobianError(link, {{bi, false}, {bj, false}}), 1e-6);
@@ -39,6 +56,16 @@ TEST(GnssErrorState, JacobiansMatchCentralDifferences) {
   EXPECT_LT(test::MaxJacobianError(prior, {{bi, false}}), 1e-6);
   EXPECT_THROW(GnssBiasLinkFactor(0.0, 14.4, SomeCovariance()), NumericError);
   EXPECT_THROW(GnssBiasLinkFactor(1.0, 0.0, SomeCovariance()), NumericError);
+  // Another correlation time: the same as a link made with it.
+  GnssBiasLinkFactor moved(0.4, 14.4, SomeCovariance());
+  moved.SetCorrelationTime(30.0);
+  const GnssBiasLinkFactor made(0.4, 30.0, SomeCovariance());
+  const double* both[2] = {bi, bj};
+  Eigen::Vector3d r_moved, r_made;
+  moved.Evaluate(both, r_moved.data(), nullptr);
+  made.Evaluate(both, r_made.data(), nullptr);
+  EXPECT_NEAR(moved.rho(), made.rho(), 1e-15);
+  EXPECT_LT((r_moved - r_made).norm(), 1e-12 * r_made.norm());
 }
 
 // One antenna standing still for 60 s, fixes at 1 Hz with a Gauss-Markov error (sigma 1.5 m,

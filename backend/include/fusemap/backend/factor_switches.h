@@ -4,7 +4,9 @@
 
 namespace fusemap {
 
-enum class FactorType { kPrior, kLidar, kGnss, kImu, kLoop, kWheel, kOdometry };
+/// kGnssError: the prior and the links of the GNSS error state (gnss_bias_factor.h), switched with
+/// the fixes (kGnss) but reported and scaled apart from them.
+enum class FactorType { kPrior, kLidar, kGnss, kImu, kLoop, kWheel, kOdometry, kGnssError };
 const char* FactorTypeName(FactorType type);
 
 struct FactorSwitches {

@@ -109,6 +109,9 @@ class KeyFrameGraph {
   int AddGnssErrorPrior(int k, const Eigen::Matrix3d& cov_error);
   /// The Gauss-Markov transition of the error from key frame i to j, dt_s apart.
   int AddGnssErrorLink(int i, int j, double dt_s, double tau_s, const Eigen::Matrix3d& cov_error);
+  /// Every error link's correlation time from now on (the per-run GNSS noise estimate); the
+  /// stationary covariances they were added with stay (their scale: SetCovarianceScale).
+  void SetGnssCorrelationTime(double tau_s);
   /// The estimated GNSS error at key frame k (zero when none was added there).
   Eigen::Vector3d GnssError(int k) const;
   /// IMU pre-integration between consecutive key frames i and j.
@@ -143,7 +146,7 @@ class KeyFrameGraph {
   /// `redundancy`, also what the parameters leave of each type's dimension (one sparse
   /// factorization of J^T J and a few solves). Throws NumericError when J^T J cannot be factored.
   ConsistencyReport Consistency(bool redundancy = true);
-  /// Scales the covariances of every factor of `type` (kLidar, kLoop, kImu, kWheel; else Error)
+  /// Scales the covariances of every factor of `type` (any but kPrior; else Error)
   /// by `scale` relative to the ones they were added with (finite, > 0; ConfigError otherwise).
   void SetCovarianceScale(FactorType type, double scale);
   double CovarianceScale(FactorType type) const;
@@ -218,6 +221,8 @@ class KeyFrameGraph {
   };
   CalibrationStep StepFor(FactorType type);
   void CheckFinite(const Factor& f) const;
+  /// AddGnss / AddGnssWithError: the fix, with or without the error block.
+  int AddGnssFix(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov, bool with_error);
 
   /// The key frames a solve may move (k0 on) and the older blocks it holds.
   struct Window {
@@ -247,7 +252,8 @@ class KeyFrameGraph {
   PoseManifold manifold_;
   std::unique_ptr<ceres::Problem> problem_;
   double wheel_scale_ = 1.0;
-  std::array<double, 7> covariance_scales_{1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0};  // by FactorType
+  std::array<double, 8> covariance_scales_{1.0, 1.0, 1.0, 1.0,
+                                           1.0, 1.0, 1.0, 1.0};  // by FactorType
   int keyframes_at_last_solve_ = 0;
   bool gauge_held_ = false;
   std::vector<SolveReport> reports_;

@@ -8,7 +8,9 @@
 //
 // The link is the exact transition density of the process between two fixes dt apart, the prior
 // its stationary density; together they give the generalized least-squares answer for such
-// errors. Parameter blocks: fix (pose 7, bias 3); link (bias_i 3, bias_j 3); prior (bias 3).
+// errors. The fix is GnssPositionFactor with ErrorState::kInState (gnss_factor.h); parameter
+// blocks: link (bias_i 3, bias_j 3); prior (bias 3). Both have their own factor type in the graph
+// (kGnssError), so the fixes' chi^2 is reported apart from theirs.
 #pragma once
 
 #include <ceres/sized_cost_function.h>
@@ -16,20 +18,6 @@
 #include <Eigen/Core>
 
 namespace fusemap {
-
-class GnssBiasedPositionFactor final : public ceres::SizedCostFunction<3, 7, 3> {
- public:
-  /// Throws NumericError when the covariance is not positive definite.
-  GnssBiasedPositionFactor(const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_white,
-                           const Eigen::Vector3d& p_b_a);
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
-
- private:
-  Eigen::Vector3d p_n_;
-  Eigen::Vector3d p_b_a_;
-  Eigen::Matrix3d sqrt_info_;
-};
 
 class GnssBiasLinkFactor final : public ceres::SizedCostFunction<3, 3, 3> {
  public:
@@ -39,9 +27,15 @@ class GnssBiasLinkFactor final : public ceres::SizedCostFunction<3, 3, 3> {
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
   double rho() const { return rho_; }
+  double dt_s() const { return dt_s_; }
+  /// Re-weighs the link for another correlation time (the per-run GNSS noise estimate): rho and
+  /// the transition covariance follow; cov_bias stays. Throws NumericError as the constructor.
+  void SetCorrelationTime(double tau_s);
 
  private:
-  double rho_;
+  double dt_s_;
+  double rho_ = 0.0;
+  Eigen::Matrix3d sqrt_info_bias_;  ///< of cov_bias
   Eigen::Matrix3d sqrt_info_;
 };
 

@@ -1,13 +1,15 @@
-// GNSS position factor (docs/math.md, "Other factors"):
+// GNSS position factor (docs/math.md, "Other factors" and "The GNSS error state"):
 //
-//   r = L * (p_i + R_i p_b_a - p_n),   L^T L = cov_enu^-1
+//   r = L * (p_i + R_i p_b_a [+ b_i] - p_n),   L^T L = cov^-1
 //
 // p_n is the antenna position measured in the local ENU frame n, which the key-frame states share
-// as their world frame; p_b_a is the antenna lever arm in the body frame. Parameter block: pose
-// (7).
+// as their world frame; p_b_a is the antenna lever arm in the body frame; b_i, when the factor is
+// made with ErrorState::kInState, is the fix's slow error carried in the state
+// (gnss_bias_factor.h), and cov is then the white part of the fix's covariance. Parameter blocks:
+// pose (7) [, error (3)].
 #pragma once
 
-#include <ceres/sized_cost_function.h>
+#include <ceres/cost_function.h>
 
 #include <Eigen/Core>
 
@@ -22,19 +24,22 @@ namespace fusemap {
 /// NumericError when tau_s is negative or not finite.
 double GnssCorrelationScale(double tau_s, double dt_s);
 
-class GnssPositionFactor final : public ceres::SizedCostFunction<3, 7> {
+class GnssPositionFactor final : public ceres::CostFunction {
  public:
+  enum class ErrorState { kNone, kInState };
   /// Throws NumericError when the covariance is not positive definite.
   GnssPositionFactor(const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu,
-                     const Eigen::Vector3d& p_b_a);
+                     const Eigen::Vector3d& p_b_a, ErrorState error = ErrorState::kNone);
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  bool has_error_block() const { return error_ == ErrorState::kInState; }
 
  private:
   Eigen::Vector3d p_n_;
   Eigen::Vector3d p_b_a_;
   Eigen::Matrix3d sqrt_info_;
+  ErrorState error_;
 };
 
 }  // namespace fusemap
