@@ -729,6 +729,18 @@ def consistency_section(report):
                       esc(lc.get("loop_scale_used"), 4),
                       "calibrated from the residuals in %d round(s)" % len(lc.get("rounds", []))
                       if lc.get("calibrated") is True else "not calibrated"))
+    gn = c.get("gnss_noise")
+    if isinstance(gn, dict):
+        conf = gn.get("configured") if isinstance(gn.get("configured"), dict) else {}
+        used = gn.get("used") if isinstance(gn.get("used"), dict) else {}
+        out.append("<p>GNSS noise split (scales of each fix's stated covariance): configured "
+                   "correlated fraction %s, correlation time %s s; used white %s, correlated %s, "
+                   "correlation time %s s (%s).</p>"
+                   % (esc(conf.get("correlated_fraction"), 3),
+                      esc(conf.get("correlation_time_s"), 3), esc(used.get("white_scale"), 3),
+                      esc(used.get("correlated_scale"), 3), esc(used.get("correlation_time_s"), 3),
+                      "estimated from the fix residuals in %d round(s)" % len(gn.get("rounds", []))
+                      if gn.get("applied") is True else "not estimated"))
     return out
 
 

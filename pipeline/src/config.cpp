@@ -104,6 +104,8 @@ void VisitFields(Config& c, Visitor& v) {
   v("gnss.loss_scale", c.gnss.loss_scale, kTiny, 1e6);
   v("gnss.correlation_time_s", c.gnss.correlation_time_s, 0.0, 1e5);
   v("gnss.correlated_fraction", c.gnss.correlated_fraction, 0.0, 0.99);
+  v("gnss.calibrate_noise", c.gnss.calibrate_noise);
+  v("gnss.calibration_min_fixes", c.gnss.calibration_min_fixes, 10, 1000000);
   v("map.voxel_m", c.map.voxel_m, 0.01, 100.0);
   v("map.tiled", c.map.tiled);
   v("map.tile_size_m", c.map.tile_size_m, 1.0, 100000.0);

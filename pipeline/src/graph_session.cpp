@@ -8,7 +8,6 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
-#include "fusemap/factors/gnss_factor.h"
 #include "fusemap/factors/odometer_factor.h"
 #include "fusemap/factors/sqrt_information.h"
 #include "standstill_factor.h"
@@ -280,66 +279,6 @@ std::shared_ptr<ImuPreintegration> GraphSession::MakeImu(int k, const NavState& 
   return nullptr;
 }
 
-void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
-  const PipelineConfig& c = *ctx_.config;
-  const int64_t period_ns = SecToNs(1.0 / c.gnss.rate_hz);
-  const Eigen::Vector3d& p_b_a = ctx_.log->extrinsics.p_b_a;
-  if (ctx_.gnss_source == GnssSource::kTruth) {
-    SE3 truth;
-    if ((!any_fix_ || kf.t_ns - last_fix_ns_ >= period_ns) &&
-        PoseAt(ctx_.log->ground_truth, kf.t_ns, &truth)) {
-      const Eigen::Vector3d noise(c.gnss.sigma_h_m * normal_(rng_),
-                                  c.gnss.sigma_h_m * normal_(rng_),
-                                  c.gnss.sigma_v_m * normal_(rng_));
-      const Eigen::Vector3d sig(c.gnss.sigma_h_m, c.gnss.sigma_h_m, c.gnss.sigma_v_m);
-      graph_.AddGnss(k, truth * p_b_a + noise, sig.cwiseAbs2().asDiagonal());
-      ++gnss_factors_;
-      last_fix_ns_ = kf.t_ns;
-      any_fix_ = true;
-    }
-    return;
-  }
-  // The log's fixes: the latest one since the previous key frame (the first key frame takes one
-  // from up to 0.1 s before it), moved to the key frame's time by the lidar odometry between the
-  // two instants (a few decimetres at most, so the drift of the odometry does not matter).
-  const int64_t from_ns = k == 0 ? kf.t_ns - SecToNs(0.1) : graph_.State(k - 1).t_ns + 1;
-  const std::vector<GnssFix>& fixes = ctx_.log->gnss;
-  size_t best = ctx_.gnss_world.size();
-  while (next_fix_ < ctx_.gnss_world.size()) {
-    const int64_t t = fixes[ctx_.gnss_index[next_fix_]].t_ns;
-    if (t > kf.t_ns) break;
-    if (t >= from_ns) best = next_fix_;
-    ++next_fix_;
-  }
-  if (best == ctx_.gnss_world.size()) return;
-  const GnssFix& fix = fixes[ctx_.gnss_index[best]];
-  if (any_fix_ && fix.t_ns - last_fix_ns_ < period_ns - period_ns / 20) return;
-  SE3 odo_at_fix;
-  Eigen::Vector3d p = ctx_.gnss_world[best];
-  if (PoseAt(kf.odometry, fix.t_ns, &odo_at_fix)) {
-    p += correction_.q * (kf.odo_body * p_b_a - odo_at_fix * p_b_a);
-  }
-  // Correlated errors: a fix close behind the previous one adds little new information.
-  const double dt_s = any_fix_ ? NsToSec(fix.t_ns - last_fix_ns_) : 0.0;
-  const double tau = c.gnss.correlation_time_s, f = c.gnss.correlated_fraction;
-  if (tau > 0.0 && f > 0.0) {
-    // The slow part in the state: a prior on the first fix's, a transition to each later one.
-    const Eigen::Matrix3d cov_err = f * fix.cov_enu;
-    graph_.AddGnssWithError(k, p, (1.0 - f) * fix.cov_enu);
-    if (last_error_k_ < 0 || !(dt_s > 0.0)) {
-      graph_.AddGnssErrorPrior(k, cov_err);
-    } else {
-      graph_.AddGnssErrorLink(last_error_k_, k, dt_s, tau, cov_err);
-    }
-    last_error_k_ = k;
-  } else {
-    graph_.AddGnss(k, p, GnssCorrelationScale(tau, dt_s) * fix.cov_enu);
-  }
-  ++gnss_factors_;
-  last_fix_ns_ = fix.t_ns;
-  any_fix_ = true;
-}
-
 void GraphSession::DetectLoops(int k, const KeyFrameInput& kf) {
   const PipelineConfig& c = *ctx_.config;
   // The key frame's own cloud; one fed without a handle (a bench's) is found by its number.
@@ -375,6 +314,7 @@ void GraphSession::Finish() {
   if (graph_.NumKeyFrames() == 0) return;
   const auto t0 = Clock::now();
   Optimize(true);
+  CalibrateGnssNoise();
   if (ctx_.config->noise.calibrate_lidar) CalibrateCovariances();
   try {
     consistency_ = graph_.Consistency();

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "cloud_store.h"
+#include "fusemap/backend/gnss_noise_estimate.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/backend/pose_graph.h"
 #include "fusemap/frontend/loop_closure.h"
@@ -82,6 +83,20 @@ struct SessionContext {
 
 bool SameFactors(const FactorSwitches& a, const FactorSwitches& b);
 
+/// gnss.calibrate_noise: the GNSS noise split as configured, estimated round by round from the
+/// fix residuals, and as used by the final solve (scales of each fix's stated covariance).
+struct GnssNoiseCalibration {
+  bool attempted = false;  ///< the error state was on and calibration asked for
+  bool applied = false;    ///< the estimate replaced the configured split
+  double configured_tau_s = 0.0;
+  double configured_fraction = 0.0;
+  std::vector<GnssNoiseEstimate> rounds;
+  double white_scale_used = 0.0;
+  double correlated_scale_used = 0.0;
+  double tau_s_used = 0.0;
+};
+nlohmann::json ToJson(const GnssNoiseCalibration& c);
+
 class GraphSession {
  public:
   GraphSession(const SessionContext& context, const FactorSwitches& use);
@@ -100,6 +115,8 @@ class GraphSession {
   const ConsistencyReport& consistency() const { return consistency_; }
   /// The covariance calibration's rounds (noise.calibrate_lidar), after Finish().
   const std::vector<CovarianceCalibrationRound>& calibration() const { return calibration_; }
+  /// The GNSS noise split's calibration (gnss.calibrate_noise), after Finish().
+  const GnssNoiseCalibration& gnss_noise() const { return gnss_noise_; }
   /// The covariance scale the final solve used for `type` (kLidar, kLoop): the configured
   /// noise.lidar_covariance_scale times the calibrated factor (1 without calibration).
   double LidarCovarianceScale(FactorType type) const;
@@ -131,6 +148,12 @@ class GraphSession {
   /// The key-frame estimates from the graph, k = from on.
   void PullEstimates(int from);
   void AddGnss(int k, const KeyFrameInput& kf);
+  /// gnss.calibrate_noise (graph_session_gnss.cpp): the split from the fix residuals, applied
+  /// as covariance scales of the GNSS and GNSS-error types and the links' correlation time.
+  void CalibrateGnssNoise();
+  /// Each error-state fix's residual against the current estimate, whitened by its stated
+  /// covariance (the fix's error, white and slow parts together).
+  std::vector<GnssResidualSample> GnssResiduals() const;
   /// The ground truth's mean velocity over 0.1 s around t_ns (zero when it has none there).
   /// Without ground-truth inputs: zero, and when input.reference_inputs is false the speed
   /// prior waits for key frame 1 (AddStartSpeedPrior).
@@ -179,6 +202,15 @@ class GraphSession {
   std::vector<SolveReport> solves_;
   ConsistencyReport consistency_;
   std::vector<CovarianceCalibrationRound> calibration_;
+  /// The error-state fixes as added: key frame, stamp, position and stated covariance.
+  struct GnssFixRecord {
+    int k;
+    int64_t t_ns;
+    Eigen::Vector3d p_n;
+    Eigen::Matrix3d cov;
+  };
+  std::vector<GnssFixRecord> gnss_records_;
+  GnssNoiseCalibration gnss_noise_;
   int loops_ = 0;
   double path_at_loop_ = -std::numeric_limits<double>::infinity();  ///< at the last accepted loop
   bool loop_needs_global_ = false;  ///< a loop far from the estimate since the last global solve

@@ -74,6 +74,7 @@ nlohmann::json ConsistencyJson(const RunResult& result, const GraphSession& main
                            {"lidar_scale_used", main.LidarCovarianceScale(FactorType::kLidar)},
                            {"loop_scale_used", main.LidarCovarianceScale(FactorType::kLoop)},
                            {"rounds", rounds}};
+  if (main.gnss_noise().attempted) j["gnss_noise"] = ToJson(main.gnss_noise());
   return j;
 }
 

@@ -7,5 +7,5 @@ fusemap_test(test_chordal_initialization SOURCES chordal_initialization_test.cpp
 fusemap_test(test_damping_switch SOURCES damping_switch_test.cpp DEPS fusemap::backend)
 fusemap_test(test_gnss_correlation_graph SOURCES gnss_correlation_graph_test.cpp
   DEPS fusemap::backend fusemap::sim)
-fusemap_test(test_gnss_error_state SOURCES gnss_error_state_test.cpp
+fusemap_test(test_gnss_error_state SOURCES gnss_error_state_test.cpp gnss_noise_estimate_test.cpp
   DEPS fusemap::factors fusemap::backend)

@@ -161,6 +161,12 @@ struct GnssDegradationConfig {
   /// white noise. 0.99: the Husky residuals' share (husky_bench: 1.02, clamped). 0: no error
   /// state, each fix's covariance scaled by GnssCorrelationScale instead.
   double correlated_fraction = 0.99;
+  /// With the error state: the white and correlated variances and the correlation time
+  /// estimated per run from the fix residuals of the final solve (backend/gnss_noise_estimate.h),
+  /// each round solved again; a run with fewer than calibration_min_fixes GNSS factors, or one
+  /// spanning less than five configured correlation times, keeps the configured split.
+  bool calibrate_noise = true;
+  int calibration_min_fixes = 100;
 };
 
 struct MapConfig {
