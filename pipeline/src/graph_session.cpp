@@ -107,9 +107,11 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
         lo.min_path_separation = c.loop.min_path_separation_m;
         lo.use_scan_context = c.loop.use_scan_context;
         return lo;
-      }()),
-      rng_(static_cast<std::mt19937::result_type>(context.config->gnss.seed)) {
+      }()) {
   const PipelineConfig& c = *ctx_.config;
+  if (ctx_.gnss_source == GnssSource::kTruth) {
+    truth_fixes_.emplace(c.gnss, ctx_.log->ground_truth, ctx_.log->extrinsics.p_b_a);
+  }
   if (use_.loop) {
     if (!ctx_.cloud_xyz) throw Error("GraphSession: loop closure needs a cloud source");
     closer_.SetCloudSource(ctx_.cloud_xyz);

@@ -7,7 +7,6 @@
 #include <limits>
 #include <memory>
 #include <optional>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -22,6 +21,7 @@
 #include "fusemap/preintegration/odometer_preintegration.h"
 #include "pose_at.h"
 #include "sensor_slices.h"
+#include "truth_gnss.h"
 
 namespace fusemap::pipeline {
 
@@ -186,8 +186,7 @@ class GraphSession {
   OdometerNoise odo_noise_;
   Matrix6d prior_pose_cov_ = Matrix6d::Zero();
   Matrix9d prior_sb_cov_ = Matrix9d::Zero();
-  std::mt19937 rng_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
+  std::optional<TruthGnssFixes> truth_fixes_;  ///< gnss_source kTruth: the fixes it hands over
   int64_t last_fix_ns_ = 0;
   bool any_fix_ = false;
   int last_error_k_ = -1;  ///< the key frame of the previous fix's error state, -1: none

@@ -44,17 +44,9 @@ void GraphSession::AddGnss(int k, const KeyFrameInput& kf) {
   const int64_t period_ns = SecToNs(1.0 / c.gnss.rate_hz);
   const Eigen::Vector3d& p_b_a = ctx_.log->extrinsics.p_b_a;
   if (ctx_.gnss_source == GnssSource::kTruth) {
-    SE3 truth;
-    if ((!any_fix_ || kf.t_ns - last_fix_ns_ >= period_ns) &&
-        PoseAt(ctx_.log->ground_truth, kf.t_ns, &truth)) {
-      const Eigen::Vector3d noise(c.gnss.sigma_h_m * normal_(rng_),
-                                  c.gnss.sigma_h_m * normal_(rng_),
-                                  c.gnss.sigma_v_m * normal_(rng_));
-      const Eigen::Vector3d sig(c.gnss.sigma_h_m, c.gnss.sigma_h_m, c.gnss.sigma_v_m);
-      graph_.AddGnss(k, truth * p_b_a + noise, sig.cwiseAbs2().asDiagonal());
+    if (const std::optional<TruthGnssFix> fix = truth_fixes_->At(kf.t_ns)) {
+      graph_.AddGnss(k, fix->p_w, fix->cov);
       ++gnss_factors_;
-      last_fix_ns_ = kf.t_ns;
-      any_fix_ = true;
     }
     return;
   }
@@ -121,6 +113,19 @@ void GraphSession::CalibrateGnssNoise() {
   cal.white_scale_used = 1.0 - g.correlated_fraction;
   cal.correlated_scale_used = g.correlated_fraction;
   cal.tau_s_used = g.correlation_time_s;
+  // The residuals size the fixes' error only where the path between them is known better than
+  // they are: registered lidar (or an external odometry). Dead reckoning alone (IMU and wheel:
+  // the Husky bag) drifts metres over a correlation time, and its drift would be read as the
+  // fixes' slow error (there the total was read as 14 times the stated variance, and the key
+  // frames kept 2.94 m instead of 2.39 m from the fixes).
+  const bool registered =
+      (use_.lidar && graph_.NumKeyFrames() > 1) || (use_.odometry && odometry_factors_ > 0);
+  if (!registered) {
+    notes_.push_back(
+        "GNSS noise not calibrated: no lidar or external odometry holds the path between the "
+        "fixes, whose residuals would show its drift");
+    return;
+  }
   GnssNoiseEstimateOptions options;
   options.min_fixes = g.calibration_min_fixes;
   options.min_span_s = kMinSpanInTau * g.correlation_time_s;

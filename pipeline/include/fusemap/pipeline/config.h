@@ -164,7 +164,8 @@ struct GnssDegradationConfig {
   /// With the error state: the white and correlated variances and the correlation time
   /// estimated per run from the fix residuals of the final solve (backend/gnss_noise_estimate.h),
   /// each round solved again; a run with fewer than calibration_min_fixes GNSS factors, or one
-  /// spanning less than five configured correlation times, keeps the configured split.
+  /// spanning less than five configured correlation times, or one without lidar odometry (or an
+  /// external odometry) to hold the path between the fixes, keeps the configured split.
   bool calibrate_noise = true;
   int calibration_min_fixes = 100;
 };
