@@ -221,17 +221,20 @@ TEST(KeyFrameGraphConsistency, CalibrationLeavesATypeWithoutRedundancyAlone) {
   EXPECT_DOUBLE_EQ(g->Consistency(false).by_type.at("imu").covariance_scale, 4.0);
 }
 
-TEST(KeyFrameGraphConsistency, CovarianceScalesForLidarLoopImuAndWheelOnly) {
+TEST(KeyFrameGraphConsistency, CovarianceScalesForEveryTypeButThePrior) {
   KeyFrameGraph g{KeyFrameGraphConfig{}};
   g.SetCovarianceScale(FactorType::kImu, 2.0);
   g.SetCovarianceScale(FactorType::kWheel, 0.5);
+  g.SetCovarianceScale(FactorType::kGnss, 3.0);
+  g.SetCovarianceScale(FactorType::kGnssError, 0.25);
   EXPECT_DOUBLE_EQ(g.CovarianceScale(FactorType::kImu), 2.0);
   EXPECT_DOUBLE_EQ(g.CovarianceScale(FactorType::kWheel), 0.5);
-  EXPECT_THROW(g.SetCovarianceScale(FactorType::kGnss, 2.0), Error);
+  EXPECT_DOUBLE_EQ(g.CovarianceScale(FactorType::kGnss), 3.0);
+  EXPECT_DOUBLE_EQ(g.CovarianceScale(FactorType::kGnssError), 0.25);
   EXPECT_THROW(g.SetCovarianceScale(FactorType::kPrior, 2.0), Error);
   EXPECT_THROW(g.SetCovarianceScale(FactorType::kLidar, 0.0), ConfigError);
   EXPECT_THROW(g.SetCovarianceScale(FactorType::kLoop, std::nan("")), ConfigError);
-  EXPECT_THROW(g.CalibrateCovarianceScales({FactorType::kGnss}, 2), Error);
+  EXPECT_THROW(g.CalibrateCovarianceScales({FactorType::kPrior}, 2), Error);
   EXPECT_TRUE(g.Consistency().by_type.empty());
 }
 

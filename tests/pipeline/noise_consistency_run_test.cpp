@@ -67,6 +67,15 @@ TEST(NoiseConsistencyRun, ReportCarriesChi2PerFactorTypeAndTheScalesUsed) {
   EXPECT_DOUBLE_EQ(j.at("lidar_covariance").at("lidar_scale_used").get<double>(),
                    c.noise.lidar_covariance_scale);
   EXPECT_EQ(r.consistency.by_type.at("imu").factors, r.imu_factors);
+  // The log's fixes with their error state: the fixes are one type, the error state's prior and
+  // links another; this 12 s run has too few fixes to estimate their noise split and keeps it.
+  EXPECT_EQ(j.at("by_type").at("gnss").at("factors").get<int>(), r.gnss_factors);
+  EXPECT_EQ(j.at("by_type").at("gnss_error").at("factors").get<int>(), r.gnss_factors);
+  const nlohmann::json& gn = j.at("gnss_noise");
+  EXPECT_TRUE(gn.at("attempted").get<bool>());
+  EXPECT_FALSE(gn.at("applied").get<bool>());
+  EXPECT_DOUBLE_EQ(gn.at("used").at("correlation_time_s").get<double>(), c.gnss.correlation_time_s);
+  EXPECT_DOUBLE_EQ(gn.at("used").at("correlated_scale").get<double>(), c.gnss.correlated_fraction);
 }
 
 // With the calibrated scales, no added sensor may make the key frames worse than the variant
