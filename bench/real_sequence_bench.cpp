@@ -7,7 +7,7 @@
 // sharpness of the same scans placed by fusemap's and by the peer's poses.
 //
 //   real_sequence_bench FOLDER [--prior] [--no-backend] [--no-place] [--no-prior-gate]
-//                       [--degeneracy X] [--rotation-first X]
+//                       [--no-spread] [--degeneracy X] [--rotation-first X]
 //                       [--verbose]
 //     --prior: odom_poses.txt as the odometry prior of every scan (the prediction of the front
 //              end, and odometry factors between key frames in the back end, as `fusemap run
@@ -15,11 +15,14 @@
 //     --no-place: with --prior, a scan that fails to register is skipped (odometry.place_by_prior
 //                 false) rather than placed by the prior
 //     --no-prior-gate: with --prior, a registration is not checked against the prior's noise
+//     --no-spread: with --prior, the lidar factors as registered (odometry_prior.lidar_spread
+//                  false)
 //     --degeneracy X: odometry.degeneracy_threshold (default: the front end's)
 //     --rotation-first X: odometry.rotation_first_distance (default: the front end's; 0 off)
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -33,6 +36,7 @@
 #include "fusemap/io/pcd.h"
 #include "fusemap/io/trajectory_io.h"
 #include "graph_session.h"
+#include "odometry_prior.h"
 
 using namespace fusemap;
 
@@ -78,6 +82,32 @@ std::vector<Eigen::Vector3d> Xyz(const LidarScan& s) {
   return out;
 }
 
+// Where the peer's route revisits itself: the closest pair of scans more than 50 apart, and
+// how many scans have an older one (more than 50 before) within 15 m.
+void PrintRevisits(const std::vector<SE3>& peer) {
+  double best = std::numeric_limits<double>::infinity();
+  size_t bi = 0, bj = 0;
+  int within = 0;
+  for (size_t i = 51; i < peer.size(); ++i) {
+    bool near = false;
+    for (size_t j = 0; j + 50 < i; ++j) {
+      const double d = (peer[i].p - peer[j].p).norm();
+      near = near || d < 15.0;
+      if (d < best) {
+        best = d;
+        bi = i;
+        bj = j;
+      }
+    }
+    within += near ? 1 : 0;
+  }
+  if (bi == 0) return;
+  std::printf(
+      "revisits in the peer's poses: closest scans more than 50 apart %zu and %zu, %.1f m; %d "
+      "scans within 15 m of one more than 50 before\n",
+      bj, bi, best, within);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -87,7 +117,7 @@ int main(int argc, char** argv) {
   }
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // figures survive an interrupted run
   const std::string dir = argv[1];
-  bool use_prior = false, backend_on = true, verbose = false, prior_gate = true;
+  bool use_prior = false, backend_on = true, verbose = false, prior_gate = true, spread = true;
   frontend::OdometryOptions oo;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -99,6 +129,7 @@ int main(int argc, char** argv) {
     if (a == "--no-backend") backend_on = false;
     if (a == "--no-place") oo.place_by_prior = false;
     if (a == "--no-prior-gate") prior_gate = false;
+    if (a == "--no-spread") spread = false;
     if (a == "--verbose") verbose = true;
   }
   std::vector<int64_t> t_ns;
@@ -124,6 +155,7 @@ int main(int argc, char** argv) {
     scans[i].t_ns = scans[i].t_start_ns = scans[i].t_end_ns = t_ns[i];
     points += scans[i].points.size();
   }
+  PrintRevisits(peer);
   std::printf(
       "%s: %zu scans, %.0f points per scan, prior %s, degeneracy threshold %g, rotation-first "
       "distance %g m\n",
@@ -155,6 +187,8 @@ int main(int argc, char** argv) {
   std::vector<SE3> used_est, used_peer;
   std::vector<size_t> kf_scan;
   std::map<std::string, int> reasons;
+  pipeline::LidarPriorSpread prior_spread;  // as `fusemap run --odometry` (lidar_spread)
+  size_t prior_kf_scan = 0;
   for (size_t i = 0; i < n; ++i) {
     const frontend::OdometryStep s = odo.Process(scans[i], {}, use_prior ? &prior[i] : nullptr);
     if (verbose) {
@@ -202,6 +236,13 @@ int main(int argc, char** argv) {
       in.placed_by_prior = kf.placed_by_prior;
       in.odometry.push_back({kf.t_ns, kf.T_w_l.q, kf.T_w_l.p});
       if (use_prior) in.prior_T_w_l = prior[i];
+      if (use_prior && spread && !kf_scan.empty() && !kf.placed_by_prior) {
+        const SE3 prior_step = prior[prior_kf_scan].Inverse() * prior[i];
+        prior_spread.Add(kf.T_prev_this, prior_step);
+        in.T_prev_this = prior_spread.Correct(kf.T_prev_this, prior_step);
+        in.information = prior_spread.Widen(kf.information, config.noise.lidar_covariance_scale);
+      }
+      prior_kf_scan = i;
       if (backend_on) session.AddKeyFrame(in);
       kf_scan.push_back(i);
     }

@@ -111,6 +111,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("map.cloud_memory_mib", c.map.cloud_memory_mib, 1.0, 1e6);
   v("odometry_prior.sigma_translation_m", c.odometry_prior.sigma_translation_m, kTiny, 1e6);
   v("odometry_prior.sigma_rotation_deg", c.odometry_prior.sigma_rotation_deg, kTiny, 180.0);
+  v("odometry_prior.lidar_spread", c.odometry_prior.lidar_spread);
   v("motion.keyframe_distance_m", c.motion.keyframe_distance_m, kTiny, 1e4);
   v("motion.keyframe_interval_s", c.motion.keyframe_interval_s, 0.05, 1e4);
 }

@@ -145,7 +145,10 @@ FrontEnd::FrontEnd(const PipelineConfig& config, const SensorLog& log, DatasetKi
       has_wheel_(has_wheel),
       options_(OdometryOptionsFrom(config.odometry, kind, has_imu, inputs.T_b_l,
                                    config.odometry_prior, config.factors.odometry)),
-      prev_scan_ns_(log.scans.front().t_ns) {
+      prev_scan_ns_(log.scans.front().t_ns),
+      widen_lidar_(inputs.prior.has_value() && config.factors.odometry &&
+                   config.odometry_prior.lidar_spread),
+      lidar_covariance_scale_(config.noise.lidar_covariance_scale) {
   odometry_ = std::make_unique<frontend::LidarOdometry>(options_, T_w_b0 * inputs.T_b_l);
   frontend::KeyFrameStoreOptions so;
   so.memory_budget_bytes = static_cast<size_t>(config.map.cloud_memory_mib * 1024.0 * 1024.0);
@@ -220,7 +223,16 @@ KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t 
   in.T_prev_this = kf.T_prev_this;
   in.information = kf.information;
   in.placed_by_prior = kf.placed_by_prior;
-  if (inputs_.prior) in.prior_T_w_l = inputs_.prior->T_w_l[scan];
+  if (inputs_.prior) {
+    in.prior_T_w_l = inputs_.prior->T_w_l[scan];
+    if (widen_lidar_ && in.id > 0 && !kf.placed_by_prior && prior_at_keyframe_) {
+      const SE3 prior_step = prior_at_keyframe_->Inverse() * *in.prior_T_w_l;
+      spread_.Add(kf.T_prev_this, prior_step);
+      in.T_prev_this = spread_.Correct(kf.T_prev_this, prior_step);
+      in.information = spread_.Widen(kf.information, lidar_covariance_scale_);
+    }
+    prior_at_keyframe_ = in.prior_T_w_l;
+  }
   in.odometry.assign(odom_traj_.begin() + static_cast<std::ptrdiff_t>(odometry_from_),
                      odom_traj_.end());
   odometry_from_ = odom_traj_.empty() ? 0 : odom_traj_.size() - 1;

@@ -20,6 +20,7 @@
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "graph_session.h"
+#include "odometry_prior.h"
 #include "run_setup.h"
 
 namespace fusemap::pipeline {
@@ -85,6 +86,12 @@ class FrontEnd {
   std::map<std::string, int> skip_count_;  // skipped scans by reason, and the first of each
   std::map<std::string, size_t> skip_first_;
   int skipped_ = 0;
+  // With a prior: the registered steps' spread about the prior's steps, added to the lidar
+  // factors' covariance (odometry_prior.widen_lidar) at the back end's covariance scale.
+  bool widen_lidar_ = false;
+  double lidar_covariance_scale_ = 1.0;
+  LidarPriorSpread spread_;
+  std::optional<SE3> prior_at_keyframe_;  // the prior's pose of the last key frame's scan
 };
 
 }  // namespace fusemap::pipeline

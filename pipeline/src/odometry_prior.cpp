@@ -1,11 +1,13 @@
 #include "odometry_prior.h"
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
+#include "fusemap/core/so3.h"
 #include "fusemap/io/trajectory_io.h"
 #include "graph_session.h"
 
@@ -34,6 +36,41 @@ SE3 PoseOf(const Trajectory& tr, size_t i) {
 }
 
 }  // namespace
+
+void LidarPriorSpread::Add(const SE3& lidar_step, const SE3& prior_step) {
+  const Vector6d d = LogDecoupled(prior_step.Inverse() * lidar_step);
+  if (!d.allFinite()) return;
+  sum_ += d * d.transpose();
+  sum_d_ += d;
+  ++count_;
+}
+
+Vector6d LidarPriorSpread::Mean() const {
+  return count_ > 0 ? Vector6d(sum_d_ / count_) : Vector6d(Vector6d::Zero());
+}
+
+SE3 LidarPriorSpread::Correct(const SE3& lidar_step, const SE3& prior_step) const {
+  if (count_ == 0) return lidar_step;
+  const Vector6d d = LogDecoupled(prior_step.Inverse() * lidar_step) - Mean();
+  return prior_step * SE3(so3::ExpQ(d.tail<3>()), d.head<3>());
+}
+
+Matrix6d LidarPriorSpread::Spread() const {
+  // Not centred on the mean: the mean taken out is itself an estimate, and varies along a drive.
+  return count_ > 0 ? Matrix6d(sum_ / count_) : Matrix6d(Matrix6d::Zero());
+}
+
+Matrix6d LidarPriorSpread::Widen(const Matrix6d& information, double scale) const {
+  if (count_ == 0 || !(scale > 0.0)) return information;
+  const Matrix6d sym = 0.5 * (information + information.transpose());
+  const Eigen::LLT<Matrix6d> llt(sym);
+  if (llt.info() != Eigen::Success || !sym.allFinite()) return information;
+  const Matrix6d cov = scale * llt.solve(Matrix6d::Identity()) + Spread();
+  const Eigen::LLT<Matrix6d> wide(0.5 * (cov + cov.transpose()));
+  if (wide.info() != Eigen::Success) return information;
+  const Matrix6d out = scale * wide.solve(Matrix6d::Identity());
+  return out.allFinite() ? Matrix6d(0.5 * (out + out.transpose())) : information;
+}
 
 ExternalPoses ReadOdometryPrior(const std::string& path, const SensorLog& log) {
   TrajectoryFormat format;

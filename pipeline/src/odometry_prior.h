@@ -27,6 +27,35 @@ struct ExternalPoses {
   std::vector<SE3> T_w_l;  ///< --odometry: one per scan of the log, in scan order
 };
 
+/// How far the registered key-frame steps stray from the prior's steps between the same key
+/// frames (odometry_prior.lidar_spread): d = LogDecoupled(prior_step^-1 * lidar_step), in the
+/// tangent of the lidar factor ([dp, dtheta], lidar frame). Without a third source (a revisit,
+/// gravity) neither can be told to be the biased one where the two disagree systematically;
+/// fusemap keeps the prior's mean motion there (the lidar factor's step loses the running mean
+/// of d) and takes from the lidar what varies about it, with the running mean of d d^T added to
+/// its covariance, so a lidar step whose registration information is far tighter than its
+/// disagreement with the prior does not outweigh the prior. Where the two agree, d is small and
+/// the registration keeps its weight.
+class LidarPriorSpread {
+ public:
+  /// A registered step and the prior's step between the same two key frames.
+  void Add(const SE3& lidar_step, const SE3& prior_step);
+  /// `information` (of a registered step, covariance scale * information^-1 in the back end)
+  /// with the spread so far added to its covariance: scale * result^-1 = scale *
+  /// information^-1 + spread. Unchanged before the first step or when not invertible.
+  Matrix6d Widen(const Matrix6d& information, double scale) const;
+  /// `lidar_step` with the mean disagreement so far taken out: prior_step * (d - mean).
+  SE3 Correct(const SE3& lidar_step, const SE3& prior_step) const;
+  int count() const { return count_; }
+  Vector6d Mean() const;
+  Matrix6d Spread() const;
+
+ private:
+  Vector6d sum_d_ = Vector6d::Zero();
+  Matrix6d sum_ = Matrix6d::Zero();
+  int count_ = 0;
+};
+
 /// Reads an --odometry file for `log`. Throws InputError naming the file (and line) on a malformed
 /// line, a pose count other than the log's scan count, or (TUM) a stamp that is not its scan's.
 ExternalPoses ReadOdometryPrior(const std::string& path, const SensorLog& log);

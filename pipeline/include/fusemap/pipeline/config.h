@@ -179,6 +179,10 @@ struct MapConfig {
 struct OdometryPriorConfig {
   double sigma_translation_m = 0.1;
   double sigma_rotation_deg = 1.0;
+  /// With the odometry factor: each lidar odometry factor's step has the registered steps' mean
+  /// disagreement with the prior's steps taken out, and their spread (mean d d^T) added to its
+  /// covariance (LidarPriorSpread), so lidar steps that stray from the prior do not outweigh it.
+  bool lidar_spread = true;
 };
 
 struct PipelineConfig {
