@@ -238,9 +238,9 @@ int main(int argc, char** argv) {
       if (use_prior) in.prior_T_w_l = prior[i];
       if (use_prior && spread && !kf_scan.empty() && !kf.placed_by_prior) {
         const SE3 prior_step = prior[prior_kf_scan].Inverse() * prior[i];
-        prior_spread.Add(kf.T_prev_this, prior_step);
+        const Vector6d d = prior_spread.Add(kf.T_prev_this, prior_step);
         in.T_prev_this = prior_spread.Correct(kf.T_prev_this, prior_step);
-        in.information = prior_spread.Widen(kf.information, config.noise.lidar_covariance_scale);
+        in.information = prior_spread.Widen(kf.information, config.noise.lidar_covariance_scale, d);
       }
       prior_kf_scan = i;
       if (backend_on) session.AddKeyFrame(in);

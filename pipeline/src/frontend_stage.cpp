@@ -227,9 +227,9 @@ KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t 
     in.prior_T_w_l = inputs_.prior->T_w_l[scan];
     if (widen_lidar_ && in.id > 0 && !kf.placed_by_prior && prior_at_keyframe_) {
       const SE3 prior_step = prior_at_keyframe_->Inverse() * *in.prior_T_w_l;
-      spread_.Add(kf.T_prev_this, prior_step);
+      const Vector6d d = spread_.Add(kf.T_prev_this, prior_step);
       in.T_prev_this = spread_.Correct(kf.T_prev_this, prior_step);
-      in.information = spread_.Widen(kf.information, lidar_covariance_scale_);
+      in.information = spread_.Widen(kf.information, lidar_covariance_scale_, d);
     }
     prior_at_keyframe_ = in.prior_T_w_l;
   }

@@ -37,12 +37,13 @@ SE3 PoseOf(const Trajectory& tr, size_t i) {
 
 }  // namespace
 
-void LidarPriorSpread::Add(const SE3& lidar_step, const SE3& prior_step) {
+Vector6d LidarPriorSpread::Add(const SE3& lidar_step, const SE3& prior_step) {
   const Vector6d d = LogDecoupled(prior_step.Inverse() * lidar_step);
-  if (!d.allFinite()) return;
+  if (!d.allFinite()) return Vector6d::Zero();
   sum_ += d * d.transpose();
   sum_d_ += d;
   ++count_;
+  return d;
 }
 
 Vector6d LidarPriorSpread::Mean() const {
@@ -60,12 +61,16 @@ Matrix6d LidarPriorSpread::Spread() const {
   return count_ > 0 ? Matrix6d(sum_ / count_) : Matrix6d(Matrix6d::Zero());
 }
 
-Matrix6d LidarPriorSpread::Widen(const Matrix6d& information, double scale) const {
+Matrix6d LidarPriorSpread::Widen(const Matrix6d& information, double scale,
+                                 const Vector6d& d) const {
   if (count_ == 0 || !(scale > 0.0)) return information;
   const Matrix6d sym = 0.5 * (information + information.transpose());
   const Eigen::LLT<Matrix6d> llt(sym);
   if (llt.info() != Eigen::Success || !sym.allFinite()) return information;
-  const Matrix6d cov = scale * llt.solve(Matrix6d::Identity()) + Spread();
+  // The step's own disagreement about the mean as well: one that strays far from the prior
+  // counts less than the drive's typical step (a robust weight without a tuned kernel).
+  const Vector6d own = d - Mean();
+  const Matrix6d cov = scale * llt.solve(Matrix6d::Identity()) + Spread() + own * own.transpose();
   const Eigen::LLT<Matrix6d> wide(0.5 * (cov + cov.transpose()));
   if (wide.info() != Eigen::Success) return information;
   const Matrix6d out = scale * wide.solve(Matrix6d::Identity());

@@ -32,18 +32,21 @@ struct ExternalPoses {
 /// tangent of the lidar factor ([dp, dtheta], lidar frame). Without a third source (a revisit,
 /// gravity) neither can be told to be the biased one where the two disagree systematically;
 /// fusemap keeps the prior's mean motion there (the lidar factor's step loses the running mean
-/// of d) and takes from the lidar what varies about it, with the running mean of d d^T added to
-/// its covariance, so a lidar step whose registration information is far tighter than its
-/// disagreement with the prior does not outweigh the prior. Where the two agree, d is small and
-/// the registration keeps its weight.
+/// of d) and takes from the lidar what varies about it, with the running mean of d d^T and the
+/// step's own disagreement added to its covariance, so a lidar step whose registration
+/// information is far tighter than its disagreement with the prior does not outweigh the prior.
+/// Where the two agree, d is small and the registration keeps its weight.
 class LidarPriorSpread {
  public:
-  /// A registered step and the prior's step between the same two key frames.
-  void Add(const SE3& lidar_step, const SE3& prior_step);
-  /// `information` (of a registered step, covariance scale * information^-1 in the back end)
-  /// with the spread so far added to its covariance: scale * result^-1 = scale *
-  /// information^-1 + spread. Unchanged before the first step or when not invertible.
-  Matrix6d Widen(const Matrix6d& information, double scale) const;
+  /// A registered step and the prior's step between the same two key frames; returns their
+  /// disagreement d (zero, and not counted, when not finite).
+  Vector6d Add(const SE3& lidar_step, const SE3& prior_step);
+  /// `information` of a registered step whose disagreement is `d` (covariance scale *
+  /// information^-1 in the back end) with the spread so far and the step's own disagreement
+  /// about the mean added to its covariance: scale * result^-1 = scale * information^-1 +
+  /// Spread() + (d - Mean()) (d - Mean())^T. Unchanged before the first step or when not
+  /// invertible.
+  Matrix6d Widen(const Matrix6d& information, double scale, const Vector6d& d) const;
   /// `lidar_step` with the mean disagreement so far taken out: prior_step * (d - mean).
   SE3 Correct(const SE3& lidar_step, const SE3& prior_step) const;
   int count() const { return count_; }

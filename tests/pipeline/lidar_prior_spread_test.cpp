@@ -1,5 +1,6 @@
 // LidarPriorSpread: the lidar odometry factor's step loses the mean disagreement with the prior's
-// steps, and the disagreement's second moment is added to its covariance at the back end's scale.
+// steps, and the disagreement's second moment plus the step's own disagreement about the mean are
+// added to its covariance at the back end's scale.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -27,7 +28,7 @@ SE3 Step(double x, double pitch) {
 TEST(LidarPriorSpread, NothingBeforeTheFirstStep) {
   const LidarPriorSpread s;
   const Matrix6d info = RegistrationInformation();
-  EXPECT_EQ(s.Widen(info, 10.0), info);
+  EXPECT_EQ(s.Widen(info, 10.0, Vector6d::Constant(0.1)), info);
   const SE3 lidar = Step(6.0, 0.01);
   const SE3 out = s.Correct(lidar, Step(6.0, 0.0));
   EXPECT_LT((out.p - lidar.p).norm(), 1e-15);
@@ -56,30 +57,38 @@ TEST(LidarPriorSpread, SpreadIsAddedToTheCovarianceAtTheBackEndsScale) {
   LidarPriorSpread s;
   const SE3 prior = Step(6.0, 0.0);
   s.Add(prior * Step(0.03, 0.001), prior);
-  s.Add(prior * Step(-0.01, 0.003), prior);
+  const Vector6d d = s.Add(prior * Step(-0.01, 0.003), prior);
+  EXPECT_NEAR(d(0), -0.01, 1e-15);
+  EXPECT_NEAR(d(4), 0.003, 1e-15);
   const Matrix6d spread = s.Spread();
   EXPECT_NEAR(spread(0, 0), (0.03 * 0.03 + 0.01 * 0.01) / 2.0, 1e-15);
   EXPECT_NEAR(spread(4, 4), (1e-6 + 9e-6) / 2.0, 1e-15);
   const double scale = 10.0;
   const Matrix6d info = RegistrationInformation();
-  const Matrix6d wide = s.Widen(info, scale);
-  // scale * wide^-1 = scale * info^-1 + spread.
+  const Matrix6d wide = s.Widen(info, scale, d);
+  // scale * wide^-1 = scale * info^-1 + spread + (d - mean) (d - mean)^T.
+  const Vector6d own = d - s.Mean();
+  EXPECT_NEAR(own(0), -0.02, 1e-15);
   const Matrix6d cov_in = scale * info.llt().solve(Matrix6d::Identity());
   const Matrix6d cov_out = scale * wide.llt().solve(Matrix6d::Identity());
-  EXPECT_LT((cov_out - cov_in - spread).norm(), 1e-9 * cov_in.norm());
+  EXPECT_LT((cov_out - cov_in - spread - own * own.transpose()).norm(), 1e-9 * cov_in.norm());
   // Never tighter than the registration: info - wide is positive semi-definite.
   const Eigen::SelfAdjointEigenSolver<Matrix6d> es(info - wide);
   EXPECT_GT(es.eigenvalues().minCoeff(), -1e-6 * info.norm());
-  // In x the spread (2.2 cm) dominates the registration's sqrt(10 / 1e4) = 3.2 cm only in part.
-  EXPECT_GT(cov_out(0, 0), cov_in(0, 0));
+  // A step that strays further from the prior than the typical one weighs less than it.
+  const Matrix6d typical = s.Widen(info, scale, s.Mean());
+  EXPECT_GT(wide.llt().solve(Matrix6d::Identity())(0, 0),
+            typical.llt().solve(Matrix6d::Identity())(0, 0));
 }
 
 TEST(LidarPriorSpread, AgreeingStepsKeepTheirWeight) {
   LidarPriorSpread s;
   const SE3 prior = Step(6.0, 0.001);
-  for (int k = 0; k < 5; ++k) s.Add(prior, prior);
+  Vector6d d = Vector6d::Constant(1.0);
+  for (int k = 0; k < 5; ++k) d = s.Add(prior, prior);
+  EXPECT_EQ(d, Vector6d::Zero());
   const Matrix6d info = RegistrationInformation();
-  EXPECT_LT((s.Widen(info, 10.0) - info).norm(), 1e-9 * info.norm());
+  EXPECT_LT((s.Widen(info, 10.0, d) - info).norm(), 1e-9 * info.norm());
 }
 
 }  // namespace
