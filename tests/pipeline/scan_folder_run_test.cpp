@@ -225,6 +225,31 @@ TEST(ScanFolderRun, OdometryInKittiAndTumFormGiveTheSameRunAndBeatNone) {
   EXPECT_LT(rk.keyframes_error.ape_rmse_none, r0.keyframes_error.ape_rmse_none);
 }
 
+TEST(ScanFolderRun, LidarSpreadKeepsTheKeyFramesAtLeastAsCloseToAnExactPrior) {
+  // The OXTS poses as the prior: the lidar steps of the scans (not deskewed here) stray from it,
+  // and their spread about it widens their factors, so the key frames stay at least as close to
+  // the ground truth as with the lidar factors as registered (5 % tolerance: one solve's noise).
+  FUSEMAP_REQUIRE_DATA(kDrive);
+  const Drive0048 d = Load0048();
+  const fs::path dir = WriteScanFolder(d, TempDir("spread"));
+  WriteLines(dir / "odom.kitti", KittiPoses(d));
+  RunOptions o;
+  o.odometry_path = (dir / "odom.kitti").string();
+  o.reference_path = o.odometry_path;
+  PipelineConfig c = LidarOnly();
+  ASSERT_TRUE(c.odometry_prior.lidar_spread);  // the default
+  const RunResult on = RunPipeline(c, dir.string(), TempDir("spread_on").string(), {}, o);
+  c.odometry_prior.lidar_spread = false;
+  const RunResult off = RunPipeline(c, dir.string(), TempDir("spread_off").string(), {}, o);
+  ASSERT_TRUE(on.keyframes_error.available && off.keyframes_error.available);
+  EXPECT_EQ(on.keyframes, off.keyframes);  // the front end is the same
+  std::printf(
+      "0048 scan folder, exact prior: key frames APE %.4f m with the lidar spread, %.4f m "
+      "without\n",
+      on.keyframes_error.ape_rmse_se3, off.keyframes_error.ape_rmse_se3);
+  EXPECT_LT(on.keyframes_error.ape_rmse_se3, off.keyframes_error.ape_rmse_se3 * 1.05);
+}
+
 TEST(ScanFolderRun, ReferenceIsLabelledNotGroundTruthEverywhere) {
   FUSEMAP_REQUIRE_DATA(kDrive);
   const Drive0048 d = Load0048();
