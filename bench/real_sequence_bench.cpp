@@ -4,7 +4,8 @@
 // back end (prior, lidar odometry, loop closure); prints the share of scans used, the skipped
 // scans by reason, the segments, APE of the odometry and of the optimized key frames against the
 // peer's optimized poses (SE(3)-aligned), the loop gap (first to last key frame) and the map
-// sharpness of the same scans placed by fusemap's and by the peer's poses.
+// sharpness of the same scans placed by fusemap's and by the peer's poses; first, where the
+// peer's route revisits itself (what a loop closure could find).
 //
 //   real_sequence_bench FOLDER [--prior] [--no-backend] [--no-place] [--no-prior-gate]
 //                       [--no-spread] [--degeneracy X] [--rotation-first X]
