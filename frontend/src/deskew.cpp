@@ -28,7 +28,7 @@ SweepMotion SweepMotion::ConstantVelocity(const Eigen::Vector3d& v_l,
   return m;
 }
 
-SweepMotion SweepMotion::FromImu(const std::vector<ImuSample>& imu, int64_t t_ref_ns, double dt_min,
+SweepMotion SweepMotion::FromImu(SampleSpan<ImuSample> imu, int64_t t_ref_ns, double dt_min,
                                  double dt_max, const SE3& T_b_l, const Eigen::Vector3d& v_l,
                                  const Eigen::Vector3d& gyro_bias) {
   SweepMotion m;

@@ -31,8 +31,7 @@ OdometryStep Skipped(OdometryStep step, ScanWarning w, int* counter) {
 }
 }  // namespace
 
-SE3 LidarOdometry::Predict(double dt, const std::vector<ImuSample>& imu,
-                           const SE3* T_prior_l) const {
+SE3 LidarOdometry::Predict(double dt, SampleSpan<ImuSample> imu, const SE3* T_prior_l) const {
   if (!initialized_) return T_w_l0_;
   // Constant velocity, rotation from the gyro when asked; a prior's motion when given.
   SE3 T_delta(so3::ExpQ(omega_l_ * dt), v_l_ * dt);
@@ -86,7 +85,7 @@ void LidarOdometry::ValidPoints(const LidarScan& scan, ScanPoints* sp) const {
   }
 }
 
-void LidarOdometry::Deskew(const std::vector<ImuSample>& imu, int64_t t_ns, ScanPoints* sp) const {
+void LidarOdometry::Deskew(SampleSpan<ImuSample> imu, int64_t t_ns, ScanPoints* sp) const {
   float tmin = sp->times[0], tmax = sp->times[0];
   for (float t : sp->times) {
     tmin = std::min(tmin, t);
@@ -99,7 +98,7 @@ void LidarOdometry::Deskew(const std::vector<ImuSample>& imu, int64_t t_ns, Scan
   DeskewPoints(sp->pts, sp->times, motion);
 }
 
-OdometryStep LidarOdometry::Process(const LidarScan& scan, const std::vector<ImuSample>& imu,
+OdometryStep LidarOdometry::Process(const LidarScan& scan, SampleSpan<ImuSample> imu,
                                     const SE3* T_prior_l) {
   OdometryStep step;
   step.t_ns = scan.t_ns;

@@ -167,7 +167,7 @@ std::optional<KeyFrameInput> FrontEnd::Step(size_t i, bool back_end_busy) {
   const LidarScan scan = reader_->Next(&fault);
   frontend::OdometryStep step;  // skipped unless the front end takes the scan
   if (fault == ScanFault::kNone) {
-    std::vector<ImuSample> imu;  // the IMU around the scan: its prediction and deskew
+    SampleSpan<ImuSample> imu;  // the IMU around the scan (a view of the log): prediction, deskew
     if (options_.use_imu) {
       imu = SamplesWithin(log_.imu, prev_scan_ns_ - SecToNs(0.02),
                           std::max(scan.t_end_ns, scan.t_ns) + SecToNs(0.02));

@@ -272,8 +272,8 @@ std::shared_ptr<ImuPreintegration> GraphSession::MakeImu(int k, const NavState& 
   const PipelineConfig& c = *ctx_.config;
   try {
     if (!slices.imu_error.empty()) throw Error(slices.imu_error);
-    return std::make_shared<ImuPreintegration>(
-        ImuPreintegration::FromSamples(slices.imu, c.noise.imu, prev.ba, prev.bg));
+    return std::make_shared<ImuPreintegration>(ImuPreintegration::Between(
+        slices.imu, prev.t_ns, slices.t_ns, c.noise.imu, prev.ba, prev.bg));
   } catch (const Error& e) {
     notes_.push_back("key frame " + std::to_string(k) + ": no IMU factor (" + e.what() + ")");
   }

@@ -10,9 +10,10 @@ KeyFrameSlices CutKeyFrameSlices(const SensorLog& log, bool imu, bool wheel, int
   KeyFrameSlices s;
   s.cut = true;
   s.t_prev_ns = t_prev_ns;
+  s.t_ns = t_ns;
   if (!imu) return s;
   try {
-    s.imu = SliceImu(log.imu, t_prev_ns, t_ns);
+    s.imu = ImuCovering(log.imu, t_prev_ns, t_ns);
   } catch (const Error& e) {
     s.imu_error = e.what();
   }
@@ -21,13 +22,13 @@ KeyFrameSlices CutKeyFrameSlices(const SensorLog& log, bool imu, bool wheel, int
     s.odometer_error = s.imu_error;  // SliceOdometer checks the IMU's coverage first
   } else {
     try {
-      // `imu` starts and ends at the two stamps, so slicing it again gives the same samples.
+      // `imu` covers the span as the whole log does, so slicing it gives the same samples.
       s.odometer = SliceOdometer(s.imu, log.wheel, t_prev_ns, t_ns);
     } catch (const Error& e) {
       s.odometer_error = e.what();
     }
   }
-  s.wheel = SamplesWithin(log.wheel, t_prev_ns, t_ns);
+  s.wheel = SamplesWithin(log.wheel, t_prev_ns, t_ns).ToVector();
   return s;
 }
 

@@ -5,6 +5,7 @@
 
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
+#include "fusemap/preintegration/imu_samples.h"
 
 namespace fusemap {
 namespace {
@@ -39,6 +40,31 @@ ImuPreintegration ImuPreintegration::FromSamples(const std::vector<ImuSample>& s
   return pre;
 }
 
+ImuPreintegration ImuPreintegration::FromSamples(std::vector<ImuSample>&& samples,
+                                                 const ImuNoise& noise, const Vector3d& ba,
+                                                 const Vector3d& bg,
+                                                 ReintegrationThreshold threshold) {
+  if (samples.size() < 2) {
+    throw Error("IMU pre-integration needs at least 2 samples, got " +
+                std::to_string(samples.size()));
+  }
+  ImuPreintegration pre(noise, ba, bg, threshold);
+  // Checked and integrated in the order Add takes them: the same bits as the copying overload.
+  for (size_t k = 0; k < samples.size(); ++k) {
+    CheckNext(k > 0 ? &samples[k - 1] : nullptr, samples[k]);
+    if (k > 0) pre.IntegrateStep(samples[k - 1], samples[k]);
+  }
+  pre.samples_ = std::move(samples);
+  return pre;
+}
+
+ImuPreintegration ImuPreintegration::Between(SampleSpan<ImuSample> stream, int64_t t_i_ns,
+                                             int64_t t_j_ns, const ImuNoise& noise,
+                                             const Vector3d& ba, const Vector3d& bg,
+                                             ReintegrationThreshold threshold) {
+  return FromSamples(SliceImu(stream, t_i_ns, t_j_ns), noise, ba, bg, threshold);
+}
+
 void ImuPreintegration::Reset() {
   dt_ = 0.0;
   alpha_.setZero();
@@ -58,22 +84,23 @@ void ImuPreintegration::Reset() {
   d_beta_d_bg_.setZero();
 }
 
-void ImuPreintegration::Add(const ImuSample& sample) {
+void ImuPreintegration::CheckNext(const ImuSample* prev, const ImuSample& sample) {
   if (!Finite(sample)) {
     std::ostringstream os;
     os << "IMU sample at t = " << sample.t_ns << " ns is not finite";
     throw NumericError(os.str());
   }
-  if (!samples_.empty()) {
-    const ImuSample& prev = samples_.back();
-    if (sample.t_ns <= prev.t_ns) {
-      std::ostringstream os;
-      os << "IMU samples must be strictly increasing in time: " << sample.t_ns << " ns follows "
-         << prev.t_ns << " ns";
-      throw Error(os.str());
-    }
-    IntegrateStep(prev, sample);
+  if (prev != nullptr && sample.t_ns <= prev->t_ns) {
+    std::ostringstream os;
+    os << "IMU samples must be strictly increasing in time: " << sample.t_ns << " ns follows "
+       << prev->t_ns << " ns";
+    throw Error(os.str());
   }
+}
+
+void ImuPreintegration::Add(const ImuSample& sample) {
+  CheckNext(samples_.empty() ? nullptr : &samples_.back(), sample);
+  if (!samples_.empty()) IntegrateStep(samples_.back(), sample);
   samples_.push_back(sample);
 }
 

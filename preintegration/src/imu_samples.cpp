@@ -17,8 +17,7 @@ ImuSample InterpolateImu(const ImuSample& a, const ImuSample& b, int64_t t_ns) {
   return out;
 }
 
-std::vector<ImuSample> SliceImu(const std::vector<ImuSample>& samples, int64_t t_i_ns,
-                                int64_t t_j_ns) {
+SampleSpan<ImuSample> ImuCovering(SampleSpan<ImuSample> samples, int64_t t_i_ns, int64_t t_j_ns) {
   if (t_j_ns <= t_i_ns) {
     std::ostringstream os;
     os << "IMU interval must have t_j > t_i, got t_i = " << t_i_ns << " ns, t_j = " << t_j_ns
@@ -36,19 +35,26 @@ std::vector<ImuSample> SliceImu(const std::vector<ImuSample>& samples, int64_t t
     throw Error(os.str());
   }
   const auto by_time = [](const ImuSample& s, int64_t t) { return s.t_ns < t; };
-  // First sample at or after t_i, and the first sample at or after t_j.
-  auto first = std::lower_bound(samples.begin(), samples.end(), t_i_ns, by_time);
-  auto last = std::lower_bound(first, samples.end(), t_j_ns, by_time);
+  // First sample at or after t_i (or the one before it), and the first at or after t_j.
+  const ImuSample* first = std::lower_bound(samples.begin(), samples.end(), t_i_ns, by_time);
+  const ImuSample* last = std::lower_bound(first, samples.end(), t_j_ns, by_time);
+  if (first->t_ns != t_i_ns) --first;
+  return {first, last + 1};
+}
 
+std::vector<ImuSample> SliceImu(SampleSpan<ImuSample> samples, int64_t t_i_ns, int64_t t_j_ns) {
+  const SampleSpan<ImuSample> cover = ImuCovering(samples, t_i_ns, t_j_ns);
+  // cover: [a sample at or before t_i, ..., the first sample at or after t_j].
+  const ImuSample* first = cover.begin();
+  const ImuSample* last = cover.end() - 1;
   std::vector<ImuSample> out;
-  out.reserve(static_cast<size_t>(last - first) + 2);
+  out.reserve(cover.size());
   if (first->t_ns == t_i_ns) {
     out.push_back(*first);
-    ++first;
   } else {
-    out.push_back(InterpolateImu(*(first - 1), *first, t_i_ns));
+    out.push_back(InterpolateImu(*first, *(first + 1), t_i_ns));
   }
-  for (auto it = first; it != last; ++it) out.push_back(*it);
+  for (const ImuSample* it = first + 1; it != last; ++it) out.push_back(*it);
   if (last->t_ns == t_j_ns) {
     out.push_back(*last);
   } else {

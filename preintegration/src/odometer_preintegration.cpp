@@ -45,7 +45,7 @@ void OdometerNoise::Validate(const std::string& prefix) const {
   }
 }
 
-std::vector<OdometerSample> SliceOdometer(const std::vector<ImuSample>& imu,
+std::vector<OdometerSample> SliceOdometer(SampleSpan<ImuSample> imu,
                                           const std::vector<WheelSpeed>& wheel, int64_t t_i_ns,
                                           int64_t t_j_ns, double max_gap_s) {
   const std::vector<ImuSample> gyro = SliceImu(imu, t_i_ns, t_j_ns);  // checks imu coverage

@@ -45,7 +45,15 @@ TEST(KeyFrameSlices, GiveWhatSlicingTheWholeLogGave) {
   const KeyFrameSlices s = CutKeyFrameSlices(log, true, true, t0, t1);
   ASSERT_TRUE(s.cut);
   EXPECT_TRUE(s.imu_error.empty() && s.odometer_error.empty());
-  ExpectSameImu(s.imu, SliceImu(log.imu, t0, t1));
+  ExpectSameImu(SliceImu(s.imu, t0, t1), SliceImu(log.imu, t0, t1));
+  // A view of the log's samples, from the last one before t0 to the first one after t1.
+  ASSERT_FALSE(s.imu.empty());
+  EXPECT_GE(s.imu.begin(), log.imu.data());
+  EXPECT_LE(s.imu.end(), log.imu.data() + log.imu.size());
+  EXPECT_LT(s.imu.front().t_ns, t0);
+  EXPECT_GT(s.imu.back().t_ns, t1);
+  EXPECT_GT(s.imu[1].t_ns, t0);                 // one sample before t0, no more
+  EXPECT_LT(s.imu[s.imu.size() - 2].t_ns, t1);  // one after t1
   const std::vector<OdometerSample> whole = SliceOdometer(log.imu, log.wheel, t0, t1);
   ASSERT_EQ(s.odometer.size(), whole.size());
   for (size_t i = 0; i < whole.size(); ++i) {
@@ -83,10 +91,12 @@ TEST(KeyFrameSlices, CutOnlyWhatTheLogHas) {
 
 TEST(SamplesWithin, KeepsTheSamplesInTheClosedInterval) {
   const SensorLog log = Log();
-  const std::vector<WheelSpeed> w = SamplesWithin(log.wheel, log.wheel[3].t_ns, log.wheel[7].t_ns);
+  const SampleSpan<WheelSpeed> w = SamplesWithin(log.wheel, log.wheel[3].t_ns, log.wheel[7].t_ns);
   ASSERT_EQ(w.size(), 5u);
   EXPECT_EQ(w.front().t_ns, log.wheel[3].t_ns);
   EXPECT_EQ(w.back().t_ns, log.wheel[7].t_ns);
+  EXPECT_EQ(w.begin(), &log.wheel[3]);  // a view into the log, not a copy
+  EXPECT_TRUE(SamplesWithin(log.wheel, log.wheel[7].t_ns + 1, log.wheel[8].t_ns - 1).empty());
 }
 
 }  // namespace

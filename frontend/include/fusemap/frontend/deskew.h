@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "fusemap/core/sample_span.h"
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
 
@@ -27,7 +28,7 @@ class SweepMotion {
   /// into the lidar frame by T_b_l), translation from the constant lidar velocity v_l. Samples
   /// must be time-ordered and should cover [t_ref + dt_min, t_ref + dt_max]; beyond the samples
   /// the nearest rate is held. With fewer than one sample, omega is zero.
-  static SweepMotion FromImu(const std::vector<ImuSample>& imu, int64_t t_ref_ns, double dt_min,
+  static SweepMotion FromImu(SampleSpan<ImuSample> imu, int64_t t_ref_ns, double dt_min,
                              double dt_max, const SE3& T_b_l, const Eigen::Vector3d& v_l,
                              const Eigen::Vector3d& gyro_bias = Eigen::Vector3d::Zero());
 

@@ -215,7 +215,7 @@ class LidarOdometry {
   /// only when options.use_imu). `T_prior_l`, when given, is this scan's lidar pose from another
   /// odometry source (in that source's own frame): the prediction is then the source's motion
   /// since the last scan this odometry placed, instead of constant velocity or the gyro.
-  OdometryStep Process(const LidarScan& scan, const std::vector<ImuSample>& imu = {},
+  OdometryStep Process(const LidarScan& scan, SampleSpan<ImuSample> imu = {},
                        const SE3* T_prior_l = nullptr);
 
   const std::vector<KeyFrame>& keyframes() const { return keyframes_; }
@@ -232,10 +232,10 @@ class LidarOdometry {
   };
   /// This scan's prediction (T_w_l0 for the first): constant velocity, the gyro's rotation when
   /// asked, the prior's motion since the last placed scan when given.
-  SE3 Predict(double dt, const std::vector<ImuSample>& imu, const SE3* T_prior_l) const;
+  SE3 Predict(double dt, SampleSpan<ImuSample> imu, const SE3* T_prior_l) const;
   void ValidPoints(const LidarScan& scan, ScanPoints* sp) const;
   /// Deskews sp->pts to the scan stamp t_ns (constant velocity, or the gyro).
-  void Deskew(const std::vector<ImuSample>& imu, int64_t t_ns, ScanPoints* sp) const;
+  void Deskew(SampleSpan<ImuSample> imu, int64_t t_ns, ScanPoints* sp) const;
   /// The first usable scan: the map's voxel from its size (adapt_to_scan), the first segment.
   void Initialize(const ScanPoints& sp, const SE3* T_prior_l, int64_t t_ns, OdometryStep* step);
   /// A scan not registered: skipped, or (after max_failures_before_reset) a new segment.

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "fusemap/core/conventions.h"
+#include "fusemap/core/sample_span.h"
 #include "fusemap/core/types.h"
 #include "fusemap/preintegration/imu_noise.h"
 
@@ -35,6 +36,19 @@ class ImuPreintegration {
   static ImuPreintegration FromSamples(const std::vector<ImuSample>& samples, const ImuNoise& noise,
                                        const Eigen::Vector3d& ba, const Eigen::Vector3d& bg,
                                        ReintegrationThreshold threshold = {});
+
+  /// The same, taking the samples over (moved in, not copied) to keep for re-integration.
+  static ImuPreintegration FromSamples(std::vector<ImuSample>&& samples, const ImuNoise& noise,
+                                       const Eigen::Vector3d& ba, const Eigen::Vector3d& bg,
+                                       ReintegrationThreshold threshold = {});
+
+  /// Pre-integrates `stream` (e.g. a view of the log's IMU, see ImuCovering) over [t_i_ns,
+  /// t_j_ns]: SliceImu's samples, the two ends interpolated, made once as this object's own.
+  /// Throws SliceImu's errors when the stream does not cover the interval.
+  static ImuPreintegration Between(SampleSpan<ImuSample> stream, int64_t t_i_ns, int64_t t_j_ns,
+                                   const ImuNoise& noise, const Eigen::Vector3d& ba,
+                                   const Eigen::Vector3d& bg,
+                                   ReintegrationThreshold threshold = {});
 
   /// Appends one sample; from the second one on, integrates the step from the previous one.
   void Add(const ImuSample& sample);
@@ -83,6 +97,8 @@ class ImuPreintegration {
  private:
   void Reset();
   void IntegrateStep(const ImuSample& a, const ImuSample& b);
+  /// Throws unless `sample` is finite and (when there is one) after `prev`.
+  static void CheckNext(const ImuSample* prev, const ImuSample& sample);
 
   ImuNoise noise_;
   ReintegrationThreshold threshold_;

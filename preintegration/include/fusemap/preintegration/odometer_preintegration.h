@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "fusemap/core/sample_span.h"
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
 
@@ -61,7 +62,7 @@ struct OdometerSample {
 /// to exactly t_i_ns and t_j_ns, the encoder speed linearly interpolated to each stamp. Both
 /// streams must be strictly increasing and cover the interval; gaps above max_gap_s in either
 /// stream are rejected. Throws Error naming the times otherwise.
-std::vector<OdometerSample> SliceOdometer(const std::vector<ImuSample>& imu,
+std::vector<OdometerSample> SliceOdometer(SampleSpan<ImuSample> imu,
                                           const std::vector<WheelSpeed>& wheel, int64_t t_i_ns,
                                           int64_t t_j_ns, double max_gap_s = 0.5);
 
