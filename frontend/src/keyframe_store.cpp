@@ -206,7 +206,9 @@ std::vector<float> KeyFrameCloudStore::ReadFile(int id) const {
   return xyzi;
 }
 
-std::vector<float> KeyFrameCloudStore::Records(int id) {
+// The resident records of `id` (read back from its file first when it is on disk only), valid
+// until the next call on the store: Get and GetXyz convert them without copying them first.
+const std::vector<float>& KeyFrameCloudStore::Records(int id) {
   Frame& f = At(id);
   if (f.resident) {
     Touch(id, f);
@@ -219,13 +221,13 @@ std::vector<float> KeyFrameCloudStore::Records(int id) {
                          " points, " + std::to_string(f.points) + " were stored");
   }
   ++stats_.loads;
-  MakeResident(id, f, xyzi);
-  Enforce(id);
-  return xyzi;
+  MakeResident(id, f, std::move(xyzi));
+  Enforce(id);  // never evicts `id` itself
+  return f.xyzi;
 }
 
 std::vector<LidarPoint> KeyFrameCloudStore::Get(int id) {
-  const std::vector<float> xyzi = Records(id);
+  const std::vector<float>& xyzi = Records(id);
   std::vector<LidarPoint> out(xyzi.size() / 4);
   for (size_t i = 0; i < out.size(); ++i) {
     out[i].x = xyzi[4 * i];
@@ -237,7 +239,7 @@ std::vector<LidarPoint> KeyFrameCloudStore::Get(int id) {
 }
 
 std::vector<Eigen::Vector3d> KeyFrameCloudStore::GetXyz(int id) {
-  const std::vector<float> xyzi = Records(id);
+  const std::vector<float>& xyzi = Records(id);
   std::vector<Eigen::Vector3d> out(xyzi.size() / 4);
   for (size_t i = 0; i < out.size(); ++i) {
     out[i] = Eigen::Vector3d(xyzi[4 * i], xyzi[4 * i + 1], xyzi[4 * i + 2]);

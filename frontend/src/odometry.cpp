@@ -183,11 +183,9 @@ void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
   }
   keyframes_.push_back(std::move(kf));
 
-  // Local map: all deskewed points of the key frame, in the map frame.
-  std::vector<Eigen::Vector3d> pts_w(points_l.size());
-  const Eigen::Matrix3d R = T_w_l.R();
-  for (size_t i = 0; i < points_l.size(); ++i) pts_w[i] = R * points_l[i] + T_w_l.p;
-  map_keyframes_.push_back(map_.Accumulate(pts_w));
+  // Local map: all deskewed points of the key frame, moved into the map frame as they are
+  // accumulated.
+  map_keyframes_.push_back(map_.Accumulate(points_l, T_w_l));
   map_.Add(map_keyframes_.back());
   while (static_cast<int>(map_keyframes_.size()) > options_.local_map_keyframes) {
     map_.Remove(map_keyframes_.front());

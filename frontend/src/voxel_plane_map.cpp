@@ -49,6 +49,17 @@ VoxelPlaneMap::VoxelPlaneMap(VoxelPlaneMap&&) noexcept = default;
 VoxelPlaneMap& VoxelPlaneMap::operator=(VoxelPlaneMap&&) noexcept = default;
 
 VoxelContribution VoxelPlaneMap::Accumulate(const std::vector<Eigen::Vector3d>& points) const {
+  return AccumulateMoved(points, nullptr);
+}
+
+VoxelContribution VoxelPlaneMap::Accumulate(const std::vector<Eigen::Vector3d>& points,
+                                            const SE3& T_w_p) const {
+  return AccumulateMoved(points, &T_w_p);
+}
+
+VoxelContribution VoxelPlaneMap::AccumulateMoved(const std::vector<Eigen::Vector3d>& points,
+                                                 const SE3* T_w_p) const {
+  const Eigen::Matrix3d R = T_w_p ? T_w_p->R() : Eigen::Matrix3d(Eigen::Matrix3d::Identity());
   const double size = options_.voxel_size;
   const double inv = 1.0 / size;
   // Fixed chunks accumulated in parallel, merged in chunk order (deterministic sums).
@@ -62,11 +73,12 @@ VoxelContribution VoxelPlaneMap::Accumulate(const std::vector<Eigen::Vector3d>& 
     cells.reserve((hi - lo) / 8 + 16);
     bool inserted = false;
     for (size_t i = lo; i < hi; ++i) {
-      const Eigen::Vector3i coords = VoxelCoords(points[i], inv);
+      const Eigen::Vector3d p = T_w_p ? Eigen::Vector3d(R * points[i] + T_w_p->p) : points[i];
+      const Eigen::Vector3i coords = VoxelCoords(p, inv);
       const uint64_t key = PackVoxel(coords.x(), coords.y(), coords.z());
       const uint32_t slot = index.FindOrInsert(key, &inserted);
       if (inserted) cells.emplace_back(key, VoxelMoments{});
-      const Eigen::Vector3d d = points[i] - coords.cast<double>() * size;
+      const Eigen::Vector3d d = p - coords.cast<double>() * size;
       VoxelMoments& m = cells[slot].second;
       ++m.n;
       m.sum += d;

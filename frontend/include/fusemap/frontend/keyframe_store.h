@@ -90,7 +90,7 @@ class KeyFrameCloudStore {
   void Enforce(int keep_id);
   void Spill(int id, Frame& f);
   std::vector<float> ReadFile(int id) const;
-  std::vector<float> Records(int id);
+  const std::vector<float>& Records(int id);
 
   KeyFrameStoreOptions options_;
   std::unordered_map<int, Frame> frames_;

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "fusemap/core/se3.h"
 #include "fusemap/frontend/voxel.h"
 
 namespace fusemap::frontend {
@@ -50,6 +51,9 @@ class VoxelPlaneMap {
 
   /// The moments of points (map frame) per voxel. Thread-safe, does not modify the map.
   VoxelContribution Accumulate(const std::vector<Eigen::Vector3d>& points) const;
+  /// The same for points in another frame, moved into the map frame by T_w_p point by point
+  /// (no map-frame copy of the cloud is made); the sums are the same bits as for the moved cloud.
+  VoxelContribution Accumulate(const std::vector<Eigen::Vector3d>& points, const SE3& T_w_p) const;
   void Add(const VoxelContribution& c);
   /// Subtracts a contribution previously added (voxels left empty are dropped).
   void Remove(const VoxelContribution& c);
@@ -69,6 +73,9 @@ class VoxelPlaneMap {
   int Nearest(const Eigen::Vector3d& p, double max_dist_sq, double* dist_sq) const;
 
  private:
+  /// Accumulate of the points moved by *T_w_p, or as they are when T_w_p is null.
+  VoxelContribution AccumulateMoved(const std::vector<Eigen::Vector3d>& points,
+                                    const SE3* T_w_p) const;
   struct Voxel {
     VoxelMoments m;
     bool dirty = true;
