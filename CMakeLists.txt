@@ -41,6 +41,15 @@ if((FUSEMAP_BUILD_TESTS OR FUSEMAP_BUILD_BENCH) AND TARGET fusemap::backend)
   add_subdirectory(testing)
 endif()
 
+# The ROS 1 message builders that the bag tests, the fuzz seed bags and the bag benchmark share
+# (header only, no test framework).
+if(TARGET fusemap_rosbag)
+  add_library(fusemap_ros1_messages INTERFACE)
+  target_include_directories(fusemap_ros1_messages INTERFACE
+    ${CMAKE_CURRENT_SOURCE_DIR}/tests/support)
+  target_link_libraries(fusemap_ros1_messages INTERFACE fusemap_rosbag fusemap::core)
+endif()
+
 if(FUSEMAP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

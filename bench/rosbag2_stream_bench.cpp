@@ -14,13 +14,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "fusemap/core/error.h"
 #include "fusemap/io/rosbag2_reader.h"
+#include "ros1_messages.h"
 #include "rosbag2_test_writer.h"
 
 namespace fusemap {
@@ -30,31 +30,22 @@ namespace fs = std::filesystem;
 
 constexpr int kPoints = 10000;
 
+// x y z intensity time (float32 at 0 .. 16), ring (uint16 at 20): a ring of radius 10 m.
 sensor_msgs::PointCloud2 Cloud(int k) {
-  sensor_msgs::PointCloud2 c;
-  c.header.stamp.fromNSec(static_cast<uint64_t>(1'000'000'000'000LL + 100'000'000LL * k));
-  c.header.frame_id = "lidar";
-  c.height = 1;
-  c.width = kPoints;
-  const char* names[] = {"x", "y", "z", "intensity", "time", "ring"};
-  for (uint32_t i = 0; i < 6; ++i) {
-    sensor_msgs::PointField f;
-    f.name = names[i];
-    f.offset = 4 * i;
-    f.datatype = i < 5 ? sensor_msgs::PointField::FLOAT32 : sensor_msgs::PointField::UINT16;
-    f.count = 1;
-    c.fields.push_back(f);
-  }
-  c.point_step = 24;
-  c.row_step = 24 * kPoints;
-  c.data.assign(c.row_step, 0);
+  ros::Time stamp;
+  stamp.fromNSec(static_cast<uint64_t>(1'000'000'000'000LL + 100'000'000LL * k));
+  std::vector<sensor_msgs::PointField> fields = test::XyziFields();
+  fields.push_back(test::Field("time", 16, sensor_msgs::PointField::FLOAT32));
+  fields.push_back(test::Field("ring", 20, sensor_msgs::PointField::UINT16));
+  sensor_msgs::PointCloud2 c =
+      test::Cloud(test::Header(stamp, "lidar"), fields, 24, static_cast<uint32_t>(kPoints));
   for (int p = 0; p < kPoints; ++p) {
     const float a = 6.2831853f * p / kPoints;
     const float v[5] = {10.0f * std::cos(a), 10.0f * std::sin(a), 0.01f * (p % 32), 1.0f * k,
                         0.1f * p / kPoints};
-    const uint16_t ring = static_cast<uint16_t>(p % 32);
-    std::memcpy(&c.data[24 * p], v, sizeof v);
-    std::memcpy(&c.data[24 * p + 20], &ring, 2);
+    const auto i = static_cast<uint32_t>(p);
+    test::Put(c, i, 0, v);
+    test::Put(c, i, 20, static_cast<uint16_t>(p % 32));
   }
   return c;
 }

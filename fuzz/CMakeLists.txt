@@ -58,6 +58,6 @@ fusemap_fuzz_target(imu_noise_yaml SOURCES fuzz_imu_noise_yaml.cpp INCLUDES ${sr
 
 # Writes the small ROS bags of the seed corpus (a plain program, not a fuzz target).
 add_executable(fuzz_make_seed_bag make_seed_bag.cpp)
-target_link_libraries(fuzz_make_seed_bag PRIVATE fusemap_rosbag)
+target_link_libraries(fuzz_make_seed_bag PRIVATE fusemap_ros1_messages)
 fusemap_target_options(fuzz_make_seed_bag)
 add_dependencies(fusemap_fuzzers fuzz_make_seed_bag)

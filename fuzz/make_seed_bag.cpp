@@ -3,55 +3,28 @@
 // bag), /fix (sensor_msgs/NavSatFix) and /points (sensor_msgs/PointCloud2 with x y z intensity
 // ring time), uncompressed, lz4 and bz2; and three one-cloud bags whose cloud has a value the
 // reader must refuse (a ring beyond uint16, a NaN intensity, a point time of 1e30 s).
-#include <geometry_msgs/TwistStamped.h>
-#include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
-#include <sensor_msgs/Imu.h>
-#include <sensor_msgs/NavSatFix.h>
-#include <sensor_msgs/PointCloud2.h>
 
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <string>
+
+#include "ros1_messages.h"
 
 namespace {
 
-std_msgs::Header Header(double t, const char* frame) {
-  std_msgs::Header h;
-  h.stamp = ros::Time(t);
-  h.frame_id = frame;
-  return h;
-}
+using fusemap::test::Header;
 
+// n points with x y z intensity ring time; point k at (1 + k, -2k, 0.5), ring k, time 0.01 k s.
 sensor_msgs::PointCloud2 Cloud(double t, int n) {
-  sensor_msgs::PointCloud2 c;
-  c.header = Header(t, "lidar");
-  c.height = 1;
-  c.width = static_cast<uint32_t>(n);
-  const char* names[] = {"x", "y", "z", "intensity", "ring", "time"};
-  const uint8_t types[] = {sensor_msgs::PointField::FLOAT32, sensor_msgs::PointField::FLOAT32,
-                           sensor_msgs::PointField::FLOAT32, sensor_msgs::PointField::FLOAT32,
-                           sensor_msgs::PointField::UINT16,  sensor_msgs::PointField::FLOAT32};
-  const uint32_t offsets[] = {0, 4, 8, 12, 16, 20};
-  for (int i = 0; i < 6; ++i) {
-    sensor_msgs::PointField f;
-    f.name = names[i];
-    f.offset = offsets[i];
-    f.datatype = types[i];
-    f.count = 1;
-    c.fields.push_back(f);
-  }
-  c.point_step = 24;
-  c.row_step = c.point_step * c.width;
-  c.data.resize(c.row_step);
+  sensor_msgs::PointCloud2 c = fusemap::test::Cloud(
+      Header(t, "lidar"), fusemap::test::RingTimeFields(), 24, static_cast<uint32_t>(n));
   for (int k = 0; k < n; ++k) {
     const float v[4] = {1.0f + k, -2.0f * k, 0.5f, 10.0f};
-    const uint16_t ring = static_cast<uint16_t>(k);
-    const float dt = 0.01f * k;
-    std::memcpy(&c.data[24 * k], v, 16);
-    std::memcpy(&c.data[24 * k + 16], &ring, 2);
-    std::memcpy(&c.data[24 * k + 20], &dt, 4);
+    const auto i = static_cast<uint32_t>(k);
+    fusemap::test::Put(c, i, 0, v);
+    fusemap::test::Put(c, i, 16, static_cast<uint16_t>(k));
+    fusemap::test::Put(c, i, 20, 0.01f * k);
   }
   return c;
 }
@@ -61,32 +34,18 @@ void Write(const std::string& path, rosbag::compression::CompressionType compres
   bag.setCompression(compression);
   for (int k = 0; k < 4; ++k) {
     const double t = 100.0 + 0.1 * k;
-    sensor_msgs::Imu imu;
-    imu.header = Header(t, "imu");
-    imu.linear_acceleration.z = 9.81;
-    imu.angular_velocity.z = 0.01 * k;
-    bag.write("/imu", ros::Time(t + 0.001), imu);
+    const ros::Time at(t + 0.001);
+    bag.write("/imu", at, fusemap::test::Imu(Header(t, "imu"), 9.81, 0.01 * k));
     if (twist) {
-      geometry_msgs::TwistStamped w;
-      w.header = Header(t, "base");
-      w.twist.linear.x = 1.5;
-      bag.write("/odom", ros::Time(t + 0.001), w);
+      bag.write("/odom", at, fusemap::test::Twist(Header(t, "base"), 1.5));
     } else {
-      nav_msgs::Odometry o;
-      o.header = Header(t, "odom");
-      o.twist.twist.linear.x = 1.5;
-      bag.write("/odom", ros::Time(t + 0.001), o);
+      bag.write("/odom", at, fusemap::test::Odometry(Header(t, "odom"), 1.5));
     }
     if (k % 2 == 0) {
-      sensor_msgs::NavSatFix f;
-      f.header = Header(t, "gps");
-      f.latitude = 49.0;
-      f.longitude = 8.4;
-      f.altitude = 110.0;
-      f.position_covariance = {1, 0, 0, 0, 1, 0, 0, 0, 4};
-      f.position_covariance_type = sensor_msgs::NavSatFix::COVARIANCE_TYPE_DIAGONAL_KNOWN;
-      bag.write("/fix", ros::Time(t + 0.001), f);
-      bag.write("/points", ros::Time(t + 0.001), Cloud(t, 3));
+      bag.write(
+          "/fix", at,
+          fusemap::test::Fix(Header(t, "gps"), 49.0, 8.4, 110.0, {1, 0, 0, 0, 1, 0, 0, 0, 4}));
+      bag.write("/points", at, Cloud(t, 3));
     }
   }
   bag.close();
@@ -102,11 +61,10 @@ void WriteOddCloud(const std::string& path, const char* name, uint8_t datatype, 
     if (f.name != name) continue;
     f.datatype = datatype;
     if (datatype == sensor_msgs::PointField::FLOAT32) {
-      const float v = static_cast<float>(value);
-      std::memcpy(&c.data[24 + f.offset], &v, 4);
+      fusemap::test::Put(c, 1, f.offset, static_cast<float>(value));
     } else {  // FLOAT64 at offset 16: ring and time swap places with the 8 bytes there
       f.offset = 16;
-      std::memcpy(&c.data[24 + 16], &value, 8);
+      fusemap::test::Put(c, 1, 16, value);
     }
   }
   if (datatype == sensor_msgs::PointField::FLOAT64) {

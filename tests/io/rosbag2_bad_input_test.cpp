@@ -10,6 +10,7 @@
 
 #include "fusemap/core/error.h"
 #include "fusemap/io/rosbag2_reader.h"
+#include "ros1_messages.h"
 #include "rosbag2_test_writer.h"
 
 namespace fusemap {
@@ -27,31 +28,17 @@ fs::path TempDir(const std::string& name) {
 }
 
 std_msgs::Header Header(int sec, const char* frame) {
-  std_msgs::Header h;
-  h.stamp = ros::Time(sec, 250000000);
-  h.frame_id = frame;
-  return h;
+  return test::Header(ros::Time(sec, 250000000), frame);
 }
 
+// Four points, x y z (float32), at (1, 2, 3), (4, 5, 6), ...
 sensor_msgs::PointCloud2 Cloud(int sec) {
-  sensor_msgs::PointCloud2 c;
-  c.header = Header(sec, "lidar");
-  c.height = 1;
-  c.width = 4;
-  for (const char* name : {"x", "y", "z"}) {
-    sensor_msgs::PointField f;
-    f.name = name;
-    f.offset = static_cast<uint32_t>(4 * c.fields.size());
-    f.datatype = sensor_msgs::PointField::FLOAT32;
-    f.count = 1;
-    c.fields.push_back(f);
-  }
-  c.point_step = 12;
-  c.row_step = 48;
-  c.data.assign(48, 0);
-  for (int k = 0; k < 12; ++k) {
-    const float v = 1.0f + k;
-    std::memcpy(&c.data[4 * k], &v, 4);
+  std::vector<sensor_msgs::PointField> xyz = test::XyziFields();
+  xyz.pop_back();  // no intensity
+  sensor_msgs::PointCloud2 c = test::Cloud(Header(sec, "lidar"), xyz, 12, 4);
+  for (uint32_t k = 0; k < 4; ++k) {
+    const float v[3] = {1.0f + 3 * k, 2.0f + 3 * k, 3.0f + 3 * k};
+    test::Put(c, k, 0, v);
   }
   return c;
 }
@@ -63,19 +50,13 @@ fs::path WriteBag(const std::string& name, const std::string& imu_format = "cdr"
   Rosbag2Writer bag(folder);
   for (int k = 0; k < 3; ++k) {
     const int64_t t = (100 + k) * 1000000000LL + 260000000;
-    sensor_msgs::Imu imu;
-    if (!zero_imu_stamp) imu.header = Header(100 + k, "imu");
-    imu.linear_acceleration.z = 9.8;
+    const sensor_msgs::Imu imu =
+        test::Imu(zero_imu_stamp ? std_msgs::Header() : Header(100 + k, "imu"), 9.8);
     bag.Write("/imu", "sensor_msgs/msg/Imu", t, ToCdr(imu), imu_format);
-    nav_msgs::Odometry odom;
-    odom.header = Header(100 + k, "odom");
-    odom.twist.twist.linear.x = 1.5;
-    bag.Write("/odom", "nav_msgs/msg/Odometry", t, ToCdr(odom));
-    sensor_msgs::NavSatFix fix;
-    fix.header = Header(100 + k, "gps");
-    fix.latitude = 48.0;
-    fix.longitude = 11.0;
-    bag.Write("/fix", "sensor_msgs/msg/NavSatFix", t, ToCdr(fix));
+    bag.Write("/odom", "nav_msgs/msg/Odometry", t,
+              ToCdr(test::Odometry(Header(100 + k, "odom"), 1.5)));
+    bag.Write("/fix", "sensor_msgs/msg/NavSatFix", t,
+              ToCdr(test::Fix(Header(100 + k, "gps"), 48.0, 11.0, 0.0)));
     bag.Write("/points", "sensor_msgs/msg/PointCloud2", t, ToCdr(Cloud(100 + k)));
   }
   return folder;

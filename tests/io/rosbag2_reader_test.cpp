@@ -16,7 +16,7 @@
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/io/rosbag_reader.h"
-#include "ros1_test_messages.h"
+#include "ros1_messages.h"
 #include "rosbag2_log_compare.h"
 #include "rosbag2_test_writer.h"
 

@@ -7,12 +7,13 @@
 #include <sensor_msgs/PointCloud2.h>
 
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "fusemap/core/error.h"
 #include "fusemap/io/rosbag_reader.h"
+#include "ros1_messages.h"
 
 namespace fusemap {
 namespace {
@@ -23,37 +24,17 @@ namespace fs = std::filesystem;
 // datatype and, in the middle point, the given value; point_step 24.
 std::string WriteCloudBag(const std::string& name, const char* extra, uint8_t datatype,
                           double value, bool nan_intensity = false) {
-  sensor_msgs::PointCloud2 c;
-  c.header.stamp = ros::Time(100.0);
-  c.height = 1;
-  c.width = 3;
-  const char* names[] = {"x", "y", "z", "intensity"};
-  for (uint32_t i = 0; i < 4; ++i) {
-    sensor_msgs::PointField f;
-    f.name = names[i];
-    f.offset = 4 * i;
-    f.datatype = sensor_msgs::PointField::FLOAT32;
-    f.count = 1;
-    c.fields.push_back(f);
-  }
-  sensor_msgs::PointField f;
-  f.name = extra;
-  f.offset = 16;
-  f.datatype = datatype;
-  f.count = 1;
-  c.fields.push_back(f);
-  c.point_step = 24;
-  c.row_step = 72;
-  c.data.assign(72, 0);
-  for (int k = 0; k < 3; ++k) {
+  std::vector<sensor_msgs::PointField> fields = test::XyziFields();
+  fields.push_back(test::Field(extra, 16, datatype));
+  sensor_msgs::PointCloud2 c = test::Cloud(test::Header(100.0, ""), fields, 24, 3);
+  for (uint32_t k = 0; k < 3; ++k) {
     const float xyzi[4] = {1.0f + k, 2.0f, 3.0f, k == 1 && nan_intensity ? NAN : 5.0f};
-    std::memcpy(&c.data[24 * k], xyzi, 16);
+    test::Put(c, k, 0, xyzi);
   }
   if (datatype == sensor_msgs::PointField::FLOAT64) {
-    std::memcpy(&c.data[24 + 16], &value, 8);
+    test::Put(c, 1, 16, value);
   } else {
-    const float v = static_cast<float>(value);
-    std::memcpy(&c.data[24 + 16], &v, 4);
+    test::Put(c, 1, 16, static_cast<float>(value));
   }
   const fs::path dir = fs::path(FUSEMAP_BINARY_DIR) / "tests" / "wheel" / "fuzz_regressions";
   fs::create_directories(dir);

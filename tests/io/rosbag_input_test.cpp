@@ -13,7 +13,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/io/rosbag_reader.h"
 #include "fusemap/io/topic_select.h"
-#include "ros1_test_messages.h"
+#include "ros1_messages.h"
 #include "rosbag_tf.h"
 
 namespace fusemap {
@@ -118,14 +118,7 @@ constexpr int kPoints = 11;
 constexpr double kStamp = 1000.0;
 constexpr double kSweep = 0.1;  // s, first to last point
 
-PointField Field(const char* name, uint32_t offset, uint8_t type) {
-  PointField f;
-  f.name = name;
-  f.offset = offset;
-  f.datatype = type;
-  f.count = 1;
-  return f;
-}
+using test::Field;
 
 // x y z intensity (float32) and the driver's time field; point k fired k/(n-1) * kSweep after
 // the first, which fired at the stamp.

@@ -20,7 +20,7 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
-#include "ros1_test_messages.h"
+#include "ros1_messages.h"
 #include "test_support.h"
 
 namespace fusemap {

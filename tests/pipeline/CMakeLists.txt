@@ -11,7 +11,7 @@ endif()
 fusemap_test(test_pipeline_inputs SOURCES scan_folder_run_test.cpp
   DEPS fusemap::pipeline fusemap::io)
 fusemap_test(test_pipeline_bag SOURCES pipeline_bag_test.cpp
-  DEPS fusemap::pipeline fusemap::sim fusemap::io fusemap_rosbag)
+  DEPS fusemap::pipeline fusemap::sim fusemap::io fusemap_ros1_messages)
 if(TARGET test_pipeline_bag)
   target_include_directories(test_pipeline_bag PRIVATE ${CMAKE_SOURCE_DIR}/io/src)
 endif()

@@ -19,7 +19,7 @@
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/sim/simulate.h"
-#include "ros1_test_messages.h"
+#include "ros1_messages.h"
 #include "rosbag_tf.h"
 #include "sim_test_util.h"
 #include "test_support.h"
