@@ -16,6 +16,7 @@
 #include "fusemap/sim/kitti_writer.h"
 #include "fusemap/sim/sim_config.h"
 #include "fusemap/sim/simulate.h"
+#include "pipeline/pipeline_test_util.h"
 #include "test_support.h"
 
 namespace fusemap::pipeline {
@@ -82,28 +83,14 @@ TEST(Kitti00Route, AccuracyTargets) {
   // + GNSS / all): the IMU after loops (+13 %, with the calibrated lidar scale; 0.058 m with
   // noise.calibrate_lidar off) and GNSS after loops (+15 %) fail, as does the check above.
   constexpr double kTol = 0.10;
-  auto ape = [&](const std::string& slug) {
-    for (const AblationRow& a : all.ablation) {
-      if (a.slug == slug) return a.keyframes_error.ape_rmse_se3;
-    }
-    ADD_FAILURE() << "no ablation row " << slug;
-    return 0.0;
-  };
   double best = 1e9;
   for (const AblationRow& a : all.ablation) {
     ASSERT_TRUE(a.keyframes_error.available) << a.name;
     std::printf("%-16s APE %.4f m\n", a.name.c_str(), a.keyframes_error.ape_rmse_se3);
     best = std::min(best, a.keyframes_error.ape_rmse_se3);
   }
-  const std::vector<std::pair<const char*, const char*>> added = {{"loops", "lidar"},
-                                                                  {"imu", "loops"},
-                                                                  {"imu_encoder", "imu"},
-                                                                  {"gnss", "loops"},
-                                                                  {"all", "imu_encoder"}};
-  for (const auto& [with, without] : added) {
-    EXPECT_LT(ape(with), ape(without) * (1.0 + kTol)) << with << " vs " << without;
-  }
-  EXPECT_LT(ape("imu"), best * (1.0 + kTol));
+  test::ExpectEachAddedSensorNoWorse(all, kTol);
+  EXPECT_LT(test::AblationRowOf(all, "imu").keyframes_error.ape_rmse_se3, best * (1.0 + kTol));
 }
 
 }  // namespace

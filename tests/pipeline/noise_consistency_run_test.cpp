@@ -13,6 +13,7 @@
 #include "fusemap/pipeline/run.h"
 #include "fusemap/sim/kitti_writer.h"
 #include "fusemap/sim/simulate.h"
+#include "pipeline_test_util.h"
 #include "sim_test_util.h"
 
 namespace fusemap::pipeline {
@@ -36,13 +37,6 @@ const std::string& LoopDrive() {
     return sim::WriteKittiRaw(sim::SimulateDrive(c), TempDir("drive").string()).drive_dir;
   }();
   return drive;
-}
-
-const AblationRow& Row(const RunResult& r, const std::string& slug) {
-  for (const AblationRow& a : r.ablation) {
-    if (a.slug == slug) return a;
-  }
-  throw std::runtime_error("no ablation row " + slug);
 }
 
 TEST(NoiseConsistencyRun, ReportCarriesChi2PerFactorTypeAndTheScalesUsed) {
@@ -97,21 +91,10 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
                                             : 0.0,
         a.loops);
   }
-  constexpr double kTol = 0.10;
-  const std::vector<std::pair<const char*, const char*>> added = {{"loops", "lidar"},
-                                                                  {"imu", "loops"},
-                                                                  {"imu_encoder", "imu"},
-                                                                  {"gnss", "loops"},
-                                                                  {"all", "imu_encoder"}};
-  for (const auto& [with, without] : added) {
-    const double a = Row(r, with).keyframes_error.ape_rmse_se3;
-    const double b = Row(r, without).keyframes_error.ape_rmse_se3;
-    std::printf("%s vs %s: %.4f / %.4f m\n", with, without, a, b);
-    // Measured 0.0070 / 0.0129 (loops), 0.0070 / 0.0070 (IMU), 0.0068 / 0.0070 (encoder, its
-    // density as the drive states it), 0.0071 / 0.0070 (GNSS: +1 %, the closest), 0.0068 /
-    // 0.0068 m (all).
-    EXPECT_LT(a, b * (1.0 + kTol)) << with << " vs " << without;
-  }
+  // Measured 0.0070 / 0.0129 (loops), 0.0070 / 0.0070 (IMU), 0.0068 / 0.0070 (encoder, its
+  // density as the drive states it), 0.0071 / 0.0070 (GNSS: +1 %, the closest), 0.0068 /
+  // 0.0068 m (all).
+  test::ExpectEachAddedSensorNoWorse(r, /*tol=*/0.10);
 }
 
 }  // namespace
