@@ -79,9 +79,8 @@ TEST(Kitti00Route, AccuracyTargets) {
 
   // The ablation: each sensor added along the chain no worse than the variant without it, with
   // < without x (1 + 10 %), and lidar + loops + IMU the best row or within 10 % of it. Measured
-  // 0.828 / 0.092 / 0.104 / 0.096 / 0.106 / 0.083 m (lidar / + loops / + IMU / + IMU + encoder /
-  // + GNSS / all): the IMU after loops (+13 %, with the calibrated lidar scale; 0.058 m with
-  // noise.calibrate_lidar off) and GNSS after loops (+15 %) fail, as does the check above.
+  // 1.145 / 0.101 / 0.094 / 0.091 / 0.097 / 0.088 m (lidar / + loops / + IMU / + IMU + encoder /
+  // + GNSS / all): every pair holds, + IMU is 6 % above the best row.
   constexpr double kTol = 0.10;
   double best = 1e9;
   for (const AblationRow& a : all.ablation) {
