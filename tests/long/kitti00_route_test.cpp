@@ -16,6 +16,7 @@
 #include "fusemap/sim/kitti_writer.h"
 #include "fusemap/sim/sim_config.h"
 #include "fusemap/sim/simulate.h"
+#include "pipeline/pipeline_test_util.h"
 #include "test_support.h"
 
 namespace fusemap::pipeline {
@@ -82,13 +83,6 @@ TEST(Kitti00Route, AccuracyTargets) {
   // "all" is 15 % below lidar + loops + IMU). Measured 1.145 / 0.101 / 0.094 / 0.091 / 0.093 /
   // 0.080 m (lidar / + loops / + IMU / + IMU + encoder / + GNSS / all).
   constexpr double kTol = 0.10;
-  auto ape = [&](const std::string& slug) {
-    for (const AblationRow& a : all.ablation) {
-      if (a.slug == slug) return a.keyframes_error.ape_rmse_se3;
-    }
-    ADD_FAILURE() << "no ablation row " << slug;
-    return 0.0;
-  };
   double best_without_gnss = 1e9;
   for (const AblationRow& a : all.ablation) {
     ASSERT_TRUE(a.keyframes_error.available) << a.name;
@@ -96,15 +90,9 @@ TEST(Kitti00Route, AccuracyTargets) {
     if (!a.used.gnss)
       best_without_gnss = std::min(best_without_gnss, a.keyframes_error.ape_rmse_se3);
   }
-  const std::vector<std::pair<const char*, const char*>> added = {{"loops", "lidar"},
-                                                                  {"imu", "loops"},
-                                                                  {"imu_encoder", "imu"},
-                                                                  {"gnss", "loops"},
-                                                                  {"all", "imu_encoder"}};
-  for (const auto& [with, without] : added) {
-    EXPECT_LT(ape(with), ape(without) * (1.0 + kTol)) << with << " vs " << without;
-  }
-  EXPECT_LT(ape("imu"), best_without_gnss * (1.0 + kTol));
+  test::ExpectEachAddedSensorNoWorse(all, kTol);
+  EXPECT_LT(test::AblationRowOf(all, "imu").keyframes_error.ape_rmse_se3,
+            best_without_gnss * (1.0 + kTol));
 }
 
 }  // namespace
