@@ -193,7 +193,7 @@ int main(int argc, char** argv) {
         v.name, med, 1000.0 / med, cpu_ms[cpu_ms.size() / 2], slowest[slowest.size() / 2],
         final_err, 100.0 * final_err / dist, dist);
   }
-  std::printf("PCL NDT baseline: not built (PCL is not installed)\n");
+  std::printf("PCL NDT and GICP on the same scans: pcl_bench (-DFUSEMAP_PCL_BENCH=ON)\n");
   if (sim_length > 0.0) RunSimulated(sim_length);
   return 0;
 }

@@ -36,7 +36,7 @@ std::vector<std::string> FormatConsistency(const ConsistencyReport& report) {
   for (const auto& [name, c] : report.by_type) {
     char buf[256];
     std::snprintf(buf, sizeof(buf),
-                  "%-8s %5d factors, dof %6d, chi2/dof %.3g (robust %.3g), chi2/redundancy %.3g, "
+                  "%-10s %5d factors, dof %6d, chi2/dof %.3g (robust %.3g), chi2/redundancy %.3g, "
                   "covariance scale %.3g",
                   name.c_str(), c.factors, c.dof, c.chi2_per_dof(), c.robust_chi2_per_dof(),
                   c.robust_chi2_per_redundancy(), c.covariance_scale);
