@@ -30,14 +30,7 @@ ImuPreintegration ImuPreintegration::FromSamples(const std::vector<ImuSample>& s
                                                  const ImuNoise& noise, const Vector3d& ba,
                                                  const Vector3d& bg,
                                                  ReintegrationThreshold threshold) {
-  if (samples.size() < 2) {
-    throw Error("IMU pre-integration needs at least 2 samples, got " +
-                std::to_string(samples.size()));
-  }
-  ImuPreintegration pre(noise, ba, bg, threshold);
-  pre.samples_.reserve(samples.size());
-  for (const ImuSample& s : samples) pre.Add(s);
-  return pre;
+  return FromSamples(std::vector<ImuSample>(samples), noise, ba, bg, threshold);
 }
 
 ImuPreintegration ImuPreintegration::FromSamples(std::vector<ImuSample>&& samples,
