@@ -3,6 +3,7 @@
 // fixes' noise split from their residuals (gnss.calibrate_noise).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -129,6 +130,18 @@ void GraphSession::CalibrateGnssNoise() {
   GnssNoiseEstimateOptions options;
   options.min_fixes = g.calibration_min_fixes;
   options.min_span_s = kMinSpanInTau * g.correlation_time_s;
+  // Said once the estimate is in use, whichever way the rounds end.
+  const auto say_used = [&] {
+    if (!cal.applied) return;
+    char buf[256];
+    std::snprintf(buf, sizeof(buf),
+                  "GNSS noise split estimated from the fix residuals (gnss.calibrate_noise, %zu "
+                  "round(s)): white %.3g and correlated %.3g of the stated covariance, correlation "
+                  "time %.3g s (configured: correlated share %.3g, %.3g s)",
+                  cal.rounds.size(), cal.white_scale_used, cal.correlated_scale_used,
+                  cal.tau_s_used, cal.configured_fraction, cal.configured_tau_s);
+    notes_.push_back(buf);
+  };
   for (int round = 0; round < ctx_.config->noise.calibration_rounds; ++round) {
     const GnssNoiseEstimate e = EstimateGnssNoise(GnssResiduals(), options);
     cal.rounds.push_back(e);
@@ -137,10 +150,12 @@ void GraphSession::CalibrateGnssNoise() {
           "GNSS noise " +
           std::string(cal.applied ? "kept from round " + std::to_string(round) : "not calibrated") +
           ": " + e.reason);
+      say_used();
       return;
     }
     if (cal.applied && !Moved(cal.white_scale_used, e.white_scale) &&
         !Moved(cal.correlated_scale_used, e.correlated_scale) && !Moved(cal.tau_s_used, e.tau_s)) {
+      say_used();
       return;
     }
     // The fixes were added with (1 - f) and the error state with f of the stated covariance.
@@ -154,6 +169,7 @@ void GraphSession::CalibrateGnssNoise() {
     solves_.push_back(graph_.Optimize(SolveKind::kBatch));
     PullEstimates(0);
   }
+  say_used();
 }
 
 }  // namespace fusemap::pipeline

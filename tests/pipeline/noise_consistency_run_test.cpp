@@ -70,6 +70,14 @@ TEST(NoiseConsistencyRun, ReportCarriesChi2PerFactorTypeAndTheScalesUsed) {
   EXPECT_FALSE(gn.at("applied").get<bool>());
   EXPECT_DOUBLE_EQ(gn.at("used").at("correlation_time_s").get<double>(), c.gnss.correlation_time_s);
   EXPECT_DOUBLE_EQ(gn.at("used").at("correlated_scale").get<double>(), c.gnss.correlated_fraction);
+  // The console says why the split was kept, and says nothing of an estimate in use.
+  bool kept = false, estimated = false;
+  for (const std::string& n : r.notes) {
+    kept = kept || n.rfind("GNSS noise not calibrated", 0) == 0;
+    estimated = estimated || n.rfind("GNSS noise split estimated", 0) == 0;
+  }
+  EXPECT_TRUE(kept);
+  EXPECT_FALSE(estimated);
 }
 
 // With the calibrated scales, no added sensor may make the key frames worse than the variant
