@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../support/temp_dir.h"
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/sim/kitti_writer.h"
@@ -26,7 +27,7 @@ fs::path TempDir(const std::string& name) {
                      ("fusemap_consistency_test_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(p);
   fs::create_directories(p);
-  return p;
+  return test::RemovedAtExit(p);
 }
 
 // ~450 m round two 60 m blocks (streets driven again: loops), the coarse test lidar.

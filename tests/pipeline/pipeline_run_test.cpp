@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "../support/temp_dir.h"
 #include "fusemap/core/error.h"
 #include "fusemap/io/g2o.h"
 #include "fusemap/io/pcd.h"
@@ -36,7 +37,7 @@ fs::path TempDir(const std::string& name) {
                      ("fusemap_pipeline_test_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(p);
   fs::create_directories(p);
-  return p;
+  return test::RemovedAtExit(p);
 }
 
 // A simulated drive round two 60 m blocks with a coarse lidar, written into TempDir(name).

@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "../support/temp_dir.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/sim/kitti_writer.h"
 #include "fusemap/sim/simulate.h"
@@ -22,13 +23,14 @@
 
 namespace fusemap::test {
 
-/// An empty folder `<tmp>/<prefix>_<pid>_<name>` (removed first when it exists).
+/// An empty folder `<tmp>/<prefix>_<pid>_<name>` (removed first when it exists, and again when
+/// the process exits: tests/support/temp_dir.h).
 inline std::filesystem::path TempDir(const std::string& prefix, const std::string& name) {
   const std::filesystem::path p = std::filesystem::temp_directory_path() /
                                   (prefix + "_" + std::to_string(::getpid()) + "_" + name);
   std::filesystem::remove_all(p);
   std::filesystem::create_directories(p);
-  return p;
+  return RemovedAtExit(p);
 }
 
 /// A drive of about `length_m` round two blocks (seed 3), standing 1 s first, written into `dir`;
