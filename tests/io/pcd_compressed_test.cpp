@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/temp_dir.h"
 #include "fusemap/core/error.h"
 #include "fusemap/io/pcd.h"
 
@@ -57,8 +58,9 @@ std::vector<unsigned char> LzfCompress(const std::vector<unsigned char>& in) {
 
 std::string WriteCompressedPcd(const std::string& name, const std::vector<LidarPoint>& pts,
                                bool corrupt = false) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("fusemap_pcd_compressed_" + std::to_string(::getpid()) + "_" + name);
+  const fs::path p =
+      test::RemovedAtExit(fs::temp_directory_path() /
+                          ("fusemap_pcd_compressed_" + std::to_string(::getpid()) + "_" + name));
   const size_t n = pts.size();
   std::vector<unsigned char> soa(n * 16);  // x..., y..., z..., intensity...
   for (size_t k = 0; k < n; ++k) {

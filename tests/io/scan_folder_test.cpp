@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../support/temp_dir.h"
 #include "fusemap/core/error.h"
 #include "fusemap/io/kitti_sequence.h"
 #include "fusemap/io/pcd.h"
@@ -19,14 +20,6 @@ namespace fusemap {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("fusemap_scan_folder_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
 
 void WriteFile(const fs::path& p, const std::string& text) {
   fs::create_directories(p.parent_path());
@@ -69,7 +62,7 @@ void ExpectInputError(F&& f, const fs::path& file, int line, const std::string& 
 }
 
 TEST(ScanFolder, TimesTxtStampsTheScansInFileNameOrder) {
-  const fs::path d = TempDir("times");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "times");
   // Written out of order; names are not numbers, so byte order of the names decides.
   fs::create_directories(d / "Scans");
   WritePcdBinary((d / "Scans" / "scan_b.pcd").string(), Points(2));
@@ -92,7 +85,7 @@ TEST(ScanFolder, TimesTxtStampsTheScansInFileNameOrder) {
 }
 
 TEST(ScanFolder, NumericNamesAreSecondsInValueOrder) {
-  const fs::path d = TempDir("names_s");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "names_s");
   WriteBin(d / "velodyne" / "10.5.bin", 3);
   WriteBin(d / "velodyne" / "2.bin", 1);
   WriteBin(d / "velodyne" / "9.25.bin", 2);
@@ -105,7 +98,7 @@ TEST(ScanFolder, NumericNamesAreSecondsInValueOrder) {
 }
 
 TEST(ScanFolder, IntegerNamesAbove1e12AreNanoseconds) {
-  const fs::path d = TempDir("names_ns");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "names_ns");
   WritePlyBinary((d / "1577836987398208400.ply").string(), Points(2));
   WritePlyBinary((d / "1577836980099104600.ply").string(), Points(1));
   const SensorLog log = ReadScanFolder(d.string());
@@ -114,20 +107,20 @@ TEST(ScanFolder, IntegerNamesAbove1e12AreNanoseconds) {
   EXPECT_EQ(log.scans[1].t_ns, 1577836987398208400LL);
   EXPECT_FLOAT_EQ(log.LoadScan(0).points.at(0).x, 1.0f);
   // Up to 1e12 they are seconds (leading zeros allowed); just above, nanoseconds.
-  const fs::path e = TempDir("names_small");
+  const fs::path e = test::TempDir("fusemap_scan_folder_test", "names_small");
   WriteBin(e / "000000000042.bin", 1);
   WriteBin(e / "1000000000001.bin", 2);
   const SensorLog small = ReadScanFolder(e.string());
   EXPECT_EQ(small.scans[0].t_ns, 42000000000LL);
   EXPECT_EQ(small.scans[1].t_ns, 1000000000001LL);  // 1000 s
   // Seconds beyond what nanoseconds hold (int64: 9.2e9 s) are an error naming the file.
-  const fs::path f = TempDir("names_huge");
+  const fs::path f = test::TempDir("fusemap_scan_folder_test", "names_huge");
   WriteBin(f / "999999999999.bin", 1);
   ExpectInputError([&] { ReadScanFolder(f.string()); }, f / "999999999999.bin", 0, "too large");
 }
 
 TEST(ScanFolder, TimesTxtWinsOverNumericNames) {
-  const fs::path d = TempDir("times_over_names");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "times_over_names");
   WriteBin(d / "scans" / "000000.bin", 1);
   WriteBin(d / "scans" / "000001.bin", 2);
   WriteFile(d / "times.txt", "100.0\n100.5\n");
@@ -137,14 +130,14 @@ TEST(ScanFolder, TimesTxtWinsOverNumericNames) {
 }
 
 TEST(ScanFolder, FolderWithoutScansNamesIt) {
-  const fs::path d = TempDir("empty");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "empty");
   WriteFile(d / "times.txt", "1.0\n");
   WriteFile(d / "Scans" / "readme.txt", "no scans\n");
   ExpectInputError([&] { ReadScanFolder(d.string()); }, d, 0, "no scan files");
 }
 
 TEST(ScanFolder, FewerStampsThanScansNamesTimesTxt) {
-  const fs::path d = TempDir("few_stamps");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "few_stamps");
   for (int i = 0; i < 3; ++i) WriteBin(d / "Scans" / ("00000" + std::to_string(i) + ".bin"), 1);
   WriteFile(d / "times.txt", "1.0\n2.0\n");
   ExpectInputError([&] { ReadScanFolder(d.string()); }, d / "times.txt", 0,
@@ -152,14 +145,14 @@ TEST(ScanFolder, FewerStampsThanScansNamesTimesTxt) {
 }
 
 TEST(ScanFolder, MixedFormatsNameTheFolder) {
-  const fs::path d = TempDir("mixed");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "mixed");
   WriteBin(d / "Scans" / "0.bin", 1);
   WritePcdBinary((d / "Scans" / "1.pcd").string(), Points(2));
   ExpectInputError([&] { ReadScanFolder(d.string()); }, d / "Scans", 0, "mixed scan formats");
 }
 
 TEST(ScanFolder, MalformedAndNonIncreasingStampsNameTheLine) {
-  const fs::path d = TempDir("bad_times");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "bad_times");
   for (int i = 0; i < 3; ++i) WriteBin(d / "Scans" / (std::to_string(i) + ".bin"), 1);
   WriteFile(d / "times.txt", "1.0\n\n2.0x\n3.0\n");
   ExpectInputError([&] { ReadScanFolder(d.string()); }, d / "times.txt", 3, "2.0x");
@@ -170,11 +163,11 @@ TEST(ScanFolder, MalformedAndNonIncreasingStampsNameTheLine) {
 }
 
 TEST(ScanFolder, NamesThatAreNotStampsNeedTimesTxt) {
-  const fs::path d = TempDir("no_stamps");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "no_stamps");
   WriteBin(d / "a.bin", 1);
   WriteBin(d / "b.bin", 2);
   ExpectInputError([&] { ReadScanFolder(d.string()); }, d / "a.bin", 0, "no times.txt");
-  const fs::path e = TempDir("same_stamp");
+  const fs::path e = test::TempDir("fusemap_scan_folder_test", "same_stamp");
   WriteBin(e / "1.bin", 1);
   WriteBin(e / "1.0.bin", 2);  // the same second twice
   try {
@@ -186,7 +179,7 @@ TEST(ScanFolder, NamesThatAreNotStampsNeedTimesTxt) {
 }
 
 TEST(ScanFolder, UnreadableScanNamesItsFileWhenLoaded) {
-  const fs::path d = TempDir("bad_scan");
+  const fs::path d = test::TempDir("fusemap_scan_folder_test", "bad_scan");
   WriteBin(d / "1.bin", 1);
   WriteFile(d / "2.bin", "12345");  // not a multiple of 16 bytes
   const SensorLog log = ReadScanFolder(d.string());
@@ -210,7 +203,7 @@ std::string Row3x4(const SE3& T) {
 }
 
 TEST(KittiSequence, GroundTruthIsCarriedIntoTheLidarFrame) {
-  const fs::path root = TempDir("kitti_seq");
+  const fs::path root = test::TempDir("fusemap_scan_folder_test", "kitti_seq");
   const fs::path seq = root / "sequences" / "07";
   for (int i = 0; i < 3; ++i)
     WriteBin(seq / "velodyne" / ("00000" + std::to_string(i) + ".bin"), 1);
@@ -251,7 +244,7 @@ TEST(KittiSequence, GroundTruthIsCarriedIntoTheLidarFrame) {
 // Found writing fuzz_kitti_sequence: a Tr translated by 1.7e308 and a pose by -1.7e308 (finite, a
 // rotation each) gave an infinite lidar-frame ground truth (Tr^-1 * T * Tr adds the two).
 TEST(KittiSequence, GroundTruthBeyondDoubleRangeNamesThePosesFile) {
-  const fs::path root = TempDir("kitti_seq_overflow");
+  const fs::path root = test::TempDir("fusemap_scan_folder_test", "kitti_seq_overflow");
   const fs::path seq = root / "sequences" / "00";
   WriteBin(seq / "velodyne" / "000000.bin", 1);
   WriteFile(seq / "times.txt", "0\n");

@@ -14,6 +14,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../support/temp_dir.h"
 #include "fusemap/core/conventions.h"
 #include "fusemap/io/trajectory_io.h"
 #include "fusemap/pipeline/config.h"
@@ -28,14 +29,6 @@ namespace fusemap::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("fusemap_pipeline_bag_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
 
 nlohmann::json ReadJson(const fs::path& p) {
   std::ifstream in(p);
@@ -87,7 +80,8 @@ struct SimBag {
 SimBag WriteLidarImuBag(double length_m, bool with_fixes = false) {
   sim::SimConfig c = sim::test::ShortDrive(11, length_m);
   c.city.stationary_start_s = 1.0;
-  SimBag out{TempDir(with_fixes ? "lidar_imu_fix" : "lidar_imu") / "drive.bag",
+  SimBag out{test::TempDir("fusemap_pipeline_bag", with_fixes ? "lidar_imu_fix" : "lidar_imu") /
+                 "drive.bag",
              sim::SimulateDrive(c)};
   rosbag::Bag bag(out.path.string(), rosbag::bagmode::Write);
   ros::Time t0;
@@ -130,7 +124,7 @@ SimBag WriteLidarImuBag(double length_m, bool with_fixes = false) {
 
 TEST(PipelineBag, LidarAndImuBagMapsWithTheDefaultConfig) {
   const SimBag b = WriteLidarImuBag(120.0);
-  const fs::path out = TempDir("lidar_imu_out");
+  const fs::path out = test::TempDir("fusemap_pipeline_bag", "lidar_imu_out");
   const PipelineConfig config;  // no topic named
   const RunResult r = RunPipeline(config, b.path.string(), out.string());
   EXPECT_EQ(r.dataset_kind, "rosbag");
@@ -182,7 +176,7 @@ TEST(PipelineBag, LidarImuGnssBagFindsTheHeading) {
   const Eigen::Vector3d x0 = b.sim.truth.front().q * Eigen::Vector3d::UnitX();
   const double yaw0_deg = std::atan2(x0.y(), x0.x()) * 180.0 / M_PI;
   ASSERT_GT(std::abs(yaw0_deg), 30.0) << "the drive must not start facing east";
-  const fs::path out = TempDir("lidar_imu_fix_out");
+  const fs::path out = test::TempDir("fusemap_pipeline_bag", "lidar_imu_fix_out");
   const RunResult r = RunPipeline(PipelineConfig{}, b.path.string(), out.string());
   EXPECT_EQ(r.gnss_source, "log");
   EXPECT_GT(r.gnss_factors, 5);
@@ -207,7 +201,7 @@ TEST(PipelineBag, LidarImuGnssBagFindsTheHeading) {
 constexpr const char* kHusky = "rosbag/husky_outdoor_imu_wheel_gps.bag";
 
 nlohmann::json RunHusky(const std::string& name, const PipelineConfig& config) {
-  const fs::path out = TempDir(name);
+  const fs::path out = test::TempDir("fusemap_pipeline_bag", name);
   RunPipeline(config, (test::DataDir() / kHusky).string(), out.string());
   return ReadJson(out / "report.json");
 }

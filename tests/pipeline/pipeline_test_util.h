@@ -23,16 +23,6 @@
 
 namespace fusemap::test {
 
-/// An empty folder `<tmp>/<prefix>_<pid>_<name>` (removed first when it exists, and again when
-/// the process exits: tests/support/temp_dir.h).
-inline std::filesystem::path TempDir(const std::string& prefix, const std::string& name) {
-  const std::filesystem::path p = std::filesystem::temp_directory_path() /
-                                  (prefix + "_" + std::to_string(::getpid()) + "_" + name);
-  std::filesystem::remove_all(p);
-  std::filesystem::create_directories(p);
-  return RemovedAtExit(p);
-}
-
 /// A drive of about `length_m` round two blocks (seed 3), standing 1 s first, written into `dir`;
 /// returns its drive folder.
 inline std::string WriteLoopDrive(double length_m, const std::filesystem::path& dir) {

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "../support/temp_dir.h"
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
 #include "fusemap/io/kitti_calib.h"
@@ -30,13 +31,8 @@ namespace fs = std::filesystem;
 
 constexpr const char* kDrive = "kitti/2011_09_26/2011_09_26_drive_0048_sync";
 
-fs::path TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("fusemap_scan_folder_run_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+// An empty folder of this test's, removed when the process exits.
+fs::path Dir(const std::string& name) { return test::TempDir("fusemap_scan_folder_run", name); }
 
 std::string Row3x4(const SE3& T) {
   const Eigen::Matrix4d M = T.Matrix();
@@ -139,6 +135,27 @@ std::string TumPoses(const Drive0048& d, double offset_s = 0.0) {
   return s.str();
 }
 
+// A scan folder of 0048's scans with the OXTS poses beside them in KITTI form (oxts.kitti).
+struct Folder {
+  Drive0048 d;
+  fs::path dir;
+  fs::path oxts() const { return dir / "oxts.kitti"; }
+};
+
+Folder WriteFolderWithPoses(const std::string& name) {
+  Folder f{Load0048(), {}};
+  f.dir = WriteScanFolder(f.d, Dir(name));
+  WriteLines(f.oxts(), KittiPoses(f.d));
+  return f;
+}
+
+RunOptions Options(const fs::path& odometry, const fs::path& reference) {
+  RunOptions o;
+  o.odometry_path = odometry.empty() ? std::string() : odometry.string();
+  o.reference_path = reference.empty() ? std::string() : reference.string();
+  return o;
+}
+
 PipelineConfig LidarOnly() {
   PipelineConfig c;
   c.factors.imu = false;
@@ -155,11 +172,11 @@ nlohmann::json ReadJson(const fs::path& p) {
 TEST(KittiSequenceRun, EvaluatedAgainstItsPosesAsWellAsTheRawDrive) {
   FUSEMAP_REQUIRE_DATA(kDrive);
   const Drive0048 d = Load0048();
-  const fs::path seq = WriteKittiSequence(d, TempDir("seq"));
-  const fs::path out = TempDir("seq_out");
+  const fs::path seq = WriteKittiSequence(d, Dir("seq"));
+  const fs::path out = Dir("seq_out");
   const RunResult r = RunPipeline(LidarOnly(), seq.string(), out.string());
   const RunResult raw =
-      RunPipeline(LidarOnly(), (test::DataDir() / kDrive).string(), TempDir("raw_out").string());
+      RunPipeline(LidarOnly(), (test::DataDir() / kDrive).string(), Dir("raw_out").string());
   EXPECT_EQ(r.dataset_kind, "kitti_odometry");
   EXPECT_EQ(r.scans, 22u);
   EXPECT_EQ(r.evaluated_against, "ground truth");
@@ -187,22 +204,16 @@ TEST(KittiSequenceRun, EvaluatedAgainstItsPosesAsWellAsTheRawDrive) {
 
 TEST(ScanFolderRun, OdometryInKittiAndTumFormGiveTheSameRunAndBeatNone) {
   FUSEMAP_REQUIRE_DATA(kDrive);
-  const Drive0048 d = Load0048();
-  const fs::path dir = WriteScanFolder(d, TempDir("folder"));
-  WriteLines(dir / "odom.kitti", KittiPoses(d));
-  WriteLines(dir / "odom.tum", TumPoses(d));
-  WriteLines(dir / "reference.txt", KittiPoses(d));
+  const Folder f = WriteFolderWithPoses("folder");
+  WriteLines(f.dir / "odom.tum", TumPoses(f.d));
   PipelineConfig c = LidarOnly();
   c.odometry_prior.sigma_translation_m = 0.02;
   c.odometry_prior.sigma_rotation_deg = 0.1;
-  RunOptions none, kitti, tum;
-  none.reference_path = kitti.reference_path = tum.reference_path =
-      (dir / "reference.txt").string();
-  kitti.odometry_path = (dir / "odom.kitti").string();
-  tum.odometry_path = (dir / "odom.tum").string();
-  const RunResult r0 = RunPipeline(c, dir.string(), TempDir("none").string(), {}, none);
-  const RunResult rk = RunPipeline(c, dir.string(), TempDir("kitti").string(), {}, kitti);
-  const RunResult rt = RunPipeline(c, dir.string(), TempDir("tum").string(), {}, tum);
+  const std::string dir = f.dir.string();
+  const RunResult r0 = RunPipeline(c, dir, Dir("none").string(), {}, Options({}, f.oxts()));
+  const RunResult rk = RunPipeline(c, dir, Dir("kitti").string(), {}, Options(f.oxts(), f.oxts()));
+  const RunResult rt =
+      RunPipeline(c, dir, Dir("tum").string(), {}, Options(f.dir / "odom.tum", f.oxts()));
   EXPECT_EQ(r0.dataset_kind, "scan_folder");
   EXPECT_EQ(r0.odometry_factors, 0);
   EXPECT_EQ(rk.odometry_factors, rk.keyframes - 1);
@@ -230,17 +241,13 @@ TEST(ScanFolderRun, LidarSpreadKeepsTheKeyFramesAtLeastAsCloseToAnExactPrior) {
   // and their spread about it widens their factors, so the key frames stay at least as close to
   // the ground truth as with the lidar factors as registered (5 % tolerance: one solve's noise).
   FUSEMAP_REQUIRE_DATA(kDrive);
-  const Drive0048 d = Load0048();
-  const fs::path dir = WriteScanFolder(d, TempDir("spread"));
-  WriteLines(dir / "odom.kitti", KittiPoses(d));
-  RunOptions o;
-  o.odometry_path = (dir / "odom.kitti").string();
-  o.reference_path = o.odometry_path;
+  const Folder f = WriteFolderWithPoses("spread");
+  const RunOptions o = Options(f.oxts(), f.oxts());
   PipelineConfig c = LidarOnly();
   ASSERT_TRUE(c.odometry_prior.lidar_spread);  // the default
-  const RunResult on = RunPipeline(c, dir.string(), TempDir("spread_on").string(), {}, o);
+  const RunResult on = RunPipeline(c, f.dir.string(), Dir("spread_on").string(), {}, o);
   c.odometry_prior.lidar_spread = false;
-  const RunResult off = RunPipeline(c, dir.string(), TempDir("spread_off").string(), {}, o);
+  const RunResult off = RunPipeline(c, f.dir.string(), Dir("spread_off").string(), {}, o);
   ASSERT_TRUE(on.keyframes_error.available && off.keyframes_error.available);
   EXPECT_EQ(on.keyframes, off.keyframes);  // the front end is the same
   std::printf(
@@ -252,13 +259,10 @@ TEST(ScanFolderRun, LidarSpreadKeepsTheKeyFramesAtLeastAsCloseToAnExactPrior) {
 
 TEST(ScanFolderRun, ReferenceIsLabelledNotGroundTruthEverywhere) {
   FUSEMAP_REQUIRE_DATA(kDrive);
-  const Drive0048 d = Load0048();
-  const fs::path dir = WriteScanFolder(d, TempDir("ref_folder"));
-  WriteLines(dir / "peer.txt", KittiPoses(d));
-  RunOptions o;
-  o.reference_path = (dir / "peer.txt").string();
-  const fs::path out = TempDir("ref_out");
-  const RunResult r = RunPipeline(LidarOnly(), dir.string(), out.string(), {}, o);
+  const Folder f = WriteFolderWithPoses("ref_folder");
+  const RunOptions o = Options({}, f.oxts());
+  const fs::path out = Dir("ref_out");
+  const RunResult r = RunPipeline(LidarOnly(), f.dir.string(), out.string(), {}, o);
   EXPECT_EQ(r.evaluated_against, "reference, not ground truth");
   const nlohmann::json j = ReadJson(out / "report.json");
   EXPECT_EQ(j.at("ground_truth").get<std::string>(), "none");
@@ -275,7 +279,7 @@ TEST(ScanFolderRun, ReferenceIsLabelledNotGroundTruthEverywhere) {
   }
   EXPECT_TRUE(noted);
   // Without it the same folder has nothing to be evaluated against.
-  const RunResult plain = RunPipeline(LidarOnly(), dir.string(), TempDir("plain").string());
+  const RunResult plain = RunPipeline(LidarOnly(), f.dir.string(), Dir("plain").string());
   EXPECT_EQ(plain.evaluated_against, "none");
   EXPECT_FALSE(plain.keyframes_error.available);
 }
@@ -284,7 +288,7 @@ TEST(ScanFolderRun, ReferenceIsLabelledNotGroundTruthEverywhere) {
 // to leave no report.json.
 void ExpectRunError(const fs::path& dir, const RunOptions& o, const fs::path& file, int line,
                     const std::string& text) {
-  const fs::path out = TempDir("bad_out");
+  const fs::path out = Dir("bad_out");
   try {
     RunPipeline(LidarOnly(), dir.string(), out.string(), {}, o);
     ADD_FAILURE() << "no InputError";
@@ -301,7 +305,7 @@ void ExpectRunError(const fs::path& dir, const RunOptions& o, const fs::path& fi
 TEST(ScanFolderRun, BadPoseFilesNameTheFile) {
   FUSEMAP_REQUIRE_DATA(kDrive);
   const Drive0048 d = Load0048();
-  const fs::path dir = WriteScanFolder(d, TempDir("bad_folder"));
+  const fs::path dir = WriteScanFolder(d, Dir("bad_folder"));
   RunOptions o;
   // One pose short.
   std::string poses = KittiPoses(d);

@@ -3,6 +3,8 @@
 // to keep them for inspection.
 #pragma once
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
@@ -39,6 +41,16 @@ class TempDirRegistry {
 inline std::filesystem::path RemovedAtExit(const std::filesystem::path& p) {
   TempDirRegistry::Get().Add(p);
   return p;
+}
+
+/// An empty folder `<tmp>/<prefix>_<pid>_<name>` (removed first when it exists, and again when
+/// the process exits).
+inline std::filesystem::path TempDir(const std::string& prefix, const std::string& name) {
+  const std::filesystem::path p = std::filesystem::temp_directory_path() /
+                                  (prefix + "_" + std::to_string(::getpid()) + "_" + name);
+  std::filesystem::remove_all(p);
+  std::filesystem::create_directories(p);
+  return RemovedAtExit(p);
 }
 
 }  // namespace fusemap::test
