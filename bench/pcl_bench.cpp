@@ -6,7 +6,10 @@
 //   from the identity).
 // Each method's time covers its target structure (plane map, NDT grid, GICP covariances), the
 // source downsampling and the alignment; with --repeats R each is the least of R runs (the
-// results are deterministic). Built only with -DFUSEMAP_PCL_BENCH=ON and PCL found.
+// results are deterministic). Rotation errors are also split into roll / pitch and yaw, with
+// how alike fusemap's and NDT's are; the KITTI pairs are scored a second time against the INS's
+// integrated gyros, a rotation reference apart from its attitudes. Built only with
+// -DFUSEMAP_PCL_BENCH=ON and PCL found.
 //
 //   pcl_bench [data_dir] [--ouster-every N] [--no-gicp] [--repeats R] [--previous]
 //             [--gates G1,G2,..] [--kernel-start M] [--stop RAD M] [--fine V G]
@@ -25,6 +28,7 @@
 #include <ctime>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -47,10 +51,15 @@ constexpr double kSourceVoxel = 0.5;  // [m], every method's source
 struct Pair {
   Points target, source;
   SE3 init, reference;  // T_target_source
+  /// KITTI only: the relative rotation from the OXTS's own gyros (lidar frame), a second
+  /// rotation reference independent of its attitude solution.
+  std::optional<Eigen::Quaterniond> gyro_rotation;
 };
 
 struct Outcome {
   double wall_s = 0.0, cpu_s = 0.0, err_m = 0.0, err_deg = 0.0;
+  Eigen::Vector3d err_rot = Eigen::Vector3d::Zero();  ///< Log(reference^-1 T) [deg], x y z
+  double err_gyro_deg = 0.0;  ///< |Log(gyro_rotation^-1 R)| [deg] when the pair has one
 };
 
 double CpuSeconds() {
@@ -201,7 +210,10 @@ Outcome Measure(const Pair& p, const std::function<SE3(const Pair&)>& method) {
   }
   const SE3 E = p.reference.Inverse() * T;
   o.err_m = E.p.norm();
-  o.err_deg = so3::LogQ(E.q).norm() * 180.0 / M_PI;
+  o.err_rot = so3::LogQ(E.q) * 180.0 / M_PI;
+  o.err_deg = o.err_rot.norm();
+  if (p.gyro_rotation)
+    o.err_gyro_deg = so3::LogQ(p.gyro_rotation->inverse() * T.q).norm() * 180.0 / M_PI;
   return o;
 }
 
@@ -218,11 +230,17 @@ std::vector<Pair> KittiPairs(const std::string& data) {
   if (log.ground_truth.size() != log.scans.size()) return pairs;
   std::vector<Points> scans;
   for (size_t i = 0; i < log.scans.size(); ++i) scans.push_back(Xyz(log.LoadScan(i), 3.0));
+  const bool gyro = log.imu.size() == log.scans.size();  // one packet per scan (sync drives)
   for (size_t i = 0; i + 1 < scans.size(); ++i) {
     const StampedPose& a = log.ground_truth[i];
     const StampedPose& b = log.ground_truth[i + 1];
     const SE3 T_w_li = SE3(a.q, a.p) * T_b_l, T_w_lj = SE3(b.q, b.p) * T_b_l;
-    pairs.push_back({scans[i], scans[i + 1], SE3::Identity(), T_w_li.Inverse() * T_w_lj});
+    pairs.push_back({scans[i], scans[i + 1], SE3::Identity(), T_w_li.Inverse() * T_w_lj, {}});
+    if (!gyro) continue;
+    // The body rates integrated from packet i to i + 1 (trapezoid), carried into the lidar frame.
+    const double dt = 1e-9 * static_cast<double>(log.imu[i + 1].t_ns - log.imu[i].t_ns);
+    const Eigen::Quaterniond q_b = so3::ExpQ(0.5 * (log.imu[i].gyro + log.imu[i + 1].gyro) * dt);
+    pairs.back().gyro_rotation = (T_b_l.q.inverse() * q_b * T_b_l.q).normalized();
   }
   return pairs;
 }
@@ -234,8 +252,11 @@ std::vector<Pair> HdlPairs(const std::string& data) {
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) f >> ref(r, c);
   if (!f) return {};
-  return {{Xyz(ReadPcd(dir + "251370668.pcd"), 1.0), Xyz(ReadPcd(dir + "251371071.pcd"), 1.0),
-           SE3::Identity(), SE3::FromMatrix(ref)}};
+  return {{Xyz(ReadPcd(dir + "251370668.pcd"), 1.0),
+           Xyz(ReadPcd(dir + "251371071.pcd"), 1.0),
+           SE3::Identity(),
+           SE3::FromMatrix(ref),
+           {}}};
 }
 
 std::vector<Pair> OusterPairs(const std::string& data, int every) {
@@ -249,8 +270,11 @@ std::vector<Pair> OusterPairs(const std::string& data, int every) {
     std::snprintf(name, sizeof(name), "Scans/%06zu.pcd", i);
     const Points target = Xyz(ReadPcd(dir + name), 1.0);
     std::snprintf(name, sizeof(name), "Scans/%06zu.pcd", i + 1);
-    pairs.push_back({target, Xyz(ReadPcd(dir + name), 1.0), odom[i].Inverse() * odom[i + 1],
-                     opt[i].Inverse() * opt[i + 1]});
+    pairs.push_back({target,
+                     Xyz(ReadPcd(dir + name), 1.0),
+                     odom[i].Inverse() * odom[i + 1],
+                     opt[i].Inverse() * opt[i + 1],
+                     {}});
   }
   return pairs;
 }
@@ -262,6 +286,54 @@ void PrintPair(size_t k, const Pair& p, const Outcome& fm, const Outcome& ndt) {
                "%.1f ms cpu | NDT %.3f m %.3f deg %.1f ms cpu\n",
                k, p.reference.p.norm(), E0.p.norm(), so3::LogQ(E0.q).norm() * 180.0 / M_PI,
                fm.err_m, fm.err_deg, 1e3 * fm.cpu_s, ndt.err_m, ndt.err_deg, 1e3 * ndt.cpu_s);
+}
+
+// The rotation error about the lidar's x and y axes (roll, pitch) apart from z (yaw), medians,
+// and how alike fusemap's and NDT's roll / pitch errors are (Pearson correlation over both
+// axes of every pair): a part both methods share is not either method's, it is the
+// reference's (or the scans').
+void PrintRotationSplit(const char* set, const std::vector<Pair>& pairs,
+                        const std::vector<Outcome>& fm, const std::vector<Outcome>& ndt) {
+  std::vector<double> gyro;  // the attitude reference against the gyro one, per pair [deg]
+  for (const Pair& p : pairs) {
+    if (p.gyro_rotation)
+      gyro.push_back(so3::LogQ(p.gyro_rotation->inverse() * p.reference.q).norm() * 180.0 / M_PI);
+  }
+  std::vector<double> fm_tilt, fm_yaw, ndt_tilt, ndt_yaw;
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, n = 0;
+  for (size_t k = 0; k < fm.size(); ++k) {
+    fm_tilt.push_back(fm[k].err_rot.head<2>().norm());
+    fm_yaw.push_back(std::abs(fm[k].err_rot.z()));
+    ndt_tilt.push_back(ndt[k].err_rot.head<2>().norm());
+    ndt_yaw.push_back(std::abs(ndt[k].err_rot.z()));
+    for (int a = 0; a < 2; ++a) {
+      const double x = fm[k].err_rot[a], y = ndt[k].err_rot[a];
+      sa += x, sb += y, saa += x * x, sbb += y * y, sab += x * y, n += 1;
+    }
+  }
+  const double cov = sab / n - sa * sb / (n * n);
+  const double r = cov / std::sqrt((saa / n - sa * sa / (n * n)) * (sbb / n - sb * sb / (n * n)));
+  std::printf(
+      "%-8s rotation error medians, roll/pitch | yaw: fusemap %.3f | %.3f deg, NDT %.3f | %.3f "
+      "deg",
+      set, Median(fm_tilt), Median(fm_yaw), Median(ndt_tilt), Median(ndt_yaw));
+  if (fm.size() >= 3) std::printf("; fusemap-NDT correlation of the roll/pitch errors %.2f", r);
+  std::printf("\n");
+  if (gyro.empty()) return;
+  std::vector<double> fm_g, ndt_g;
+  int fm_worse = 0;
+  for (size_t k = 0; k < fm.size(); ++k) {
+    fm_g.push_back(fm[k].err_gyro_deg);
+    ndt_g.push_back(ndt[k].err_gyro_deg);
+    if (fm[k].err_gyro_deg > ndt[k].err_gyro_deg + 1e-2) ++fm_worse;
+  }
+  std::printf(
+      "%-8s rotation against the INS's integrated gyros: fusemap median %.3f max %.3f deg, NDT "
+      "median %.3f max %.3f deg; the INS's attitudes against them: median %.3f max %.3f deg; "
+      "fusemap worse than NDT (> 0.01 deg) on %d of %zu pairs\n",
+      set, Median(fm_g), *std::max_element(fm_g.begin(), fm_g.end()), Median(ndt_g),
+      *std::max_element(ndt_g.begin(), ndt_g.end()), Median(gyro),
+      *std::max_element(gyro.begin(), gyro.end()), fm_worse, fm.size());
 }
 
 void Report(const char* set, const std::vector<Pair>& pairs, bool gicp) {
@@ -300,6 +372,7 @@ void Report(const char* set, const std::vector<Pair>& pairs, bool gicp) {
   line("PCL NDT", ndt);
   line("PCL GICP", gi);
   if (g_fusemap_only) return;
+  PrintRotationSplit(set, pairs, fm, ndt);
   std::vector<double> ratio, cpu_ratio;
   for (size_t k = 0; k < fm.size(); ++k) {
     ratio.push_back(ndt[k].wall_s / fm[k].wall_s);
