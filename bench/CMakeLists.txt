@@ -21,7 +21,7 @@ fusemap_bench(outlier_bench SOURCES outlier_bench.cpp DEPS fusemap::backend fuse
 fusemap_bench(keyframe_graph_bench SOURCES keyframe_graph_bench.cpp
   DEPS fusemap::backend fusemap::simulated_drive)
 fusemap_bench(frontend_bench SOURCES frontend_bench.cpp DEPS fusemap::frontend fusemap::io fusemap::sim)
-fusemap_bench(husky_bench SOURCES husky_bench.cpp DEPS fusemap::pipeline fusemap::io fusemap_rosbag)
+fusemap_bench(husky_bench SOURCES husky_bench.cpp husky_checks.cpp DEPS fusemap::pipeline fusemap::io fusemap_rosbag)
 # Writes its bags with the tests' ROS 1 message builders and ROS 2 bag writer.
 fusemap_bench(rosbag2_stream_bench SOURCES rosbag2_stream_bench.cpp
   DEPS fusemap::io fusemap_ros1_messages SQLite::SQLite3)

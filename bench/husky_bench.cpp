@@ -8,12 +8,15 @@
 // the same three with the stated densities on every axis (noise.from_rest: false), and the bag's
 // own wheel odometry (its integrated pose), aligned to the fixes of the same first 60 s. Prints
 // the horizontal distance to the fixes: (a) over all of them, the others over those after 60 s,
-// which (b) and (c) did not see; then the correlation time of the fixes' errors from the data
-// (PrintFixCorrelation, iterated) and (a), (b) with gnss.correlation_time_s 0, that value and
-// 10, 20, 30, 40 s (HUSKY_BENCH_TAU_S=X: 0, that value and X); then the IMU noise the bag shows
-// at rest and while driving.
+// which (b) and (c) did not see; then an antenna lever arm fitted to the every-fix residuals
+// and the heading the fixes of the first 60 s can give (husky_checks.h); the correlation time of
+// the fixes' errors from the data (PrintFixCorrelation, iterated) and (a), (b) with
+// gnss.correlation_time_s 0, that value and 10, 20, 30, 40 s (HUSKY_BENCH_TAU_S=X: 0, that value
+// and X); then the IMU noise the bag shows at rest and while driving, and (a), (b), (c) with a fix
+// at every key frame and with the driving's IMU densities (RunVariants).
 //
 //   husky_bench [BAG]      (default: <data>/rosbag/husky_outdoor_imu_wheel_gps.bag)
+//   HUSKY_BENCH_LEVER_ONLY=1: the first six cases, the two checks and the IMU noise only
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -38,6 +41,7 @@
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
 #include "fusemap/preintegration/rest_noise.h"
+#include "husky_checks.h"
 
 namespace fusemap {
 namespace {
@@ -183,11 +187,15 @@ double PrintFixCorrelation(const SensorLog& log, const Trajectory& kf, double* s
 // The IMU noise of the bag: the standstill's per-axis densities (what noise.from_rest takes),
 // and the white part at rest and while driving from second differences, which cancel a signal
 // that is smooth over 3 samples (var(x[k+1] - 2 x[k] + x[k-1]) = 6 sigma^2 for white noise).
-void PrintImuNoise(const SensorLog& log) {
+// Returns the driving densities (the per-sample white part times sqrt(dt), gyro then
+// accelerometer, x y z), or zeros without a standstill.
+std::pair<Eigen::Vector3d, Eigen::Vector3d> PrintImuNoise(const SensorLog& log) {
   const RestNoise r = EstimateRestNoise(log.imu, log.wheel);
+  std::pair<Eigen::Vector3d, Eigen::Vector3d> driving{Eigen::Vector3d::Zero(),
+                                                      Eigen::Vector3d::Zero()};
   if (!r.found) {
     std::printf("no standstill of 5 s or more\n");
-    return;
+    return driving;
   }
   const int64_t t0 = log.imu.front().t_ns;
   std::printf(
@@ -212,7 +220,13 @@ void PrintImuNoise(const SensorLog& log) {
         "white part per sample %s: gyro %.4f %.4f %.4f rad/s, acc %.4f %.4f %.4f m/s^2 "
         "(%zu samples)\n",
         rest ? "at rest      " : "while driving", g.x(), g.y(), g.z(), a.x(), a.y(), a.z(), n);
+    if (rest == 0) {
+      const double dt = NsToSec(log.imu.back().t_ns - log.imu.front().t_ns) /
+                        static_cast<double>(log.imu.size() - 1);
+      driving = {g * std::sqrt(dt), a * std::sqrt(dt)};
+    }
   }
+  return driving;
 }
 
 int Main(int argc, char** argv) {
@@ -261,6 +275,15 @@ int Main(int argc, char** argv) {
   // slow error). Then (a) and (b) with it, and with fixed values to show the sensitivity.
   double tau = 0.0, share = 0.0;
   Trajectory kf;
+  Trajectory kf_60;
+  Run(path, "", "lever", &kf);
+  Run(path, "gnss:\n  use_until_s: 60\n", "heading", &kf_60);
+  PrintLeverArm(log, kf);
+  PrintHeadingLimit(log, kf, kf_60, 60.0, 14.4, 0.01);  // the default error state's figures
+  if (std::getenv("HUSKY_BENCH_LEVER_ONLY")) {
+    PrintImuNoise(log);
+    return 0;
+  }
   for (int it = 0; it < 8; ++it) {
     char yaml[128];
     std::snprintf(yaml, sizeof(yaml),
@@ -332,7 +355,8 @@ int Main(int argc, char** argv) {
               b_rms < w.rms ? "yes" : "NO", b_rms, w.rms);
   std::printf("(b) no worse than (c), wheel + gyro (rms): %s (%.2f vs %.2f m)\n",
               b_rms <= c_rms ? "yes" : "NO", b_rms, c_rms);
-  PrintImuNoise(log);
+  const auto driving = PrintImuNoise(log);
+  RunVariants(driving, run_case);
   return 0;
 }
 
