@@ -14,6 +14,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../support/temp_dir.h"
 #include "fusemap/core/conventions.h"
 #include "fusemap/io/trajectory_io.h"
 #include "fusemap/pipeline/config.h"
@@ -34,7 +35,7 @@ fs::path TempDir(const std::string& name) {
                      ("fusemap_pipeline_bag_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(p);
   fs::create_directories(p);
-  return p;
+  return test::RemovedAtExit(p);
 }
 
 nlohmann::json ReadJson(const fs::path& p) {
