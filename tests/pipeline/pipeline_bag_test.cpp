@@ -2,20 +2,30 @@
 // simulated drive (no topic named anywhere), and the real Husky bag (IMU + wheel + GNSS, no
 // lidar) with every fix, with the fixes of the first 60 s only, and without the IMU factor.
 #include <gtest/gtest.h>
+#include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
+#include <rosbag/view.h>
 #include <sensor_msgs/Imu.h>
 #include <sensor_msgs/NavSatFix.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "../support/temp_dir.h"
 #include "fusemap/core/conventions.h"
+#include "fusemap/io/geodetic.h"
 #include "fusemap/io/trajectory_io.h"
 #include "fusemap/pipeline/config.h"
 #include "fusemap/pipeline/run.h"
@@ -270,6 +280,77 @@ TEST(PipelineBag, HuskyStandstillNoiseHelpsOnceTheFixesEnd) {
   for (const auto& n : all["notes"])
     noted |= n.get<std::string>().rfind("noise.from_rest:", 0) == 0;
   EXPECT_TRUE(noted);
+}
+
+// The bag's own wheel odometry (its integrated pose), turned and shifted onto the fixes of the
+// first 60 s by a 2-D rigid least-squares fit: its rms horizontal distance to the later fixes.
+double BagWheelOdometryRmsAfter60s() {
+  rosbag::Bag bag((test::DataDir() / kHusky).string(), rosbag::bagmode::Read);
+  std::vector<std::pair<int64_t, Eigen::Vector2d>> odom, fixes;
+  const std::vector<std::string> topics = {"/husky_velocity_controller/odom", "/fix"};
+  std::optional<Geodetic> origin;  // ENU at the first fix, as the pipeline's world frame
+  for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery(topics))) {
+    if (const auto o = m.instantiate<nav_msgs::Odometry>()) {
+      odom.push_back({static_cast<int64_t>(o->header.stamp.toNSec()),
+                      {o->pose.pose.position.x, o->pose.pose.position.y}});
+    } else if (const auto f = m.instantiate<sensor_msgs::NavSatFix>()) {
+      if (!origin) origin = Geodetic{f->latitude, f->longitude, f->altitude};
+      fixes.push_back({static_cast<int64_t>(f->header.stamp.toNSec()),
+                       GeodeticToEnu(*origin, {f->latitude, f->longitude, f->altitude}).head<2>()});
+    }
+  }
+  std::sort(odom.begin(), odom.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::sort(fixes.begin(), fixes.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  auto at = [&](int64_t t) {
+    auto it = std::lower_bound(odom.begin(), odom.end(), t,
+                               [](const auto& a, int64_t x) { return a.first < x; });
+    if (it == odom.begin()) return it->second;
+    if (it == odom.end()) return odom.back().second;
+    const double s =
+        static_cast<double>(t - (it - 1)->first) / static_cast<double>(it->first - (it - 1)->first);
+    return Eigen::Vector2d((1.0 - s) * (it - 1)->second + s * it->second);
+  };
+  const int64_t t60 = fixes.front().first + SecToNs(60.0);
+  Eigen::Vector2d ms = Eigen::Vector2d::Zero(), md = Eigen::Vector2d::Zero();
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> pairs;  // odometry, fix
+  for (const auto& f : fixes) {
+    if (f.first <= t60) pairs.push_back({at(f.first), f.second});
+  }
+  for (const auto& p : pairs) {
+    ms += p.first / static_cast<double>(pairs.size());
+    md += p.second / static_cast<double>(pairs.size());
+  }
+  double c = 0.0, sn = 0.0;
+  for (const auto& p : pairs) {
+    const Eigen::Vector2d a = p.first - ms, b = p.second - md;
+    c += a.dot(b);
+    sn += a.x() * b.y() - a.y() * b.x();
+  }
+  const Eigen::Rotation2Dd R(std::atan2(sn, c));
+  double sum = 0.0;
+  size_t n = 0;
+  for (const auto& f : fixes) {
+    if (f.first <= t60) continue;
+    sum += (R * (at(f.first) - ms) + md - f.second).squaredNorm();
+    ++n;
+  }
+  return std::sqrt(sum / static_cast<double>(n));
+}
+
+// The default configuration (GNSS error state, standstill densities) with the fixes of the first
+// 60 s: measured 9.98 m against 19.54 m for the bag's own wheel odometry aligned on the same
+// fixes. Tolerance: at most 0.75 of it.
+TEST(PipelineBag, HuskyImuAndWheelBeatTheBagsWheelOdometryOnceTheFixesEnd) {
+  FUSEMAP_REQUIRE_DATA(kHusky);
+  PipelineConfig c;
+  c.gnss.use_until_s = 60.0;
+  const double imu_wheel = Rms(RunHusky("husky_default_b", c), "unused_fixes");
+  const double wheel_odometry = BagWheelOdometryRmsAfter60s();
+  std::printf("Husky, fixes of 0-60 s: IMU + wheel %.2f m, the bag's wheel odometry %.2f m\n",
+              imu_wheel, wheel_odometry);
+  EXPECT_LT(imu_wheel, 0.75 * wheel_odometry);
 }
 
 }  // namespace
