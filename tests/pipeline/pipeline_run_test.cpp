@@ -423,8 +423,9 @@ struct CliResult {
 };
 
 CliResult Cli(const std::string& args) {
-  const fs::path err = fs::temp_directory_path() /
-                       ("fusemap_pipeline_cli_err_" + std::to_string(::getpid()) + ".txt");
+  const fs::path err =
+      test::RemovedAtExit(fs::temp_directory_path() /
+                          ("fusemap_pipeline_cli_err_" + std::to_string(::getpid()) + ".txt"));
   const std::string cmd = std::string(FUSEMAP_BINARY_DIR) + "/apps/fusemap run " + args +
                           " --quiet > /dev/null 2> " + err.string();
   const int status = std::system(cmd.c_str());

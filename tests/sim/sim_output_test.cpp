@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "../support/temp_dir.h"
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
 #include "fusemap/sim/kitti_writer.h"
@@ -22,8 +23,9 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path Scratch(const std::string& name) {
-  const fs::path p =
-      fs::temp_directory_path() / ("fusemap_sim_test_" + std::to_string(getpid())) / name;
+  static const fs::path process_dir = fusemap::test::RemovedAtExit(
+      fs::temp_directory_path() / ("fusemap_sim_test_" + std::to_string(getpid())));
+  const fs::path p = process_dir / name;
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
