@@ -113,7 +113,7 @@ TEST(SelectBagTopics, ConfiguredNamesAreChecked) {
 
 // ---- point clouds as drivers write them -----------------------------------------------------
 
-enum class Driver { kVelodyne, kOuster, kHesai, kLivox, kNone };
+using Driver = test::LidarDriver;
 constexpr int kPoints = 11;
 constexpr double kStamp = 1000.0;
 constexpr double kSweep = 0.1;  // s, first to last point
@@ -123,37 +123,12 @@ using test::Field;
 // x y z intensity (float32) and the driver's time field; point k fired k/(n-1) * kSweep after
 // the first, which fired at the stamp.
 sensor_msgs::PointCloud2 DriverCloud(Driver d, const std::string& frame) {
-  sensor_msgs::PointCloud2 c;
-  c.header.stamp = ros::Time(kStamp);
-  c.header.frame_id = frame;
-  c.height = 1;
-  c.width = kPoints;
-  for (const char* n : {"x", "y", "z", "intensity"}) {
-    c.fields.push_back(Field(n, 4 * static_cast<uint32_t>(c.fields.size()), PointField::FLOAT32));
-  }
-  c.point_step = 24;
-  if (d == Driver::kVelodyne) c.fields.push_back(Field("time", 16, PointField::FLOAT32));
-  if (d == Driver::kOuster) c.fields.push_back(Field("t", 16, PointField::UINT32));
-  if (d == Driver::kHesai) c.fields.push_back(Field("timestamp", 16, PointField::FLOAT64));
-  if (d == Driver::kLivox) {
-    c.fields.push_back(Field("offset_time", 16, PointField::UINT32));
-    c.fields.push_back(Field("line", 20, PointField::UINT8));
-  }
-  c.row_step = c.point_step * kPoints;
-  c.data.assign(c.row_step, 0);
-  for (int k = 0; k < kPoints; ++k) {
-    uint8_t* p = &c.data[static_cast<size_t>(k) * c.point_step];
+  sensor_msgs::PointCloud2 c =
+      test::Cloud(test::Header(kStamp, frame.c_str()), test::DriverFields(d), 24, kPoints);
+  for (uint32_t k = 0; k < static_cast<uint32_t>(kPoints); ++k) {
     const float xyzi[4] = {5.0f + k, 1.0f, 0.5f, 7.0f};
-    std::memcpy(p, xyzi, 16);
-    const double dt = kSweep * k / (kPoints - 1);
-    const float f32 = static_cast<float>(dt);
-    const uint32_t ns = static_cast<uint32_t>(std::llround(dt * 1e9));
-    const double abs_s = kStamp + dt;
-    const uint8_t line = static_cast<uint8_t>(k % 6);
-    if (d == Driver::kVelodyne) std::memcpy(p + 16, &f32, 4);
-    if (d == Driver::kOuster || d == Driver::kLivox) std::memcpy(p + 16, &ns, 4);
-    if (d == Driver::kHesai) std::memcpy(p + 16, &abs_s, 8);
-    if (d == Driver::kLivox) std::memcpy(p + 20, &line, 1);
+    test::Put(c, k, 0, xyzi);
+    test::PutDriverTime(c, k, d, kStamp, kSweep * k / (kPoints - 1), static_cast<uint8_t>(k % 6));
   }
   return c;
 }

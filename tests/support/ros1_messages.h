@@ -78,6 +78,37 @@ inline std::vector<sensor_msgs::PointField> RingTimeFields() {
   return f;
 }
 
+/// The per-point time fields of the lidar drivers (kNone: x y z intensity only).
+enum class LidarDriver { kVelodyne, kOuster, kHesai, kLivox, kNone };
+
+/// XyziFields, then the driver's time at 16 (point_step 24): Velodyne "time" (float32 s after
+/// the first point), Ouster "t" (uint32 ns after it), Hesai "timestamp" (float64 absolute s),
+/// Livox "offset_time" (uint32 ns after it) and its "line" (uint8 at 20).
+inline std::vector<sensor_msgs::PointField> DriverFields(LidarDriver d) {
+  using sensor_msgs::PointField;
+  std::vector<PointField> f = XyziFields();
+  if (d == LidarDriver::kVelodyne) f.push_back(Field("time", 16, PointField::FLOAT32));
+  if (d == LidarDriver::kOuster) f.push_back(Field("t", 16, PointField::UINT32));
+  if (d == LidarDriver::kHesai) f.push_back(Field("timestamp", 16, PointField::FLOAT64));
+  if (d == LidarDriver::kLivox) {
+    f.push_back(Field("offset_time", 16, PointField::UINT32));
+    f.push_back(Field("line", 20, PointField::UINT8));
+  }
+  return f;
+}
+
+/// Point k of a DriverFields cloud fired dt_s after the first point, which fired at stamp_s: its
+/// time in the driver's field (and the Livox line).
+inline void PutDriverTime(sensor_msgs::PointCloud2& c, uint32_t k, LidarDriver d, double stamp_s,
+                          double dt_s, uint8_t line) {
+  if (d == LidarDriver::kVelodyne) Put(c, k, 16, static_cast<float>(dt_s));
+  if (d == LidarDriver::kOuster || d == LidarDriver::kLivox) {
+    Put(c, k, 16, static_cast<uint32_t>(std::llround(dt_s * 1e9)));
+  }
+  if (d == LidarDriver::kHesai) Put(c, k, 16, stamp_s + dt_s);
+  if (d == LidarDriver::kLivox) Put(c, k, 20, line);
+}
+
 /// n points with RingTimeFields, time -0.05 .. 0.05 s; point 3 has a NaN x (dropped by the
 /// readers).
 inline sensor_msgs::PointCloud2 RingTimeCloud(double stamp, int n) {
