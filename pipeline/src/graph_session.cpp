@@ -60,7 +60,7 @@ Matrix6d HeadingFreeCovariance(const SE3& T_w_b, const Matrix6d& configured) {
 }
 
 // Every encoder speed of the key frame's span at rest (at least three): the vehicle stood.
-bool AtRest(const std::vector<WheelSpeed>& wheel) {
+bool AtRest(SampleSpan<WheelSpeed> wheel) {
   for (const WheelSpeed& w : wheel) {
     if (std::abs(w.speed) > kRestSpeedMps) return false;
   }

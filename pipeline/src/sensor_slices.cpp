@@ -28,7 +28,7 @@ KeyFrameSlices CutKeyFrameSlices(const SensorLog& log, bool imu, bool wheel, int
       s.odometer_error = e.what();
     }
   }
-  s.wheel = SamplesWithin(log.wheel, t_prev_ns, t_ns).ToVector();
+  s.wheel = SamplesWithin(log.wheel, t_prev_ns, t_ns);
   return s;
 }
 

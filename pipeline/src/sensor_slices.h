@@ -44,11 +44,12 @@ struct KeyFrameSlices {
   /// odometer_error when the streams do not cover it.
   std::vector<OdometerSample> odometer;
   std::string odometer_error;
-  std::vector<WheelSpeed> wheel;  ///< the encoder speeds stamped within the span (standstill)
+  /// The encoder speeds stamped within the span (standstill), a view into SensorLog::wheel.
+  SampleSpan<WheelSpeed> wheel;
 };
 
 /// The key frame's slices of `log`: the IMU when `imu`, the wheel speeds when also `wheel`. The
-/// IMU slice is a view into `log`, which must outlive it.
+/// IMU and wheel slices are views into `log`, which must outlive them.
 KeyFrameSlices CutKeyFrameSlices(const SensorLog& log, bool imu, bool wheel, int64_t t_prev_ns,
                                  int64_t t_ns);
 

@@ -66,6 +66,9 @@ TEST(KeyFrameSlices, GiveWhatSlicingTheWholeLogGave) {
   EXPECT_GE(s.wheel.front().t_ns, t0);
   EXPECT_LE(s.wheel.back().t_ns, t1);
   EXPECT_EQ(s.wheel.size(), 16u);  // 1.52 s ... 1.82 s at 50 Hz
+  // A view into the log's wheel speeds, not a copy.
+  EXPECT_GE(s.wheel.begin(), log.wheel.data());
+  EXPECT_LE(s.wheel.end(), log.wheel.data() + log.wheel.size());
 }
 
 TEST(KeyFrameSlices, CarryTheReasonWhenTheLogDoesNotCoverTheSpan) {
