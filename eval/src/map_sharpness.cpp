@@ -28,42 +28,43 @@ uint64_t Key(const Eigen::Vector3d& p, double inv) {
 
 }  // namespace
 
-MapSharpness ComputeMapSharpness(const std::vector<std::vector<Eigen::Vector3d>>& clouds,
-                                 const std::vector<SE3>& T_w_s,
-                                 const MapSharpnessOptions& options) {
-  if (clouds.size() != T_w_s.size()) {
-    throw Error("ComputeMapSharpness: " + std::to_string(clouds.size()) + " clouds for " +
-                std::to_string(T_w_s.size()) + " poses");
-  }
+struct MapSharpnessAccumulator::Voxels {
+  // Moments about each voxel's first point keep the sums well conditioned far from the origin.
+  std::unordered_map<uint64_t, std::pair<Eigen::Vector3d, Moments>> map;
+};
+
+MapSharpnessAccumulator::MapSharpnessAccumulator(const MapSharpnessOptions& options)
+    : options_(options), voxels_(std::make_unique<Voxels>()) {
   if (!(options.voxel_size > 0.0)) {
     throw ConfigError("voxel_size", "must be > 0, got " + std::to_string(options.voxel_size));
   }
   if (options.min_points < 4) {
     throw ConfigError("min_points", "must be >= 4, got " + std::to_string(options.min_points));
   }
-  const double inv = 1.0 / options.voxel_size;
-  // Moments about each voxel's first point keep the sums well conditioned far from the origin.
-  std::unordered_map<uint64_t, std::pair<Eigen::Vector3d, Moments>> voxels;
+  inv_ = 1.0 / options.voxel_size;
+}
+
+MapSharpnessAccumulator::~MapSharpnessAccumulator() = default;
+
+void MapSharpnessAccumulator::Add(const Eigen::Vector3d& p) {
+  if (!p.allFinite()) return;
+  auto [it, fresh] = voxels_->map.try_emplace(Key(p, inv_), p, Moments{});
+  const Eigen::Vector3d d = p - it->second.first;
+  Moments& m = it->second.second;
+  ++m.n;
+  m.sum += d;
+  m.sum_sq.noalias() += d * d.transpose();
+  ++points_;
+}
+
+MapSharpness MapSharpnessAccumulator::Result() const {
   MapSharpness out;
-  for (size_t i = 0; i < clouds.size(); ++i) {
-    const Eigen::Matrix3d R = T_w_s[i].R();
-    for (const Eigen::Vector3d& p_s : clouds[i]) {
-      const Eigen::Vector3d p = R * p_s + T_w_s[i].p;
-      if (!p.allFinite()) continue;
-      auto [it, fresh] = voxels.try_emplace(Key(p, inv), p, Moments{});
-      const Eigen::Vector3d d = p - it->second.first;
-      Moments& m = it->second.second;
-      ++m.n;
-      m.sum += d;
-      m.sum_sq.noalias() += d * d.transpose();
-      ++out.points;
-    }
-  }
+  out.points = points_;
   std::vector<double> thickness;
-  thickness.reserve(voxels.size());
-  for (const auto& kv : voxels) {
+  thickness.reserve(voxels_->map.size());
+  for (const auto& kv : voxels_->map) {
     const Moments& m = kv.second.second;
-    if (m.n < options.min_points) continue;
+    if (m.n < options_.min_points) continue;
     const Eigen::Vector3d mean = m.sum / m.n;
     Eigen::Matrix3d cov = m.sum_sq / m.n - mean * mean.transpose();
     cov = 0.5 * (cov + cov.transpose());
@@ -80,6 +81,21 @@ MapSharpness ComputeMapSharpness(const std::vector<std::vector<Eigen::Vector3d>>
                    thickness.end());
   out.median_thickness = thickness[thickness.size() / 2];
   return out;
+}
+
+MapSharpness ComputeMapSharpness(const std::vector<std::vector<Eigen::Vector3d>>& clouds,
+                                 const std::vector<SE3>& T_w_s,
+                                 const MapSharpnessOptions& options) {
+  if (clouds.size() != T_w_s.size()) {
+    throw Error("ComputeMapSharpness: " + std::to_string(clouds.size()) + " clouds for " +
+                std::to_string(T_w_s.size()) + " poses");
+  }
+  MapSharpnessAccumulator acc(options);
+  for (size_t i = 0; i < clouds.size(); ++i) {
+    const Eigen::Matrix3d R = T_w_s[i].R();
+    for (const Eigen::Vector3d& p_s : clouds[i]) acc.Add(R * p_s + T_w_s[i].p);
+  }
+  return acc.Result();
 }
 
 }  // namespace fusemap::eval

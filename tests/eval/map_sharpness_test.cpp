@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "fusemap/core/error.h"
@@ -38,6 +39,29 @@ TEST(MapSharpness, TruePosesGiveAThinnerMapThanPerturbedOnes) {
   // Exact planes but for the voxels along the floor-wall edge; 5 cm off doubles the floor.
   EXPECT_LT(truth.mean_thickness, 0.005);
   EXPECT_GT(off.mean_thickness, 4.0 * truth.mean_thickness);
+}
+
+// One cloud at a time, the points placed by the caller, gives the same figures bit for bit.
+TEST(MapSharpness, TheAccumulatorGivesTheSameFigures) {
+  const SE3 a(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 0.0, 1.0));
+  const SE3 b(so3::ExpQ(Eigen::Vector3d(0.0, 0.0, 0.3)), Eigen::Vector3d(1.0, 0.5, 1.0));
+  const std::vector<std::vector<Eigen::Vector3d>> clouds = {Scan(a, 3), Scan(b, 4)};
+  const std::vector<SE3> poses = {a, b};
+  const MapSharpness whole = ComputeMapSharpness(clouds, poses);
+  MapSharpnessAccumulator acc;
+  for (size_t i = 0; i < clouds.size(); ++i) {
+    const Eigen::Matrix3d R = poses[i].R();
+    for (const Eigen::Vector3d& p : clouds[i]) acc.Add(R * p + poses[i].p);
+  }
+  acc.Add(Eigen::Vector3d(std::nan(""), 0.0, 0.0));  // skipped
+  const MapSharpness parts = acc.Result();
+  EXPECT_EQ(parts.mean_thickness, whole.mean_thickness);
+  EXPECT_EQ(parts.median_thickness, whole.median_thickness);
+  EXPECT_EQ(parts.voxels, whole.voxels);
+  EXPECT_EQ(parts.points, whole.points);
+  MapSharpnessOptions o;
+  o.min_points = 3;
+  EXPECT_THROW(MapSharpnessAccumulator{o}, ConfigError);
 }
 
 TEST(MapSharpness, MismatchedInputsAndBadOptionsThrow) {

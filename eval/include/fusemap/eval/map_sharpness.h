@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <memory>
 #include <vector>
 
 #include "fusemap/core/se3.h"
@@ -22,6 +23,28 @@ struct MapSharpness {
   double median_thickness = 0.0;  ///< [m]
   size_t voxels = 0;              ///< counted voxels
   size_t points = 0;              ///< points placed
+};
+
+/// The same measure, one cloud at a time: Add places points (world frame) in order, Result
+/// measures. Adding the clouds of ComputeMapSharpness point by point in its order, each placed as
+/// R * p_s + p with R = T_w_s.R(), gives the same figures, bit for bit. Throws as
+/// ComputeMapSharpness for out-of-range options.
+class MapSharpnessAccumulator {
+ public:
+  explicit MapSharpnessAccumulator(const MapSharpnessOptions& options = {});
+  ~MapSharpnessAccumulator();
+  MapSharpnessAccumulator(const MapSharpnessAccumulator&) = delete;
+  MapSharpnessAccumulator& operator=(const MapSharpnessAccumulator&) = delete;
+
+  void Add(const Eigen::Vector3d& p_w);  ///< non-finite points are skipped
+  MapSharpness Result() const;
+
+ private:
+  struct Voxels;
+  MapSharpnessOptions options_;
+  double inv_ = 0.0;
+  size_t points_ = 0;
+  std::unique_ptr<Voxels> voxels_;
 };
 
 /// Places clouds[i] (sensor frame) at T_w_s[i] and measures the map's plane thickness. Throws
