@@ -181,7 +181,7 @@ int main(int argc, char** argv) {
   ctx.log = &log;
   ctx.has_odometry_prior = use_prior;
   frontend::KeyFrameCloudStore store;
-  ctx.cloud_xyz = [&store](int k) { return store.GetXyz(k); };
+  ctx.cloud_points = [&store](int k) { return store.Points(k); };
   pipeline::GraphSession session(ctx, config.factors);
 
   std::vector<int64_t> used_t;
@@ -228,7 +228,7 @@ int main(int argc, char** argv) {
     }
     if (s.keyframe) {
       const frontend::KeyFrame& kf = odo.keyframes().back();
-      store.Put(static_cast<int>(kf_scan.size()), kf.points);
+      store.Put(static_cast<int>(kf_scan.size()), frontend::CloudPoints(kf.points));
       pipeline::KeyFrameInput in;
       in.t_ns = kf.t_ns;
       in.odo_body = kf.T_w_l;

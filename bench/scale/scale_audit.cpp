@@ -81,7 +81,7 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
   std::unique_ptr<frontend::KeyFrameCloudStore> store;
   if (use_store) {
     store = std::make_unique<frontend::KeyFrameCloudStore>(so);
-    closer.SetCloudSource([&store](int id) { return store->GetXyz(id); });
+    closer.SetCloudSource([&store](int id) { return store->Points(id); });
   }
   std::printf("mode: %s\n", use_store ? "clouds in a KeyFrameCloudStore (64 MiB, spilled beyond)"
                                       : "clouds kept by the odometry and the loop closer");
@@ -107,11 +107,12 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
       const frontend::KeyFrame& kf = odo.keyframes().back();
       kf_points += kf.points.size();
       if (store) {
-        store->Put(kf.id, kf.points);
+        store->Put(kf.id, frontend::CloudPoints(kf.points));
         kf_bytes =
             store->stats().resident_bytes + odo.keyframes().size() * sizeof(frontend::KeyFrame);
       } else {
-        kf_bytes += kf.points.capacity() * sizeof(LidarPoint) + sizeof(frontend::KeyFrame);
+        kf_bytes +=
+            kf.points.capacity() * sizeof(frontend::CloudPoint) + sizeof(frontend::KeyFrame);
       }
       std::vector<Eigen::Vector3d> pts;
       for (const auto& p : kf.points) pts.emplace_back(p.x, p.y, p.z);
@@ -192,7 +193,18 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
     MapClouds mc;
     mc.count = poses.size();
     mc.T_w_l = poses;
-    mc.load = [&odo](size_t k) { return odo.keyframes()[k].points; };
+    mc.load = [&odo](size_t k) {
+      std::vector<LidarPoint> points;
+      for (const frontend::CloudPoint& p : odo.keyframes()[k].points) {
+        LidarPoint q;
+        q.x = p.x;
+        q.y = p.y;
+        q.z = p.z;
+        q.intensity = p.intensity;
+        points.push_back(q);
+      }
+      return points;
+    };
     const std::vector<LidarPoint> map = BuildVoxelMap(mc, 0.2);
     std::printf("BuildVoxelMap: %zu points, %.1f s, peak RSS %.0f -> %.0f MiB\n", map.size(),
                 Since(t0), hwm_before, RssMiB().second);

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <system_error>
 
@@ -84,33 +85,31 @@ const KeyFrameCloudStore::Frame& KeyFrameCloudStore::At(int id) const {
 }
 
 void KeyFrameCloudStore::Put(int id, const std::vector<LidarPoint>& points_l) {
+  CloudPoints points(points_l.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    points[i] = {points_l[i].x, points_l[i].y, points_l[i].z, points_l[i].intensity};
+  }
+  Put(id, std::move(points));
+}
+
+void KeyFrameCloudStore::Put(int id, CloudPoints&& points_l) {
   if (frames_.count(id)) {
     throw Error("KeyFrameCloudStore: key frame " + std::to_string(id) + " is already stored");
   }
-  std::vector<uint32_t> keep;
+  CloudPoints points = std::move(points_l);
   if (options_.voxel > 0.0) {
-    std::vector<Eigen::Vector3d> xyz(points_l.size());
-    for (size_t i = 0; i < points_l.size(); ++i) {
-      xyz[i] = Eigen::Vector3d(points_l[i].x, points_l[i].y, points_l[i].z);
-    }
-    keep = VoxelDownsampleIndices(xyz, options_.voxel);
-  } else {
-    keep.resize(points_l.size());
-    for (size_t i = 0; i < keep.size(); ++i) keep[i] = static_cast<uint32_t>(i);
+    // Kept indices ascend: the compaction only moves records towards the front.
+    const std::vector<uint32_t> keep = VoxelDownsampleIndices(points, options_.voxel);
+    for (size_t j = 0; j < keep.size(); ++j) points[j] = points[keep[j]];
+    points.resize(keep.size());
   }
   Frame f;
-  std::vector<float> xyzi;
-  xyzi.reserve(4 * keep.size());
-  for (uint32_t i : keep) {
-    const LidarPoint& p = points_l[i];
-    xyzi.insert(xyzi.end(), {p.x, p.y, p.z, p.intensity});
-    f.bounds.extend(Eigen::Vector3f(p.x, p.y, p.z));
-  }
-  f.points = keep.size();
+  for (const CloudPoint& p : points) f.bounds.extend(Eigen::Vector3f(p.x, p.y, p.z));
+  f.points = points.size();
   Frame& g = frames_.emplace(id, std::move(f)).first->second;
   ++stats_.frames;
   stats_.points += g.points;
-  MakeResident(id, g, std::move(xyzi));
+  MakeResident(id, g, std::move(points));
   Enforce(id);
 }
 
@@ -120,9 +119,9 @@ void KeyFrameCloudStore::Touch(int id, Frame& f) {
   f.lru = lru_.begin();
 }
 
-void KeyFrameCloudStore::MakeResident(int id, Frame& f, std::vector<float> xyzi) {
-  f.xyzi = std::move(xyzi);
-  f.xyzi.shrink_to_fit();
+void KeyFrameCloudStore::MakeResident(int id, Frame& f, CloudPoints points) {
+  points.shrink_to_fit();  // a no-op for the odometry's clouds, made without slack
+  f.records = std::make_shared<const CloudPoints>(std::move(points));
   f.resident = true;
   lru_.push_front(id);
   f.lru = lru_.begin();
@@ -150,7 +149,7 @@ void KeyFrameCloudStore::Enforce(int keep_id) {
     f.resident = false;
     stats_.resident_bytes -= f.points * kRecordBytes;
     --stats_.resident_frames;
-    std::vector<float>().swap(f.xyzi);
+    f.records.reset();  // freed here unless a reader still holds it
   }
 }
 
@@ -162,16 +161,16 @@ void KeyFrameCloudStore::Spill(int id, Frame& f) {
   out.write(kMagic, 4);
   out.write(reinterpret_cast<const char*>(&kVersion), sizeof(kVersion));
   out.write(reinterpret_cast<const char*>(&n), sizeof(n));
-  out.write(reinterpret_cast<const char*>(f.xyzi.data()),
-            static_cast<std::streamsize>(f.xyzi.size() * sizeof(float)));
+  out.write(reinterpret_cast<const char*>(f.records->data()),
+            static_cast<std::streamsize>(f.points * kRecordBytes));
   out.close();
   if (!out) throw InputError(path, 0, "writing the key-frame scratch file failed (disk full?)");
   f.on_disk = true;
   ++stats_.spilled_frames;
-  stats_.bytes_written += kHeaderBytes + f.xyzi.size() * sizeof(float);
+  stats_.bytes_written += kHeaderBytes + f.points * kRecordBytes;
 }
 
-std::vector<float> KeyFrameCloudStore::ReadFile(int id) const {
+CloudPoints KeyFrameCloudStore::ReadFile(int id) const {
   const std::string path = FilePath(id);
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw InputError(path, 0, "key-frame scratch file is missing or unreadable");
@@ -198,52 +197,49 @@ std::vector<float> KeyFrameCloudStore::ReadFile(int id) const {
             ": header declares " + std::to_string(n) + " points (" + std::to_string(expected) +
             " bytes), the file has " + std::to_string(size) + " bytes");
   }
-  std::vector<float> xyzi(4 * static_cast<size_t>(n));
-  if (!in.read(reinterpret_cast<char*>(xyzi.data()),
-               static_cast<std::streamsize>(xyzi.size() * sizeof(float)))) {
+  CloudPoints points(static_cast<size_t>(n));
+  if (!in.read(reinterpret_cast<char*>(points.data()),
+               static_cast<std::streamsize>(points.size() * kRecordBytes))) {
     throw InputError(path, 0, "reading the key-frame scratch file failed");
   }
-  return xyzi;
+  return points;
 }
 
-// The resident records of `id` (read back from its file first when it is on disk only), valid
-// until the next call on the store: Get and GetXyz convert them without copying them first.
-const std::vector<float>& KeyFrameCloudStore::Records(int id) {
+SharedCloud KeyFrameCloudStore::Points(int id) {
   Frame& f = At(id);
   if (f.resident) {
     Touch(id, f);
-    return f.xyzi;
+    return f.records;
   }
-  std::vector<float> xyzi = ReadFile(id);
-  if (xyzi.size() != 4 * f.points) {
+  CloudPoints points = ReadFile(id);
+  if (points.size() != f.points) {
     throw InputError(FilePath(id), 0,
-                     "key-frame scratch file holds " + std::to_string(xyzi.size() / 4) +
-                         " points, " + std::to_string(f.points) + " were stored");
+                     "key-frame scratch file holds " + std::to_string(points.size()) + " points, " +
+                         std::to_string(f.points) + " were stored");
   }
   ++stats_.loads;
-  MakeResident(id, f, std::move(xyzi));
+  MakeResident(id, f, std::move(points));
   Enforce(id);  // never evicts `id` itself
-  return f.xyzi;
+  return f.records;
 }
 
 std::vector<LidarPoint> KeyFrameCloudStore::Get(int id) {
-  const std::vector<float>& xyzi = Records(id);
-  std::vector<LidarPoint> out(xyzi.size() / 4);
+  const SharedCloud points = Points(id);
+  std::vector<LidarPoint> out(points->size());
   for (size_t i = 0; i < out.size(); ++i) {
-    out[i].x = xyzi[4 * i];
-    out[i].y = xyzi[4 * i + 1];
-    out[i].z = xyzi[4 * i + 2];
-    out[i].intensity = xyzi[4 * i + 3];
+    const CloudPoint& p = (*points)[i];
+    out[i].x = p.x;
+    out[i].y = p.y;
+    out[i].z = p.z;
+    out[i].intensity = p.intensity;
   }
   return out;
 }
 
 std::vector<Eigen::Vector3d> KeyFrameCloudStore::GetXyz(int id) {
-  const std::vector<float>& xyzi = Records(id);
-  std::vector<Eigen::Vector3d> out(xyzi.size() / 4);
-  for (size_t i = 0; i < out.size(); ++i) {
-    out[i] = Eigen::Vector3d(xyzi[4 * i], xyzi[4 * i + 1], xyzi[4 * i + 2]);
-  }
+  const SharedCloud points = Points(id);
+  std::vector<Eigen::Vector3d> out(points->size());
+  for (size_t i = 0; i < out.size(); ++i) out[i] = (*points)[i].xyz();
   return out;
 }
 

@@ -33,17 +33,26 @@ void LoopCloser::SetCloudSource(CloudSource source) {
 std::vector<Eigen::Vector3d> LoopCloser::SubmapPoints(int i) const {
   const Frame& f = frames_[static_cast<size_t>(i)];
   if (!cloud_source_ || !f.points.empty()) return f.points;
-  return VoxelDownsample(cloud_source_(i), options_.submap_voxel * 0.2);
+  return VoxelDownsample(*cloud_source_(i), options_.submap_voxel * 0.2);
 }
 
 std::vector<Eigen::Vector3d> LoopCloser::SourcePoints(int i) const {
   const Frame& f = frames_[static_cast<size_t>(i)];
   if (!cloud_source_ || !f.source.empty()) return f.source;
-  return VoxelDownsample(cloud_source_(i), options_.source_voxel);
+  return VoxelDownsample(*cloud_source_(i), options_.source_voxel);
 }
 
 void LoopCloser::AddKeyFrame(int id, const std::vector<Eigen::Vector3d>& points_l,
                              double path_length) {
+  Add(id, points_l, path_length);
+}
+
+void LoopCloser::AddKeyFrame(int id, const CloudPoints& points_l, double path_length) {
+  Add(id, points_l, path_length);
+}
+
+template <class Point>
+void LoopCloser::Add(int id, const std::vector<Point>& points_l, double path_length) {
   if (id != static_cast<int>(frames_.size())) {
     throw Error("LoopCloser::AddKeyFrame: id " + std::to_string(id) + " is not the next (" +
                 std::to_string(frames_.size()) + ")");

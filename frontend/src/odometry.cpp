@@ -169,17 +169,13 @@ void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
   kf.T_prev_this = keyframes_.empty() ? SE3() : keyframes_.back().T_w_l.Inverse() * T_w_l;
   kf.segment = segment_;
   if (!options_.keep_keyframe_points && !keyframes_.empty()) {
-    std::vector<LidarPoint>().swap(keyframes_.back().points);
+    CloudPoints().swap(keyframes_.back().points);
   }
   const std::vector<uint32_t> keep = VoxelDownsampleIndices(points_l, options_.keyframe_voxel);
   kf.points.reserve(keep.size());
   for (uint32_t i : keep) {
-    LidarPoint p;
-    p.x = static_cast<float>(points_l[i].x());
-    p.y = static_cast<float>(points_l[i].y());
-    p.z = static_cast<float>(points_l[i].z());
-    p.intensity = intensity[i];
-    kf.points.push_back(p);
+    kf.points.push_back({static_cast<float>(points_l[i].x()), static_cast<float>(points_l[i].y()),
+                         static_cast<float>(points_l[i].z()), intensity[i]});
   }
   keyframes_.push_back(std::move(kf));
 
@@ -192,6 +188,16 @@ void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
     map_keyframes_.pop_front();
   }
   map_.Update();
+}
+
+CloudPoints LidarOdometry::TakeKeyFramePoints(int id) {
+  if (id < 0 || id >= static_cast<int>(keyframes_.size())) {
+    throw Error("LidarOdometry::TakeKeyFramePoints: no key frame " + std::to_string(id) + " of " +
+                std::to_string(keyframes_.size()));
+  }
+  CloudPoints points;
+  points.swap(keyframes_[static_cast<size_t>(id)].points);
+  return points;
 }
 
 }  // namespace fusemap::frontend

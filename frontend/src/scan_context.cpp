@@ -4,11 +4,14 @@
 
 namespace fusemap::frontend {
 
-ScanContext MakeScanContext(const std::vector<Eigen::Vector3d>& points_l,
-                            const ScanContextOptions& o) {
+namespace {
+
+template <class Point>
+ScanContext Describe(const std::vector<Point>& points_l, const ScanContextOptions& o) {
   ScanContext sc;
   sc.grid = Eigen::MatrixXf::Zero(o.rings, o.sectors);
-  for (const Eigen::Vector3d& p : points_l) {
+  for (const Point& point : points_l) {
+    const Eigen::Vector3d& p = PositionOf(point);  // a temporary for a record, kept alive
     const double r = std::hypot(p.x(), p.y());
     if (!(r < o.max_radius)) continue;
     double az = std::atan2(p.y(), p.x());
@@ -25,6 +28,17 @@ ScanContext MakeScanContext(const std::vector<Eigen::Vector3d>& points_l,
         static_cast<float>((sc.grid.row(r).array() > 0.f).count()) / static_cast<float>(o.sectors);
   }
   return sc;
+}
+
+}  // namespace
+
+ScanContext MakeScanContext(const std::vector<Eigen::Vector3d>& points_l,
+                            const ScanContextOptions& o) {
+  return Describe(points_l, o);
+}
+
+ScanContext MakeScanContext(const CloudPoints& points_l, const ScanContextOptions& o) {
+  return Describe(points_l, o);
 }
 
 ScanContextMatch CompareScanContexts(const ScanContext& q, const ScanContext& c) {

@@ -57,8 +57,11 @@ void KeyIndex::Erase(uint64_t key) {
   --size_;
 }
 
-std::vector<uint32_t> VoxelDownsampleIndices(const std::vector<Eigen::Vector3d>& points,
-                                             double voxel_size) {
+namespace {
+
+// The one voxel pass over points of either format (PositionOf reads them as doubles).
+template <class Point>
+std::vector<uint32_t> FirstPerVoxel(const std::vector<Point>& points, double voxel_size) {
   if (!(voxel_size > 0.0)) {
     throw ConfigError("voxel_size", "must be > 0, got " + std::to_string(voxel_size));
   }
@@ -76,7 +79,7 @@ std::vector<uint32_t> VoxelDownsampleIndices(const std::vector<Eigen::Vector3d>&
     auto& out = firsts[c];
     out.reserve((hi - lo) / 4 + 16);
     for (size_t i = lo; i < hi; ++i) {
-      const uint64_t key = VoxelKeyOf(points[i], inv);
+      const uint64_t key = VoxelKeyOf(PositionOf(points[i]), inv);
       set.FindOrInsert(key, &inserted);
       if (inserted) out.emplace_back(key, static_cast<uint32_t>(i));
     }
@@ -96,12 +99,31 @@ std::vector<uint32_t> VoxelDownsampleIndices(const std::vector<Eigen::Vector3d>&
   return out;
 }
 
+}  // namespace
+
+std::vector<uint32_t> VoxelDownsampleIndices(const std::vector<Eigen::Vector3d>& points,
+                                             double voxel_size) {
+  return FirstPerVoxel(points, voxel_size);
+}
+
+std::vector<uint32_t> VoxelDownsampleIndices(const CloudPoints& points, double voxel_size) {
+  return FirstPerVoxel(points, voxel_size);
+}
+
 std::vector<Eigen::Vector3d> VoxelDownsample(const std::vector<Eigen::Vector3d>& points,
                                              double voxel_size) {
   const std::vector<uint32_t> idx = VoxelDownsampleIndices(points, voxel_size);
   std::vector<Eigen::Vector3d> out;
   out.reserve(idx.size());
   for (uint32_t i : idx) out.push_back(points[i]);
+  return out;
+}
+
+std::vector<Eigen::Vector3d> VoxelDownsample(const CloudPoints& points, double voxel_size) {
+  const std::vector<uint32_t> idx = VoxelDownsampleIndices(points, voxel_size);
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(idx.size());
+  for (uint32_t i : idx) out.push_back(points[i].xyz());
   return out;
 }
 

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <mutex>
+#include <utility>
 #include <vector>
 
 #include "fusemap/core/types.h"
@@ -19,17 +20,18 @@ class SharedCloudStore {
   SharedCloudStore(const SharedCloudStore&) = delete;
   SharedCloudStore& operator=(const SharedCloudStore&) = delete;
 
-  void Put(int id, const std::vector<LidarPoint>& points_l) {
+  void Put(int id, frontend::CloudPoints&& points_l) {
     std::lock_guard<std::mutex> lock(mutex_);
-    store_.Put(id, points_l);
+    store_.Put(id, std::move(points_l));
+  }
+  /// The stored records, shared: read outside the lock (they never change once stored).
+  frontend::SharedCloud Points(int id) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return store_.Points(id);
   }
   std::vector<LidarPoint> Get(int id) {
     std::lock_guard<std::mutex> lock(mutex_);
     return store_.Get(id);
-  }
-  std::vector<Eigen::Vector3d> GetXyz(int id) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return store_.GetXyz(id);
   }
   /// Read once every cloud is in (no lock: Put has ended).
   const Eigen::AlignedBox3f& Bounds(int id) const { return store_.Bounds(id); }
@@ -45,7 +47,7 @@ struct CloudHandle {
   SharedCloudStore* store = nullptr;
   int id = -1;
   explicit operator bool() const { return store != nullptr; }
-  std::vector<Eigen::Vector3d> Xyz() const { return store->GetXyz(id); }
+  frontend::SharedCloud Points() const { return store->Points(id); }
 };
 
 }  // namespace fusemap::pipeline

@@ -159,9 +159,9 @@ FrontEnd::FrontEnd(const PipelineConfig& config, const SensorLog& log, DatasetKi
 
 FrontEnd::~FrontEnd() = default;
 
-std::function<std::vector<Eigen::Vector3d>(int k)> FrontEnd::CloudSource() {
+std::function<frontend::SharedCloud(int k)> FrontEnd::CloudSource() {
   SharedCloudStore* store = clouds_.get();
-  return [store](int k) { return store->GetXyz(k); };
+  return [store](int k) { return store->Points(k); };
 }
 
 std::optional<KeyFrameInput> FrontEnd::Step(size_t i, bool back_end_busy) {
@@ -241,7 +241,7 @@ KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t 
         CutKeyFrameSlices(log_, has_imu_, has_imu_ && has_wheel_, prev_keyframe_ns_, in.t_ns);
   }
   prev_keyframe_ns_ = in.t_ns;
-  clouds_->Put(in.id, kf.points);
+  clouds_->Put(in.id, odometry_->TakeKeyFramePoints(in.id));  // moved: the store's layout
   in.cloud = CloudHandle{clouds_.get(), in.id};
   keyframe_scan_.push_back(scan);
   return in;

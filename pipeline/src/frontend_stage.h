@@ -46,8 +46,8 @@ class FrontEnd {
   int keyframes() const { return static_cast<int>(keyframe_scan_.size()); }
 
   SharedCloudStore& clouds() { return *clouds_; }
-  /// The loop closer's view of the store (SessionContext::cloud_xyz).
-  std::function<std::vector<Eigen::Vector3d>(int k)> CloudSource();
+  /// The loop closer's access to the store's records (SessionContext::cloud_points).
+  std::function<frontend::SharedCloud(int k)> CloudSource();
   /// The odometry's body pose T_w_b of every scan it placed (odometry.tum).
   const std::vector<StampedPose>& odometry() const { return odom_traj_; }
   const std::vector<double>& seconds() const { return scan_s_; }                ///< per scan

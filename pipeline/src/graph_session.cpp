@@ -113,8 +113,8 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
     truth_fixes_.emplace(c.gnss, ctx_.log->ground_truth, ctx_.log->extrinsics.p_b_a);
   }
   if (use_.loop) {
-    if (!ctx_.cloud_xyz) throw Error("GraphSession: loop closure needs a cloud source");
-    closer_.SetCloudSource(ctx_.cloud_xyz);
+    if (!ctx_.cloud_points) throw Error("GraphSession: loop closure needs a cloud source");
+    closer_.SetCloudSource(ctx_.cloud_points);
   }
   odo_noise_.speed = c.noise.wheel_speed;
   odo_noise_.lateral = c.noise.wheel_lateral;
@@ -284,7 +284,8 @@ std::shared_ptr<ImuPreintegration> GraphSession::MakeImu(int k, const NavState& 
 void GraphSession::DetectLoops(int k, const KeyFrameInput& kf) {
   const PipelineConfig& c = *ctx_.config;
   // The key frame's own cloud; one fed without a handle (a bench's) is found by its number.
-  closer_.AddKeyFrame(k, kf.cloud ? kf.cloud.Xyz() : ctx_.cloud_xyz(k), path_length_);
+  const frontend::SharedCloud cloud = kf.cloud ? kf.cloud.Points() : ctx_.cloud_points(k);
+  closer_.AddKeyFrame(k, *cloud, path_length_);  // read in place
   if (path_length_ - path_at_loop_ < c.loop.min_interval_m) return;
   for (const frontend::LoopClosure& lc : closer_.Detect(k, est_lidar_)) {
     const Matrix6d cov = CovarianceFromInformation(lc.information, c.noise.lidar_covariance_scale);

@@ -45,7 +45,7 @@ struct KeyFrameInput {
   /// The IMU and wheel data since the previous key frame, cut by the front end. Not cut: the
   /// session cuts them from SessionContext::log itself (the motion stage's key frames).
   KeyFrameSlices sensors;
-  /// This key frame's cloud, for loop closure (without one: SessionContext::cloud_xyz(k)).
+  /// This key frame's cloud, for loop closure (without one: SessionContext::cloud_points(k)).
   CloudHandle cloud;
 };
 
@@ -75,7 +75,7 @@ struct SessionContext {
   /// pose leaves the yaw (about world up) and the position loose, and the fixes fix them.
   bool heading_from_gnss = false;
   /// The cloud of key frame k (lidar frame, deskewed, downsampled), for loop closure.
-  std::function<std::vector<Eigen::Vector3d>(int k)> cloud_xyz;
+  std::function<frontend::SharedCloud(int k)> cloud_points;
 
   /// `requested` with what the log cannot provide switched off.
   FactorSwitches Available(const FactorSwitches& requested) const;

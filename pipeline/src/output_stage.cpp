@@ -139,11 +139,15 @@ void WriteRunFiles(const fs::path& partial, const PipelineConfig& config,
   WriteG2o((partial / "graph.g2o").string(), g2o);
   WriteText(partial / "timing.csv", timing_csv);
   // Map sharpness: the key-frame clouds at the optimized poses (comparable between runs and
-  // trajectories over the same scans, needs no ground truth).
-  std::vector<std::vector<Eigen::Vector3d>> xyz;
-  xyz.reserve(clouds.count);
-  for (size_t k = 0; k < clouds.count; ++k) xyz.push_back(store.GetXyz(static_cast<int>(k)));
-  const eval::MapSharpness ms = eval::ComputeMapSharpness(xyz, clouds.T_w_l);
+  // trajectories over the same scans, needs no ground truth), the store's records read in
+  // place, one cloud at a time.
+  eval::MapSharpnessAccumulator sharpness;
+  for (size_t k = 0; k < clouds.count; ++k) {
+    const frontend::SharedCloud cloud = store.Points(static_cast<int>(k));
+    const Eigen::Matrix3d R = clouds.T_w_l[k].R();
+    for (const frontend::CloudPoint& p : *cloud) sharpness.Add(R * p.xyz() + clouds.T_w_l[k].p);
+  }
+  const eval::MapSharpness ms = sharpness.Result();
   result->map_thickness_m = ms.mean_thickness;
   result->map_thickness_voxels = ms.voxels;
 }

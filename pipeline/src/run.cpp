@@ -62,7 +62,7 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   // Scans -> front end -> key frames -> back end (its own thread), which keeps them for the
   // ablation.
   FrontEnd front(config, log, kind, in, T_w_b0, out_dir, ctx.has_imu, ctx.has_wheel);
-  ctx.cloud_xyz = front.CloudSource();
+  ctx.cloud_points = front.CloudSource();
   GraphSession main(ctx, config.factors);
   BackendThread back(main, 64, config.backend.threaded, options.before_backend_keyframe);
   if (options.ablation) back.KeepKeyFrames();

@@ -1,7 +1,7 @@
 // The key-frame cloud store: clouds read back the same from memory and from the scratch folder,
 // the resident bytes stay within the budget, and a folder that cannot be written or a damaged
 // file gives an InputError naming the path. The odometry and the loop closer can leave their
-// clouds to the store without changing results.
+// clouds to the store without changing results, and read its records in place.
 #include "fusemap/frontend/keyframe_store.h"
 
 #include <gtest/gtest.h>
@@ -16,6 +16,8 @@
 #include "fusemap/core/error.h"
 #include "fusemap/frontend/loop_closure.h"
 #include "fusemap/frontend/odometry.h"
+#include "fusemap/frontend/scan_context.h"
+#include "fusemap/frontend/voxel.h"
 #include "fusemap/io/kitti_velodyne.h"
 #include "test_support.h"
 
@@ -63,6 +65,74 @@ void ExpectSameXyzi(const std::vector<LidarPoint>& a, const std::vector<LidarPoi
     EXPECT_EQ(a[i].z, b[i].z);
     EXPECT_EQ(a[i].intensity, b[i].intensity);
   }
+}
+
+void ExpectSameXyzi(const std::vector<LidarPoint>& a, const CloudPoints& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].x, b[i].x);
+    EXPECT_EQ(a[i].y, b[i].y);
+    EXPECT_EQ(a[i].z, b[i].z);
+    EXPECT_EQ(a[i].intensity, b[i].intensity);
+  }
+}
+
+CloudPoints Records(const std::vector<LidarPoint>& points) {
+  CloudPoints out;
+  out.reserve(points.size());  // no slack, as the odometry makes them: kept without reallocation
+  for (const LidarPoint& p : points) out.push_back({p.x, p.y, p.z, p.intensity});
+  return out;
+}
+
+// A cloud handed over in the store's layout is kept as it is (the same buffer, not a copy), and
+// downsampled in place it keeps exactly what the LidarPoint path keeps.
+TEST(KeyFrameStore, RecordsAreMovedInAndSharedOut) {
+  const std::vector<LidarPoint> cloud = RandomCloud(3000, 5);
+  KeyFrameCloudStore plain;
+  CloudPoints records = Records(cloud);
+  const CloudPoint* buffer = records.data();
+  plain.Put(0, std::move(records));
+  const SharedCloud held = plain.Points(0);
+  EXPECT_EQ(held->data(), buffer);
+  EXPECT_EQ(plain.Points(0).get(), held.get());  // shared, not copied
+  KeyFrameStoreOptions o;
+  o.voxel = 2.0;
+  KeyFrameCloudStore from_lidar(o), from_records(o);
+  from_lidar.Put(1, cloud);
+  from_records.Put(1, Records(cloud));
+  ASSERT_LT(from_records.NumPoints(1), cloud.size());
+  ExpectSameXyzi(from_lidar.Get(1), *from_records.Points(1));
+  EXPECT_EQ(from_lidar.Bounds(1).min(), from_records.Bounds(1).min());
+  EXPECT_EQ(from_lidar.Bounds(1).max(), from_records.Bounds(1).max());
+}
+
+// Loop closure's downsampling and Scan Context read the records in place: the same result as
+// from their Vector3d copy.
+TEST(KeyFrameStore, RecordsAndTheirVector3dCopyGiveTheSameDownsamplingAndDescriptor) {
+  const CloudPoints records = Records(RandomCloud(20000, 9));
+  std::vector<Eigen::Vector3d> xyz;
+  for (const CloudPoint& p : records) xyz.push_back(p.xyz());
+  EXPECT_EQ(VoxelDownsampleIndices(records, 0.7), VoxelDownsampleIndices(xyz, 0.7));
+  EXPECT_EQ(VoxelDownsample(records, 0.7), VoxelDownsample(xyz, 0.7));
+  const ScanContext a = MakeScanContext(records), b = MakeScanContext(xyz);
+  EXPECT_EQ(a.grid, b.grid);
+  EXPECT_EQ(a.ring_key, b.ring_key);
+}
+
+// A reader's cloud outlives the store's eviction of it, unchanged.
+TEST(KeyFrameStore, AHeldCloudSurvivesEviction) {
+  ScratchDir dir("held");
+  KeyFrameStoreOptions o;
+  o.scratch_dir = dir.path().string();
+  o.memory_budget_bytes = 500 * 16;  // one cloud of 500 points
+  KeyFrameCloudStore store(o);
+  const std::vector<LidarPoint> first = RandomCloud(500, 21);
+  store.Put(0, first);
+  const SharedCloud held = store.Points(0);
+  store.Put(1, RandomCloud(500, 22));  // evicts cloud 0
+  EXPECT_EQ(store.stats().spilled_frames, 1u);
+  ExpectSameXyzi(first, *held);
+  ExpectSameXyzi(first, *store.Points(0));  // read back from its file
 }
 
 TEST(KeyFrameStore, InMemoryRoundTripKeepsXyziAndBounds) {
@@ -228,7 +298,7 @@ TEST(KeyFrameStore, OdometryWithoutOldKeyFramePointsGivesTheSamePoses) {
     const OdometryStep sb = release.Process(scan);
     ASSERT_EQ(sa.keyframe, sb.keyframe) << "scan " << i;
     EXPECT_EQ((sa.T_w_l.p - sb.T_w_l.p).norm(), 0.0) << "scan " << i;
-    if (sb.keyframe) store.Put(sb.keyframe_id, release.keyframes().back().points);
+    if (sb.keyframe) store.Put(sb.keyframe_id, CloudPoints(release.keyframes().back().points));
   }
   ASSERT_GE(keep.keyframes().size(), 3u);
   ASSERT_EQ(keep.keyframes().size(), release.keyframes().size());
@@ -237,6 +307,12 @@ TEST(KeyFrameStore, OdometryWithoutOldKeyFramePointsGivesTheSamePoses) {
     EXPECT_EQ(release.keyframes()[k].points.empty(), !newest) << "key frame " << k;
     ExpectSameXyzi(store.Get(static_cast<int>(k)), keep.keyframes()[k].points);
   }
+  // Taking the newest key frame's points hands them over and leaves none behind.
+  const int newest = static_cast<int>(release.keyframes().size()) - 1;
+  const CloudPoints taken = release.TakeKeyFramePoints(newest);
+  ExpectSameXyzi(store.Get(newest), taken);
+  EXPECT_TRUE(release.keyframes().back().points.empty());
+  EXPECT_THROW(release.TakeKeyFramePoints(newest + 1), Error);
 }
 
 TEST(KeyFrameStore, LoopCloserWithACloudSourceFindsTheSameLoop) {
@@ -258,7 +334,7 @@ TEST(KeyFrameStore, LoopCloserWithACloudSourceFindsTheSameLoop) {
   so.voxel = 0.3;
   KeyFrameCloudStore store(so);
   LoopCloser plain, sourced;
-  sourced.SetCloudSource([&](int id) { return store.GetXyz(id); });
+  sourced.SetCloudSource([&](int id) { return store.Points(id); });
   // Key frames 10 m apart along a line (scans 0, 5, 10, ...), then scan 0 again after 100 m,
   // seen from 1 m / 0.1 rad away, with an estimate 2 m and 3 deg off.
   const SE3 T_true(Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ())),
@@ -278,7 +354,7 @@ TEST(KeyFrameStore, LoopCloserWithACloudSourceFindsTheSameLoop) {
     store.Put(i, pts);
     const std::vector<Eigen::Vector3d> xyz = store.GetXyz(i);
     plain.AddKeyFrame(i, xyz, i < 8 ? 10.0 * i : 100.0);
-    sourced.AddKeyFrame(i, xyz, i < 8 ? 10.0 * i : 100.0);
+    sourced.AddKeyFrame(i, *store.Points(i), i < 8 ? 10.0 * i : 100.0);  // the records, in place
     poses.push_back(
         SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, i == 0 ? 0 : 40.0 + 10.0 * i, 0)));
   }

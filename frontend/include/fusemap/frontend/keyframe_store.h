@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "fusemap/core/types.h"
+#include "fusemap/frontend/cloud_points.h"
 
 namespace fusemap::frontend {
 
@@ -40,8 +41,10 @@ struct KeyFrameStoreStats {
 };
 
 /// Scratch file layout (little-endian): "FMKC", uint32 version 1, uint64 point count, then one
-/// float32 x y z intensity record per point. The store keeps x, y, z and intensity only (dt_s and
-/// ring read back as 0), so a cloud reads the same from memory and from disk. Not thread-safe.
+/// float32 x y z intensity record per point (CloudPoint, as the store keeps them in memory). The
+/// store keeps x, y, z and intensity only (dt_s and ring read back as 0), so a cloud reads the
+/// same from memory and from disk. Not thread-safe; a SharedCloud it handed out stays valid
+/// and unchanged whatever the store does afterwards.
 class KeyFrameCloudStore {
  public:
   /// Creates the scratch folder when set; throws InputError naming it when it cannot be created
@@ -54,11 +57,17 @@ class KeyFrameCloudStore {
   /// Stores the cloud of key frame `id` (any id not stored yet, Error otherwise); may write the
   /// least recently used clouds to the scratch folder (InputError when that fails).
   void Put(int id, const std::vector<LidarPoint>& points_l);
+  /// The same for a cloud already in the store's layout: kept as it is (moved, not converted;
+  /// with options.voxel > 0 downsampled in place first).
+  void Put(int id, CloudPoints&& points_l);
 
-  /// The cloud of `id` (Error when unknown); read back from its file when it is not resident
-  /// (InputError naming the file when it is missing, truncated or not a store file).
+  /// The cloud of `id` as stored, shared rather than copied (Error when unknown); read back
+  /// from its file when it is not resident (InputError naming the file when it is missing,
+  /// truncated or not a store file). The store may evict its own reference later; the holder's
+  /// keeps the records.
+  SharedCloud Points(int id);
+  /// Copies of the cloud of `id` as LidarPoints (dt_s, ring 0) and as Eigen vectors.
   std::vector<LidarPoint> Get(int id);
-  /// The same points as Eigen vectors (what registration and loop closure take).
   std::vector<Eigen::Vector3d> GetXyz(int id);
 
   /// Axis-aligned bounds of the stored cloud of `id` in its lidar frame (empty box for no points).
@@ -76,7 +85,7 @@ class KeyFrameCloudStore {
 
  private:
   struct Frame {
-    std::vector<float> xyzi;  ///< resident records, empty when only on disk
+    SharedCloud records;  ///< resident records, null when only on disk
     bool resident = false;
     bool on_disk = false;
     size_t points = 0;
@@ -86,11 +95,10 @@ class KeyFrameCloudStore {
   Frame& At(int id);
   const Frame& At(int id) const;
   void Touch(int id, Frame& f);
-  void MakeResident(int id, Frame& f, std::vector<float> xyzi);
+  void MakeResident(int id, Frame& f, CloudPoints points);
   void Enforce(int keep_id);
   void Spill(int id, Frame& f);
-  std::vector<float> ReadFile(int id) const;
-  const std::vector<float>& Records(int id);
+  CloudPoints ReadFile(int id) const;
 
   KeyFrameStoreOptions options_;
   std::unordered_map<int, Frame> frames_;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "fusemap/core/se3.h"
+#include "fusemap/frontend/cloud_points.h"
 #include "fusemap/frontend/registration.h"
 #include "fusemap/frontend/scan_context.h"
 
@@ -65,8 +66,9 @@ class LoopCloser {
   explicit LoopCloser(const LoopClosureOptions& options = {});
 
   /// Where the points of key frame `id` come from when the closer does not keep them: the same
-  /// points (lidar frame) that AddKeyFrame was given, e.g. a KeyFrameCloudStore's GetXyz.
-  using CloudSource = std::function<std::vector<Eigen::Vector3d>(int id)>;
+  /// points (lidar frame) that AddKeyFrame was given, e.g. a KeyFrameCloudStore's Points, read in
+  /// place.
+  using CloudSource = std::function<SharedCloud(int id)>;
   /// With a source (set before the first AddKeyFrame, Error otherwise) the closer keeps only the
   /// descriptor and path length of each key frame, plus the points of the newest; verification
   /// asks the source for the submap's key frames. Results are the same as without it.
@@ -75,6 +77,9 @@ class LoopCloser {
   /// Adds key frame `id` (ids consecutive from 0): its points (lidar frame, deskewed) and the
   /// path length driven up to it.
   void AddKeyFrame(int id, const std::vector<Eigen::Vector3d>& points_l, double path_length);
+  /// The same from a stored cloud's records, read in place (the same results as from their
+  /// Vector3d copy).
+  void AddKeyFrame(int id, const CloudPoints& points_l, double path_length);
 
   /// Looks for loops of key frame `id` against older ones, with T_w_l the current (possibly
   /// optimized) estimates of all key frames added so far. Returns the verified loops (at most
@@ -91,6 +96,8 @@ class LoopCloser {
     ScanContext descriptor;
     double path = 0.0;
   };
+  template <class Point>
+  void Add(int id, const std::vector<Point>& points_l, double path_length);
   bool Verify(int from, int to, const SE3& T_guess, const std::vector<SE3>& T_w_l,
               LoopClosure* out);
   std::vector<Eigen::Vector3d> SubmapPoints(int i) const;

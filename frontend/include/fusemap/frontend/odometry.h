@@ -13,6 +13,7 @@
 
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
+#include "fusemap/frontend/cloud_points.h"
 #include "fusemap/frontend/deskew.h"
 #include "fusemap/frontend/registration.h"
 #include "fusemap/frontend/voxel_plane_map.h"
@@ -166,8 +167,10 @@ struct OdometryStep {
 struct KeyFrame {
   int id = 0;
   int64_t t_ns = 0;
-  SE3 T_w_l;                       ///< odometry estimate
-  std::vector<LidarPoint> points;  ///< deskewed, lidar frame, keyframe_voxel-downsampled
+  SE3 T_w_l;  ///< odometry estimate
+  /// Deskewed, lidar frame, keyframe_voxel-downsampled: the cloud store's layout, so that it can
+  /// take them as they are (LidarOdometry::TakeKeyFramePoints).
+  CloudPoints points;
   /// Registration information of this key frame against the local map, in the tangent of the
   /// relative pose T_prev_this (see RegistrationResult); zero for the first.
   Matrix6d information = Matrix6d::Zero();
@@ -219,6 +222,9 @@ class LidarOdometry {
                        const SE3* T_prior_l = nullptr);
 
   const std::vector<KeyFrame>& keyframes() const { return keyframes_; }
+  /// Moves the points of key frame `id` out (its `points` are empty afterwards), for a store
+  /// that keeps them; Error for an unknown id.
+  CloudPoints TakeKeyFramePoints(int id);
   const OdometryWarnings& warnings() const { return warnings_; }
   const VoxelPlaneMap& local_map() const { return map_; }
   const OdometryOptions& options() const { return options_; }

@@ -6,6 +6,8 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "fusemap/frontend/cloud_points.h"
+
 namespace fusemap::frontend {
 
 struct ScanContextOptions {
@@ -24,6 +26,8 @@ struct ScanContext {
 /// [s, s + 1) * 2 pi / sectors measured from +x counter-clockwise.
 ScanContext MakeScanContext(const std::vector<Eigen::Vector3d>& points_l,
                             const ScanContextOptions& options = {});
+/// The same over a stored cloud's records, read in place.
+ScanContext MakeScanContext(const CloudPoints& points_l, const ScanContextOptions& options = {});
 
 struct ScanContextMatch {
   double distance = 1.0;  ///< mean column cosine distance in [0, 1] (0 = identical)

@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "fusemap/frontend/cloud_points.h"
+
 namespace fusemap::frontend {
 
 /// Integer voxel coordinates packed into 64 bits (21 bits each, two's complement): +-1e6 voxels
@@ -123,8 +125,13 @@ inline constexpr size_t kVoxelChunks = 16;
 std::vector<uint32_t> VoxelDownsampleIndices(const std::vector<Eigen::Vector3d>& points,
                                              double voxel_size);
 
+/// The same over a stored cloud's records (the same indices as over their Vector3d copy).
+std::vector<uint32_t> VoxelDownsampleIndices(const CloudPoints& points, double voxel_size);
+
 /// One point per occupied voxel (the first in input order).
 std::vector<Eigen::Vector3d> VoxelDownsample(const std::vector<Eigen::Vector3d>& points,
                                              double voxel_size);
+/// The same over a stored cloud's records, read in place: the kept points as Vector3d.
+std::vector<Eigen::Vector3d> VoxelDownsample(const CloudPoints& points, double voxel_size);
 
 }  // namespace fusemap::frontend
