@@ -3,15 +3,17 @@
 //  1. to a simulated drive's key-frame graph (KeyFrameGraph: lidar odometry, IMU and loops, GNSS
 //     off so that the loops carry the drift correction), whose loops have the configured robust
 //     loss; APE against the simulation's truth;
-//  2. to standard pose graphs (SolvePoseGraph with and without a Cauchy loss on loop edges); APE
-//     against the solution of the clean graph.
+//  2. to standard pose graphs (SolvePoseGraph: plain least squares, a Cauchy loss on loop edges,
+//     or GNC over them); APE against the solution of the clean graph.
 // A false loop joins two places at least 50 key frames / vertex ids apart with a measurement a
 // place recognizer could return for a look-alike place: a relative pose within 3 m and 20 deg
 // (the truth is far from it). "accepted" counts the false loops whose whitened residual at the
 // solution is below the 99 % chi-square bound for 6 dof (16.81), i.e. the solution agrees with
 // them.
 //
-//   outlier_bench [--keyframes N] [file.g2o ...]   (default: sphere2500 and parking-garage)
+//   outlier_bench [--keyframes N] [--no-keyframe-graph] [--shares 0,1,5,10,20]
+//                 [--methods plain,cauchy,gnc] [--gnc-scale stated|loops|odometry] [file.g2o ...]
+// (default files: sphere2500 and parking-garage; --methods picks the pose-graph rows)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -35,8 +37,11 @@ using namespace fusemap;
 
 namespace {
 
-constexpr double kInlierChi2 = 16.81;  // chi-square, 6 dof, 99 %
-const double kShares[] = {0.0, 0.01, 0.05, 0.10, 0.20};
+constexpr double kInlierChi2 = 16.81;                         // chi-square, 6 dof, 99 %
+std::vector<double> kShares = {0.0, 0.01, 0.05, 0.10, 0.20};  // --shares 0,10
+std::string g_methods = "plain,cauchy,gnc";                   // --methods
+bool g_keyframe_graph = true;                                 // --no-keyframe-graph
+PoseGraphSolveOptions::GncScale g_gnc_scale = PoseGraphSolveOptions::GncScale::kStated;
 
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -112,7 +117,7 @@ void KeyFrameGraphRow(const SimulatedDriveOptions& o, double share, RobustLoss l
 struct Variant {
   const char* name;
   double cauchy;
-  PoseGraphStart start;
+  bool gnc;
 };
 
 void PoseGraphRows(const std::string& file) {
@@ -131,8 +136,7 @@ void PoseGraphRows(const std::string& file) {
   const std::string name = file.substr(file.find_last_of('/') + 1);
   // Plain least squares only for the clean graph and at 10 % (capped at 30 iterations: it
   // does not converge with false loops), Cauchy on every share.
-  const Variant variants[] = {{"plain", 0.0, PoseGraphStart::kAuto},
-                              {"cauchy", 1.0, PoseGraphStart::kAuto}};
+  const Variant variants[] = {{"plain", 0.0, false}, {"cauchy", 1.0, false}, {"gnc", 0.0, true}};
   for (const double share : kShares) {
     PoseGraph noisy = clean;
     std::mt19937 rng(200 + static_cast<unsigned>(share * 1000));
@@ -147,12 +151,14 @@ void PoseGraphRows(const std::string& file) {
       noisy.edges.push_back(e);
     }
     for (const Variant& v : variants) {
-      if (v.cauchy == 0.0 && share != 0.0 && share != 0.10) continue;
+      if (!v.gnc && v.cauchy == 0.0 && share != 0.0 && share != 0.10) continue;
+      if (!std::strstr(g_methods.c_str(), v.name)) continue;
       PoseGraph g = noisy;
       PoseGraphSolveOptions so;
-      if (v.cauchy == 0.0) so.solver.max_iterations = 30;
+      if (v.cauchy == 0.0 && !v.gnc) so.solver.max_iterations = 30;
       so.loop_cauchy_scale = v.cauchy;
-      so.start = v.start;
+      so.loop_gnc = v.gnc;
+      so.gnc_scale = g_gnc_scale;
       const auto t0 = std::chrono::steady_clock::now();
       const PoseGraphResult r = SolvePoseGraph(g, so);
       const double t = Seconds(t0);
@@ -168,10 +174,11 @@ void PoseGraphRows(const std::string& file) {
       }
       std::printf(
           "%-16s %-7s %5.0f %% %4d false / %4d true loops | APE %8.3f m | accepted %3d | "
-          "%2d it %6.3f s, start %s\n",
+          "%3d it %7.3f s, chi2 %.4g, start %s, GNC %d rounds, %d dropped, scale %.3g, %s\n",
           name.c_str(), v.name, 100.0 * share, n_false, loops,
           std::sqrt(sq / static_cast<double>(reference.vertices.size())), accepted, r.iterations, t,
-          r.start.c_str());
+          r.final_chi2, r.start.c_str(), r.gnc_rounds, r.gnc_rejected, r.gnc_noise_scale,
+          r.termination.c_str());
       std::fflush(stdout);
     }
   }
@@ -185,7 +192,20 @@ int main(int argc, char** argv) {
   o.loop_every = 10;
   std::vector<std::string> files;
   for (int a = 1; a < argc; ++a) {
-    if (!std::strcmp(argv[a], "--keyframes") && a + 1 < argc) {
+    if (!std::strcmp(argv[a], "--shares") && a + 1 < argc) {
+      kShares.clear();
+      for (char* t = std::strtok(argv[++a], ","); t; t = std::strtok(nullptr, ","))
+        kShares.push_back(std::atof(t) / 100.0);
+    } else if (!std::strcmp(argv[a], "--gnc-scale") && a + 1 < argc) {
+      const std::string v = argv[++a];
+      g_gnc_scale = v == "loops"      ? PoseGraphSolveOptions::GncScale::kLoops
+                    : v == "odometry" ? PoseGraphSolveOptions::GncScale::kOdometry
+                                      : PoseGraphSolveOptions::GncScale::kStated;
+    } else if (!std::strcmp(argv[a], "--methods") && a + 1 < argc) {
+      g_methods = argv[++a];
+    } else if (!std::strcmp(argv[a], "--no-keyframe-graph")) {
+      g_keyframe_graph = false;
+    } else if (!std::strcmp(argv[a], "--keyframes") && a + 1 < argc) {
       o.num_keyframes = std::max(400, std::atoi(argv[++a]));
     } else {
       files.emplace_back(argv[a]);
@@ -196,7 +216,7 @@ int main(int argc, char** argv) {
       files.push_back(std::string(FUSEMAP_DATA_DIR) + "/posegraph/" + n + ".g2o");
   }
   try {
-    for (const double share : kShares) {
+    for (const double share : g_keyframe_graph ? kShares : std::vector<double>{}) {
       KeyFrameGraphRow(o, share, RobustLoss::kNone, "plain");
       KeyFrameGraphRow(o, share, RobustLoss::kCauchy, "cauchy");
     }

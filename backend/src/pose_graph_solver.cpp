@@ -17,6 +17,7 @@
 #include "fusemap/factors/g2o_se3_factor.h"
 #include "fusemap/factors/pose_manifold.h"
 #include "fusemap/factors/sqrt_information.h"
+#include "pose_graph_gnc.h"
 
 namespace fusemap {
 namespace {
@@ -31,6 +32,17 @@ std::string EdgeName(const PoseGraphEdge& e) {
 
 bool IsLoop(const PoseGraphEdge& e) { return std::abs(e.to - e.from) != 1; }
 
+/// A fixed weight on a residual's chi^2 (GNC's weights); weight 0 drops the residual.
+class WeightLoss final : public ceres::LossFunction {
+ public:
+  void Evaluate(double s, double rho[3]) const override {
+    rho[0] = weight * s;
+    rho[1] = weight;
+    rho[2] = 0.0;
+  }
+  double weight = 1.0;
+};
+
 /// The problem's pieces: parameter blocks in id order, one factor (and loss) per edge.
 struct Problem {
   std::vector<std::array<double, 7>> blocks;
@@ -38,6 +50,7 @@ struct Problem {
   std::vector<std::unique_ptr<G2oSe3Factor>> factors;
   std::vector<const ceres::LossFunction*> losses;
   std::unique_ptr<ceres::CauchyLoss> cauchy;
+  std::vector<WeightLoss> weights;  ///< one per edge when GNC runs
   std::vector<char> used, constant;
 
   void SetPoses(const std::map<int, SE3>& poses) {
@@ -60,6 +73,16 @@ struct Problem {
     }
     return chi2;
   }
+  /// Whether edge k takes part in the solve (GNC drops the edges it weighs 0).
+  bool Active(size_t k) const { return weights.empty() || weights[k].weight > 0.0; }
+  /// Each edge's whitened residual (stated information, no loss) at the current blocks.
+  void Residuals(const PoseGraph& graph, std::vector<gnc::Residual>& r) const {
+    r.resize(graph.edges.size());
+    for (size_t k = 0; k < graph.edges.size(); ++k) {
+      const std::array<const double*, 2> p = Params(graph.edges[k]);
+      factors[k]->Evaluate(p.data(), r[k].data(), nullptr);
+    }
+  }
 };
 
 void BuildProblem(const PoseGraph& graph, const PoseGraphSolveOptions& options, Problem& pb,
@@ -76,7 +99,7 @@ void BuildProblem(const PoseGraph& graph, const PoseGraphSolveOptions& options, 
   for (const PoseGraphEdge& e : graph.edges) {
     const Matrix6d L = SqrtInformationFromInformation<6>(e.information, EdgeName(e));
     pb.factors.push_back(std::make_unique<G2oSe3Factor>(e.T_from_to, L));
-    pb.losses.push_back(IsLoop(e) ? pb.cauchy.get() : nullptr);
+    pb.losses.push_back(IsLoop(e) && !options.loop_gnc ? pb.cauchy.get() : nullptr);
     const std::array<const double*, 2> params = pb.Params(e);
     Vector6d r;
     if (!pb.factors.back()->Evaluate(params.data(), r.data(), nullptr) || !r.allFinite()) {
@@ -138,13 +161,14 @@ void SolveWithCeres(const PoseGraph& graph, const SolverSettings& settings, Prob
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
   for (size_t k = 0; k < graph.edges.size(); ++k) {
+    if (!pb.Active(k)) continue;
     const PoseGraphEdge& e = graph.edges[k];
     problem.AddResidualBlock(pb.factors[k].get(), const_cast<ceres::LossFunction*>(pb.losses[k]),
                              pb.blocks[pb.index.at(e.from)].data(),
                              pb.blocks[pb.index.at(e.to)].data());
   }
   for (size_t b = 0; b < pb.blocks.size(); ++b) {
-    if (!pb.used[b]) continue;
+    if (!pb.used[b] || !problem.HasParameterBlock(pb.blocks[b].data())) continue;
     problem.SetManifold(pb.blocks[b].data(), &manifold);
     if (pb.constant[b]) problem.SetParameterBlockConstant(pb.blocks[b].data());
   }
@@ -167,14 +191,23 @@ void SolveWithSparseLm(const PoseGraph& graph, const SolverSettings& settings, P
                        PoseGraphResult& result) {
   PoseManifold manifold;
   SparseLm lm;
+  // Blocks without an active edge (all theirs dropped by GNC) are held where they are.
+  std::vector<char> active(pb.blocks.size(), 0);
+  for (size_t k = 0; k < graph.edges.size(); ++k) {
+    if (!pb.Active(k)) continue;
+    active[pb.index.at(graph.edges[k].from)] = active[pb.index.at(graph.edges[k].to)] = 1;
+  }
   for (size_t b = 0; b < pb.blocks.size(); ++b) {
     lm.AddParameterBlock(pb.blocks[b].data(), 7, &manifold);
-    if (pb.constant[b]) lm.SetParameterBlockConstant(static_cast<int>(b));
+    if (pb.constant[b] || !active[b]) lm.SetParameterBlockConstant(static_cast<int>(b));
   }
+  std::vector<size_t> edge_of;  // the edge of each residual block
   for (size_t k = 0; k < graph.edges.size(); ++k) {
+    if (!pb.Active(k)) continue;
     const PoseGraphEdge& e = graph.edges[k];
     lm.AddResidualBlock(pb.factors[k].get(), pb.losses[k],
                         {pb.index.at(e.from), pb.index.at(e.to)});
+    edge_of.push_back(k);
   }
   // Pose graphs converge linearly in their tail, where H changes little from one iteration to
   // the next: the step comes from a few conjugate-gradient iterations preconditioned with an
@@ -187,8 +220,9 @@ void SolveWithSparseLm(const PoseGraph& graph, const SolverSettings& settings, P
   options.keep_last_decrease = true;
   const SparseLmSummary summary = lm.Solve(options);
   if (summary.failed_residual >= 0) {
-    throw NumericError(EdgeName(graph.edges[static_cast<size_t>(summary.failed_residual)]) +
-                       ": residual is not finite during the solve");
+    throw NumericError(
+        EdgeName(graph.edges[edge_of[static_cast<size_t>(summary.failed_residual)]]) +
+        ": residual is not finite during the solve");
   }
   if (summary.termination == SparseLmSummary::Termination::kFailure ||
       !std::isfinite(summary.final_cost)) {
@@ -204,6 +238,70 @@ void SolveWithSparseLm(const PoseGraph& graph, const SolverSettings& settings, P
   result.factorizations = summary.factorizations;
   result.cg_iterations = summary.pcg_iterations;
   result.gauss_newton_steps = summary.gauss_newton_steps;
+}
+
+void SolveOnce(const PoseGraph& graph, const SolverSettings& settings, Problem& pb,
+               PoseGraphResult& result) {
+  if (settings.solver == "ceres") {
+    SolveWithCeres(graph, settings, pb, result);
+  } else {
+    SolveWithSparseLm(graph, settings, pb, result);
+  }
+}
+
+/// GNC-TLS over the loop edges (pose_graph_gnc.h): the rounds' solves stop after a few
+/// iterations (the weights change after each), the last runs to convergence.
+void SolveWithGnc(const PoseGraph& graph, const PoseGraphSolveOptions& options, Problem& pb,
+                  PoseGraphResult& result) {
+  constexpr int kRoundIterations = 10;
+  pb.weights.resize(graph.edges.size());
+  for (size_t k = 0; k < graph.edges.size(); ++k) {
+    if (IsLoop(graph.edges[k])) pb.losses[k] = &pb.weights[k];
+  }
+  gnc::Problem gp;
+  for (const PoseGraphEdge& e : graph.edges) gp.gated.push_back(IsLoop(e) ? 1 : 0);
+  gp.residuals = [&](std::vector<gnc::Residual>& r) { pb.Residuals(graph, r); };
+  bool first = true;
+  PoseGraphResult total = result;
+  gp.solve = [&](const std::vector<double>& w, bool final_round) {
+    for (size_t k = 0; k < w.size(); ++k) pb.weights[k].weight = w[k];
+    SolverSettings settings = options.solver;
+    if (!final_round) settings.max_iterations = std::min(settings.max_iterations, kRoundIterations);
+    // The last solve starts where the rounds left off, already near the minimum: a relative
+    // decrease of 1e-5 there stops it short on flat graphs.
+    if (final_round) settings.function_tolerance = std::min(settings.function_tolerance, 1e-10);
+    PoseGraphResult r = result;
+    SolveOnce(graph, settings, pb, r);
+    if (first) total.initial_chi2 = r.initial_chi2;
+    first = false;
+    total.final_chi2 = r.final_chi2;
+    total.iterations += r.iterations;
+    total.linear_solver_time_s += r.linear_solver_time_s;
+    total.evaluation_time_s += r.evaluation_time_s;
+    total.factorizations += r.factorizations;
+    total.cg_iterations += r.cg_iterations;
+    total.gauss_newton_steps += r.gauss_newton_steps;
+    total.converged = r.converged;
+    total.termination = r.termination;
+    return r.iterations;
+  };
+  gnc::Options go;
+  go.gate_chi2 = options.gnc_gate_chi2;
+  using S = PoseGraphSolveOptions::GncScale;
+  go.scale = options.gnc_scale == S::kStated     ? gnc::Options::Scale::kStated
+             : options.gnc_scale == S::kOdometry ? gnc::Options::Scale::kUngated
+                                                 : gnc::Options::Scale::kGated;
+  std::vector<double> weights;
+  const gnc::Result g = gnc::Run(gp, go, weights);
+  result = total;
+  result.converged = result.converged && g.converged;
+  result.gnc_rounds = g.rounds;
+  result.gnc_rejected = g.rejected;
+  result.gnc_noise_scale = g.noise_scale;
+  char note[160];
+  std::snprintf(note, sizeof(note), "GNC: %d rounds, %d of the loop edges dropped, chi2 scale %.3g",
+                g.rounds, g.rejected, g.noise_scale);
+  result.notes.emplace_back(note);
 }
 
 }  // namespace
@@ -224,6 +322,8 @@ PoseGraphResult SolvePoseGraph(PoseGraph& graph, const PoseGraphSolveOptions& op
   options.solver.Validate("posegraph");
   if (options.loop_cauchy_scale < 0.0 || !std::isfinite(options.loop_cauchy_scale))
     throw ConfigError("posegraph.loop_cauchy_scale", "must be finite and >= 0");
+  if (!(options.gnc_gate_chi2 > 0.0) || !std::isfinite(options.gnc_gate_chi2))
+    throw ConfigError("posegraph.gnc_gate_chi2", "must be finite and > 0");
   const auto t0 = Clock::now();
   PoseGraphResult result;
   result.num_vertices = static_cast<int>(graph.vertices.size());
@@ -234,11 +334,16 @@ PoseGraphResult SolvePoseGraph(PoseGraph& graph, const PoseGraphSolveOptions& op
     result.converged = true;
     result.termination = "no edges";
   } else {
-    ChooseStart(graph, options, pb, result);
-    if (options.solver.solver == "ceres") {
-      SolveWithCeres(graph, options.solver, pb, result);
+    // GNC starts at the given poses unless asked otherwise: the chordal start is a least-squares
+    // relaxation over every loop, the outliers' pull included.
+    PoseGraphSolveOptions start_options = options;
+    if (options.loop_gnc && options.start == PoseGraphStart::kAuto)
+      start_options.start = PoseGraphStart::kGiven;
+    ChooseStart(graph, start_options, pb, result);
+    if (options.loop_gnc) {
+      SolveWithGnc(graph, options, pb, result);
     } else {
-      SolveWithSparseLm(graph, options.solver, pb, result);
+      SolveOnce(graph, options.solver, pb, result);
     }
   }
   for (const auto& [id, k] : pb.index) graph.vertices[id] = PoseFromArray(pb.blocks[k].data());

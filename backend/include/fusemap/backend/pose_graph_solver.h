@@ -28,6 +28,9 @@ struct PoseGraphResult {
   double chordal_chi2 = 0.0;       ///< the same at the chordal start (0 when not computed)
   double start_time_s = 0.0;       ///< chordal initialization and the comparison
   int gauss_newton_steps = 0;      ///< undamped steps of fusemap's solver
+  int gnc_rounds = 0;              ///< GNC rounds after the least-squares one (loop_gnc)
+  int gnc_rejected = 0;            ///< loop edges GNC dropped (weight 0 at the end)
+  double gnc_noise_scale = 1.0;    ///< the chi^2 scale of the last GNC round
   std::string termination;         ///< the solver's message
   std::vector<std::string> notes;  ///< e.g. the automatic gauge fix
 };
@@ -48,6 +51,16 @@ struct PoseGraphSolveOptions {
   /// Cauchy loss on loop edges (those whose vertex ids are not consecutive), scale in units of
   /// the whitened residual; 0: none (g2o's plain chi^2).
   double loop_cauchy_scale = 0.0;
+  /// Graduated non-convexity with a truncated-least-squares surrogate over the loop edges
+  /// (instead of the Cauchy loss): rounds of weighted solves, each loop's weight set in closed
+  /// form between them, until every loop is kept (weight 1) or dropped (weight 0).
+  bool loop_gnc = false;
+  /// The gate on a loop's chi^2: chi-square with 6 dof at 99 %.
+  double gnc_gate_chi2 = 16.81;
+  /// The gate's units, re-estimated every round: kLoops, the loop edges' own noise (their median
+  /// chi^2 over the chi-square median, 5.348); kOdometry, the same over the odometry edges
+  /// (consecutive ids); kStated, the stated information's.
+  enum class GncScale { kStated, kOdometry, kLoops } gnc_scale = GncScale::kStated;
 };
 
 /// Optimizes `graph` in place (its vertices get the solution). FIX vertices are held constant;
