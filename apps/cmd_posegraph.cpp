@@ -1,5 +1,6 @@
-// `fusemap posegraph IN.g2o [--out OUT.g2o] [--json]`: optimizes a g2o pose graph with g2o's own
-// EDGE_SE3:QUAT chi^2 and reports vertices, edges, iterations, chi^2 before and after, wall time.
+// `fusemap posegraph IN.g2o [--out OUT.g2o] [--json] [--loop-loss none|cauchy|gnc]`: optimizes a
+// g2o pose graph with g2o's own EDGE_SE3:QUAT chi^2 and reports vertices, edges, iterations, chi^2
+// before and after, wall time.
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -34,6 +35,8 @@ int RunPoseGraph(const PoseGraphOptions& options) {
   solve.start = options.start == "given"     ? PoseGraphStart::kGiven
                 : options.start == "chordal" ? PoseGraphStart::kChordal
                                              : PoseGraphStart::kAuto;
+  solve.loop_cauchy_scale = options.loop_loss == "cauchy" ? 1.0 : 0.0;
+  solve.loop_gnc = options.loop_loss == "gnc";
   const PoseGraphResult r = SolvePoseGraph(graph, solve);
   if (!options.output.empty()) WriteG2o(options.output, graph);
 
@@ -55,6 +58,9 @@ int RunPoseGraph(const PoseGraphOptions& options) {
                            {"converged", r.converged},
                            {"start", r.start},
                            {"start_chi2", {{"given", r.given_chi2}, {"chordal", r.chordal_chi2}}},
+                           {"loop_loss", options.loop_loss},
+                           {"gnc_rounds", r.gnc_rounds},
+                           {"gnc_dropped_loops", r.gnc_rejected},
                            {"termination", r.termination},
                            {"notes", r.notes}};
     std::cout << j.dump(2) << "\n";

@@ -21,8 +21,9 @@ struct PoseGraphOptions {
   int max_iterations = 100;
   int threads = 2;
   bool json = false;
-  bool strict = false;         ///< refuse information matrices that are not positive definite
-  std::string start = "auto";  ///< auto, given or chordal (PoseGraphStart)
+  bool strict = false;             ///< refuse information matrices that are not positive definite
+  std::string start = "auto";      ///< auto, given or chordal (PoseGraphStart)
+  std::string loop_loss = "none";  ///< none, cauchy (scale 1) or gnc, on loop edges
 };
 int RunPoseGraph(const PoseGraphOptions& options);
 

@@ -35,6 +35,12 @@ int main(int argc, char** argv) {
                    "Start: given poses, chordal initialization, or auto (the lower chi2)")
       ->check(CLI::IsMember({"auto", "given", "chordal"}))
       ->capture_default_str();
+  pg_cmd
+      ->add_option("--loop-loss", posegraph.loop_loss,
+                   "On loop edges (ids not consecutive): none, cauchy (scale 1) or gnc "
+                   "(graduated non-convexity, truncated least squares gated at chi2_6(0.99))")
+      ->check(CLI::IsMember({"none", "cauchy", "gnc"}))
+      ->capture_default_str();
   pg_cmd->add_flag("--strict", posegraph.strict,
                    "Refuse information matrices that are not positive definite (default: project "
                    "them, clamping eigenvalues at 1e-6 of the largest, and count them)");

@@ -66,7 +66,7 @@ Result Run(const Problem& p, const Options& o, std::vector<double>& weights) {
     return result;
   }
   // The paper's start: the surrogate is convex over every residual seen.
-  double mu = cbar2 / (2.0 * max_r2 - cbar2);
+  double mu = o.mu_start > 0.0 ? o.mu_start : cbar2 / (2.0 * max_r2 - cbar2);
   std::vector<double> previous;
   for (result.rounds = 1; result.rounds <= o.max_rounds; ++result.rounds) {
     bool binary = true;

@@ -23,6 +23,9 @@ struct Options {
   enum class Scale { kStated, kUngated, kGated } scale = Scale::kGated;
   double mu_factor = 1.4;  ///< mu grows by this factor per round (the paper's value)
   int max_rounds = 100;
+  /// Start annealing from here instead of the paper's mu0 (0: the paper's). A large value starts
+  /// at the TLS cost itself, for a start already close to the solution.
+  double mu_start = 0.0;
 };
 
 struct Result {

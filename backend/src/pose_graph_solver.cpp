@@ -3,6 +3,7 @@
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -291,6 +292,22 @@ void SolveWithGnc(const PoseGraph& graph, const PoseGraphSolveOptions& options, 
   go.scale = options.gnc_scale == S::kStated     ? gnc::Options::Scale::kStated
              : options.gnc_scale == S::kOdometry ? gnc::Options::Scale::kUngated
                                                  : gnc::Options::Scale::kGated;
+  // A start whose median loop chi^2 is within the kAuto bound of ChooseStart (10 times its
+  // expectation) is consistent with the loops but for their outliers: TLS from the first round,
+  // without annealing, which at small mu gives the outliers nearly the weight of the drifted true
+  // loops. Otherwise the paper's convex start.
+  std::vector<gnc::Residual> r;
+  pb.Residuals(graph, r);
+  std::vector<double> loop_chi2;
+  for (size_t k = 0; k < r.size(); ++k) {
+    if (gp.gated[k]) loop_chi2.push_back(r[k].squaredNorm());
+  }
+  if (!loop_chi2.empty()) {
+    const auto mid = loop_chi2.begin() + static_cast<std::ptrdiff_t>(loop_chi2.size() / 2);
+    std::nth_element(loop_chi2.begin(), mid, loop_chi2.end());
+    constexpr double kTlsMu = 1e6;
+    if (*mid <= 10.0 * 6.0) go.mu_start = kTlsMu;
+  }
   std::vector<double> weights;
   const gnc::Result g = gnc::Run(gp, go, weights);
   result = total;
