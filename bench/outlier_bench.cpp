@@ -219,6 +219,7 @@ int main(int argc, char** argv) {
     for (const double share : g_keyframe_graph ? kShares : std::vector<double>{}) {
       KeyFrameGraphRow(o, share, RobustLoss::kNone, "plain");
       KeyFrameGraphRow(o, share, RobustLoss::kCauchy, "cauchy");
+      KeyFrameGraphRow(o, share, RobustLoss::kGnc, "gnc");
     }
     for (const std::string& f : files) PoseGraphRows(f);
   } catch (const std::exception& e) {

@@ -13,6 +13,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/factors/gnss_bias_factor.h"
 #include "fusemap/factors/gnss_factor.h"
+#include "pose_graph_gnc.h"
 #include "scaled_covariance_cost.h"
 
 namespace fusemap {
@@ -75,6 +76,8 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(RobustLoss kind, double scale) {
       return std::make_unique<ceres::HuberLoss>(scale);
     case RobustLoss::kCauchy:
       return std::make_unique<ceres::CauchyLoss>(scale);
+    case RobustLoss::kGnc:
+      return std::make_unique<gnc::WeightLoss>();
   }
   return nullptr;
 }
@@ -89,6 +92,8 @@ void KeyFrameGraphConfig::Validate() const {
     throw ConfigError("backend.loop_loss_scale",
                       "must be finite and > 0, got " + std::to_string(loop_loss_scale));
   }
+  if (gnss_loss == RobustLoss::kGnc)
+    throw ConfigError("backend.gnss_loss", "GNC is available for loop factors only");
   if (!(gnss_loss_scale > 0.0) || !std::isfinite(gnss_loss_scale)) {
     throw ConfigError("gnss.loss_scale",
                       "must be finite and > 0, got " + std::to_string(gnss_loss_scale));

@@ -12,6 +12,7 @@
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/backend/sparse_lm.h"
 #include "fusemap/core/error.h"
+#include "pose_graph_gnc.h"
 
 namespace fusemap {
 
@@ -139,16 +140,72 @@ SolveReport KeyFrameGraph::Optimize(SolveKind kind, int window_keyframes) {
   } else {
     UpdateGauge(w, report);
     RelinearizeWindow(w, report);
-    if (config_.solver.solver == "ceres") {
-      SolveWithCeres(w, report);
+    if (config_.loop_loss == RobustLoss::kGnc) {
+      SolveWithLoopGnc(kind, w, report);
     } else {
-      SolveWithSparseLm(kind, w, report);
+      SolveOnce(kind, w, report);
     }
   }
   report.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   keyframes_at_last_solve_ = NumKeyFrames();
   reports_.push_back(report);
   return report;
+}
+
+void KeyFrameGraph::SolveOnce(SolveKind kind, const Window& w, SolveReport& report) {
+  if (config_.solver.solver == "ceres") {
+    SolveWithCeres(w, report);
+  } else {
+    SolveWithSparseLm(kind, w, report);
+  }
+}
+
+// GNC over the loop factors (pose_graph_gnc.h): the rounds' solves stop after 10 iterations (the
+// weights change after each), the last runs to convergence; the report sums the rounds.
+void KeyFrameGraph::SolveWithLoopGnc(SolveKind kind, const Window& w, SolveReport& report) {
+  std::vector<size_t> loops;
+  for (size_t i = 0; i < factors_.size(); ++i) {
+    if (factors_[i].type == FactorType::kLoop && factors_[i].in_problem) loops.push_back(i);
+  }
+  gnc::Problem p;
+  p.gated.assign(loops.size(), 1);
+  p.residuals = [&](std::vector<gnc::Residual>& r) {
+    r.resize(loops.size());
+    for (size_t k = 0; k < loops.size(); ++k) {
+      const Factor& f = factors_[loops[k]];
+      f.cost->Evaluate(f.blocks.data(), r[k].data(), nullptr);
+    }
+  };
+  const SolverSettings settings = config_.solver;
+  SolveReport total = report;
+  bool first = true;
+  p.solve = [&](const std::vector<double>& weights, bool final_round) {
+    for (size_t k = 0; k < loops.size(); ++k)
+      static_cast<gnc::WeightLoss*>(factors_[loops[k]].loss.get())->weight = weights[k];
+    if (!final_round) config_.solver.max_iterations = std::min(settings.max_iterations, 10);
+    SolveReport r = report;
+    SolveOnce(kind, w, r);
+    config_.solver = settings;
+    if (first) total.cost_before = r.cost_before;
+    first = false;
+    total.iterations += r.iterations;
+    total.cost_after = r.cost_after;
+    total.converged = r.converged;
+    total.termination = r.termination;
+    total.linear_solver = r.linear_solver;
+    total.linear_solver_time_s += r.linear_solver_time_s;
+    total.evaluation_time_s += r.evaluation_time_s;
+    return r.iterations;
+  };
+  gnc::Options o;
+  o.scale = gnc::Options::Scale::kStated;
+  std::vector<double> weights;
+  const gnc::Result g = gnc::Run(p, o, weights);
+  report = total;
+  report.converged = report.converged && g.converged;
+  report.notes.push_back("loop GNC: " + std::to_string(g.rounds) + " rounds, " +
+                         std::to_string(g.rejected) + " of " + std::to_string(loops.size()) +
+                         " loop factors dropped");
 }
 
 // The window through Ceres: every factor stays in the problem, every old block is held.

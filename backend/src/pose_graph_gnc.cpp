@@ -65,8 +65,15 @@ Result Run(const Problem& p, const Options& o, std::vector<double>& weights) {
     result.converged = true;
     return result;
   }
-  // The paper's start: the surrogate is convex over every residual seen.
-  double mu = o.mu_start > 0.0 ? o.mu_start : cbar2 / (2.0 * max_r2 - cbar2);
+  double mu = cbar2 / (2.0 * max_r2 - cbar2);
+  std::vector<double> gated_chi2;
+  for (size_t k = 0; k < n; ++k) {
+    if (p.gated[k]) gated_chi2.push_back(r[k].squaredNorm());
+  }
+  const auto mid = gated_chi2.begin() + static_cast<std::ptrdiff_t>(gated_chi2.size() / 2);
+  std::nth_element(gated_chi2.begin(), mid, gated_chi2.end());
+  constexpr double kTlsMu = 1e6;
+  if (*mid <= o.trusted_start_median_chi2) mu = kTlsMu;
   std::vector<double> previous;
   for (result.rounds = 1; result.rounds <= o.max_rounds; ++result.rounds) {
     bool binary = true;

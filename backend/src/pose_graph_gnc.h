@@ -9,6 +9,8 @@
 // odometry chain), for problems whose stated noise cannot be trusted.
 #pragma once
 
+#include <ceres/loss_function.h>
+
 #include <Eigen/Core>
 #include <functional>
 #include <string>
@@ -23,9 +25,11 @@ struct Options {
   enum class Scale { kStated, kUngated, kGated } scale = Scale::kGated;
   double mu_factor = 1.4;  ///< mu grows by this factor per round (the paper's value)
   int max_rounds = 100;
-  /// Start annealing from here instead of the paper's mu0 (0: the paper's). A large value starts
-  /// at the TLS cost itself, for a start already close to the solution.
-  double mu_start = 0.0;
+  /// A start whose median gated chi^2 is within this bound agrees with the gated residuals but
+  /// for their outliers: TLS from the first round (mu = 1e6), without annealing, which at small
+  /// mu gives the outliers nearly the weight of the drifted inliers. Otherwise the paper's convex
+  /// start, mu0 = cbar2 / (2 max r2 - cbar2). 0: always the paper's.
+  double trusted_start_median_chi2 = 60.0;
 };
 
 struct Result {
@@ -41,6 +45,17 @@ struct Result {
 double TlsWeight(double r2, double cbar2, double mu);
 
 using Residual = Eigen::Matrix<double, 6, 1>;
+
+/// A fixed weight on a residual's chi^2 (GNC's weights); weight 0 drops the residual.
+class WeightLoss final : public ceres::LossFunction {
+ public:
+  void Evaluate(double s, double rho[3]) const override {
+    rho[0] = weight * s;
+    rho[1] = weight;
+    rho[2] = 0.0;
+  }
+  double weight = 1.0;
+};
 
 /// The variance of each component of whitened residuals `r` (those with `want` set), robustly:
 /// the median of its squares over the chi-square median for 1 dof (0.4549); 1 when none.

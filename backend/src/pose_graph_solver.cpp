@@ -33,16 +33,7 @@ std::string EdgeName(const PoseGraphEdge& e) {
 
 bool IsLoop(const PoseGraphEdge& e) { return std::abs(e.to - e.from) != 1; }
 
-/// A fixed weight on a residual's chi^2 (GNC's weights); weight 0 drops the residual.
-class WeightLoss final : public ceres::LossFunction {
- public:
-  void Evaluate(double s, double rho[3]) const override {
-    rho[0] = weight * s;
-    rho[1] = weight;
-    rho[2] = 0.0;
-  }
-  double weight = 1.0;
-};
+using gnc::WeightLoss;
 
 /// The problem's pieces: parameter blocks in id order, one factor (and loss) per edge.
 struct Problem {
@@ -292,22 +283,8 @@ void SolveWithGnc(const PoseGraph& graph, const PoseGraphSolveOptions& options, 
   go.scale = options.gnc_scale == S::kStated     ? gnc::Options::Scale::kStated
              : options.gnc_scale == S::kOdometry ? gnc::Options::Scale::kUngated
                                                  : gnc::Options::Scale::kGated;
-  // A start whose median loop chi^2 is within the kAuto bound of ChooseStart (10 times its
-  // expectation) is consistent with the loops but for their outliers: TLS from the first round,
-  // without annealing, which at small mu gives the outliers nearly the weight of the drifted true
-  // loops. Otherwise the paper's convex start.
-  std::vector<gnc::Residual> r;
-  pb.Residuals(graph, r);
-  std::vector<double> loop_chi2;
-  for (size_t k = 0; k < r.size(); ++k) {
-    if (gp.gated[k]) loop_chi2.push_back(r[k].squaredNorm());
-  }
-  if (!loop_chi2.empty()) {
-    const auto mid = loop_chi2.begin() + static_cast<std::ptrdiff_t>(loop_chi2.size() / 2);
-    std::nth_element(loop_chi2.begin(), mid, loop_chi2.end());
-    constexpr double kTlsMu = 1e6;
-    if (*mid <= 10.0 * 6.0) go.mu_start = kTlsMu;
-  }
+  // The trusted-start bound: the one ChooseStart's kAuto uses, 10 times the expectation (6).
+  go.trusted_start_median_chi2 = 10.0 * 6.0;
   std::vector<double> weights;
   const gnc::Result g = gnc::Run(gp, go, weights);
   result = total;

@@ -53,7 +53,10 @@
 
 namespace fusemap {
 
-enum class RobustLoss { kNone, kHuber, kCauchy };
+/// kGnc (loop factors only): graduated non-convexity with a truncated-least-squares surrogate,
+/// rounds of solves with each loop's weight set between them (gated at chi2_6(0.99) = 16.81 in
+/// the stated units), as PoseGraphSolveOptions::loop_gnc; the loss scale is not used.
+enum class RobustLoss { kNone, kHuber, kCauchy, kGnc };
 
 /// The settings the key-frame graph solves with by default: SolverSettings' defaults with the
 /// factorization picked by fill ("auto"): Eigen's simplicial one on band-like graphs with a few
@@ -239,6 +242,8 @@ class KeyFrameGraph {
   void RelinearizeWindow(const Window& w, SolveReport& report);
   void SolveWithCeres(const Window& w, SolveReport& report);
   void SolveWithSparseLm(SolveKind kind, const Window& w, SolveReport& report);
+  void SolveOnce(SolveKind kind, const Window& w, SolveReport& report);
+  void SolveWithLoopGnc(SolveKind kind, const Window& w, SolveReport& report);
 
   KeyFrameGraphConfig config_;
   std::deque<StateBlocks> states_;  // deque: block addresses stay valid as key frames are added
