@@ -98,6 +98,10 @@ TEST(PoseGraphOutliers, GncDropsFalseLoopsWhereTheStatedNoiseIsTooLoose) {
   co.loop_cauchy_scale = 1.0;
   SolvePoseGraph(cauchy, co);
   const double gnc_ape = Ape(gnc, truth), cauchy_ape = Ape(cauchy, truth);
+  RecordProperty("clean_ape_mm", static_cast<int>(std::lround(1e3 * clean_ape)));
+  RecordProperty("gnc_ape_mm", static_cast<int>(std::lround(1e3 * gnc_ape)));
+  RecordProperty("cauchy_ape_mm", static_cast<int>(std::lround(1e3 * cauchy_ape)));
+  RecordProperty("gnc_dropped", rg.gnc_rejected);
   // At least as many loops dropped as there are false ones.
   EXPECT_GE(rg.gnc_rejected, true_loops / 10);
   // Within 2x the clean error with GNC (the must-show), beyond it with the Cauchy loss.
