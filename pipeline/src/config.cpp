@@ -94,6 +94,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("loop.min_path_separation_m", c.loop.min_path_separation_m, 0.0, 1e6);
   v("loop.use_scan_context", c.loop.use_scan_context);
   v("loop.min_interval_m", c.loop.min_interval_m, 0.0, 1e6);
+  v("loop.loss", c.loop.loss);
   v("gnss.source", c.gnss.source);
   v("gnss.rate_hz", c.gnss.rate_hz, kTiny, 1000.0);
   v("gnss.sigma_h_m", c.gnss.sigma_h_m, kTiny, 1000.0);
@@ -244,6 +245,10 @@ void PipelineConfig::Validate() const {
     throw ConfigError("input.reference_inputs",
                       "false, but gnss.source is \"truth\" (GNSS from the ground truth); set "
                       "gnss.source to \"auto\" or \"log\"");
+  }
+  if (loop.loss != "cauchy" && loop.loss != "gnc" && loop.loss != "huber" && loop.loss != "none") {
+    throw ConfigError("loop.loss", "expected \"cauchy\", \"gnc\", \"huber\" or \"none\", got \"" +
+                                       loop.loss + "\"");
   }
   if (gnss.loss != "huber" && gnss.loss != "cauchy" && gnss.loss != "none") {
     throw ConfigError("gnss.loss",

@@ -38,6 +38,8 @@ TEST(PipelineConfig, ReadsValuesOverDefaults) {
   EXPECT_FALSE(c.factors.imu);
   EXPECT_DOUBLE_EQ(c.extrinsics.t_b_l.y(), 2.0);
   EXPECT_DOUBLE_EQ(c.odometry.keyframe_angle_deg, 10.0);  // untouched default
+  EXPECT_EQ(c.loop.loss, "cauchy");
+  EXPECT_EQ(ParsePipelineConfig("loop:\n  loss: gnc\n").loop.loss, "gnc");
 }
 
 TEST(PipelineConfig, YamlRoundTripIsExact) {
@@ -65,6 +67,7 @@ TEST(PipelineConfig, ErrorsNameTheField) {
   EXPECT_EQ(FieldOf("extrinsics:\n  t_b_l: [1, 2]\n"), "extrinsics.t_b_l");
   EXPECT_EQ(FieldOf("noise:\n  acc_white: .nan\n"), "noise.acc_white");
   EXPECT_EQ(FieldOf("odometry:\n  min_range_m: 50\n  max_range_m: 40\n"), "odometry.max_range_m");
+  EXPECT_EQ(FieldOf("loop:\n  loss: median\n"), "loop.loss");
   EXPECT_EQ(FieldOf("- a\n- b\n"), "<yaml>");
   EXPECT_EQ(FieldOf("odometry: [1\n"), "<yaml>");
 }

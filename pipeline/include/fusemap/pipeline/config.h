@@ -134,6 +134,9 @@ struct LoopConfig {
   /// Path driven after an accepted loop before the next search: on streets driven again and
   /// again every key frame would otherwise close a loop, each one a registration and an edge.
   double min_interval_m = 10.0;
+  /// Robust loss on the loop factors: "cauchy", "gnc" (graduated non-convexity, loops gated at
+  /// chi2_6(0.99) in their stated units), "huber" or "none".
+  std::string loss = "cauchy";
 };
 
 /// Where GNSS factors come from. "log": the log's own fixes (a simulator's gnss/ folder, a bag's
