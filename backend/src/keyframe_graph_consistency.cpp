@@ -9,6 +9,7 @@
 #include <random>
 #include <set>
 
+#include "fusemap/backend/calibration_rounds.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/core/error.h"
 #include "scaled_covariance_cost.h"
@@ -220,30 +221,34 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
   if (max_rounds < 1) throw Error("KeyFrameGraph: calibration needs at least 1 round");
   if (!(tolerance > 0.0)) throw Error("KeyFrameGraph: calibration tolerance must be > 0");
   std::vector<CovarianceCalibrationRound> rounds;
-  for (int n = 0; n < max_rounds; ++n) {
-    CovarianceCalibrationRound round;
-    std::map<FactorType, double> next;
-    bool moved = false;
-    for (const FactorType t : types) {
-      const CalibrationStep step = StepFor(t);
-      const std::string name = FactorTypeName(t);
-      round.outliers[name] = step.outliers;
-      if (step.redundancy < min_redundancy || step.redundancy < min_fraction * step.dof) continue;
-      const double ratio = step.chi2 / step.redundancy;
-      round.chi2_per_redundancy[name] = ratio;
-      if (!std::isfinite(ratio)) continue;
-      const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
-      next[t] = CovarianceScale(t) * change;
-      moved = moved || std::abs(change - 1.0) > tolerance;
-    }
-    if (moved) {
-      for (const auto& [t, scale] : next) SetCovarianceScale(t, scale);
-    }
-    for (const FactorType t : types) round.scales[FactorTypeName(t)] = CovarianceScale(t);
-    rounds.push_back(round);
-    if (!moved) break;
-    Optimize(SolveKind::kBatch);
-  }
+  RunCalibrationRounds(
+      max_rounds,
+      [&](int) {
+        CovarianceCalibrationRound round;
+        std::map<FactorType, double> next;
+        bool moved = false;
+        for (const FactorType t : types) {
+          const CalibrationStep step = StepFor(t);
+          const std::string name = FactorTypeName(t);
+          round.outliers[name] = step.outliers;
+          if (step.redundancy < min_redundancy || step.redundancy < min_fraction * step.dof) {
+            continue;
+          }
+          const double ratio = step.chi2 / step.redundancy;
+          round.chi2_per_redundancy[name] = ratio;
+          if (!std::isfinite(ratio)) continue;
+          const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
+          next[t] = CovarianceScale(t) * change;
+          moved = moved || MovedBy(1.0, change, tolerance);
+        }
+        if (moved) {
+          for (const auto& [t, scale] : next) SetCovarianceScale(t, scale);
+        }
+        for (const FactorType t : types) round.scales[FactorTypeName(t)] = CovarianceScale(t);
+        rounds.push_back(round);
+        return moved ? RoundOutcome::kApplied : RoundOutcome::kSettled;
+      },
+      [&] { Optimize(SolveKind::kBatch); });
   return rounds;
 }
 

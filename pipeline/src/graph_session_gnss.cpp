@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "fusemap/backend/calibration_rounds.h"
 #include "fusemap/core/conventions.h"
 #include "fusemap/factors/gnss_factor.h"
 #include "fusemap/factors/sqrt_information.h"
@@ -18,10 +19,6 @@ namespace {
 
 constexpr double kSettled = 0.05;      // a round that moves no figure by more than this ends
 constexpr double kMinSpanInTau = 5.0;  // a run shorter than this many configured taus keeps them
-
-bool Moved(double before, double after) {
-  return std::abs(after - before) > kSettled * std::max(std::abs(before), 1e-12);
-}
 
 }  // namespace
 
@@ -142,33 +139,38 @@ void GraphSession::CalibrateGnssNoise() {
                   cal.tau_s_used, cal.configured_fraction, cal.configured_tau_s);
     notes_.push_back(buf);
   };
-  for (int round = 0; round < ctx_.config->noise.calibration_rounds; ++round) {
-    const GnssNoiseEstimate e = EstimateGnssNoise(GnssResiduals(), options);
-    cal.rounds.push_back(e);
-    if (!e.valid) {
-      notes_.push_back(
-          "GNSS noise " +
-          std::string(cal.applied ? "kept from round " + std::to_string(round) : "not calibrated") +
-          ": " + e.reason);
-      say_used();
-      return;
-    }
-    if (cal.applied && !Moved(cal.white_scale_used, e.white_scale) &&
-        !Moved(cal.correlated_scale_used, e.correlated_scale) && !Moved(cal.tau_s_used, e.tau_s)) {
-      say_used();
-      return;
-    }
-    // The fixes were added with (1 - f) and the error state with f of the stated covariance.
-    graph_.SetCovarianceScale(FactorType::kGnss, e.white_scale / (1.0 - g.correlated_fraction));
-    graph_.SetCovarianceScale(FactorType::kGnssError, e.correlated_scale / g.correlated_fraction);
-    graph_.SetGnssCorrelationTime(e.tau_s);
-    cal.applied = true;
-    cal.white_scale_used = e.white_scale;
-    cal.correlated_scale_used = e.correlated_scale;
-    cal.tau_s_used = e.tau_s;
-    solves_.push_back(graph_.Optimize(SolveKind::kBatch));
-    PullEstimates(0);
-  }
+  RunCalibrationRounds(
+      ctx_.config->noise.calibration_rounds,
+      [&](int round) {
+        const GnssNoiseEstimate e = EstimateGnssNoise(GnssResiduals(), options);
+        cal.rounds.push_back(e);
+        if (!e.valid) {
+          notes_.push_back("GNSS noise " +
+                           std::string(cal.applied ? "kept from round " + std::to_string(round)
+                                                   : "not calibrated") +
+                           ": " + e.reason);
+          return RoundOutcome::kStopped;
+        }
+        if (cal.applied && !MovedBy(cal.white_scale_used, e.white_scale, kSettled) &&
+            !MovedBy(cal.correlated_scale_used, e.correlated_scale, kSettled) &&
+            !MovedBy(cal.tau_s_used, e.tau_s, kSettled)) {
+          return RoundOutcome::kSettled;
+        }
+        // The fixes were added with (1 - f) and the error state with f of the stated covariance.
+        graph_.SetCovarianceScale(FactorType::kGnss, e.white_scale / (1.0 - g.correlated_fraction));
+        graph_.SetCovarianceScale(FactorType::kGnssError,
+                                  e.correlated_scale / g.correlated_fraction);
+        graph_.SetGnssCorrelationTime(e.tau_s);
+        cal.applied = true;
+        cal.white_scale_used = e.white_scale;
+        cal.correlated_scale_used = e.correlated_scale;
+        cal.tau_s_used = e.tau_s;
+        return RoundOutcome::kApplied;
+      },
+      [&] {
+        solves_.push_back(graph_.Optimize(SolveKind::kBatch));
+        PullEstimates(0);
+      });
   say_used();
 }
 
