@@ -227,9 +227,18 @@ KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t 
     in.prior_T_w_l = inputs_.prior->T_w_l[scan];
     if (widen_lidar_ && in.id > 0 && !kf.placed_by_prior && prior_at_keyframe_) {
       const SE3 prior_step = prior_at_keyframe_->Inverse() * *in.prior_T_w_l;
-      const Vector6d d = spread_.Add(kf.T_prev_this, prior_step);
-      in.T_prev_this = spread_.Correct(kf.T_prev_this, prior_step);
-      in.information = spread_.Widen(kf.information, lidar_covariance_scale_, d);
+      if (const std::optional<Vector6d> d = spread_.Add(kf.T_prev_this, prior_step)) {
+        in.T_prev_this = spread_.Correct(prior_step, *d);
+        const std::optional<Matrix6d> wide =
+            spread_.Widen(kf.information, lidar_covariance_scale_, *d);
+        if (wide) {
+          in.information = *wide;
+        } else {
+          ++not_widened_;
+        }
+      } else {
+        ++not_widened_;
+      }
     }
     prior_at_keyframe_ = in.prior_T_w_l;
   }
@@ -249,6 +258,13 @@ KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t 
 
 void FrontEnd::NoteSkips(RunResult* result) const {
   result->skipped_scans = skipped_;
+  if (not_widened_ > 0) {
+    result->notes.push_back(
+        std::to_string(not_widened_) +
+        " lidar step(s) kept their registration's information and step unwidened by the prior's "
+        "spread (odometry_prior.lidar_spread): the disagreement with the prior or the "
+        "information was not finite or not positive definite");
+  }
   if (skipped_ == 0) return;
   const frontend::OdometryWarnings& w = odometry_->warnings();
   char text[320];

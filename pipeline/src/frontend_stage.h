@@ -91,6 +91,7 @@ class FrontEnd {
   bool widen_lidar_ = false;
   double lidar_covariance_scale_ = 1.0;
   LidarPriorSpread spread_;
+  int not_widened_ = 0;                   // steps whose widening failed (noted by NoteSkips)
   std::optional<SE3> prior_at_keyframe_;  // the prior's pose of the last key frame's scan
 };
 

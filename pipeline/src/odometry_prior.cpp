@@ -37,9 +37,9 @@ SE3 PoseOf(const Trajectory& tr, size_t i) {
 
 }  // namespace
 
-Vector6d LidarPriorSpread::Add(const SE3& lidar_step, const SE3& prior_step) {
+std::optional<Vector6d> LidarPriorSpread::Add(const SE3& lidar_step, const SE3& prior_step) {
   const Vector6d d = LogDecoupled(prior_step.Inverse() * lidar_step);
-  if (!d.allFinite()) return Vector6d::Zero();
+  if (!d.allFinite()) return std::nullopt;
   sum_ += d * d.transpose();
   sum_d_ += d;
   ++count_;
@@ -50,10 +50,9 @@ Vector6d LidarPriorSpread::Mean() const {
   return count_ > 0 ? Vector6d(sum_d_ / count_) : Vector6d(Vector6d::Zero());
 }
 
-SE3 LidarPriorSpread::Correct(const SE3& lidar_step, const SE3& prior_step) const {
-  if (count_ == 0) return lidar_step;
-  const Vector6d d = LogDecoupled(prior_step.Inverse() * lidar_step) - Mean();
-  return prior_step * SE3(so3::ExpQ(d.tail<3>()), d.head<3>());
+SE3 LidarPriorSpread::Correct(const SE3& prior_step, const Vector6d& d) const {
+  const Vector6d c = d - Mean();
+  return prior_step * SE3(so3::ExpQ(c.tail<3>()), c.head<3>());
 }
 
 Matrix6d LidarPriorSpread::Spread() const {
@@ -61,20 +60,26 @@ Matrix6d LidarPriorSpread::Spread() const {
   return count_ > 0 ? Matrix6d(sum_ / count_) : Matrix6d(Matrix6d::Zero());
 }
 
-Matrix6d LidarPriorSpread::Widen(const Matrix6d& information, double scale,
-                                 const Vector6d& d) const {
-  if (count_ == 0 || !(scale > 0.0)) return information;
+std::optional<Matrix6d> LidarPriorSpread::Widen(const Matrix6d& information, double scale,
+                                                const Vector6d& d) const {
+  if (!(scale > 0.0) || !std::isfinite(scale)) {
+    throw Error("LidarPriorSpread: covariance scale must be finite and > 0, got " +
+                std::to_string(scale));
+  }
+  if (count_ == 0) return information;
   const Matrix6d sym = 0.5 * (information + information.transpose());
+  if (!sym.allFinite()) return std::nullopt;
   const Eigen::LLT<Matrix6d> llt(sym);
-  if (llt.info() != Eigen::Success || !sym.allFinite()) return information;
+  if (llt.info() != Eigen::Success) return std::nullopt;
   // The step's own disagreement about the mean as well: one that strays far from the prior
   // counts less than the drive's typical step (a robust weight without a tuned kernel).
   const Vector6d own = d - Mean();
   const Matrix6d cov = scale * llt.solve(Matrix6d::Identity()) + Spread() + own * own.transpose();
   const Eigen::LLT<Matrix6d> wide(0.5 * (cov + cov.transpose()));
-  if (wide.info() != Eigen::Success) return information;
+  if (wide.info() != Eigen::Success) return std::nullopt;
   const Matrix6d out = scale * wide.solve(Matrix6d::Identity());
-  return out.allFinite() ? Matrix6d(0.5 * (out + out.transpose())) : information;
+  if (!out.allFinite()) return std::nullopt;
+  return Matrix6d(0.5 * (out + out.transpose()));
 }
 
 ExternalPoses ReadOdometryPrior(const std::string& path, const SensorLog& log) {

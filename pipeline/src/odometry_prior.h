@@ -10,6 +10,7 @@
 // associated with the key frames by time.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,16 +40,18 @@ struct ExternalPoses {
 class LidarPriorSpread {
  public:
   /// A registered step and the prior's step between the same two key frames; returns their
-  /// disagreement d (zero, and not counted, when not finite).
-  Vector6d Add(const SE3& lidar_step, const SE3& prior_step);
+  /// disagreement d, or nothing (and not counted) when it is not finite.
+  std::optional<Vector6d> Add(const SE3& lidar_step, const SE3& prior_step);
   /// `information` of a registered step whose disagreement is `d` (covariance scale *
   /// information^-1 in the back end) with the spread so far and the step's own disagreement
   /// about the mean added to its covariance: scale * result^-1 = scale * information^-1 +
-  /// Spread() + (d - Mean()) (d - Mean())^T. Unchanged before the first step or when not
-  /// invertible.
-  Matrix6d Widen(const Matrix6d& information, double scale, const Vector6d& d) const;
-  /// `lidar_step` with the mean disagreement so far taken out: prior_step * (d - mean).
-  SE3 Correct(const SE3& lidar_step, const SE3& prior_step) const;
+  /// Spread() + (d - Mean()) (d - Mean())^T; unchanged before the first step. Nothing when
+  /// `information` (or the widened covariance) is not positive definite: the caller keeps the
+  /// registration's information and counts it. Throws Error on a scale that is not finite and > 0.
+  std::optional<Matrix6d> Widen(const Matrix6d& information, double scale, const Vector6d& d) const;
+  /// The registered step whose disagreement (Add's result) is `d` with the mean disagreement so
+  /// far taken out: prior_step * (d - mean).
+  SE3 Correct(const SE3& prior_step, const Vector6d& d) const;
   int count() const { return count_; }
   Vector6d Mean() const;
   Matrix6d Spread() const;
