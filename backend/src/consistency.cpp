@@ -17,6 +17,12 @@ nlohmann::json ToJson(const FactorTypeConsistency& c) {
     j["redundancy"] = c.redundancy;
     j["robust_chi2_per_redundancy"] = c.robust_chi2_per_redundancy();
   }
+  if (c.gated_redundancy >= 0.0) {
+    j["gated"] = {{"chi2", c.gated_chi2},
+                  {"redundancy", c.gated_redundancy},
+                  {"chi2_per_redundancy", c.gated_chi2_per_redundancy()},
+                  {"outside_gate", c.outside_gate}};
+  }
   return j;
 }
 
@@ -34,12 +40,22 @@ nlohmann::json ToJson(const ConsistencyReport& report) {
 std::vector<std::string> FormatConsistency(const ConsistencyReport& report) {
   std::vector<std::string> lines;
   for (const auto& [name, c] : report.by_type) {
-    char buf[256];
-    std::snprintf(buf, sizeof(buf),
-                  "%-10s %5d factors, dof %6d, chi2/dof %.3g (robust %.3g), chi2/redundancy %.3g, "
-                  "covariance scale %.3g",
-                  name.c_str(), c.factors, c.dof, c.chi2_per_dof(), c.robust_chi2_per_dof(),
-                  c.robust_chi2_per_redundancy(), c.covariance_scale);
+    char buf[320];
+    int n =
+        std::snprintf(buf, sizeof(buf),
+                      "%-10s %5d factors, dof %6d, chi2/dof %.3g (robust %.3g), chi2/redundancy "
+                      "%.3g",
+                      name.c_str(), c.factors, c.dof, c.chi2_per_dof(), c.robust_chi2_per_dof(),
+                      c.robust_chi2_per_redundancy());
+    if (c.gated_redundancy > 0.0 && n > 0 && n < static_cast<int>(sizeof(buf))) {
+      n += std::snprintf(buf + n, sizeof(buf) - static_cast<size_t>(n),
+                         " (%.3g within the gate, %d outside)", c.gated_chi2_per_redundancy(),
+                         c.outside_gate);
+    }
+    if (n > 0 && n < static_cast<int>(sizeof(buf))) {
+      std::snprintf(buf + n, sizeof(buf) - static_cast<size_t>(n), ", covariance scale %.3g",
+                    c.covariance_scale);
+    }
     lines.emplace_back(buf);
   }
   return lines;

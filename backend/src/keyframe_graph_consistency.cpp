@@ -86,6 +86,15 @@ ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
   const std::map<std::string, double> absorbed =
       AbsorbedDimensions(active, group, /*apply_loss=*/true, &report.parameters);
   for (auto& [name, c] : report.by_type) c.redundancy = c.dof - absorbed.at(name);
+  std::set<FactorType> types;
+  for (const Factor* f : active) types.insert(f->type);
+  for (const FactorType t : types) {
+    const CalibrationStep step = StepFor(t);
+    FactorTypeConsistency& c = report.by_type[FactorTypeName(t)];
+    c.gated_chi2 = step.chi2;
+    c.gated_redundancy = step.redundancy;
+    c.outside_gate = step.outliers;
+  }
   report.redundancy_computed = true;
   report.probes = kProbes;
   return report;

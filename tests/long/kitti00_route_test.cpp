@@ -68,6 +68,13 @@ TEST(Kitti00Route, AccuracyTargets) {
   const RunResult imu = run("lidar_imu_loops", false);
   const RunResult all = run("all", true);  // and the ablation on its front end
   const RunResult lidar = run("lidar_loops", false);
+  for (const auto& [type, t] : all.consistency.by_type) {
+    std::printf(
+        "all: %-10s chi2/redundancy %.3f, within the gate %.3f (%d of %d outside), "
+        "covariance scale %.3g\n",
+        type.c_str(), t.robust_chi2_per_redundancy(), t.gated_chi2_per_redundancy(), t.outside_gate,
+        t.factors, t.covariance_scale);
+  }
   EXPECT_GT(imu.imu_factors, 1000);
   EXPECT_GT(all.gnss_factors, 300);
   EXPECT_EQ(lidar.imu_factors, 0);

@@ -56,6 +56,9 @@ TEST(NoiseConsistencyRun, ReportCarriesChi2PerFactorTypeAndTheScalesUsed) {
                 t.at("chi2").get<double>() / t.at("dof").get<double>(), 1e-9)
         << type;
     EXPECT_LE(t.at("redundancy").get<double>(), t.at("dof").get<double>() + 1e-6) << type;
+    const nlohmann::json& g = t.at("gated");
+    EXPECT_LE(g.at("chi2").get<double>(), t.at("chi2").get<double>() + 1e-9) << type;
+    EXPECT_LE(g.at("outside_gate").get<int>(), t.at("factors").get<int>()) << type;
   }
   EXPECT_EQ(j.at("by_type").at("lidar").at("factors").get<int>(), r.keyframes - 1);
   EXPECT_FALSE(j.at("lidar_covariance").at("calibrated").get<bool>());
@@ -98,6 +101,21 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
   for (const std::string& n : r.notes) stated = stated || n.find("oxts/noise.txt") != n.npos;
   EXPECT_TRUE(stated);
   EXPECT_NE(r.consistency.by_type.at("wheel").covariance_scale, 1.0);
+  // chi^2 / redundancy of the factors within each type's gate (the figure the calibration
+  // drives to 1) after the final solve: within 0.5-2 for the calibrated types and the IMU,
+  // which keeps its configured densities (measured 0.998 lidar, 1.257 loop, 0.955 IMU, 1.004
+  // wheel). Left out: the prior (its sigmas are loose bounds on a start pose taken from the
+  // ground truth, not a noise) and the GNSS fixes (13.5 within the gate: this drive's 68 fixes
+  // are below gnss.calibration_min_fixes, so the configured split, 99 % slow, stands).
+  for (const char* type : {"lidar", "loop", "imu", "wheel"}) {
+    const FactorTypeConsistency& t = r.consistency.by_type.at(type);
+    std::printf("%-6s chi2/redundancy %.3f, within the gate %.3f (%d of %d outside)\n", type,
+                t.robust_chi2_per_redundancy(), t.gated_chi2_per_redundancy(), t.outside_gate,
+                t.factors);
+    EXPECT_GT(t.gated_redundancy, 0.0) << type;
+    EXPECT_GT(t.gated_chi2_per_redundancy(), 0.5) << type;
+    EXPECT_LT(t.gated_chi2_per_redundancy(), 2.0) << type;
+  }
   for (const AblationRow& a : r.ablation) {
     ASSERT_TRUE(a.keyframes_error.available) << a.name;
     std::printf(

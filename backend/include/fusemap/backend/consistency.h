@@ -27,7 +27,18 @@ struct FactorTypeConsistency {
   /// The factor type's covariances are the configured ones times this (KeyFrameGraph::
   /// SetCovarianceScale, CalibrateCovarianceScales).
   double covariance_scale = 1.0;
+  /// The variance-component figures CalibrateCovarianceScales uses: chi^2 (no robust loss) and
+  /// redundancy (no robust weights) of the factors within the type's gate (99.9 % quantile of
+  /// chi^2 of their dimension times the type's median chi^2 over chi^2's median), and how many
+  /// were outside it. gated_redundancy is negative when not computed.
+  double gated_chi2 = 0.0;
+  double gated_redundancy = -1.0;
+  int outside_gate = 0;
   double chi2_per_dof() const { return dof > 0 ? chi2 / dof : 0.0; }
+  /// gated_chi2 / gated_redundancy; 0 when not positive or not computed.
+  double gated_chi2_per_redundancy() const {
+    return gated_redundancy > 0.0 ? gated_chi2 / gated_redundancy : 0.0;
+  }
   double robust_chi2_per_dof() const { return dof > 0 ? robust_chi2 / dof : 0.0; }
   /// robust_chi2 / redundancy; 0 when the redundancy is not positive or not computed.
   double robust_chi2_per_redundancy() const {
