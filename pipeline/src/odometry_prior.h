@@ -48,6 +48,8 @@ class LidarPriorSpread {
   /// Spread() + (d - Mean()) (d - Mean())^T; unchanged before the first step. Nothing when
   /// `information` (or the widened covariance) is not positive definite: the caller keeps the
   /// registration's information and counts it. Throws Error on a scale that is not finite and > 0.
+  /// The back end's calibrated lidar scale later multiplies the whole widened covariance, the
+  /// spread included (README, "Noise model consistency": keeping it unscaled was measured).
   std::optional<Matrix6d> Widen(const Matrix6d& information, double scale, const Vector6d& d) const;
   /// The registered step whose disagreement (Add's result) is `d` with the mean disagreement so
   /// far taken out: prior_step * (d - mean).
