@@ -25,6 +25,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -239,9 +240,12 @@ int main(int argc, char** argv) {
       if (use_prior) in.prior_T_w_l = prior[i];
       if (use_prior && spread && !kf_scan.empty() && !kf.placed_by_prior) {
         const SE3 prior_step = prior[prior_kf_scan].Inverse() * prior[i];
-        const Vector6d d = prior_spread.Add(kf.T_prev_this, prior_step);
-        in.T_prev_this = prior_spread.Correct(kf.T_prev_this, prior_step);
-        in.information = prior_spread.Widen(kf.information, config.noise.lidar_covariance_scale, d);
+        if (const std::optional<Vector6d> d = prior_spread.Add(kf.T_prev_this, prior_step)) {
+          in.T_prev_this = prior_spread.Correct(prior_step, *d);
+          in.information =
+              prior_spread.Widen(kf.information, config.noise.lidar_covariance_scale, *d)
+                  .value_or(kf.information);
+        }
       }
       prior_kf_scan = i;
       if (backend_on) session.AddKeyFrame(in);
