@@ -79,30 +79,6 @@ Vector2d OdomAt(const std::vector<OdomPose>& v, int64_t t) {
   return (1.0 - s) * (it - 1)->p + s * it->p;
 }
 
-// 2-D rigid fit dst ~ R src + t (least squares, no scale).
-struct Rigid2 {
-  Eigen::Matrix2d R = Eigen::Matrix2d::Identity();
-  Vector2d t = Vector2d::Zero();
-  Vector2d operator()(const Vector2d& x) const { return R * x + t; }
-};
-Rigid2 FitRigid2(const std::vector<Vector2d>& src, const std::vector<Vector2d>& dst) {
-  Vector2d ms = Vector2d::Zero(), md = Vector2d::Zero();
-  for (size_t i = 0; i < src.size(); ++i) {
-    ms += src[i] / static_cast<double>(src.size());
-    md += dst[i] / static_cast<double>(src.size());
-  }
-  double c = 0, s = 0;
-  for (size_t i = 0; i < src.size(); ++i) {
-    const Vector2d a = src[i] - ms, b = dst[i] - md;
-    c += a.dot(b);
-    s += a.x() * b.y() - a.y() * b.x();
-  }
-  Rigid2 r;
-  r.R = Eigen::Rotation2Dd(std::atan2(s, c)).toRotationMatrix();
-  r.t = md - r.R * ms;
-  return r;
-}
-
 struct Figures {
   size_t fixes = 0;
   double rms = 0, mean = 0, max = 0;

@@ -42,23 +42,25 @@ std::vector<AtFix> AtFixes(const SensorLog& log, const Trajectory& kf) {
   return out;
 }
 
-// The rotation [rad] of the least-squares 2-D rigid fit of src onto dst.
-double FitAngle(const std::vector<Vector2d>& src, const std::vector<Vector2d>& dst) {
+}  // namespace
+
+Rigid2 FitRigid2(const std::vector<Vector2d>& src, const std::vector<Vector2d>& dst) {
   Vector2d ms = Vector2d::Zero(), md = Vector2d::Zero();
   for (size_t i = 0; i < src.size(); ++i) {
     ms += src[i] / static_cast<double>(src.size());
     md += dst[i] / static_cast<double>(src.size());
   }
-  double c = 0.0, s = 0.0;
+  double c = 0, s = 0;
   for (size_t i = 0; i < src.size(); ++i) {
     const Vector2d a = src[i] - ms, b = dst[i] - md;
     c += a.dot(b);
     s += a.x() * b.y() - a.y() * b.x();
   }
-  return std::atan2(s, c);
+  Rigid2 r;
+  r.R = Eigen::Rotation2Dd(std::atan2(s, c)).toRotationMatrix();
+  r.t = md - r.R * ms;
+  return r;
 }
-
-}  // namespace
 
 void PrintLeverArm(const SensorLog& log, const Trajectory& kf) {
   const std::vector<AtFix> fixes = AtFixes(log, kf);
@@ -132,7 +134,8 @@ void PrintHeadingLimit(const SensorLog& log, const Trajectory& every_fix, const 
     src.push_back(later[i].kf);
     dst.push_back(all[i].kf);
   }
-  const double angle = src.size() > 2 ? FitAngle(src, dst) : 0.0;
+  const Eigen::Matrix2d R = src.size() > 2 ? FitRigid2(src, dst).R : Eigen::Matrix2d::Identity();
+  const double angle = std::atan2(R(1, 0), R(0, 0));
   std::printf(
       "heading from the fixes of the first %.0f s: %d fixes along %.0f m, per-axis sigma %.2f m "
       "(every-fix residuals), tau %.1f s, white share %.2f: sd of the fitted heading %.2f deg; "

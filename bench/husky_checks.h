@@ -6,11 +6,20 @@
 #include <cstdio>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "fusemap/core/trajectory.h"
 #include "fusemap/io/sensor_log.h"
 
 namespace fusemap {
+
+/// 2-D rigid fit dst ~ R src + t (least squares, no scale).
+struct Rigid2 {
+  Eigen::Matrix2d R = Eigen::Matrix2d::Identity();
+  Eigen::Vector2d t = Eigen::Vector2d::Zero();
+  Eigen::Vector2d operator()(const Eigen::Vector2d& x) const { return R * x + t; }
+};
+Rigid2 FitRigid2(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst);
 
 /// Fits the fixes' horizontal residuals against the every-fix key frames `kf` as R_w_b l plus a
 /// constant offset (least squares) and prints l, the offset and the residual rms before / after.
