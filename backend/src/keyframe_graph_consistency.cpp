@@ -2,13 +2,11 @@
 // the estimated states leave of its residual dimension), the covariance scales of the lidar
 // odometry, loop, IMU and wheel factors and their estimation from the residuals (variance
 // components).
-#include <Eigen/SparseCholesky>
-#include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
-#include <random>
 #include <set>
 
+#include "fusemap/backend/absorbed_dimensions.h"
 #include "fusemap/backend/calibration_rounds.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/core/error.h"
@@ -28,7 +26,7 @@ void CheckScalable(FactorType type) {
 
 constexpr int kProbes = 32;            // Hutchinson probes for types above kExactRows rows
 constexpr double kMaxStep = 100.0;     // a calibration round changes a scale by at most this
-constexpr double kRegularize = 1e-10;  // of the largest diagonal entry of J^T J
+constexpr double kRegularize = 1e-10;  // of the largest diagonal entry of J_f^T J_f
 
 /// Quantile of chi^2(m) at the standard normal quantile z (Wilson-Hilferty).
 double Chi2Quantile(double m, double z) {
@@ -100,8 +98,9 @@ ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
   return report;
 }
 
-// a_g = tr(J_g H^-1 J_g^T) = sum over columns u of J_g^T E of u^T H^-1 u, with E the identity
-// (exact) or kProbes random sign columns divided by their number (Hutchinson: E[z z^T] = I).
+// a_g = tr(J_g H^-1 J_g^T) with the blocks the priors touch held apart (absorbed_dimensions.h):
+// without IMU or GNSS the start-pose prior is all that holds the gauge, and a loose one leaves
+// J^T J nearly singular.
 std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
     const std::vector<const Factor*>& factors, const std::vector<std::string>& group,
     bool apply_loss, int* parameters) {
@@ -111,12 +110,18 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
   ceres::Problem::EvaluateOptions eo;
   eo.apply_loss_function = apply_loss;
   *parameters = 0;
-  std::set<const double*> seen;
+  std::set<const double*> seen, prior_blocks;
+  for (const Factor* f : factors) {
+    if (f->type == FactorType::kPrior) prior_blocks.insert(f->blocks.begin(), f->blocks.end());
+  }
+  std::vector<bool> held;
   for (const Factor* f : factors) {
     for (double* b : f->blocks) {
       if (!seen.insert(b).second || problem_->IsParameterBlockConstant(b)) continue;
       eo.parameter_blocks.push_back(b);
-      *parameters += problem_->ParameterBlockTangentSize(b);
+      const int size = problem_->ParameterBlockTangentSize(b);
+      *parameters += size;
+      held.insert(held.end(), static_cast<size_t>(size), prior_blocks.count(b) > 0);
     }
   }
   std::map<std::string, std::vector<int>> rows_of;  // group -> its rows of J
@@ -128,51 +133,24 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
       if (rows) rows->push_back(row);
     }
   }
-  std::map<std::string, double> absorbed;
-  for (const auto& [name, rows] : rows_of) absorbed[name] = 0.0;
-  if (eo.parameter_blocks.empty()) return absorbed;
+  if (eo.parameter_blocks.empty()) {
+    std::map<std::string, double> absorbed;
+    for (const auto& [name, rows] : rows_of) absorbed[name] = 0.0;
+    return absorbed;
+  }
   eo.num_threads = std::max(1, config_.solver.num_threads);
   ceres::CRSMatrix crs;
   if (!problem_->Evaluate(eo, nullptr, nullptr, nullptr, &crs)) {
     throw NumericError("KeyFrameGraph: the Jacobian for the redundancy could not be evaluated");
   }
-  using RowMajor = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
-  const RowMajor J =
-      Eigen::Map<RowMajor>(crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()),
-                           crs.rows.data(), crs.cols.data(), crs.values.data());
-  const Eigen::SparseMatrix<double> Jc = J;
-  Eigen::SparseMatrix<double> H = Jc.transpose() * Jc;
-  double max_diag = 0.0;
-  for (int n = 0; n < H.cols(); ++n) max_diag = std::max(max_diag, H.coeff(n, n));
-  Eigen::SparseMatrix<double> eye(H.rows(), H.cols());
-  eye.setIdentity();
-  H += kRegularize * std::max(max_diag, 1e-300) * eye;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H);
-  if (ldlt.info() != Eigen::Success) {
-    throw NumericError("KeyFrameGraph: J^T J could not be factored for the redundancy");
-  }
-  for (const auto& [name, rows] : rows_of) {
-    const bool exact = static_cast<int>(rows.size()) <= ConsistencyReport::kExactRows;
-    const int cols = exact ? static_cast<int>(rows.size()) : kProbes;
-    std::mt19937 rng(static_cast<std::mt19937::result_type>(rows.size()));
-    Eigen::MatrixXd U = Eigen::MatrixXd::Zero(crs.num_cols, cols);
-    for (size_t n = 0; n < rows.size(); ++n) {
-      Eigen::RowVectorXd z = Eigen::RowVectorXd::Zero(cols);
-      if (exact) {
-        z(static_cast<Eigen::Index>(n)) = 1.0;
-      } else {
-        for (int k = 0; k < cols; ++k) z(k) = (rng() & 1u) ? 1.0 : -1.0;
-      }
-      for (RowMajor::InnerIterator it(J, rows[n]); it; ++it) U.row(it.col()) += it.value() * z;
-    }
-    const Eigen::MatrixXd X = ldlt.solve(U);
-    const double a = (U.cwiseProduct(X)).sum() / (exact ? 1.0 : kProbes);
-    if (!std::isfinite(a)) {
-      throw NumericError("KeyFrameGraph: the redundancy of the " + name + " factors is not finite");
-    }
-    absorbed[name] = a;
-  }
-  return absorbed;
+  const RowMajorSparse J =
+      Eigen::Map<RowMajorSparse>(crs.num_rows, crs.num_cols, static_cast<int>(crs.values.size()),
+                                 crs.rows.data(), crs.cols.data(), crs.values.data());
+  AbsorbedOptions options;
+  options.exact_rows = ConsistencyReport::kExactRows;
+  options.probes = kProbes;
+  options.regularize = kRegularize;
+  return fusemap::AbsorbedDimensions(J, rows_of, held, options);
 }
 
 // One variance-component step for `type`: chi^2 (no robust loss) over the factors within the

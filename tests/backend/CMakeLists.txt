@@ -3,6 +3,7 @@ fusemap_test(test_pose_graph_solver SOURCES pose_graph_solver_test.cpp DEPS fuse
 fusemap_test(test_pose_graph_outlier SOURCES pose_graph_outlier_test.cpp DEPS fusemap::backend)
 fusemap_test(test_keyframe_graph SOURCES keyframe_graph_test.cpp nees_test.cpp consistency_test.cpp
   DEPS fusemap::backend fusemap::simulated_drive)
+fusemap_test(test_absorbed_dimensions SOURCES absorbed_dimensions_test.cpp DEPS fusemap::backend)
 fusemap_test(test_sparse_lm SOURCES sparse_lm_test.cpp DEPS fusemap::backend)
 fusemap_test(test_chordal_initialization SOURCES chordal_initialization_test.cpp DEPS fusemap::backend)
 fusemap_test(test_damping_switch SOURCES damping_switch_test.cpp DEPS fusemap::backend)
