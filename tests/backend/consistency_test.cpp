@@ -96,7 +96,7 @@ TEST(KeyFrameGraphConsistency, TwoEqualMeasurementsOfEachStepShareTheirDimension
       EXPECT_EQ(r.parameters, 6 * TwinChain::kFrames);
       EXPECT_NEAR(lidar.redundancy, 0.5 * lidar.dof, 0.05 * lidar.dof);
       EXPECT_NEAR(odometry.redundancy, 0.5 * odometry.dof, 0.05 * odometry.dof);
-      EXPECT_NEAR(prior.redundancy, 0.0, 1e-3);  // J^T J's regularization: ~3e-4
+      EXPECT_NEAR(prior.redundancy, 0.0, 1e-9);  // the prior only holds the gauge
       double total = 0.0;
       int dof = 0;
       for (const auto& [name, c] : r.by_type) {
