@@ -27,8 +27,8 @@ void SplitColumns(const RowMajorSparse& J, const std::vector<bool>& held, ColMaj
   for (int r = 0; r < J.outerSize(); ++r) {
     for (RowMajorSparse::InnerIterator it(J, r); it; ++it) {
       const int c = static_cast<int>(it.col());
-      (held[static_cast<size_t>(c)] ? th : tf).emplace_back(r, index[static_cast<size_t>(c)],
-                                                              it.value());
+      (held[static_cast<size_t>(c)] ? th : tf)
+          .emplace_back(r, index[static_cast<size_t>(c)], it.value());
     }
   }
   Jf->resize(J.rows(), nf);
@@ -91,8 +91,8 @@ std::map<std::string, double> AbsorbedDimensions(
     const RowMajorSparse& J, const std::map<std::string, std::vector<int>>& rows_of,
     const std::vector<bool>& held, const AbsorbedOptions& options) {
   if (static_cast<Eigen::Index>(held.size()) != J.cols()) {
-    throw Error("AbsorbedDimensions: held has " + std::to_string(held.size()) +
-                " entries for " + std::to_string(J.cols()) + " columns");
+    throw Error("AbsorbedDimensions: held has " + std::to_string(held.size()) + " entries for " +
+                std::to_string(J.cols()) + " columns");
   }
   ColMajorSparse Jf, Jh;
   SplitColumns(J, held, &Jf, &Jh);

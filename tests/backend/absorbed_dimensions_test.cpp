@@ -1,19 +1,20 @@
 // The per-type redundancy of graphs whose only hold on the gauge is a loose prior: against a
 // dense SVD of the Jacobian and against the closed form, and unchanged by a 1e-12 relative
 // change of the inputs.
+#include "fusemap/backend/absorbed_dimensions.h"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
 #include <random>
 
-#include "fusemap/backend/absorbed_dimensions.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/core/so3.h"
 
 namespace fusemap {
 namespace {
 
-constexpr int kBlocks = 12;  // 3-vectors x_0 .. x_11
+constexpr int kBlocks = 12;      // 3-vectors x_0 .. x_11
 constexpr double kLoose = 1e-6;  // the prior's whitening: sigma 1e6
 
 /// A linear whitened graph: "step" rows W (x_{i+1} - x_i), "loop" rows W (x_j - x_i), a prior

@@ -40,9 +40,8 @@ struct AbsorbedOptions {
 /// a_g for each group of rows (rows_of: group -> its row indices of J); held[c] marks the
 /// columns split off (held.size() == J.cols(); all false gives the plain H^-1 with the
 /// regularization). Throws NumericError when H_ff cannot be factored or a figure is not finite.
-std::map<std::string, double> AbsorbedDimensions(const RowMajorSparse& J,
-                                                 const std::map<std::string, std::vector<int>>& rows_of,
-                                                 const std::vector<bool>& held,
-                                                 const AbsorbedOptions& options = {});
+std::map<std::string, double> AbsorbedDimensions(
+    const RowMajorSparse& J, const std::map<std::string, std::vector<int>>& rows_of,
+    const std::vector<bool>& held, const AbsorbedOptions& options = {});
 
 }  // namespace fusemap
