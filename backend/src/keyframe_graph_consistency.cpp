@@ -28,6 +28,14 @@ constexpr int kProbes = 32;            // Hutchinson probes for types above kExa
 constexpr double kMaxStep = 100.0;     // a calibration round changes a scale by at most this
 constexpr double kRegularize = 1e-10;  // of the largest diagonal entry of J_f^T J_f
 
+/// dof - absorbed, with what is within the rounding of the trace (1e-9 per dimension) of 0 taken
+/// as 0: a prior that only holds the gauge absorbs all of its dimension, and a remainder of
+/// 1e-15 would read as a chi^2 / redundancy of 1e7.
+double Redundancy(int dof, double absorbed) {
+  const double r = dof - absorbed;
+  return std::abs(r) <= 1e-9 * dof ? 0.0 : r;
+}
+
 /// Quantile of chi^2(m) at the standard normal quantile z (Wilson-Hilferty).
 double Chi2Quantile(double m, double z) {
   const double a = 2.0 / (9.0 * m);
@@ -83,7 +91,7 @@ ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
   for (const Factor* f : active) group.emplace_back(FactorTypeName(f->type));
   const std::map<std::string, double> absorbed =
       AbsorbedDimensions(active, group, /*apply_loss=*/true, &report.parameters);
-  for (auto& [name, c] : report.by_type) c.redundancy = c.dof - absorbed.at(name);
+  for (auto& [name, c] : report.by_type) c.redundancy = Redundancy(c.dof, absorbed.at(name));
   std::set<FactorType> types;
   for (const Factor* f : active) types.insert(f->type);
   for (const FactorType t : types) {
@@ -197,7 +205,8 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(FactorType type) {
   }
   if (step.dof == 0) return step;
   int parameters = 0;
-  step.redundancy = step.dof - AbsorbedDimensions(active, group, false, &parameters)["in"];
+  step.redundancy =
+      Redundancy(step.dof, AbsorbedDimensions(active, group, false, &parameters)["in"]);
   return step;
 }
 
