@@ -1,25 +1,16 @@
-// The one layout of a key frame's downsampled cloud from the odometry to the outputs: float x, y,
-// z, intensity per point (16 bytes, the cloud store's record and scratch-file layout). The
-// odometry makes it, the cloud store keeps it (moved, not converted) and hands it out shared, so
-// that loop closure, the map sharpness and the map writer read it in place.
+// The key frame's cloud records (fusemap/core/cloud_point.h) under the front end's names, and the
+// position of a point of either of the front end's formats.
 #pragma once
 
 #include <Eigen/Core>
-#include <memory>
-#include <vector>
+
+#include "fusemap/core/cloud_point.h"
 
 namespace fusemap::frontend {
 
-struct CloudPoint {
-  float x = 0.f, y = 0.f, z = 0.f;
-  float intensity = 0.f;
-  Eigen::Vector3d xyz() const { return {x, y, z}; }
-};
-static_assert(sizeof(CloudPoint) == 4 * sizeof(float), "CloudPoint is the store's 16-byte record");
-
-using CloudPoints = std::vector<CloudPoint>;
-/// A stored cloud, read-only: whoever holds it keeps it alive, also after the store let it go.
-using SharedCloud = std::shared_ptr<const CloudPoints>;
+using ::fusemap::CloudPoint;
+using ::fusemap::CloudPoints;
+using ::fusemap::SharedCloud;
 
 /// The position of a point of either format, in double precision.
 inline const Eigen::Vector3d& PositionOf(const Eigen::Vector3d& p) { return p; }
