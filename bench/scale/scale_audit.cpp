@@ -180,7 +180,7 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
     mc.count = poses.size();
     mc.T_w_l = poses;
     for (size_t k = 0; k < mc.count; ++k) mc.bounds_l.push_back(store->Bounds(static_cast<int>(k)));
-    mc.load = [&store](size_t k) { return store->Get(static_cast<int>(k)); };
+    mc.load = [&store](size_t k) { return store->Points(static_cast<int>(k)); };
     const std::string out = so.scratch_dir + "_map";
     const TiledMapSummary ts = WriteTiledMap(out, mc);
     std::printf(
@@ -193,17 +193,8 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
     MapClouds mc;
     mc.count = poses.size();
     mc.T_w_l = poses;
-    mc.load = [&odo](size_t k) {
-      std::vector<LidarPoint> points;
-      for (const frontend::CloudPoint& p : odo.keyframes()[k].points) {
-        LidarPoint q;
-        q.x = p.x;
-        q.y = p.y;
-        q.z = p.z;
-        q.intensity = p.intensity;
-        points.push_back(q);
-      }
-      return points;
+    mc.load = [&odo](size_t k) {  // the odometry's own records, not owned: odo outlives the map
+      return SharedCloud(SharedCloud(), &odo.keyframes()[k].points);
     };
     const std::vector<LidarPoint> map = BuildVoxelMap(mc, 0.2);
     std::printf("BuildVoxelMap: %zu points, %.1f s, peak RSS %.0f -> %.0f MiB\n", map.size(),

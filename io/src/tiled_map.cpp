@@ -104,7 +104,8 @@ Buckets BucketClouds(const MapClouds& clouds, const TiledMapOptions& options, si
       box = clouds.bounds_l[k];
     } else {
       ++*loads;
-      for (const LidarPoint& p : clouds.load(k)) {
+      const SharedCloud cloud = io_detail::LoadCloud(clouds, k);
+      for (const CloudPoint& p : *cloud) {
         const Eigen::Vector3f v(p.x, p.y, p.z);
         if (v.allFinite()) box.extend(v);
       }
@@ -138,7 +139,8 @@ void BuildTile(int ix, int iy, const std::vector<size_t>& cloud_ids, const MapCl
     ++out->loads;
     const Eigen::Matrix3d R = clouds.T_w_l[k].R();
     const Eigen::Vector3d t = clouds.T_w_l[k].p;
-    for (const LidarPoint& p : clouds.load(k)) {
+    const SharedCloud cloud = io_detail::LoadCloud(clouds, k);
+    for (const CloudPoint& p : *cloud) {
       const Eigen::Vector3d q = R * Eigen::Vector3d(p.x, p.y, p.z) + t;
       if (!q.allFinite()) continue;
       if (TileOf(q.x(), inv_ov, per_tile) != ix || TileOf(q.y(), inv_ov, per_tile) != iy) continue;

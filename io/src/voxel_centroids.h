@@ -1,16 +1,28 @@
 // Voxel centroids in first-seen order: the one accumulator of fusemap's maps (the tiles, the
-// overview and the single map.pcd of io/tiled_map.h).
+// overview and the single map.pcd of io/tiled_map.h), and the checked load of a cloud they read.
 #pragma once
 
 #include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
+#include "fusemap/core/error.h"
 #include "fusemap/core/types.h"
+#include "fusemap/io/tiled_map.h"
 
 namespace fusemap::io_detail {
+
+/// Cloud k of `clouds`, shared: held by the caller while it reads the records (Error when the
+/// loader gives none).
+inline SharedCloud LoadCloud(const MapClouds& clouds, size_t k) {
+  SharedCloud cloud = clouds.load(k);
+  if (!cloud)
+    throw Error("map writer: the loader gave no cloud for key frame " + std::to_string(k));
+  return cloud;
+}
 
 class VoxelCentroids {
  public:

@@ -20,7 +20,8 @@ std::vector<LidarPoint> BuildVoxelMap(const MapClouds& clouds, double voxel_m) {
   for (size_t k = 0; k < clouds.count; ++k) {
     const Eigen::Matrix3d R = clouds.T_w_l[k].R();
     const Eigen::Vector3d t = clouds.T_w_l[k].p;
-    for (const LidarPoint& p : clouds.load(k)) {
+    const SharedCloud cloud = io_detail::LoadCloud(clouds, k);
+    for (const CloudPoint& p : *cloud) {
       const Eigen::Vector3d q = R * Eigen::Vector3d(p.x, p.y, p.z) + t;
       if (q.allFinite()) map.Add(q, p.intensity);
     }

@@ -29,10 +29,6 @@ class SharedCloudStore {
     std::lock_guard<std::mutex> lock(mutex_);
     return store_.Points(id);
   }
-  std::vector<LidarPoint> Get(int id) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return store_.Get(id);
-  }
   /// Read once every cloud is in (no lock: Put has ended).
   const Eigen::AlignedBox3f& Bounds(int id) const { return store_.Bounds(id); }
   const frontend::KeyFrameStoreStats& stats() const { return store_.stats(); }

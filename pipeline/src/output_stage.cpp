@@ -37,7 +37,7 @@ MapClouds PlacedClouds(const std::vector<StampedPose>& kf_traj, const SE3& T_b_l
                        SharedCloudStore& store) {
   MapClouds clouds;
   clouds.count = kf_traj.size();
-  clouds.load = [&store](size_t k) { return store.Get(static_cast<int>(k)); };
+  clouds.load = [&store](size_t k) { return store.Points(static_cast<int>(k)); };
   for (size_t k = 0; k < kf_traj.size(); ++k) {
     clouds.T_w_l.push_back(SE3(kf_traj[k].q, kf_traj[k].p) * T_b_l);
     clouds.bounds_l.push_back(store.Bounds(static_cast<int>(k)));
@@ -52,7 +52,7 @@ void WriteMap(const fs::path& partial, const MapConfig& config, const MapClouds&
     to.tile_size_m = config.tile_size_m;
     to.tile_voxel_m = config.voxel_m;
     to.overview_voxel_m = config.overview_voxel_m;
-    to.threads = 2;  // the store reads under its mutex; transforming and voxelizing run in parallel
+    to.threads = 2;  // the store hands out under its mutex; reading the records runs in parallel
     const TiledMapSummary tiles = WriteTiledMap(partial.string(), clouds, to);
     result->map_points = tiles.overview_points;
     result->map_tiles = tiles.tiles.size();

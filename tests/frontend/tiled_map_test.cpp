@@ -53,12 +53,19 @@ std::vector<std::vector<std::string>> ReadCsv(const fs::path& path) {
   return rows;
 }
 
+// The clouds as the store keeps them (x, y, z, intensity records), each shared by the loader.
 MapClouds FromVectors(const std::vector<std::vector<LidarPoint>>& clouds,
                       const std::vector<SE3>& poses) {
+  std::vector<SharedCloud> records;
+  for (const std::vector<LidarPoint>& c : clouds) {
+    CloudPoints r;
+    for (const LidarPoint& p : c) r.push_back({p.x, p.y, p.z, p.intensity});
+    records.push_back(std::make_shared<const CloudPoints>(std::move(r)));
+  }
   MapClouds mc;
   mc.count = clouds.size();
   mc.T_w_l = poses;
-  mc.load = [&clouds](size_t k) { return clouds[k]; };
+  mc.load = [records](size_t k) { return records[k]; };
   return mc;
 }
 
@@ -154,7 +161,7 @@ TEST(TiledMap, OverviewHasOnePointPerOverviewVoxelAndTilesAreFiner) {
   mc.count = 2;
   mc.T_w_l = {SE3(), SE3(Eigen::Quaterniond::Identity(), {10.0, 0.0, 0.0})};
   mc.bounds_l = {store.Bounds(0), store.Bounds(1)};
-  mc.load = [&store](size_t k) { return store.Get(static_cast<int>(k)); };
+  mc.load = [&store](size_t k) { return store.Points(static_cast<int>(k)); };
   const TiledMapSummary s = WriteTiledMap(out.string(), mc, o);
   // 20 / 2 = 10 overview voxels per axis; 20 / 0.25 = 80 tile voxels per axis.
   EXPECT_EQ(s.overview_points, 100u);
@@ -240,6 +247,17 @@ TEST(TiledMap, BadOptionsAreConfigErrors) {
   mc.T_w_l = {SE3()};
   o.tile_voxel_m = 0.1;
   EXPECT_THROW(WriteTiledMap("/nonexistent", mc, o), Error);
+}
+
+TEST(TiledMap, ALoaderGivingNoCloudIsAnError) {
+  const fs::path out = Scratch("no_cloud");
+  MapClouds mc;
+  mc.count = 1;
+  mc.T_w_l = {SE3()};
+  mc.load = [](size_t) { return SharedCloud(); };
+  EXPECT_THROW(WriteTiledMap(out.string(), mc, TiledMapOptions{}), Error);
+  EXPECT_THROW(BuildVoxelMap(mc, 0.5), Error);
+  fs::remove_all(out);
 }
 
 TEST(VoxelMap, VoxelFilteredMapRoundTripsThroughPcd) {

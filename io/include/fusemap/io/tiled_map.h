@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "fusemap/core/cloud_point.h"
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
 
@@ -30,7 +31,9 @@ struct TiledMapOptions {
 /// The key-frame clouds: cloud k (lidar frame) is placed in the world by T_w_l[k].
 struct MapClouds {
   size_t count = 0;
-  std::function<std::vector<LidarPoint>(size_t k)> load;
+  /// Cloud k's records, shared and read in place (e.g. the cloud store's own, not a copy); the
+  /// writers hold each only while they read it.
+  std::function<SharedCloud(size_t k)> load;
   std::vector<SE3> T_w_l;
   /// Bounds of each cloud in its lidar frame (KeyFrameCloudStore::Bounds): tiles are assigned
   /// without loading. Empty: every cloud is loaded once more to find them.
