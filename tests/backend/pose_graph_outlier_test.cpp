@@ -104,7 +104,7 @@ TEST(PoseGraphOutliers, GncDropsFalseLoopsWhereTheStatedNoiseIsTooLoose) {
   RecordProperty("gnc_dropped", rg.gnc_rejected);
   // At least as many loops dropped as there are false ones.
   EXPECT_GE(rg.gnc_rejected, true_loops / 10);
-  // Within 2x the clean error with GNC (the must-show), beyond it with the Cauchy loss.
+  // Within 2x the clean error with GNC, beyond it with the Cauchy loss.
   EXPECT_LT(gnc_ape, 2.0 * clean_ape) << "clean " << clean_ape << " m";
   EXPECT_GT(cauchy_ape, 2.0 * clean_ape) << "clean " << clean_ape << " m";
 }
