@@ -114,18 +114,8 @@ nlohmann::json Run(const std::string& bag, const std::string& yaml, const std::s
 // process). The trajectory follows the fixes in part, which removes the slowest error, so this
 // is a lower bound of the errors' correlation time.
 double PrintFixCorrelation(const SensorLog& log, const Trajectory& kf, double* slow_share) {
-  const Geodetic origin{log.gnss[0].lat_deg, log.gnss[0].lon_deg, log.gnss[0].alt_m};
   std::vector<Vector2d> e;
-  for (const GnssFix& g : log.gnss) {
-    auto it = std::lower_bound(kf.t_ns.begin(), kf.t_ns.end(), g.t_ns);
-    if (it == kf.t_ns.begin() || it == kf.t_ns.end()) continue;
-    const size_t i = static_cast<size_t>(it - kf.t_ns.begin());
-    const double s = static_cast<double>(g.t_ns - kf.t_ns[i - 1]) /
-                     static_cast<double>(kf.t_ns[i] - kf.t_ns[i - 1]);
-    const Vector2d p =
-        (1.0 - s) * kf.T_w_b[i - 1].block<2, 1>(0, 3) + s * kf.T_w_b[i].block<2, 1>(0, 3);
-    e.push_back(GeodeticToEnu(origin, {g.lat_deg, g.lon_deg, g.alt_m}).head<2>() - p);
-  }
+  for (const AtFix& a : AtFixes(log, kf)) e.push_back(a.fix - a.kf);
   if (e.size() < 20) return 0.0;
   Vector2d mean = Vector2d::Zero();
   for (const Vector2d& x : e) mean += x / static_cast<double>(e.size());

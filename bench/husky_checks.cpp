@@ -12,17 +12,9 @@
 #include "fusemap/io/geodetic.h"
 
 namespace fusemap {
-namespace {
 
 using Eigen::Vector2d;
 
-struct AtFix {
-  double t_s = 0.0;       ///< since the first fix
-  Vector2d fix, kf;       ///< ENU fix, interpolated key-frame position
-  Eigen::Matrix3d R_w_b;  ///< the nearer key frame's rotation
-};
-
-// Every fix inside the span of kf, with the key frames' position at its time.
 std::vector<AtFix> AtFixes(const SensorLog& log, const Trajectory& kf) {
   const Geodetic origin{log.gnss[0].lat_deg, log.gnss[0].lon_deg, log.gnss[0].alt_m};
   std::vector<AtFix> out;
@@ -41,8 +33,6 @@ std::vector<AtFix> AtFixes(const SensorLog& log, const Trajectory& kf) {
   }
   return out;
 }
-
-}  // namespace
 
 Rigid2 FitRigid2(const std::vector<Vector2d>& src, const std::vector<Vector2d>& dst) {
   Vector2d ms = Vector2d::Zero(), md = Vector2d::Zero();

@@ -13,6 +13,16 @@
 
 namespace fusemap {
 
+struct AtFix {
+  double t_s = 0.0;         ///< since the first fix
+  Eigen::Vector2d fix, kf;  ///< ENU fix, interpolated key-frame position
+  Eigen::Matrix3d R_w_b;    ///< the nearer key frame's rotation
+};
+
+/// Every fix inside the span of kf, with the key frames' position at its time (ENU at the first
+/// fix).
+std::vector<AtFix> AtFixes(const SensorLog& log, const Trajectory& kf);
+
 /// 2-D rigid fit dst ~ R src + t (least squares, no scale).
 struct Rigid2 {
   Eigen::Matrix2d R = Eigen::Matrix2d::Identity();
