@@ -57,17 +57,9 @@ std::vector<LidarPoint> RandomCloud(size_t n, uint32_t seed) {
   return pts;
 }
 
-void ExpectSameXyzi(const std::vector<LidarPoint>& a, const std::vector<LidarPoint>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].x, b[i].x);
-    EXPECT_EQ(a[i].y, b[i].y);
-    EXPECT_EQ(a[i].z, b[i].z);
-    EXPECT_EQ(a[i].intensity, b[i].intensity);
-  }
-}
-
-void ExpectSameXyzi(const std::vector<LidarPoint>& a, const CloudPoints& b) {
+// `b`: LidarPoints or the store's records; their x, y, z and intensity must be `a`'s.
+template <class Points>
+void ExpectSameXyzi(const std::vector<LidarPoint>& a, const Points& b) {
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].x, b[i].x);
