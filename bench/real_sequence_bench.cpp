@@ -27,6 +27,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "fusemap/core/conventions.h"
@@ -192,7 +193,7 @@ int main(int argc, char** argv) {
   pipeline::LidarPriorSpread prior_spread;  // as `fusemap run --odometry` (lidar_spread)
   size_t prior_kf_scan = 0;
   for (size_t i = 0; i < n; ++i) {
-    const frontend::OdometryStep s = odo.Process(scans[i], {}, use_prior ? &prior[i] : nullptr);
+    frontend::OdometryStep s = odo.Process(scans[i], {}, use_prior ? &prior[i] : nullptr);
     if (verbose) {
       const SE3 rel = (i > 0 ? peer[i - 1].Inverse() * peer[i] : SE3());
       if (s.status != frontend::ScanStatus::kSkipped && !used_est.empty()) {
@@ -229,7 +230,7 @@ int main(int argc, char** argv) {
     }
     if (s.keyframe) {
       const frontend::KeyFrame& kf = odo.keyframes().back();
-      store.Put(static_cast<int>(kf_scan.size()), frontend::CloudPoints(kf.points));
+      store.Put(static_cast<int>(kf_scan.size()), std::move(s.keyframe_points));
       pipeline::KeyFrameInput in;
       in.t_ns = kf.t_ns;
       in.odo_body = kf.T_w_l;

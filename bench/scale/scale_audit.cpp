@@ -105,9 +105,11 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
     tenth_front += dt;
     if (step.keyframe) {
       const frontend::KeyFrame& kf = odo.keyframes().back();
-      kf_points += kf.points.size();
+      // With the store the odometry keeps none: the step hands them out.
+      const frontend::CloudPoints& points = store ? step.keyframe_points : kf.points;
+      kf_points += points.size();
       if (store) {
-        store->Put(kf.id, frontend::CloudPoints(kf.points));
+        store->Put(kf.id, frontend::CloudPoints(points));
         kf_bytes =
             store->stats().resident_bytes + odo.keyframes().size() * sizeof(frontend::KeyFrame);
       } else {
@@ -115,7 +117,7 @@ int Drive(double length_m, int beams, double az_deg, bool use_store) {
             kf.points.capacity() * sizeof(frontend::CloudPoint) + sizeof(frontend::KeyFrame);
       }
       std::vector<Eigen::Vector3d> pts;
-      for (const auto& p : kf.points) pts.emplace_back(p.x, p.y, p.z);
+      for (const auto& p : points) pts.emplace_back(p.x, p.y, p.z);
       // What LoopCloser keeps per key frame: points at 0.2 m, source at 1 m, the descriptor.
       closer_bytes += (store ? 0
                              : (frontend::VoxelDownsample(pts, 0.2).size() +

@@ -153,14 +153,12 @@ void LidarOdometry::StartSegment(const std::vector<Eigen::Vector3d>& pts,
   step->T_w_l = T_w_l;
   step->segment = segment_;
   AddKeyFrame(pts, intensity, T_w_l, t_ns,
-              keyframes_.empty() ? Matrix6d::Zero() : NewSegmentInformation());
-  step->keyframe = true;
-  step->keyframe_id = keyframes_.back().id;
+              keyframes_.empty() ? Matrix6d::Zero() : NewSegmentInformation(), step);
 }
 
 void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
                                 const std::vector<float>& intensity, const SE3& T_w_l, int64_t t_ns,
-                                const Matrix6d& information) {
+                                const Matrix6d& information, OdometryStep* step) {
   KeyFrame kf;
   kf.id = static_cast<int>(keyframes_.size());
   kf.t_ns = t_ns;
@@ -168,15 +166,16 @@ void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
   kf.information = information;
   kf.T_prev_this = keyframes_.empty() ? SE3() : keyframes_.back().T_w_l.Inverse() * T_w_l;
   kf.segment = segment_;
-  if (!options_.keep_keyframe_points && !keyframes_.empty()) {
-    CloudPoints().swap(keyframes_.back().points);
-  }
+  // Written once, where they stay: the key frame's own, or the step's to hand on.
+  CloudPoints& points = options_.keep_keyframe_points ? kf.points : step->keyframe_points;
   const std::vector<uint32_t> keep = VoxelDownsampleIndices(points_l, options_.keyframe_voxel);
-  kf.points.reserve(keep.size());
+  points.reserve(keep.size());
   for (uint32_t i : keep) {
-    kf.points.push_back({static_cast<float>(points_l[i].x()), static_cast<float>(points_l[i].y()),
-                         static_cast<float>(points_l[i].z()), intensity[i]});
+    points.push_back({static_cast<float>(points_l[i].x()), static_cast<float>(points_l[i].y()),
+                      static_cast<float>(points_l[i].z()), intensity[i]});
   }
+  step->keyframe = true;
+  step->keyframe_id = kf.id;
   keyframes_.push_back(std::move(kf));
 
   // Local map: all deskewed points of the key frame, moved into the map frame as they are
@@ -188,16 +187,6 @@ void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
     map_keyframes_.pop_front();
   }
   map_.Update();
-}
-
-CloudPoints LidarOdometry::TakeKeyFramePoints(int id) {
-  if (id < 0 || id >= static_cast<int>(keyframes_.size())) {
-    throw Error("LidarOdometry::TakeKeyFramePoints: no key frame " + std::to_string(id) + " of " +
-                std::to_string(keyframes_.size()));
-  }
-  CloudPoints points;
-  points.swap(keyframes_[static_cast<size_t>(id)].points);
-  return points;
 }
 
 }  // namespace fusemap::frontend

@@ -196,10 +196,8 @@ void LidarOdometry::PlaceByPrior(ScanWarning failed, const ScanPoints& sp, doubl
   Moved(step->T_w_l, dt, T_prior_l, t_ns);
   // Always a key frame: the prior's odometry factor carries it in the back end, and its points
   // in the local map give the next scans more to register against.
-  AddKeyFrame(sp.pts, sp.intensity, step->T_w_l, t_ns, NewSegmentInformation());
+  AddKeyFrame(sp.pts, sp.intensity, step->T_w_l, t_ns, NewSegmentInformation(), step);
   keyframes_.back().placed_by_prior = true;
-  step->keyframe = true;
-  step->keyframe_id = keyframes_.back().id;
 }
 
 void LidarOdometry::Moved(const SE3& T_w_l, double dt, const SE3* T_prior_l, int64_t t_ns) {
@@ -245,9 +243,7 @@ void LidarOdometry::Accept(const ScanPoints& sp, double dt, const SE3* T_prior_l
   if (since_kf.p.norm() >= options_.keyframe_distance ||
       so3::LogQ(since_kf.q).norm() >= options_.keyframe_angle_deg * M_PI / 180.0) {
     AddKeyFrame(sp.pts, sp.intensity, step->T_w_l, t_ns,
-                reg.information + DegenerateInformation(reg, degenerate_sigma));
-    step->keyframe = true;
-    step->keyframe_id = keyframes_.back().id;
+                reg.information + DegenerateInformation(reg, degenerate_sigma), step);
   }
 }
 

@@ -5,6 +5,7 @@
 #include <exception>
 #include <filesystem>
 #include <thread>
+#include <utility>
 
 #include "bounded_queue.h"
 #include "fusemap/core/conventions.h"
@@ -205,12 +206,12 @@ std::optional<KeyFrameInput> FrontEnd::Step(size_t i, bool back_end_busy) {
   }
   scan_s_.push_back(Seconds(t_scan));
   std::optional<KeyFrameInput> out;
-  if (step.keyframe) out = MakeKeyFrame(step, i);
+  if (step.keyframe) out = MakeKeyFrame(std::move(step), i);
   scan_keyframes_.push_back(keyframes());
   return out;
 }
 
-KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t scan) {
+KeyFrameInput FrontEnd::MakeKeyFrame(frontend::OdometryStep&& step, size_t scan) {
   if (step.keyframe_id != keyframes()) {
     throw Error("front end: key frame " + std::to_string(step.keyframe_id) + " after " +
                 std::to_string(keyframes()) + " key frames");
@@ -250,7 +251,7 @@ KeyFrameInput FrontEnd::MakeKeyFrame(const frontend::OdometryStep& step, size_t 
         CutKeyFrameSlices(log_, has_imu_, has_imu_ && has_wheel_, prev_keyframe_ns_, in.t_ns);
   }
   prev_keyframe_ns_ = in.t_ns;
-  clouds_->Put(in.id, odometry_->TakeKeyFramePoints(in.id));  // moved: the store's layout
+  clouds_->Put(in.id, std::move(step.keyframe_points));  // the step's, moved: the store's layout
   in.cloud = CloudHandle{clouds_.get(), in.id};
   keyframe_scan_.push_back(scan);
   return in;

@@ -62,7 +62,8 @@ class FrontEnd {
   void Summarize(RunResult* result) const;
 
  private:
-  KeyFrameInput MakeKeyFrame(const frontend::OdometryStep& step, size_t scan);
+  /// The key frame `step` made, its points (step.keyframe_points) moved into the store.
+  KeyFrameInput MakeKeyFrame(frontend::OdometryStep&& step, size_t scan);
 
   const SensorLog& log_;
   const LidarRunInputs& inputs_;

@@ -290,21 +290,17 @@ TEST(KeyFrameStore, OdometryWithoutOldKeyFramePointsGivesTheSamePoses) {
     const OdometryStep sb = release.Process(scan);
     ASSERT_EQ(sa.keyframe, sb.keyframe) << "scan " << i;
     EXPECT_EQ((sa.T_w_l.p - sb.T_w_l.p).norm(), 0.0) << "scan " << i;
-    if (sb.keyframe) store.Put(sb.keyframe_id, CloudPoints(release.keyframes().back().points));
+    // The step hands out the points it made (none from the keeping odometry's steps).
+    EXPECT_TRUE(sa.keyframe_points.empty()) << "scan " << i;
+    EXPECT_EQ(sb.keyframe_points.empty(), !sb.keyframe) << "scan " << i;
+    if (sb.keyframe) store.Put(sb.keyframe_id, CloudPoints(sb.keyframe_points));
   }
   ASSERT_GE(keep.keyframes().size(), 3u);
   ASSERT_EQ(keep.keyframes().size(), release.keyframes().size());
   for (size_t k = 0; k < keep.keyframes().size(); ++k) {
-    const bool newest = k + 1 == release.keyframes().size();
-    EXPECT_EQ(release.keyframes()[k].points.empty(), !newest) << "key frame " << k;
+    EXPECT_TRUE(release.keyframes()[k].points.empty()) << "key frame " << k;
     ExpectSameXyzi(store.Get(static_cast<int>(k)), keep.keyframes()[k].points);
   }
-  // Taking the newest key frame's points hands them over and leaves none behind.
-  const int newest = static_cast<int>(release.keyframes().size()) - 1;
-  const CloudPoints taken = release.TakeKeyFramePoints(newest);
-  ExpectSameXyzi(store.Get(newest), taken);
-  EXPECT_TRUE(release.keyframes().back().points.empty());
-  EXPECT_THROW(release.TakeKeyFramePoints(newest + 1), Error);
 }
 
 TEST(KeyFrameStore, LoopCloserWithACloudSourceFindsTheSameLoop) {

@@ -35,8 +35,8 @@ struct OdometryOptions {
   double keyframe_distance = 2.0;    ///< [m]
   double keyframe_angle_deg = 10.0;  ///< [deg]
   int local_map_keyframes = 20;      ///< key frames in the local map
-  /// false: only the newest key frame keeps its points (hand them on, e.g. to a
-  /// KeyFrameCloudStore, right after the step that made it); older key frames keep pose,
+  /// false: a key frame's points are not kept but handed out in the step that made it
+  /// (OdometryStep::keyframe_points, e.g. for a KeyFrameCloudStore); the key frames keep pose,
   /// information and stamp, so memory no longer grows with the clouds of the drive.
   bool keep_keyframe_points = true;
   int map_min_points = 5;  ///< points a map voxel needs to become a plane
@@ -152,6 +152,10 @@ struct OdometryStep {
   RegistrationResult registration;
   bool keyframe = false;
   int keyframe_id = -1;
+  /// With keep_keyframe_points false, the points of the key frame this scan made (KeyFrame::
+  /// points), moved out of the odometry, which keeps none; empty otherwise (then they are in
+  /// keyframes()).
+  CloudPoints keyframe_points;
   size_t num_input = 0;    ///< points in the scan
   size_t num_dropped = 0;  ///< non-finite or out of range
   size_t num_source = 0;   ///< registered (downsampled) points
@@ -169,7 +173,7 @@ struct KeyFrame {
   int64_t t_ns = 0;
   SE3 T_w_l;  ///< odometry estimate
   /// Deskewed, lidar frame, keyframe_voxel-downsampled: the cloud store's layout, so that it can
-  /// take them as they are (LidarOdometry::TakeKeyFramePoints).
+  /// take them as they are (OdometryStep::keyframe_points). Empty with keep_keyframe_points false.
   CloudPoints points;
   /// Registration information of this key frame against the local map, in the tangent of the
   /// relative pose T_prev_this (see RegistrationResult); zero for the first.
@@ -222,9 +226,6 @@ class LidarOdometry {
                        const SE3* T_prior_l = nullptr);
 
   const std::vector<KeyFrame>& keyframes() const { return keyframes_; }
-  /// Moves the points of key frame `id` out (its `points` are empty afterwards), for a store
-  /// that keeps them; Error for an unknown id.
-  CloudPoints TakeKeyFramePoints(int id);
   const OdometryWarnings& warnings() const { return warnings_; }
   const VoxelPlaneMap& local_map() const { return map_; }
   const OdometryOptions& options() const { return options_; }
@@ -283,9 +284,11 @@ class LidarOdometry {
   /// Starts a new local map at `T_w_l` with this scan's points as its first key frame.
   void StartSegment(const std::vector<Eigen::Vector3d>& pts, const std::vector<float>& intensity,
                     const SE3& T_w_l, int64_t t_ns, OdometryStep* step);
+  /// A key frame at T_w_l, its points downsampled into it (or, keep_keyframe_points false,
+  /// into step->keyframe_points), all of them into the local map; marks the step.
   void AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
                    const std::vector<float>& intensity, const SE3& T_w_l, int64_t t_ns,
-                   const Matrix6d& information);
+                   const Matrix6d& information, OdometryStep* step);
 
   OdometryOptions options_;
   SE3 T_w_l0_;
