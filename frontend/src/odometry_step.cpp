@@ -1,4 +1,4 @@
-// LidarOdometry::Process and its steps: the prediction, the valid points and their deskew, the
+// LidarOdometry::Process and its steps: the prediction, the valid points deskewed, the
 // first scan, the registration's outcome (tracked, placed by the prior, skipped, new segment).
 #include <tbb/parallel_for.h>
 
@@ -44,58 +44,91 @@ SE3 LidarOdometry::Predict(double dt, SampleSpan<ImuSample> imu, const SE3* T_pr
   return T_last_ * T_delta;
 }
 
-void LidarOdometry::ValidPoints(const LidarScan& scan, ScanPoints* sp) const {
+namespace {
+constexpr size_t kBlock = 8192;  // points per parallel block
+
+// One block of a scan: its valid points and the extremes of their times, ties to the earlier
+// point, so that the blocks folded in order give what one pass over the scan finds.
+struct ValidBlock {
+  size_t kept = 0;
+  size_t offset = 0;  // of its first valid point among all of the scan's
+  float tmin = 0.f, tmax = 0.f;
+  void Add(float t) {
+    tmin = kept == 0 ? t : std::min(tmin, t);
+    tmax = kept == 0 ? t : std::max(tmax, t);
+    ++kept;
+  }
+};
+
+// The blocks' offsets, and their time extremes folded in point order into *all.
+void FoldBlocks(std::vector<ValidBlock>* blocks, ValidBlock* all) {
+  for (ValidBlock& b : *blocks) {
+    b.offset = all->kept;
+    if (b.kept == 0) continue;
+    all->tmin = all->kept == 0 ? b.tmin : std::min(all->tmin, b.tmin);
+    all->tmax = all->kept == 0 ? b.tmax : std::max(all->tmax, b.tmax);
+    all->kept += b.kept;
+  }
+}
+}  // namespace
+
+SweepMotion LidarOdometry::Sweep(SampleSpan<ImuSample> imu, int64_t t_ns, float tmin,
+                                 float tmax) const {
+  return options_.use_imu && !imu.empty()
+             ? SweepMotion::FromImu(imu, t_ns, tmin, tmax, options_.T_b_l, v_l_, options_.gyro_bias)
+             : SweepMotion::ConstantVelocity(v_l_, omega_l_, tmin, tmax);
+}
+
+void LidarOdometry::ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu,
+                                ScanPoints* sp) const {
   const double min_range = MinRange(scan);
   const double rmin2 = min_range * min_range;
   const double rmax2 = options_.max_range * options_.max_range;
   const bool have_times = scan.has_point_times;
   const bool derive_times = !have_times && options_.azimuth_times;
-  sp->timed = have_times || derive_times;
   const double az_scale =
       (options_.clockwise ? -1.0 : 1.0) * options_.sweep_period_s / (2.0 * M_PI);
-  // Validity and times in parallel, then an in-order compaction.
+  // Validity and times in parallel blocks; then each valid point, deskewed when it can be, is
+  // written in order straight to its place.
   const size_t n_in = scan.points.size();
   std::vector<uint8_t> keep(n_in, 0);
   std::vector<float> t_all(n_in, 0.f);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, n_in, 8192),
-                    [&](const tbb::blocked_range<size_t>& r) {
-                      for (size_t i = r.begin(); i < r.end(); ++i) {
-                        const LidarPoint& p = scan.points[i];
-                        const double x = p.x, y = p.y, z = p.z;
-                        const double r2 = x * x + y * y + z * z;
-                        if (!std::isfinite(r2) || r2 < rmin2 || r2 > rmax2) continue;
-                        if (have_times) {
-                          if (!std::isfinite(p.dt_s)) continue;
-                          t_all[i] = p.dt_s;
-                        } else if (derive_times) {
-                          t_all[i] = static_cast<float>(az_scale * std::atan2(y, x));
-                        }
-                        keep[i] = 1;
-                      }
-                    });
-  sp->pts.reserve(n_in);
-  sp->times.reserve(n_in);
-  sp->intensity.reserve(n_in);
-  for (size_t i = 0; i < n_in; ++i) {
-    if (!keep[i]) continue;
-    const LidarPoint& p = scan.points[i];
-    sp->pts.emplace_back(p.x, p.y, p.z);
-    sp->times.push_back(t_all[i]);
-    sp->intensity.push_back(std::isfinite(p.intensity) ? p.intensity : 0.f);
+  std::vector<ValidBlock> blocks((n_in + kBlock - 1) / kBlock);
+  tbb::parallel_for(size_t{0}, blocks.size(), [&](size_t b) {
+    for (size_t i = b * kBlock; i < std::min(n_in, (b + 1) * kBlock); ++i) {
+      const LidarPoint& p = scan.points[i];
+      const double x = p.x, y = p.y, z = p.z;
+      const double r2 = x * x + y * y + z * z;
+      if (!std::isfinite(r2) || r2 < rmin2 || r2 > rmax2) continue;
+      if (have_times) {
+        if (!std::isfinite(p.dt_s)) continue;
+        t_all[i] = p.dt_s;
+      } else if (derive_times) {
+        t_all[i] = static_cast<float>(az_scale * std::atan2(y, x));
+      }
+      keep[i] = 1;
+      blocks[b].Add(t_all[i]);
+    }
+  });
+  ValidBlock all;
+  FoldBlocks(&blocks, &all);
+  // To the scan stamp (constant velocity, or the gyro); the first scan defines the map as it is.
+  SweepMotion motion;
+  if (options_.deskew && (have_times || derive_times) && initialized_ && all.kept > 0) {
+    motion = Sweep(imu, scan.t_ns, all.tmin, all.tmax);
   }
-}
-
-void LidarOdometry::Deskew(SampleSpan<ImuSample> imu, int64_t t_ns, ScanPoints* sp) const {
-  float tmin = sp->times[0], tmax = sp->times[0];
-  for (float t : sp->times) {
-    tmin = std::min(tmin, t);
-    tmax = std::max(tmax, t);
-  }
-  const SweepMotion motion =
-      options_.use_imu && !imu.empty()
-          ? SweepMotion::FromImu(imu, t_ns, tmin, tmax, options_.T_b_l, v_l_, options_.gyro_bias)
-          : SweepMotion::ConstantVelocity(v_l_, omega_l_, tmin, tmax);
-  DeskewPoints(sp->pts, sp->times, motion);
+  sp->pts.resize(all.kept);
+  sp->intensity.resize(all.kept);
+  tbb::parallel_for(size_t{0}, blocks.size(), [&](size_t b) {
+    size_t o = blocks[b].offset;
+    for (size_t i = b * kBlock; i < std::min(n_in, (b + 1) * kBlock); ++i) {
+      if (!keep[i]) continue;
+      const LidarPoint& p = scan.points[i];
+      const Eigen::Vector3d x(p.x, p.y, p.z);
+      sp->pts[o] = motion.IsIdentity() ? x : motion.At(t_all[i]) * x;
+      sp->intensity[o++] = std::isfinite(p.intensity) ? p.intensity : 0.f;
+    }
+  });
 }
 
 OdometryStep LidarOdometry::Process(const LidarScan& scan, SampleSpan<ImuSample> imu,
@@ -114,13 +147,12 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, SampleSpan<ImuSample>
   }
 
   ScanPoints sp;
-  ValidPoints(scan, &sp);
+  ValidPoints(scan, imu, &sp);
   step.num_dropped = scan.points.size() - sp.pts.size();
   warnings_.dropped_points += step.num_dropped;
   if (sp.pts.empty()) {
     return Skipped(step, ScanWarning::kNoFinitePoints, &warnings_.no_finite_points);
   }
-  if (options_.deskew && sp.timed && initialized_) Deskew(imu, scan.t_ns, &sp);  // to the stamp
 
   const std::vector<Eigen::Vector3d> source = Source(sp.pts, &step);
   step.num_source = source.size();

@@ -231,18 +231,20 @@ class LidarOdometry {
   const OdometryOptions& options() const { return options_; }
 
  private:
-  /// A scan's valid points (finite, within range), their times and intensities.
+  /// A scan's valid points (finite, within range), deskewed, and their intensities.
   struct ScanPoints {
     std::vector<Eigen::Vector3d> pts;
-    std::vector<float> times, intensity;
-    bool timed = false;  ///< per-point times given or derived from the azimuth
+    std::vector<float> intensity;
   };
   /// This scan's prediction (T_w_l0 for the first): constant velocity, the gyro's rotation when
   /// asked, the prior's motion since the last placed scan when given.
   SE3 Predict(double dt, SampleSpan<ImuSample> imu, const SE3* T_prior_l) const;
-  void ValidPoints(const LidarScan& scan, ScanPoints* sp) const;
-  /// Deskews sp->pts to the scan stamp t_ns (constant velocity, or the gyro).
-  void Deskew(SampleSpan<ImuSample> imu, int64_t t_ns, ScanPoints* sp) const;
+  /// The valid points of `scan`, each deskewed to the scan stamp as it is written when the
+  /// options ask for it and the points have times (given or from the azimuth), except for the
+  /// first scan, which defines the map.
+  void ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu, ScanPoints* sp) const;
+  /// The lidar's motion over the sweep [tmin, tmax] about t_ns: constant velocity, or the gyro.
+  SweepMotion Sweep(SampleSpan<ImuSample> imu, int64_t t_ns, float tmin, float tmax) const;
   /// The first usable scan: the map's voxel from its size (adapt_to_scan), the first segment.
   void Initialize(const ScanPoints& sp, const SE3* T_prior_l, int64_t t_ns, OdometryStep* step);
   /// A scan not registered: skipped, or (after max_failures_before_reset) a new segment.
