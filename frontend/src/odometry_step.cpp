@@ -47,8 +47,9 @@ SE3 LidarOdometry::Predict(double dt, SampleSpan<ImuSample> imu, const SE3* T_pr
 namespace {
 constexpr size_t kBlock = 8192;  // points per parallel block
 
-// One block of a scan: its valid points and the extremes of their times, ties to the earlier
-// point, so that the blocks folded in order give what one pass over the scan finds.
+// One block of a scan: its valid points and (Add, when they are deskewed) the extremes of their
+// times, ties to the earlier point, so that the blocks folded in order give what one pass over
+// the scan finds.
 struct ValidBlock {
   size_t kept = 0;
   size_t offset = 0;  // of its first valid point among all of the scan's
@@ -94,7 +95,10 @@ void LidarOdometry::ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu
   std::vector<uint8_t> keep(n_in, 0);
   std::vector<float> t_all(n_in, 0.f);
   std::vector<ValidBlock> blocks((n_in + kBlock - 1) / kBlock);
+  // To the scan stamp (constant velocity, or the gyro); the first scan defines the map as it is.
+  const bool deskew = options_.deskew && (have_times || derive_times) && initialized_;
   tbb::parallel_for(size_t{0}, blocks.size(), [&](size_t b) {
+    ValidBlock block;  // local: the neighbours' blocks share its cache line
     for (size_t i = b * kBlock; i < std::min(n_in, (b + 1) * kBlock); ++i) {
       const LidarPoint& p = scan.points[i];
       const double x = p.x, y = p.y, z = p.z;
@@ -107,19 +111,21 @@ void LidarOdometry::ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu
         t_all[i] = static_cast<float>(az_scale * std::atan2(y, x));
       }
       keep[i] = 1;
-      blocks[b].Add(t_all[i]);
+      if (deskew) {
+        block.Add(t_all[i]);
+      } else {
+        ++block.kept;
+      }
     }
+    blocks[b] = block;
   });
   ValidBlock all;
   FoldBlocks(&blocks, &all);
-  // To the scan stamp (constant velocity, or the gyro); the first scan defines the map as it is.
   SweepMotion motion;
-  if (options_.deskew && (have_times || derive_times) && initialized_ && all.kept > 0) {
-    motion = Sweep(imu, scan.t_ns, all.tmin, all.tmax);
-  }
+  if (deskew && all.kept > 0) motion = Sweep(imu, scan.t_ns, all.tmin, all.tmax);
   sp->pts.resize(all.kept);
   sp->intensity.resize(all.kept);
-  tbb::parallel_for(size_t{0}, blocks.size(), [&](size_t b) {
+  const auto write = [&](size_t b) {
     size_t o = blocks[b].offset;
     for (size_t i = b * kBlock; i < std::min(n_in, (b + 1) * kBlock); ++i) {
       if (!keep[i]) continue;
@@ -128,7 +134,12 @@ void LidarOdometry::ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu
       sp->pts[o] = motion.IsIdentity() ? x : motion.At(t_all[i]) * x;
       sp->intensity[o++] = std::isfinite(p.intensity) ? p.intensity : 0.f;
     }
-  });
+  };
+  if (motion.IsIdentity()) {  // a copy alone costs less than a parallel loop's hand-over
+    for (size_t b = 0; b < blocks.size(); ++b) write(b);
+  } else {
+    tbb::parallel_for(size_t{0}, blocks.size(), write);
+  }
 }
 
 OdometryStep LidarOdometry::Process(const LidarScan& scan, SampleSpan<ImuSample> imu,
