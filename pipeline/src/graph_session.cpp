@@ -321,8 +321,11 @@ void GraphSession::Finish() {
   if (graph_.NumKeyFrames() == 0) return;
   const auto t0 = Clock::now();
   Optimize(true);
-  CalibrateGnssNoise();
+  // The GNSS split is read off the fix residuals against the solved path, so it follows the
+  // lidar, loop, IMU and wheel scales, which move that path: estimated before them on the demo,
+  // it read the key frames' 2 m height error of the first solve as the fixes' slow error.
   if (ctx_.config->noise.calibrate_lidar) CalibrateCovariances();
+  CalibrateGnssNoise();
   try {
     consistency_ = graph_.Consistency();
   } catch (const NumericError& e) {

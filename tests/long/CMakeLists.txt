@@ -6,3 +6,7 @@ fusemap_test(test_kitti00_route
 if(TARGET test_kitti00_route)
   target_compile_definitions(test_kitti00_route PRIVATE FUSEMAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+fusemap_test(test_demo_gnss
+  SOURCES demo_gnss_consistency_test.cpp
+  DEPS fusemap::pipeline fusemap::sim
+  LABELS long)
