@@ -84,6 +84,29 @@ TEST(GnssNoiseEstimate, GatesKeepFewOrShortRuns) {
   EXPECT_NEAR(with_gross.total_scale / clean.total_scale, 1.0, 0.02);
 }
 
+// The demo's residuals, without the lidar's elevation error: white 0.2 and correlated 0.65 of the
+// stated variance over 20 s (its estimate then: 0.19, 0.66, 20.3 s). With it the first solve's
+// key frames sat about 2.6 m above the truth for most of the drive, about 1.25 of the stated
+// vertical sigma: a constant in the up residuals. The fit has no constant term, so that offset
+// reads as a slow GNSS error at the longest lag it resolves (a quarter of the run), and its
+// square (a third of it per axis) joins the total. 12 min of 1 Hz fixes (36 correlation times;
+// tau's sampling error near 20 %, this draw gives 13.8 s): tau within 35 % of 20 s without the
+// offset and above twice that with it; the total's rise within 25 % of 1.25^2 / 3.
+TEST(GnssNoiseEstimate, APathOffsetReadsAsASlowErrorAtTheLongestLag) {
+  std::vector<GnssResidualSample> s = Samples(DrawErrors(720, 1.0, 0.2, 0.65, 20.0, 17), 1.0);
+  const GnssNoiseEstimate clean = EstimateGnssNoise(s);
+  for (GnssResidualSample& x : s) x.z.z() += 1.25;
+  const GnssNoiseEstimate offset = EstimateGnssNoise(s);
+  std::printf(
+      "tau %.1f s -> %.1f s (longest lag %.0f s), total %.3f -> %.3f, fraction %.3f -> %.3f\n",
+      clean.tau_s, offset.tau_s, 0.25 * offset.span_s, clean.total_scale, offset.total_scale,
+      clean.fraction(), offset.fraction());
+  ASSERT_TRUE(clean.valid && offset.valid);
+  EXPECT_NEAR(clean.tau_s / 20.0, 1.0, 0.35);
+  EXPECT_GT(offset.tau_s, 2.0 * 20.0);
+  EXPECT_NEAR((offset.total_scale - clean.total_scale) / (1.25 * 1.25 / 3.0), 1.0, 0.25);
+}
+
 // A vehicle driving straight for 25 min with near-exact odometry, fixes at 1 Hz whose errors are
 // 0.5 m white plus 1 m Gauss-Markov over 25 s, stated as their total (1.25 m^2 per axis). The
 // graph starts with the configured split (99 % slow, tau 14.4 s): the fixes' white part is then
