@@ -66,6 +66,10 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
   RequirePositive("keyframe_distance", options.keyframe_distance);
   RequirePositive("keyframe_angle_deg", options.keyframe_angle_deg);
   RequirePositive("max_range", options.max_range);
+  if (!(std::abs(options.elevation_offset_deg) <= 10.0)) {
+    throw ConfigError("elevation_offset_deg", "must be within [-10, 10] deg, got " +
+                                                  std::to_string(options.elevation_offset_deg));
+  }
   RequirePositive("sweep_period_s", options.sweep_period_s);
   RequirePositive("initial_threshold", options.initial_threshold);
   if (options.local_map_keyframes < 1) {

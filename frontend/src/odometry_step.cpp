@@ -8,6 +8,7 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/so3.h"
+#include "fusemap/frontend/elevation.h"
 #include "fusemap/frontend/odometry.h"
 
 namespace fusemap::frontend {
@@ -76,10 +77,14 @@ void LidarOdometry::ValidPoints(const LidarScan& scan, ScanPoints* sp) const {
   sp->pts.reserve(n_in);
   sp->times.reserve(n_in);
   sp->intensity.reserve(n_in);
+  // Range and azimuth do not change, so the validity and the times above hold for the shifted
+  // point as well.
+  const ElevationShift shift(options_.elevation_offset_deg);
   for (size_t i = 0; i < n_in; ++i) {
     if (!keep[i]) continue;
     const LidarPoint& p = scan.points[i];
     sp->pts.emplace_back(p.x, p.y, p.z);
+    if (shift.active()) shift.Apply(&sp->pts.back());
     sp->times.push_back(t_all[i]);
     sp->intensity.push_back(std::isfinite(p.intensity) ? p.intensity : 0.f);
   }

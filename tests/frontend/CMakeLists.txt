@@ -10,3 +10,8 @@ fusemap_test(test_frontend_sim
   SOURCES sim_odometry_test.cpp
   DEPS fusemap::frontend fusemap::sim
   LABELS long)
+
+# The elevation offset: its re-projection and its estimate on a short simulated drive (seconds).
+fusemap_test(test_frontend_elevation
+  SOURCES elevation_test.cpp
+  DEPS fusemap::frontend fusemap::sim)

@@ -27,8 +27,12 @@ struct OdometryOptions {
   bool azimuth_times = true;
   bool clockwise = true;
   double sweep_period_s = 0.1;
-  double min_range = 3.0;            ///< [m] drops the vehicle's own returns
-  double max_range = 100.0;          ///< [m]
+  double min_range = 3.0;    ///< [m] drops the vehicle's own returns
+  double max_range = 100.0;  ///< [m]
+  /// Elevation calibration of a spinning lidar [deg]: every point is re-projected with its
+  /// elevation raised by this (range and azimuth kept) before anything else uses it
+  /// (ElevationShift; EstimateElevationOffset finds it from the data). 0: points as given.
+  double elevation_offset_deg = 0.0;
   double map_voxel = 1.0;            ///< voxel size of the local map [m]
   double source_voxel = 1.5;         ///< downsampling of the registered scan [m]
   double keyframe_voxel = 0.5;       ///< downsampling of the points kept with a key frame [m]
