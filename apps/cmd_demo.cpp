@@ -53,8 +53,12 @@ int RunDemo(const DemoOptions& options) {
   ro.before_commit = [](const std::string& dir) { WriteHtmlReport(dir); };
   pipeline::ProgressCallback cb;
   if (!options.json) cb = PrintProgressBar;
-  const pipeline::RunResult r = pipeline::RunPipeline(pipeline::PipelineConfig{}, written.drive_dir,
-                                                      run_dir.string(), cb, ro);
+  // The simulated lidar fires above its nominal elevations, as KITTI's does: the run estimates
+  // the offset from the scans alone (the simulator's figure is not passed on).
+  pipeline::PipelineConfig pc;
+  pc.lidar.estimate_elevation_offset = true;
+  const pipeline::RunResult r =
+      pipeline::RunPipeline(pc, written.drive_dir, run_dir.string(), cb, ro);
   const double t_total = std::chrono::duration<double>(Clock::now() - t0).count();
   if (options.json) {
     nlohmann::json j = RunSummaryJson(r);

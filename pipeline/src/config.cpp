@@ -32,6 +32,8 @@ void VisitFields(Config& c, Visitor& v) {
   v("extrinsics.override_T_b_l", c.extrinsics.override_T_b_l);
   v("extrinsics.t_b_l", c.extrinsics.t_b_l, -100.0, 100.0);
   v("extrinsics.rpy_b_l_deg", c.extrinsics.rpy_b_l_deg, -360.0, 360.0);
+  v("lidar.elevation_offset_deg", c.lidar.elevation_offset_deg, -2.0, 2.0);
+  v("lidar.estimate_elevation_offset", c.lidar.estimate_elevation_offset);
   v("odometry.deskew", c.odometry.deskew);
   v("odometry.use_imu_rotation", c.odometry.use_imu_rotation);
   v("odometry.min_range_m", c.odometry.min_range_m, 0.0, 1000.0);
@@ -259,6 +261,12 @@ void PipelineConfig::Validate() const {
     throw ConfigError("map.tile_size_m", "must be a whole multiple of map.overview_voxel_m (" +
                                              Str(map.overview_voxel_m) + "), got " +
                                              Str(map.tile_size_m));
+  }
+  if (lidar.estimate_elevation_offset && lidar.elevation_offset_deg != 0.0) {
+    throw ConfigError("lidar.elevation_offset_deg",
+                      "must be 0 with lidar.estimate_elevation_offset (the estimate replaces it), "
+                      "got " +
+                          Str(lidar.elevation_offset_deg));
   }
   if (odometry.min_threshold_m > odometry.initial_threshold_m) {
     throw ConfigError("odometry.min_threshold_m", "must not exceed odometry.initial_threshold_m (" +

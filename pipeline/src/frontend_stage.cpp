@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "bounded_queue.h"
+#include "elevation_stage.h"
 #include "fusemap/core/conventions.h"
 #include "fusemap/pipeline/scan_check.h"
 #include "sensor_slices.h"
@@ -95,11 +96,12 @@ bool ScanFaultReason(const std::string& reason) {
 
 // odometry_factor: the graph takes the prior's odometry factor, which alone places a key frame
 // placed by the prior (place_by_prior needs it).
-frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, DatasetKind kind,
-                                              bool has_imu, const SE3& T_b_l,
+frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, const LidarConfig& lidar,
+                                              DatasetKind kind, bool has_imu, const SE3& T_b_l,
                                               const OdometryPriorConfig& prior,
                                               bool odometry_factor) {
   frontend::OdometryOptions oo;
+  oo.elevation_offset_deg = lidar.elevation_offset_deg;
   // A scan folder's scans are taken as already motion-compensated (key-frame exports).
   oo.deskew = c.deskew && kind != DatasetKind::kScanFolder;
   oo.min_range = c.min_range_m;
@@ -143,12 +145,16 @@ FrontEnd::FrontEnd(const PipelineConfig& config, const SensorLog& log, DatasetKi
                    : log.scans.size()),
       has_imu_(has_imu),
       has_wheel_(has_wheel),
-      options_(OdometryOptionsFrom(config.odometry, kind, has_imu, inputs.T_b_l,
+      options_(OdometryOptionsFrom(config.odometry, config.lidar, kind, has_imu, inputs.T_b_l,
                                    config.odometry_prior, config.factors.odometry)),
       prev_scan_ns_(log.scans.front().t_ns),
       widen_lidar_(inputs.prior.has_value() && config.factors.odometry &&
                    config.odometry_prior.lidar_spread),
       lidar_covariance_scale_(config.noise.lidar_covariance_scale) {
+  if (config.lidar.estimate_elevation_offset) {
+    elevation_ = EstimateElevationFromLog(log, n_scans_, options_);
+    options_.elevation_offset_deg = elevation_->offset_deg;
+  }
   odometry_ = std::make_unique<frontend::LidarOdometry>(options_, T_w_b0 * inputs.T_b_l);
   frontend::KeyFrameStoreOptions so;
   so.memory_budget_bytes = static_cast<size_t>(config.map.cloud_memory_mib * 1024.0 * 1024.0);
@@ -301,6 +307,7 @@ void FrontEnd::Summarize(RunResult* result) const {
                             " (first: scan " + std::to_string(first) + ", " +
                             log_.scans[first].path + ")");
   }
+  if (elevation_) result->notes.push_back(ElevationNote(*elevation_));
   result->scans = n_scans_;
   result->segments = odometry_->warnings().segments;
   result->recovered_scans = odometry_->warnings().recovered;

@@ -15,6 +15,7 @@
 #include "cloud_store.h"
 #include "dataset.h"
 #include "fusemap/core/error.h"
+#include "fusemap/frontend/elevation.h"
 #include "fusemap/frontend/odometry.h"
 #include "fusemap/io/sensor_log.h"
 #include "fusemap/pipeline/config.h"
@@ -70,6 +71,7 @@ class FrontEnd {
   const size_t n_scans_;
   const bool has_imu_, has_wheel_;
   frontend::OdometryOptions options_;
+  std::optional<frontend::ElevationEstimate> elevation_;  // lidar.estimate_elevation_offset
   std::unique_ptr<frontend::LidarOdometry> odometry_;
   std::unique_ptr<SharedCloudStore> clouds_;
   std::unique_ptr<ScanReader> reader_;

@@ -72,6 +72,18 @@ TEST(PipelineConfig, ErrorsNameTheField) {
   EXPECT_EQ(FieldOf("odometry: [1\n"), "<yaml>");
 }
 
+TEST(PipelineConfig, LidarElevationOffsetIsChecked) {
+  EXPECT_DOUBLE_EQ(ParsePipelineConfig("").lidar.elevation_offset_deg, 0.0);
+  EXPECT_FALSE(ParsePipelineConfig("").lidar.estimate_elevation_offset);
+  EXPECT_DOUBLE_EQ(
+      ParsePipelineConfig("lidar:\n  elevation_offset_deg: 0.2\n").lidar.elevation_offset_deg, 0.2);
+  EXPECT_EQ(FieldOf("lidar:\n  elevation_offset_deg: 3\n"), "lidar.elevation_offset_deg");
+  EXPECT_EQ(FieldOf("lidar:\n  elevation_offset_deg: high\n"), "lidar.elevation_offset_deg");
+  EXPECT_EQ(FieldOf("lidar:\n  elevation_offset_deg: 0.1\n  estimate_elevation_offset: true\n"),
+            "lidar.elevation_offset_deg");
+  EXPECT_EQ(FieldOf("lidar:\n  estimate_elevation_offset: 2\n"), "lidar.estimate_elevation_offset");
+}
+
 TEST(PipelineConfig, ErrorMessageShowsTheValue) {
   try {
     ParsePipelineConfig("loop:\n  search_radius_m: -3\n");

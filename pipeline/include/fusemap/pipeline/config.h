@@ -64,6 +64,17 @@ struct OdometryConfig {
   bool place_by_prior = true;
 };
 
+/// Intrinsic calibration of a spinning lidar (frontend/elevation.h).
+struct LidarConfig {
+  /// Every point's elevation raised by this [deg] (range and azimuth kept) before the odometry
+  /// takes it; 0: the points as the log has them.
+  double elevation_offset_deg = 0.0;
+  /// Before the run, the offset estimated from the first scans (the one in +-0.4 deg whose
+  /// lidar odometry gives the thinnest map of the first 40 key frames) and used as
+  /// elevation_offset_deg, which must then be 0; the run's notes give the figure.
+  bool estimate_elevation_offset = false;
+};
+
 /// Which factor types enter the graph (all on by default).
 using FactorsConfig = FactorSwitches;
 
@@ -198,6 +209,7 @@ struct OdometryPriorConfig {
 struct PipelineConfig {
   InputConfig input;
   ExtrinsicsConfig extrinsics;
+  LidarConfig lidar;
   OdometryConfig odometry;
   FactorsConfig factors;
   NoiseConfig noise;
