@@ -75,6 +75,20 @@ const ElevationCandidate* Best(const Candidates& c) {
   return best;
 }
 
+// The thickness noise from the second differences of candidates `h` apart (the fine pass).
+double FineNoise(const Candidates& c, double h) {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& [key, e] : c) {
+    const auto lo = c.find(Key(e.offset_deg - h)), hi = c.find(Key(e.offset_deg + h));
+    if (lo == c.end() || hi == c.end()) continue;
+    const double d = lo->second.thickness_m - 2.0 * e.thickness_m + hi->second.thickness_m;
+    sum += d * d;
+    ++n;
+  }
+  return n > 0 ? std::sqrt(sum / n / 6.0) : 0.0;
+}
+
 }  // namespace
 
 ElevationCandidate MeasureElevationOffset(const std::vector<LidarScan>& scans,
@@ -134,7 +148,7 @@ ElevationEstimate EstimateElevationOffset(const std::vector<LidarScan>& scans,
   e.thickness_at_zero_m = c.at(Key(0.0)).thickness_m;
   const ElevationCandidate* best = Best(c);
   if (best == nullptr) return e;
-  e.offset_deg = best->offset_deg;
+  e.best_deg = best->offset_deg;
   e.thickness_m = best->thickness_m;
   e.keyframes = best->keyframes;
   // A parabola through the best and its fine neighbours, its vertex kept between them.
@@ -143,8 +157,11 @@ ElevationEstimate EstimateElevationOffset(const std::vector<LidarScan>& scans,
   if (lo != c.end() && hi != c.end() && lo->second.voxels > 0 && hi->second.voxels > 0) {
     const double a = lo->second.thickness_m, b = best->thickness_m, d = hi->second.thickness_m;
     const double curv = a - 2.0 * b + d;
-    if (curv > 0.0) e.offset_deg += std::clamp(0.5 * h * (a - d) / curv, -h, h);
+    if (curv > 0.0) e.best_deg += std::clamp(0.5 * h * (a - d) / curv, -h, h);
   }
+  e.noise_m = FineNoise(c, h);
+  e.significant = e.thickness_at_zero_m - e.thickness_m > 3.0 * e.noise_m && e.noise_m > 0.0;
+  e.offset_deg = e.significant ? e.best_deg : 0.0;
   return e;
 }
 

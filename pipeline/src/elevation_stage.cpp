@@ -23,13 +23,15 @@ frontend::ElevationEstimate EstimateElevationFromLog(const SensorLog& log, size_
 }
 
 std::string ElevationNote(const frontend::ElevationEstimate& e) {
-  char text[320];
+  char text[400];
   std::snprintf(text, sizeof(text),
-                "lidar elevation offset estimated from the first %zu scans: %+.3f deg (mean plane "
-                "thickness of the map of %d key frames %.4f m, %.4f m at 0 deg; %zu offsets "
-                "tried), used as lidar.elevation_offset_deg",
-                e.scans, e.offset_deg, e.keyframes, e.thickness_m, e.thickness_at_zero_m,
-                e.candidates.size());
+                "lidar elevation offset estimated from the first %zu scans: best %+.3f deg (mean "
+                "plane thickness of the map of %d key frames %.5f m, %.5f m at 0 deg, noise "
+                "%.5f m; %zu offsets tried); %s",
+                e.scans, e.best_deg, e.keyframes, e.thickness_m, e.thickness_at_zero_m, e.noise_m,
+                e.candidates.size(),
+                e.significant ? "used as lidar.elevation_offset_deg"
+                              : "not more than 3 noise thinner than at 0: offset 0 kept");
   return text;
 }
 

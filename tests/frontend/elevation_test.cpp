@@ -72,10 +72,8 @@ TEST(ElevationShift, TheOdometryRegistersShiftedPoints) {
   EXPECT_THROW(LidarOdometry{o}, ConfigError);
 }
 
-TEST(ElevationEstimate, RecoversTheOffsetOfASimulatedLidar) {
-  // A short plain city drive whose 32 beams fire 0.22 deg above their nominal table; the
-  // estimate uses the scans alone.
-  constexpr double kTrue = 0.22, kTolerance = 0.03;
+// A short plain city drive whose 32 beams fire `bias_deg` above their nominal table.
+std::vector<LidarScan> ShortDrive(double bias_deg) {
   sim::SimConfig config;
   config.seed = 3;
   config.city.length_m = 75.0;
@@ -83,23 +81,44 @@ TEST(ElevationEstimate, RecoversTheOffsetOfASimulatedLidar) {
   config.city.stationary_end_s = 0.0;
   config.lidar.beams = 32;
   config.lidar.azimuth_res_deg = 1.0;
-  config.lidar.elevation_bias_deg = kTrue;
+  config.lidar.elevation_bias_deg = bias_deg;
   const sim::SimResult r = sim::SimulateDrive(config);
   std::vector<LidarScan> scans;
   for (size_t k = 0; k < r.sweeps.size(); ++k) scans.push_back(r.Sweep(k).scan);
+  return scans;
+}
+
+TEST(ElevationEstimate, RecoversTheOffsetOfASimulatedLidar) {
+  // The estimate uses the scans alone.
+  constexpr double kTrue = 0.22, kTolerance = 0.03;
+  const std::vector<LidarScan> scans = ShortDrive(kTrue);
   ElevationEstimateOptions eo;
   eo.keyframes = 25;
   const ElevationEstimate e = EstimateElevationOffset(scans, OdometryOptions{}, eo);
   std::printf(
-      "%zu scans: estimate %.3f deg (true %.2f), thickness %.4f m (%.4f m at 0), %zu "
-      "offsets\n",
-      scans.size(), e.offset_deg, kTrue, e.thickness_m, e.thickness_at_zero_m, e.candidates.size());
+      "%zu scans: estimate %.3f deg (true %.2f), thickness %.5f m (%.5f m at 0, noise "
+      "%.5f m), %zu offsets\n",
+      scans.size(), e.offset_deg, kTrue, e.thickness_m, e.thickness_at_zero_m, e.noise_m,
+      e.candidates.size());
   for (const ElevationCandidate& c : e.candidates) {
     std::printf("  %+.2f deg: %.5f m over %zu voxels, %d key frames\n", c.offset_deg, c.thickness_m,
                 c.voxels, c.keyframes);
   }
+  EXPECT_TRUE(e.significant) << e.noise_m;
   EXPECT_NEAR(e.offset_deg, kTrue, kTolerance);
   EXPECT_LT(e.thickness_m, e.thickness_at_zero_m);
+}
+
+TEST(ElevationEstimate, KeepsZeroForALidarWithoutOffset) {
+  // The same drive without an elevation error: whatever candidate is thinnest, it is not 3
+  // noise below offset 0, so the estimate stays at 0.
+  ElevationEstimateOptions eo;
+  eo.keyframes = 25;
+  const ElevationEstimate e = EstimateElevationOffset(ShortDrive(0.0), OdometryOptions{}, eo);
+  std::printf("best %.3f deg, thickness %.5f m (%.5f m at 0, noise %.5f m)\n", e.best_deg,
+              e.thickness_m, e.thickness_at_zero_m, e.noise_m);
+  EXPECT_FALSE(e.significant);
+  EXPECT_EQ(e.offset_deg, 0.0);
 }
 
 TEST(ElevationEstimate, RefusesAnEmptyInterval) {

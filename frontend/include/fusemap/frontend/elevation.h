@@ -55,8 +55,16 @@ struct ElevationCandidate {
 
 struct ElevationEstimate {
   /// The best candidate, refined by a parabola through it and its two fine neighbours (kept
-  /// within them); 0 when fewer than two key frames came out of any candidate.
+  /// within them); 0 when fewer than two key frames came out of any candidate, or when the best
+  /// is not significant.
   double offset_deg = 0.0;
+  /// The best candidate's map is thinner than offset 0's by more than 3 noise_m; when not,
+  /// offset_deg is 0 (the data do not tell an offset apart).
+  bool significant = false;
+  double best_deg = 0.0;  ///< the refined best candidate, significant or not
+  /// Noise of the thickness figure: the RMS second difference of the fine pass / sqrt(6) (what
+  /// independent noise of that size gives; a smooth curve adds little at fine steps).
+  double noise_m = 0.0;
   double thickness_m = 0.0;                    ///< of the best candidate
   double thickness_at_zero_m = 0.0;            ///< of offset 0 (always evaluated)
   int keyframes = 0;                           ///< of the best candidate's map
