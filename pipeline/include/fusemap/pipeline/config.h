@@ -70,8 +70,9 @@ struct LidarConfig {
   /// takes it; 0: the points as the log has them.
   double elevation_offset_deg = 0.0;
   /// Before the run, the offset estimated from the first scans (the one in +-0.4 deg whose
-  /// lidar odometry gives the thinnest map of the first 40 key frames) and used as
-  /// elevation_offset_deg, which must then be 0; the run's notes give the figure.
+  /// lidar odometry gives the thinnest map of the first 40 key frames, when thinner than at 0
+  /// by more than 3 noise) and used as elevation_offset_deg, which must then be 0; the run's
+  /// notes give the figures.
   bool estimate_elevation_offset = false;
 };
 
