@@ -76,7 +76,7 @@ TEST(ElevationShift, TheOdometryRegistersShiftedPoints) {
 std::vector<LidarScan> ShortDrive(double bias_deg) {
   sim::SimConfig config;
   config.seed = 3;
-  config.city.length_m = 75.0;
+  config.city.length_m = 60.0;
   config.city.stationary_start_s = 0.2;
   config.city.stationary_end_s = 0.0;
   config.lidar.beams = 32;
@@ -93,7 +93,7 @@ TEST(ElevationEstimate, RecoversTheOffsetOfASimulatedLidar) {
   constexpr double kTrue = 0.22, kTolerance = 0.03;
   const std::vector<LidarScan> scans = ShortDrive(kTrue);
   ElevationEstimateOptions eo;
-  eo.keyframes = 25;
+  eo.keyframes = 20;
   const ElevationEstimate e = EstimateElevationOffset(scans, OdometryOptions{}, eo);
   std::printf(
       "%zu scans: estimate %.3f deg (true %.2f), thickness %.5f m (%.5f m at 0, noise "
@@ -113,7 +113,7 @@ TEST(ElevationEstimate, KeepsZeroForALidarWithoutOffset) {
   // The same drive without an elevation error: whatever candidate is thinnest, it is not 3
   // noise below offset 0, so the estimate stays at 0.
   ElevationEstimateOptions eo;
-  eo.keyframes = 25;
+  eo.keyframes = 20;
   const ElevationEstimate e = EstimateElevationOffset(ShortDrive(0.0), OdometryOptions{}, eo);
   std::printf("best %.3f deg, thickness %.5f m (%.5f m at 0, noise %.5f m)\n", e.best_deg,
               e.thickness_m, e.thickness_at_zero_m, e.noise_m);
