@@ -8,6 +8,7 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/so3.h"
+#include "fusemap/frontend/elevation.h"
 #include "fusemap/frontend/odometry.h"
 
 namespace fusemap::frontend {
@@ -125,12 +126,16 @@ void LidarOdometry::ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu
   if (deskew && all.kept > 0) motion = Sweep(imu, scan.t_ns, all.tmin, all.tmax);
   sp->pts.resize(all.kept);
   sp->intensity.resize(all.kept);
+  // Range and azimuth do not change, so the validity and the times above hold for the shifted
+  // point as well.
+  const ElevationShift shift(options_.elevation_offset_deg);
   const auto write = [&](size_t b) {
     size_t o = blocks[b].offset;
     for (size_t i = b * kBlock; i < std::min(n_in, (b + 1) * kBlock); ++i) {
       if (!keep[i]) continue;
       const LidarPoint& p = scan.points[i];
-      const Eigen::Vector3d x(p.x, p.y, p.z);
+      Eigen::Vector3d x(p.x, p.y, p.z);
+      if (shift.active()) shift.Apply(&x);
       sp->pts[o] = motion.IsIdentity() ? x : motion.At(t_all[i]) * x;
       sp->intensity[o++] = std::isfinite(p.intensity) ? p.intensity : 0.f;
     }
