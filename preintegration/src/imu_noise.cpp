@@ -29,6 +29,15 @@ void ImuNoise::Validate(const std::string& prefix) const {
       throw ConfigError(prefix + "." + name, os.str());
     }
   }
+  const std::pair<const char*, double> scales[] = {{"acc_scale_sigma", acc_scale_sigma},
+                                                   {"gyro_scale_sigma", gyro_scale_sigma}};
+  for (const auto& [name, value] : scales) {
+    if (!std::isfinite(value) || value < 0.0 || value > kMaxScaleSigma) {
+      std::ostringstream os;
+      os << "must be a finite scale-factor sigma in [0, " << kMaxScaleSigma << "], got " << value;
+      throw ConfigError(prefix + "." + name, os.str());
+    }
+  }
 }
 
 }  // namespace fusemap

@@ -75,6 +75,9 @@ void ImuPreintegration::Reset() {
   d_phi_d_bg_.setZero();
   d_beta_d_ba_.setZero();
   d_beta_d_bg_.setZero();
+  for (Matrix3d* m : {&d_alpha_d_sa_, &d_beta_d_sa_, &d_alpha_d_sg_, &d_phi_d_sg_, &d_beta_d_sg_}) {
+    m->setZero();
+  }
 }
 
 void ImuPreintegration::CheckNext(const ImuSample* prev, const ImuSample& sample) {
@@ -165,6 +168,9 @@ void ImuPreintegration::IntegrateStep(const ImuSample& a, const ImuSample& b) {
   d_beta_d_ba_ += F_b_ba;
   d_beta_d_bg_ += F_b_p_J + F_b_bg;
   d_phi_d_bg_ -= dtH;
+  if (noise_.HasScaleTerm()) {
+    StepScaleJacobians({dt, m, w, a.acc - ba_, b.acc - ba_, R_k, R_k1, dtH, F_b_bg});
+  }
 
   // Covariance P <- F P F^T + B Q B^T by 3x3 blocks in (gamma, phi, beta, ba, bg), see the
   // header. P(phi, ba) = P(ba, bg) = 0 and the bias blocks are multiples of I, so their products
@@ -245,6 +251,32 @@ void ImuPreintegration::IntegrateStep(const ImuSample& a, const ImuSample& b) {
   dt_ += dt;
 }
 
+// A scale error s enters each reading like a bias s (.) (m - b) that follows the reading, so its
+// step term is the bias column times diag(m - b): the gyro's at the mid-point rate w (the
+// mid-point of the two scaled readings), the accelerometer's per sample with its own rotation.
+// The propagation through F is the bias Jacobians' (right-hand sides use the old values).
+void ImuPreintegration::StepScaleJacobians(const ScaleStep& st) {
+  const double h = 0.5 * st.dt;
+  const Matrix3d F_b_sa = -h * (st.R_k * st.f_k.asDiagonal() + st.R_k1 * st.f_k1.asDiagonal());
+  const Matrix3d F_b_sg = st.F_b_bg * st.w.asDiagonal();
+  const Matrix3d F_b_p_J = SkewTimes(st.m, d_phi_d_sg_);
+  d_alpha_d_sa_ += st.dt * d_beta_d_sa_ + h * F_b_sa;
+  d_beta_d_sa_ += F_b_sa;
+  d_alpha_d_sg_ += h * F_b_p_J + st.dt * d_beta_d_sg_ + h * F_b_sg;
+  d_beta_d_sg_ += F_b_p_J + F_b_sg;
+  d_phi_d_sg_ -= st.dtH * st.w.asDiagonal();
+}
+
+Eigen::Matrix<double, 9, 6> ImuPreintegration::ScaleJacobian() const {
+  Eigen::Matrix<double, 9, 6> J = Eigen::Matrix<double, 9, 6>::Zero();
+  J.block<3, 3>(es::kP, 0) = d_alpha_d_sa_;
+  J.block<3, 3>(es::kP, 3) = d_alpha_d_sg_;
+  J.block<3, 3>(es::kTheta, 3) = dR_.transpose() * d_phi_d_sg_;
+  J.block<3, 3>(es::kV, 0) = d_beta_d_sa_;
+  J.block<3, 3>(es::kV, 3) = d_beta_d_sg_;
+  return J;
+}
+
 Matrix15d ImuPreintegration::covariance() const {
   // Back to (alpha, theta, beta, ba, bg): alpha = gamma + h beta, theta = dR^T phi.
   const double hl = h_last_;
@@ -275,6 +307,15 @@ Matrix15d ImuPreintegration::covariance() const {
   }
   out.block<3, 3>(es::kBa, es::kBa) = P_.ba_ba * Matrix3d::Identity();
   out.block<3, 3>(es::kBg, es::kBg) = P_.bg_bg * Matrix3d::Identity();
+  if (noise_.HasScaleTerm()) {
+    // The consider term of the scale errors, J_s diag(sigma_s^2) J_s^T (math.md).
+    const Eigen::Matrix<double, 9, 6> Js = ScaleJacobian();
+    Eigen::Matrix<double, 6, 1> var;
+    var << Eigen::Vector3d::Constant(noise_.acc_scale_sigma * noise_.acc_scale_sigma),
+        Eigen::Vector3d::Constant(noise_.gyro_scale_sigma * noise_.gyro_scale_sigma);
+    const Eigen::Matrix<double, 9, 9> S = Js * var.asDiagonal() * Js.transpose();
+    out.topLeftCorner<9, 9>() += 0.5 * (S + S.transpose());
+  }
   return out;
 }
 

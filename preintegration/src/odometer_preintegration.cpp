@@ -43,6 +43,12 @@ void OdometerNoise::Validate(const std::string& prefix) const {
   if (!gyro_white_xyz.isZero(0.0)) {
     for (int i = 0; i < 3; ++i) CheckDensity(gyro_white_xyz[i], prefix + ".gyro_white_xyz");
   }
+  if (!std::isfinite(gyro_scale_sigma) || gyro_scale_sigma < 0.0 ||
+      gyro_scale_sigma > kMaxScaleSigma) {
+    throw ConfigError(prefix + ".gyro_scale_sigma", "must be finite and in [0, " +
+                                                        std::to_string(kMaxScaleSigma) + "], got " +
+                                                        std::to_string(gyro_scale_sigma));
+  }
 }
 
 std::vector<OdometerSample> SliceOdometer(SampleSpan<ImuSample> imu,
@@ -134,6 +140,8 @@ void OdometerPreintegration::Reset() {
   d_alpha_d_bg_.setZero();
   d_theta_d_bg_.setZero();
   d_alpha_d_scale_.setZero();
+  d_alpha_d_sg_.setZero();
+  d_theta_d_sg_.setZero();
 }
 
 void OdometerPreintegration::Add(const OdometerSample& sample) {
@@ -195,6 +203,14 @@ void OdometerPreintegration::IntegrateStep(const OdometerSample& a, const Odomet
   d_alpha_d_bg_ += F_a_t * d_theta_d_bg_ + F_a_bg;
   d_theta_d_bg_ = E * d_theta_d_bg_ - dt * I;
   d_alpha_d_scale_ += 0.5 * dt * (a.speed * R_k + b.speed * R_k1) * ex;
+  if (noise_.gyro_scale_sigma > 0.0) {
+    // A scale error acts as a bias s (.) (m - b) following the reading: the bias columns times
+    // diag(rate), the rotation's at the mid-point rate, the lever arm's per sample.
+    d_alpha_d_sg_ +=
+        F_a_t * d_theta_d_sg_ + 0.5 * dt2 * V_k1 * w.asDiagonal() -
+        0.5 * dt * (R_k * lever_hat_ * w_k.asDiagonal() + R_k1 * lever_hat_ * w_k1.asDiagonal());
+    d_theta_d_sg_ = E * d_theta_d_sg_ - dt * Matrix3d(w.asDiagonal());
+  }
 
   // Covariance P <- F P F^T + B Q B^T. 9x9: dense products are cheap enough here.
   Matrix9d F = Matrix9d::Identity();
@@ -228,6 +244,16 @@ void OdometerPreintegration::IntegrateStep(const OdometerSample& a, const Odomet
   dq_ = dq_next;
   dt_ += dt;
   distance_ += 0.5 * dt * scale_ * (std::abs(a.speed) + std::abs(b.speed));
+}
+
+Matrix9d OdometerPreintegration::covariance() const {
+  if (!(noise_.gyro_scale_sigma > 0.0)) return cov_;
+  // The consider term of the gyro scale errors, J_s sigma_s^2 J_s^T (math.md).
+  Eigen::Matrix<double, 9, 3> Js = Eigen::Matrix<double, 9, 3>::Zero();
+  Js.block<3, 3>(odo::kP, 0) = d_alpha_d_sg_;
+  Js.block<3, 3>(odo::kTheta, 0) = d_theta_d_sg_;
+  const Matrix9d S = (noise_.gyro_scale_sigma * noise_.gyro_scale_sigma) * Js * Js.transpose();
+  return cov_ + 0.5 * (S + S.transpose());
 }
 
 Vector3d OdometerPreintegration::CorrectedAlpha(const Vector3d& bg, double scale) const {

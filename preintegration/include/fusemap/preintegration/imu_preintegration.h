@@ -1,7 +1,8 @@
 // IMU pre-integration between two key frames (docs/math.md, "IMU pre-integration"): mid-point
 // integration of (alpha, dR, beta), the 15x15 covariance of [dalpha, dtheta, dbeta, dba, dbg] with
-// bias random walk, the bias Jacobians, first-order bias correction and re-integration from the
-// raw samples when the bias moves past a threshold.
+// bias random walk (and, when set, the per-axis scale-factor uncertainty), the bias Jacobians,
+// first-order bias correction and re-integration from the raw samples when the bias moves past a
+// threshold.
 #pragma once
 
 #include <Eigen/Core>
@@ -82,6 +83,10 @@ class ImuPreintegration {
   const Eigen::Matrix3d& d_beta_d_bg() const { return d_beta_d_bg_; }
   /// The full 15x15 J (identity plus the bias columns above), for tests and reports.
   Matrix15d Jacobian() const;
+  /// d [alpha, theta, beta] / d [s_a, s_g]: the deltas' Jacobian with respect to per-axis scale
+  /// errors (true reading (m - b) - s (.) (m - b) to first order). Tracked only while a scale
+  /// sigma is set (ImuNoise::HasScaleTerm); zero otherwise.
+  Eigen::Matrix<double, 9, 6> ScaleJacobian() const;
 
   // ---- first-order bias correction ----------------------------------------------------------
   Eigen::Vector3d CorrectedAlpha(const Eigen::Vector3d& ba, const Eigen::Vector3d& bg) const;
@@ -97,6 +102,13 @@ class ImuPreintegration {
  private:
   void Reset();
   void IntegrateStep(const ImuSample& a, const ImuSample& b);
+  /// The scale Jacobians' step, J_s <- F J_s + B_s diag(reading - bias), before the deltas move.
+  struct ScaleStep {
+    double dt;
+    Eigen::Vector3d m, w, f_k, f_k1;  // F(beta, phi) = [m]x, mid rate, both specific forces
+    Eigen::Matrix3d R_k, R_k1, dtH, F_b_bg;
+  };
+  void StepScaleJacobians(const ScaleStep& st);
   /// Throws unless `sample` is finite and (when there is one) after `prev`.
   static void CheckNext(const ImuSample* prev, const ImuSample& sample);
 
@@ -126,6 +138,8 @@ class ImuPreintegration {
   Eigen::Matrix3d dR_;  // dq_ as a matrix
   CovBlocks P_;
   Eigen::Matrix3d d_alpha_d_ba_, d_alpha_d_bg_, d_phi_d_bg_, d_beta_d_ba_, d_beta_d_bg_;
+  // Scale Jacobians (phi coordinates as the bias ones; phi does not depend on s_a).
+  Eigen::Matrix3d d_alpha_d_sa_, d_beta_d_sa_, d_alpha_d_sg_, d_phi_d_sg_, d_beta_d_sg_;
 };
 
 }  // namespace fusemap

@@ -1,7 +1,8 @@
 // Wheel-encoder + gyro pre-integration between two key frames (docs/math.md, "Wheel encoder +
 // gyro pre-integration"): mid-point integration of the rotation dR (gyro) and the position alpha
 // (encoder forward speed carried into b through R_b_o and the lever arm p_b_o), the 9x9
-// covariance of [dalpha, dtheta, dbg], the gyro-bias Jacobians and the Jacobian of alpha with
+// covariance of [dalpha, dtheta, dbg] (with the gyro's scale-factor uncertainty when set), the
+// gyro-bias Jacobians and the Jacobian of alpha with
 // respect to an encoder scale factor s (the true forward speed is s times the measured one).
 //
 // Velocity of the body from the encoder, in b: the odometry frame o moves along its own x axis
@@ -25,6 +26,7 @@
 #include "fusemap/core/sample_span.h"
 #include "fusemap/core/se3.h"
 #include "fusemap/core/types.h"
+#include "fusemap/preintegration/imu_noise.h"
 
 namespace fusemap {
 
@@ -46,8 +48,12 @@ struct OdometerNoise {
   double gyro_bias_rw = 2.0e-5;  ///< sigma_bg [rad/s^2/sqrt(Hz)]
   /// Per-axis gyro white noise (x, y, z of b); all zero: gyro_white on every axis.
   Eigen::Vector3d gyro_white_xyz = Eigen::Vector3d::Zero();
+  /// Per-axis gyro scale-factor uncertainty (1 sigma, dimensionless; ImuNoise::gyro_scale_sigma);
+  /// 0 leaves it out of the covariance.
+  double gyro_scale_sigma = 0.0;
 
-  /// Throws ConfigError naming the field when a density is not finite and positive.
+  /// Throws ConfigError naming the field when a density is not finite and positive, or the
+  /// scale sigma not finite and in [0, kMaxScaleSigma].
   void Validate(const std::string& prefix = "wheel.noise") const;
 };
 
@@ -93,7 +99,8 @@ class OdometerPreintegration {
   const Eigen::Quaterniond& delta_q() const { return dq_; }  ///< R_w_bi^T R_w_bj
   const Eigen::Vector3d& lin_bg() const { return bg_; }
   double lin_scale() const { return scale_; }
-  const Matrix9d& covariance() const { return cov_; }  ///< of [dalpha, dtheta, dbg]
+  /// Of [dalpha, dtheta, dbg]; with a gyro scale sigma, plus its consider term (math.md).
+  Matrix9d covariance() const;
   const OdometerNoise& noise() const { return noise_; }
   const SE3& T_b_o() const { return T_b_o_; }
   const std::vector<OdometerSample>& samples() const { return samples_; }
@@ -103,6 +110,10 @@ class OdometerPreintegration {
   const Eigen::Matrix3d& d_alpha_d_bg() const { return d_alpha_d_bg_; }
   const Eigen::Matrix3d& d_theta_d_bg() const { return d_theta_d_bg_; }
   const Eigen::Vector3d& d_alpha_d_scale() const { return d_alpha_d_scale_; }
+  /// d alpha / d s_g and d theta / d s_g, s_g the per-axis gyro scale errors (true rate
+  /// (m - b) - s_g (.) (m - b) to first order); tracked only while gyro_scale_sigma > 0.
+  const Eigen::Matrix3d& d_alpha_d_gyro_scale() const { return d_alpha_d_sg_; }
+  const Eigen::Matrix3d& d_theta_d_gyro_scale() const { return d_theta_d_sg_; }
 
   // ---- corrections to another bias / scale ---------------------------------------------
   Eigen::Vector3d CorrectedAlpha(const Eigen::Vector3d& bg, double scale) const;
@@ -132,6 +143,7 @@ class OdometerPreintegration {
   Matrix9d cov_;
   Eigen::Matrix3d d_alpha_d_bg_, d_theta_d_bg_;
   Eigen::Vector3d d_alpha_d_scale_;
+  Eigen::Matrix3d d_alpha_d_sg_, d_theta_d_sg_;
 };
 
 }  // namespace fusemap
