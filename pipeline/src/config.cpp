@@ -67,6 +67,8 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.gyro_bias_rw", c.noise.imu.gyro_bias_rw, kTiny, 100.0);
   v("noise.acc_white_xyz", c.noise.imu.acc_white_xyz, 0.0, 100.0);
   v("noise.gyro_white_xyz", c.noise.imu.gyro_white_xyz, 0.0, 100.0);
+  v("noise.acc_scale_sigma", c.noise.imu.acc_scale_sigma, 0.0, kMaxScaleSigma);
+  v("noise.gyro_scale_sigma", c.noise.imu.gyro_scale_sigma, 0.0, kMaxScaleSigma);
   v("noise.lidar_covariance_scale", c.noise.lidar_covariance_scale, kTiny, 1e12);
   v("noise.calibrate_lidar", c.noise.calibrate_lidar);
   v("noise.calibrate_imu_wheel", c.noise.calibrate_imu_wheel);

@@ -126,6 +126,7 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
   odo_noise_.gyro_white = c.noise.imu.gyro_white;
   odo_noise_.gyro_white_xyz = c.noise.imu.gyro_white_xyz;
   odo_noise_.gyro_bias_rw = c.noise.imu.gyro_bias_rw;
+  odo_noise_.gyro_scale_sigma = c.noise.imu.gyro_scale_sigma;
   const double rot_sigma = c.noise.prior_rotation_sigma_deg * kDegToRad;
   prior_pose_cov_.diagonal() << Eigen::Vector3d::Constant(
       std::pow(c.noise.prior_position_sigma_m, 2)),

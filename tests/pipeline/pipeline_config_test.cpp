@@ -66,6 +66,10 @@ TEST(PipelineConfig, ErrorsNameTheField) {
   EXPECT_EQ(FieldOf("factors:\n  imu: maybe\n"), "factors.imu");
   EXPECT_EQ(FieldOf("extrinsics:\n  t_b_l: [1, 2]\n"), "extrinsics.t_b_l");
   EXPECT_EQ(FieldOf("noise:\n  acc_white: .nan\n"), "noise.acc_white");
+  EXPECT_EQ(FieldOf("noise:\n  acc_scale_sigma: -0.001\n"), "noise.acc_scale_sigma");
+  EXPECT_EQ(FieldOf("noise:\n  gyro_scale_sigma: 0.2\n"), "noise.gyro_scale_sigma");
+  EXPECT_EQ(FieldOf("noise:\n  gyro_scale_sigma: .inf\n"), "noise.gyro_scale_sigma");
+  EXPECT_EQ(FieldOf("noise:\n  acc_scale_sigma: 0.001\n  gyro_scale_sigma: 0.1\n"), "<no error>");
   EXPECT_EQ(FieldOf("odometry:\n  min_range_m: 50\n  max_range_m: 40\n"), "odometry.max_range_m");
   EXPECT_EQ(FieldOf("loop:\n  loss: median\n"), "loop.loss");
   EXPECT_EQ(FieldOf("- a\n- b\n"), "<yaml>");
