@@ -53,8 +53,14 @@ int RunDemo(const DemoOptions& options) {
   ro.before_commit = [](const std::string& dir) { WriteHtmlReport(dir); };
   pipeline::ProgressCallback cb;
   if (!options.json) cb = PrintProgressBar;
-  const pipeline::RunResult r = pipeline::RunPipeline(pipeline::PipelineConfig{}, written.drive_dir,
-                                                      run_dir.string(), cb, ro);
+  // The IMU's scale-factor sigmas as a user would put in the datasheet's figure: here the
+  // simulator's configured ones, as the IMU densities are the simulator's (the defaults of both)
+  // and the encoder's is the one the drive states in oxts/noise.txt.
+  pipeline::PipelineConfig pc;
+  pc.noise.imu.acc_scale_sigma = sc.imu.acc_scale_sigma;
+  pc.noise.imu.gyro_scale_sigma = sc.imu.gyro_scale_sigma;
+  const pipeline::RunResult r =
+      pipeline::RunPipeline(pc, written.drive_dir, run_dir.string(), cb, ro);
   const double t_total = std::chrono::duration<double>(Clock::now() - t0).count();
   if (options.json) {
     nlohmann::json j = RunSummaryJson(r);
