@@ -126,7 +126,7 @@ inline Matrix3d TimesSkew(const Matrix3d& M, const Vector3d& v) {
 }
 }  // namespace
 
-// One mid-point step, kept in one piece (about 115 lines): the covariance's block products reuse
+// One mid-point step, kept in one piece (about 120 lines): the covariance's block products reuse
 // a dozen of the step's terms, which pieces would pass around, and the order of the updates
 // (Jacobians and covariance before the nominal deltas) is part of the math.
 // NOLINTNEXTLINE(readability-function-size)
