@@ -11,7 +11,7 @@ InformationCheck ProjectInformation(Matrix6d& information) {
   const Matrix6d symmetric = 0.5 * (information + information.transpose());
   const Eigen::SelfAdjointEigenSolver<Matrix6d> eigen(symmetric);
   if (eigen.info() != Eigen::Success) return InformationCheck::kUnusable;
-  const Vector6d lambda = eigen.eigenvalues();
+  const Vector6d& lambda = eigen.eigenvalues();
   const double lambda_max = lambda.maxCoeff();
   if (!(lambda_max > 0.0)) return InformationCheck::kUnusable;
   const double floor = kInformationEigenvalueFloor * lambda_max;

@@ -123,7 +123,7 @@ void ExpWithRightJacobian(const Vector3d& phi, Quaterniond* q, Matrix3d* R, Matr
 Matrix3d Orthonormalize(const Matrix3d& m) {
   Eigen::JacobiSVD<Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Matrix3d u = svd.matrixU();
-  const Matrix3d v = svd.matrixV();
+  const Matrix3d& v = svd.matrixV();
   if ((u * v.transpose()).determinant() < 0.0) u.col(2) = -u.col(2);
   return u * v.transpose();
 }

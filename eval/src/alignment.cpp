@@ -57,7 +57,7 @@ Sim3Transform Umeyama(const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& y, bool
   const double sigma_x = xc.squaredNorm() / n;
   const Eigen::Matrix3d cov = yc * xc.transpose() / n;
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Vector3d d = svd.singularValues();
+  const Eigen::Vector3d& d = svd.singularValues();
   int rank = 0;
   for (int k = 0; k < 3; ++k) rank += d[k] > std::numeric_limits<double>::epsilon() ? 1 : 0;
   if (rank < 2) {
