@@ -241,6 +241,24 @@ def scan_steps(run, truth):
         lags = ', '.join(f'{corr(a[:-k], a[k:]):.2f}' for k in (1, 2, 3))
         print(f'  {label:5s} median |.| {s[len(s) // 2]:.4f}, 95 % {s[int(0.95 * len(s))]:.4f} '
               f'({"mm" if c == 2 else "deg"}); lag 1, 2, 3 correlation {lags}')
+    # The rate a constant-velocity deskew takes for scan k (the step into scan k - 1) against the
+    # true rate across scan k's sweep, and the step error into scan k.
+    rate_error, step_error = [], []
+    for k in range(2, len(odo)):
+        (t0, a0), (t1, a1), (t2, a2) = odo[k - 2], odo[k - 1], odo[k]
+        k1, k2 = round(t1 * 100), round(t2 * 100)
+        if not all(x in truth for x in (k1, k2, k2 - 5, k2 + 5)):
+            continue
+        used = rotvec(between(a0, a1)[1])
+        true_rate = rotvec(qmul(qinv(truth[k2 - 5][1]), truth[k2 + 5][1]))
+        rate_error.append([used[c] / (t1 - t0) - true_rate[c] / 0.1 for c in range(3)])
+        step_error.append(g2o_error(compose(inverse(between(a1, a2)),
+                                            between(truth[k1], truth[k2]))))
+    for c, label in ((0, 'roll'), (1, 'pitch')):
+        a = [x[c] for x in rate_error]
+        print(f'  constant-velocity deskew {label} rate error (last step against the sweep): '
+              f'median |.| {math.degrees(median([abs(x) for x in a])):.2f} deg/s, correlation '
+              f'with the step error into the scan {corr(a, [x[3 + c] for x in step_error]):.2f}')
 
 
 def main():
