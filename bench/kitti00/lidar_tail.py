@@ -17,7 +17,9 @@ outside and inside the medians of
     motion a constant-velocity deskew cannot follow);
 then the share outside by speed, turn rate, slope and time, and the lag correlations of the
 factors' and the scan-to-scan steps' errors against the truth (negative at lag 1: single key
-frames are off; alternating signs: an oscillation). Only the Python standard library.
+frames are off; alternating signs: an oscillation), and the roll / pitch rate a constant-velocity
+deskew takes for each scan (the last step's) against the sweep's true rate, with its correlation
+to the error of the step into that scan. Only the Python standard library.
 """
 import bisect
 import math
