@@ -128,6 +128,7 @@ frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, const Lid
   oo.prior_sigma_translation = prior.sigma_translation_m;
   oo.prior_sigma_rotation_deg = prior.sigma_rotation_deg;
   oo.use_imu = c.use_imu_rotation && has_imu;
+  oo.use_imu_for_deskew = c.use_imu_for_deskew && has_imu;
   oo.T_b_l = T_b_l;
   oo.keep_keyframe_points = false;  // the cloud store holds them, within its memory budget
   return oo;
@@ -178,7 +179,7 @@ std::optional<KeyFrameInput> FrontEnd::Step(size_t i, bool back_end_busy) {
   frontend::OdometryStep step;  // skipped unless the front end takes the scan
   if (fault == ScanFault::kNone) {
     SampleSpan<ImuSample> imu;  // the IMU around the scan (a view of the log): prediction, deskew
-    if (options_.use_imu) {
+    if (options_.use_imu || options_.use_imu_for_deskew) {
       imu = SamplesWithin(log_.imu, prev_scan_ns_ - SecToNs(0.02),
                           std::max(scan.t_end_ns, scan.t_ns) + SecToNs(0.02));
     }

@@ -91,6 +91,24 @@ TEST(KittiOdometry, Drive0048WithImuRotation) {
   EXPECT_LT(e.final_error, 0.015 * e.distance);
 }
 
+// The gyro for the deskew alone (the prediction constant velocity): on the real drive it keeps
+// the accuracy of the runs above, and it ends no farther from the ground truth than the
+// constant-velocity deskew it replaces, within 10 % (the sync data's OXTS is 10 Hz, so each sweep
+// sees one or two gyro packets).
+TEST(KittiOdometry, Drive0048WithImuDeskewOnly) {
+  FUSEMAP_REQUIRE_DATA(kDrive);
+  OdometryOptions opt;
+  opt.use_imu_for_deskew = true;
+  const DriveErrors e = RunDrive(opt, false);
+  const DriveErrors e_cv = RunDrive(OdometryOptions{}, false);
+  std::printf("0048 with the gyro for the deskew: final error %.3f m = %.3f %% (constant "
+              "velocity %.3f m)\n",
+              e.final_error, 100.0 * e.final_error / e.distance, e_cv.final_error);
+  EXPECT_EQ(e.skipped, 0);
+  EXPECT_LT(e.final_error, 0.015 * e.distance);
+  EXPECT_LT(e.final_error, 1.10 * e_cv.final_error);
+}
+
 // The azimuth time model, checked with the data: deskewed with the clockwise model (HDL-64E,
 // stamp facing forward) the drive ends closer to the ground truth than not deskewed or deskewed
 // with the opposite spin. (Per-frame relative errors cannot decide it: the OXTS poses of the

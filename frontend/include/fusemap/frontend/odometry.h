@@ -123,6 +123,8 @@ struct OdometryOptions {
   /// IMU use: rotation of the prediction and of the deskew from the gyro (samples passed to
   /// Process), carried into the lidar frame by T_b_l.
   bool use_imu = false;
+  /// The gyro for the deskew's rotation only; the prediction stays constant velocity.
+  bool use_imu_for_deskew = false;
   SE3 T_b_l;
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
 };
