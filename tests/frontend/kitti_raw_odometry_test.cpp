@@ -101,9 +101,10 @@ TEST(KittiOdometry, Drive0048WithImuDeskewOnly) {
   opt.use_imu_for_deskew = true;
   const DriveErrors e = RunDrive(opt, false);
   const DriveErrors e_cv = RunDrive(OdometryOptions{}, false);
-  std::printf("0048 with the gyro for the deskew: final error %.3f m = %.3f %% (constant "
-              "velocity %.3f m)\n",
-              e.final_error, 100.0 * e.final_error / e.distance, e_cv.final_error);
+  std::printf(
+      "0048 with the gyro for the deskew: final error %.3f m = %.3f %% (constant "
+      "velocity %.3f m)\n",
+      e.final_error, 100.0 * e.final_error / e.distance, e_cv.final_error);
   EXPECT_EQ(e.skipped, 0);
   EXPECT_LT(e.final_error, 0.015 * e.distance);
   EXPECT_LT(e.final_error, 1.10 * e_cv.final_error);

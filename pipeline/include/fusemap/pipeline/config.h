@@ -33,7 +33,7 @@ struct ExtrinsicsConfig {
 
 struct OdometryConfig {
   bool deskew = true;
-  bool use_imu_rotation = false;  ///< gyro rotation for prediction and deskew
+  bool use_imu_rotation = false;    ///< gyro rotation for prediction and deskew
   bool use_imu_for_deskew = false;  ///< gyro rotation for the deskew only
   double min_range_m = 3.0;
   double max_range_m = 100.0;
