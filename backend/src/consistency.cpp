@@ -23,6 +23,9 @@ nlohmann::json ToJson(const FactorTypeConsistency& c) {
                   {"chi2_per_redundancy", c.gated_chi2_per_redundancy()},
                   {"outside_gate", c.outside_gate}};
   }
+  for (const auto& [name, part] : c.noise_parts) {
+    j["noise_parts"][name] = {{"chi2", part.first}, {"share", part.second}};
+  }
   return j;
 }
 

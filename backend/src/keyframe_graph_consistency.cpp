@@ -9,6 +9,7 @@
 #include "fusemap/backend/absorbed_dimensions.h"
 #include "fusemap/backend/calibration_rounds.h"
 #include "fusemap/backend/keyframe_graph.h"
+#include "fusemap/backend/wheel_noise_split.h"
 #include "fusemap/core/error.h"
 #include "scaled_covariance_cost.h"
 
@@ -63,6 +64,23 @@ double KeyFrameGraph::CovarianceScale(FactorType type) const {
   return covariance_scales_[static_cast<size_t>(type)];
 }
 
+namespace {
+
+/// A wheel factor's chi^2 per noise source (wheel_noise_split.h); other factors add nothing.
+void AddNoiseParts(const ceres::CostFunction& cost, double const* const* blocks, double scale,
+                   FactorTypeConsistency* c) {
+  const auto* scaled = dynamic_cast<const ScaledCovarianceCost*>(&cost);
+  if (scaled == nullptr) return;
+  const auto* odometer = dynamic_cast<const OdometerFactor*>(&scaled->inner());
+  if (odometer == nullptr) return;
+  for (const auto& [name, part] : WheelNoiseSplit(*odometer, blocks, scale)) {
+    c->noise_parts[name].first += part.chi2;
+    c->noise_parts[name].second += part.share;
+  }
+}
+
+}  // namespace
+
 ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
   ConsistencyReport report;
   std::vector<const Factor*> active;
@@ -85,6 +103,9 @@ ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
     c.chi2 += s;
     c.robust_chi2 += rho[0];
     c.covariance_scale = covariance_scales_[static_cast<size_t>(f.type)];
+    if (f.type == FactorType::kWheel) {
+      AddNoiseParts(*f.cost, f.blocks.data(), c.covariance_scale, &c);
+    }
   }
   if (!redundancy || active.empty()) return report;
   std::vector<std::string> group;

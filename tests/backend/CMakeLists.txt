@@ -11,3 +11,5 @@ fusemap_test(test_gnss_correlation_graph SOURCES gnss_correlation_graph_test.cpp
   DEPS fusemap::backend fusemap::sim)
 fusemap_test(test_gnss_error_state SOURCES gnss_error_state_test.cpp gnss_noise_estimate_test.cpp
   DEPS fusemap::factors fusemap::backend)
+fusemap_test(test_wheel_noise_split SOURCES wheel_noise_split_test.cpp
+  DEPS fusemap::factors fusemap::backend)

@@ -11,6 +11,7 @@
 #include <map>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fusemap {
@@ -34,6 +35,9 @@ struct FactorTypeConsistency {
   double gated_chi2 = 0.0;
   double gated_redundancy = -1.0;
   int outside_gate = 0;
+  /// Wheel factors: chi^2 and dimension share per noise source over all of the type's factors
+  /// (wheel_noise_split.h; chi2 and share of each name: forward, lateral, vertical, gyro).
+  std::map<std::string, std::pair<double, double>> noise_parts;
   double chi2_per_dof() const { return dof > 0 ? chi2 / dof : 0.0; }
   /// gated_chi2 / gated_redundancy; 0 when not positive or not computed.
   double gated_chi2_per_redundancy() const {
