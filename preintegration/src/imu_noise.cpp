@@ -29,14 +29,15 @@ void ImuNoise::Validate(const std::string& prefix) const {
       throw ConfigError(prefix + "." + name, os.str());
     }
   }
-  const std::pair<const char*, double> scales[] = {{"acc_scale_sigma", acc_scale_sigma},
-                                                   {"gyro_scale_sigma", gyro_scale_sigma}};
-  for (const auto& [name, value] : scales) {
-    if (!std::isfinite(value) || value < 0.0 || value > kMaxScaleSigma) {
-      std::ostringstream os;
-      os << "must be a finite scale-factor sigma in [0, " << kMaxScaleSigma << "], got " << value;
-      throw ConfigError(prefix + "." + name, os.str());
-    }
+  CheckScaleSigma(acc_scale_sigma, prefix + ".acc_scale_sigma");
+  CheckScaleSigma(gyro_scale_sigma, prefix + ".gyro_scale_sigma");
+}
+
+void CheckScaleSigma(double sigma, const std::string& field) {
+  if (!std::isfinite(sigma) || sigma < 0.0 || sigma > kMaxScaleSigma) {
+    std::ostringstream os;
+    os << "must be a finite scale-factor sigma in [0, " << kMaxScaleSigma << "], got " << sigma;
+    throw ConfigError(field, os.str());
   }
 }
 

@@ -43,12 +43,7 @@ void OdometerNoise::Validate(const std::string& prefix) const {
   if (!gyro_white_xyz.isZero(0.0)) {
     for (int i = 0; i < 3; ++i) CheckDensity(gyro_white_xyz[i], prefix + ".gyro_white_xyz");
   }
-  if (!std::isfinite(gyro_scale_sigma) || gyro_scale_sigma < 0.0 ||
-      gyro_scale_sigma > kMaxScaleSigma) {
-    throw ConfigError(prefix + ".gyro_scale_sigma", "must be finite and in [0, " +
-                                                        std::to_string(kMaxScaleSigma) + "], got " +
-                                                        std::to_string(gyro_scale_sigma));
-  }
+  CheckScaleSigma(gyro_scale_sigma, prefix + ".gyro_scale_sigma");
 }
 
 std::vector<OdometerSample> SliceOdometer(SampleSpan<ImuSample> imu,

@@ -9,6 +9,10 @@ namespace fusemap {
 /// The largest scale-factor sigma the noise models accept (10 %).
 inline constexpr double kMaxScaleSigma = 0.1;
 
+/// Throws ConfigError naming `field` unless `sigma` is a finite scale-factor sigma in
+/// [0, kMaxScaleSigma] (ImuNoise and OdometerNoise check theirs with it).
+void CheckScaleSigma(double sigma, const std::string& field);
+
 struct ImuNoise {
   double acc_white = 2.0e-3;     ///< sigma_a  [m/s^2/sqrt(Hz)] accelerometer white noise
   double gyro_white = 1.7e-4;    ///< sigma_g  [rad/s/sqrt(Hz)] gyro white noise
