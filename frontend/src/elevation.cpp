@@ -98,7 +98,8 @@ ElevationCandidate MeasureElevationOffset(const std::vector<LidarScan>& scans,
   oo.elevation_offset_deg = offset_deg;
   oo.keep_keyframe_points = true;
   oo.keyframe_voxel = options.point_voxel;
-  oo.use_imu = false;
+  oo.use_imu = false;  // no samples are passed: the constant-velocity model
+  oo.use_imu_for_deskew = false;
   LidarOdometry odo(oo);
   const size_t wanted = static_cast<size_t>(options.keyframes);
   for (const LidarScan& scan : scans) {

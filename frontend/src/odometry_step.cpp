@@ -76,7 +76,7 @@ void FoldBlocks(std::vector<ValidBlock>* blocks, ValidBlock* all) {
 
 SweepMotion LidarOdometry::Sweep(SampleSpan<ImuSample> imu, int64_t t_ns, float tmin,
                                  float tmax) const {
-  return (options_.use_imu || options_.use_imu_for_deskew) && !imu.empty()
+  return options_.ReadsImu() && !imu.empty()
              ? SweepMotion::FromImu(imu, t_ns, tmin, tmax, options_.T_b_l, v_l_, options_.gyro_bias)
              : SweepMotion::ConstantVelocity(v_l_, omega_l_, tmin, tmax);
 }

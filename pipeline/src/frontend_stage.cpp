@@ -179,7 +179,7 @@ std::optional<KeyFrameInput> FrontEnd::Step(size_t i, bool back_end_busy) {
   frontend::OdometryStep step;  // skipped unless the front end takes the scan
   if (fault == ScanFault::kNone) {
     SampleSpan<ImuSample> imu;  // the IMU around the scan (a view of the log): prediction, deskew
-    if (options_.use_imu || options_.use_imu_for_deskew) {
+    if (options_.ReadsImu()) {
       imu = SamplesWithin(log_.imu, prev_scan_ns_ - SecToNs(0.02),
                           std::max(scan.t_end_ns, scan.t_ns) + SecToNs(0.02));
     }

@@ -125,6 +125,8 @@ struct OdometryOptions {
   bool use_imu = false;
   /// The gyro for the deskew's rotation only; the prediction stays constant velocity.
   bool use_imu_for_deskew = false;
+  /// Whether Process reads the IMU samples it is given (the prediction or the deskew).
+  bool ReadsImu() const { return use_imu || use_imu_for_deskew; }
   SE3 T_b_l;
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
 };
