@@ -1,7 +1,5 @@
 #include "fusemap/frontend/deskew.h"
 
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <cmath>
 
@@ -98,17 +96,6 @@ void AssignAzimuthTimes(LidarScan& scan, double period_s, bool clockwise) {
         static_cast<float>(scale * std::atan2(static_cast<double>(p.y), static_cast<double>(p.x)));
   }
   scan.has_point_times = true;
-}
-
-void DeskewPoints(std::vector<Eigen::Vector3d>& points, const std::vector<float>& dt_s,
-                  const SweepMotion& motion) {
-  if (motion.IsIdentity()) return;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, points.size(), 4096),
-                    [&](const tbb::blocked_range<size_t>& r) {
-                      for (size_t i = r.begin(); i < r.end(); ++i) {
-                        points[i] = motion.At(dt_s[i]) * points[i];
-                      }
-                    });
 }
 
 }  // namespace fusemap::frontend

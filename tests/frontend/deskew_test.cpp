@@ -34,6 +34,13 @@ Observed Observe(const Eigen::Vector3d& v, const Eigen::Vector3d& w) {
   return o;
 }
 
+// p_ref = T_ref_t(dt_i) * p_i, as the odometry writes each valid point (odometry_step.cpp).
+void DeskewPoints(std::vector<Eigen::Vector3d>& points, const std::vector<float>& dt_s,
+                  const SweepMotion& motion) {
+  if (motion.IsIdentity()) return;
+  for (size_t i = 0; i < points.size(); ++i) points[i] = motion.At(dt_s[i]) * points[i];
+}
+
 double MaxError(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
   double m = 0.0;
   for (size_t i = 0; i < a.size(); ++i) m = std::max(m, (a[i] - b[i]).norm());

@@ -46,8 +46,4 @@ class SweepMotion {
 /// Set `clockwise` false for a sensor spinning the other way. Sets has_point_times.
 void AssignAzimuthTimes(LidarScan& scan, double period_s = 0.1, bool clockwise = true);
 
-/// p_ref = T_ref_t(dt_i) * p_i for every point (TBB over the points).
-void DeskewPoints(std::vector<Eigen::Vector3d>& points, const std::vector<float>& dt_s,
-                  const SweepMotion& motion);
-
 }  // namespace fusemap::frontend
