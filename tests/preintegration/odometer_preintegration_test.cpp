@@ -273,5 +273,50 @@ TEST(OdometerInput, SliceInterpolatesTheEncoderAtTheGyroStamps) {
   EXPECT_THROW(SliceOdometer(imu, gappy, SecToNs(0.1), SecToNs(0.5)), Error);
 }
 
+// The forward variance the factor states, against the exact one of an encoder that reports white
+// noise of sigma on each sample at the IMU stamps (the simulator's): key frames between two
+// samples (lidar stamps off the IMU clock), so the first and last speeds are interpolated and
+// shared with the neighbouring intervals. alpha is linear in the raw speeds on a straight drive,
+// so the exact variance is sigma^2 times the sum of the squared weights of the raw samples. The
+// two differ only at the ends, by at most one sample's sigma^2 dt^2: a fraction 1/N of N samples.
+TEST(OdometerCovariance, ForwardVarianceMatchesASampledEncoderBetweenKeyFrames) {
+  const double dt = 0.01, sigma = 0.05;  // the simulator's 100 Hz and 0.05 m/s per sample
+  std::vector<ImuSample> imu;
+  std::vector<WheelSpeed> wheel;
+  for (int k = 0; k <= 400; ++k) {
+    ImuSample x;
+    x.t_ns = SecToNs(k * dt);
+    imu.push_back(x);
+    wheel.push_back({x.t_ns, 8.0});
+  }
+  OdometerNoise noise;
+  noise.speed = sigma * std::sqrt(dt);  // the density the drive states (oxts/noise.txt)
+  noise.lateral = noise.vertical = noise.gyro_white = noise.gyro_bias_rw = 1e-12;
+  const auto pre = [&](const std::vector<WheelSpeed>& w, int64_t ti, int64_t tj) {
+    return OdometerPreintegration::FromSamples(SliceOdometer(imu, w, ti, tj), noise, SE3(),
+                                               Vector3d::Zero());
+  };
+  for (const double length : {0.31, 1.0, 2.5}) {
+    for (const double start : {0.5, 0.5043, 0.5071}) {
+      const int64_t ti = SecToNs(start), tj = SecToNs(start + length);
+      const double base = pre(wheel, ti, tj).alpha().x();
+      double exact = 0.0;
+      for (size_t k = 0; k < wheel.size(); ++k) {
+        std::vector<WheelSpeed> w = wheel;
+        w[k].speed += 1.0;
+        const double weight = pre(w, ti, tj).alpha().x() - base;
+        exact += sigma * sigma * weight * weight;
+      }
+      const double stated = pre(wheel, ti, tj).covariance()(odo::kP, odo::kP);
+      const double n = length / dt;
+      EXPECT_LT(std::abs(stated / exact - 1.0), 1.0 / n)
+          << "key frames " << start << " s + " << length << " s: stated " << stated << ", exact "
+          << exact;
+      std::cout << "key frames " << start << " s + " << length << " s: stated / exact forward "
+                << "variance " << stated / exact << "\n";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace fusemap
