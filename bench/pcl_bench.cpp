@@ -109,7 +109,7 @@ struct Schedule {
   double fine_voxel = 0.0, fine_gate = 0.5;
 };
 Schedule g_schedule;
-bool g_detail = false;  // per pair: map, downsampling and solves on stderr
+bool g_detail = false;  // per pair: fusemap's pose (all digits), map, downsampling, solves
 
 double WallNow() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -156,6 +156,8 @@ SE3 FusemapRegister(const Pair& p) {
     solves += buf;
   }
   if (g_detail) {
+    std::fprintf(stderr, "  pose %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", T.p.x(), T.p.y(),
+                 T.p.z(), T.q.x(), T.q.y(), T.q.z(), T.q.w());
     std::fprintf(stderr, "  map %zu points, %zu planes, %.1f ms | source %zu -> %zu, %.1f ms |%s\n",
                  p.target.size(), map.NumPlanes(), 1e3 * (t1 - t0), p.source.size(), source.size(),
                  1e3 * (t2 - t1), solves.c_str());

@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "fusemap/core/so3.h"
 
@@ -33,13 +34,86 @@ struct Accum {
   }
 };
 
+// The nearest plane of each source point, kept across the iterations of one registration. A
+// search keeps the kNearest means nearest to the point (within the search radius plus a margin,
+// `reach`): every other mean is at least `bound` away. Once the point has moved by D, the nearest
+// of the kept means is the nearest of all when it is nearer than bound - D (no other mean can
+// have come nearer than that), and the kd-tree is searched again only when it is not. The
+// correspondences are the ones a fresh search finds.
+class MatchCache {
+ public:
+  MatchCache(size_t n, double search)
+      : entries_(n), search_sq_(search * search), reach_(search + kMargin) {}
+
+  // The index of the plane target whose mean is nearest to q within the search radius, or -1.
+  int Nearest(size_t i, const Eigen::Vector3d& q, const VoxelPlaneMap& target) {
+    Entry& e = entries_[i];
+    if (e.count >= 0) {
+      const double clear = e.bound - (q - e.q0).norm();  // no other mean is nearer
+      const int t = KeptNearest(e, q, clear, target);
+      if (t != kSearch) return t;
+    }
+    double d2[kNearest];
+    e.count = target.NearestK(q, reach_ * reach_, kNearest, e.idx, d2);
+    e.q0 = q;
+    e.bound = (e.count == kNearest ? std::sqrt(d2[kNearest - 1]) : reach_) - kEpsilon;
+    if (e.count == 0 || d2[0] > search_sq_) return -1;
+    return e.idx[0];
+  }
+
+ private:
+  static constexpr int kNearest = 4;
+  static constexpr int kSearch = -2;  // the kept means do not decide: search
+  // Searched beyond the radius by this much [m], so a point with no mean within the radius
+  // keeps that answer while it moves less.
+  static constexpr double kMargin = 0.5;
+  static constexpr double kEpsilon = 1e-9;  // [m], above the rounding of the distances
+  struct Entry {
+    Eigen::Vector3d q0 = Eigen::Vector3d::Zero();  // where the point was searched
+    double bound = 0.0;                            // every mean not kept is farther [m]
+    int count = -1;                                // means kept; -1: not searched yet
+    int idx[kNearest] = {};
+  };
+
+  // The answer from the kept means, or kSearch when they do not settle it (a near tie between
+  // two of them, or a distance within rounding of the search radius, is left to the search).
+  int KeptNearest(const Entry& e, const Eigen::Vector3d& q, double clear,
+                  const VoxelPlaneMap& target) const {
+    if (!(clear > 0.0)) return kSearch;
+    double best = std::numeric_limits<double>::infinity(), second = best;
+    int t = -1;
+    for (int k = 0; k < e.count; ++k) {
+      const double d2 = SquaredDistance(q, target.targets()[static_cast<size_t>(e.idx[k])].mean);
+      if (d2 < best) {
+        second = best;
+        best = d2;
+        t = e.idx[k];
+      } else if (d2 < second) {
+        second = d2;
+      }
+    }
+    if (t < 0) return clear > std::sqrt(search_sq_) ? -1 : kSearch;
+    if (!(best < clear * clear) || second - best <= 1e-9 * best) return kSearch;
+    if (std::abs(best - search_sq_) <= 1e-9 * search_sq_) return kSearch;
+    return best <= search_sq_ ? t : -1;
+  }
+  // The squared distance as the kd-tree computes it (the same sum, in the same order).
+  static double SquaredDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    double r = 0.0;
+    for (int d = 0; d < 3; ++d) r += (a[d] - b[d]) * (a[d] - b[d]);
+    return r;
+  }
+  std::vector<Entry> entries_;
+  double search_sq_ = 0.0;
+  double reach_ = 0.0;
+};
+
 // One linearization at T: point-to-plane residual r = n . (T s - m), Jacobian with respect to
 // the right perturbation (dp in the source frame, dtheta): [R^T n ; s x R^T n].
 Accum Linearize(const std::vector<Eigen::Vector3d>& source, const VoxelPlaneMap& target,
-                const SE3& T, double gate, double kernel, double point_noise, double tight) {
+                const SE3& T, double gate, double kernel, double point_noise, double tight,
+                MatchCache* matches) {
   const Eigen::Matrix3d R = T.R();
-  const double search = gate + target.options().voxel_size;
-  const double search_sq = search * search;
   const double k2 = kernel * kernel;
   const double s2 = point_noise * point_noise;
   // Deterministic reduction: a fixed split tree, so sums do not depend on thread scheduling.
@@ -48,8 +122,7 @@ Accum Linearize(const std::vector<Eigen::Vector3d>& source, const VoxelPlaneMap&
       [&](const tbb::blocked_range<size_t>& range, Accum acc) {
         for (size_t i = range.begin(); i < range.end(); ++i) {
           const Eigen::Vector3d q = R * source[i] + T.p;
-          double d2 = 0.0;
-          const int t = target.Nearest(q, search_sq, &d2);
+          const int t = matches->Nearest(i, q, target);
           if (t < 0) continue;
           const PlaneTarget& pl = target.targets()[static_cast<size_t>(t)];
           const double r = pl.normal.dot(q - pl.mean);
@@ -157,12 +230,12 @@ struct LastStep {
 // Gauss-Newton iterations with kernel annealing; sets res->iterations and res->converged.
 SE3 Iterate(const std::vector<Eigen::Vector3d>& source, const VoxelPlaneMap& target,
             const SE3& T_init, const RegistrationOptions& options, Schedule* sched, LastStep* last,
-            RegistrationResult* res) {
+            MatchCache* matches, RegistrationResult* res) {
   const bool degeneracy_on = options.degeneracy_threshold > 0.0;
   SE3 T = T_init;
   for (int it = 0; it < options.max_iterations; ++it) {
-    const Accum a =
-        Linearize(source, target, T, sched->gate, sched->kernel, options.point_noise, sched->tight);
+    const Accum a = Linearize(source, target, T, sched->gate, sched->kernel, options.point_noise,
+                              sched->tight, matches);
     res->iterations = it + 1;
     if (a.n < 6) break;
     Vector6d dx;
@@ -222,16 +295,18 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
   Schedule sched = MakeSchedule(options);
   res.lever_arm = RmsRange(source);
   LastStep last;
-  SE3 T = Iterate(source, target, T_init, options, &sched, &last, &res);
+  MatchCache matches(source.size(), sched.gate + target.options().voxel_size);
+  SE3 T = Iterate(source, target, T_init, options, &sched, &last, &matches, &res);
   // Final statistics at the solution; in degenerate directions the pose is the anchor's.
-  Accum a =
-      Linearize(source, target, T, sched.gate, sched.kernel, options.point_noise, sched.tight);
+  Accum a = Linearize(source, target, T, sched.gate, sched.kernel, options.point_noise, sched.tight,
+                      &matches);
   Degeneracy d;
   if (a.n > 6) {
     d = Analyse(a.H, a.w_sum, res.lever_arm, options.degeneracy_threshold);
     if (d.k > 0 && d.k < 6) {
       T = KeepAnchor(T, T_anchor ? *T_anchor : T_init, d);
-      a = Linearize(source, target, T, sched.gate, sched.kernel, options.point_noise, sched.tight);
+      a = Linearize(source, target, T, sched.gate, sched.kernel, options.point_noise, sched.tight,
+                    &matches);
     }
     res.min_scaled_eigenvalue = d.lambda[0];
     res.num_degenerate = d.k;

@@ -207,4 +207,22 @@ int VoxelPlaneMap::Nearest(const Eigen::Vector3d& p, double max_dist_sq, double*
   return static_cast<int>(idx);
 }
 
+int VoxelPlaneMap::NearestK(const Eigen::Vector3d& p, double max_dist_sq, int k, int* idx,
+                            double* dist_sq) const {
+  k = std::min(k, kMaxNearest);
+  if (!index_ || k < 1) return 0;
+  uint32_t found[kMaxNearest] = {};
+  nanoflann::KNNResultSet<double, uint32_t> result(static_cast<size_t>(k));
+  result.init(found, dist_sq);
+  // As in Nearest: the gate is the worst distance from the start.
+  dist_sq[k - 1] = std::nextafter(max_dist_sq, std::numeric_limits<double>::infinity());
+  index_->tree.findNeighbors(result, p.data(), nanoflann::SearchParams());
+  int count = 0;
+  while (count < static_cast<int>(result.size()) && dist_sq[count] <= max_dist_sq) {
+    idx[count] = static_cast<int>(found[count]);
+    ++count;
+  }
+  return count;
+}
+
 }  // namespace fusemap::frontend

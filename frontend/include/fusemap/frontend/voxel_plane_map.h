@@ -71,6 +71,12 @@ class VoxelPlaneMap {
   /// Index of the plane target whose mean is nearest to p, or -1 when none is within
   /// sqrt(max_dist_sq). dist_sq receives the squared distance to that mean.
   int Nearest(const Eigen::Vector3d& p, double max_dist_sq, double* dist_sq) const;
+  /// The (up to) k <= kMaxNearest plane targets whose means are nearest to p within
+  /// sqrt(max_dist_sq), nearest first: returns how many were found; idx[j] and dist_sq[j] hold
+  /// them (arrays of k). The first is the one Nearest() finds.
+  static constexpr int kMaxNearest = 16;
+  int NearestK(const Eigen::Vector3d& p, double max_dist_sq, int k, int* idx,
+               double* dist_sq) const;
 
  private:
   /// Accumulate of the points moved by *T_w_p, or as they are when T_w_p is null.
