@@ -1,7 +1,7 @@
 // The voxel maps' storage: the growable key index against std::unordered_map through a long
 // seeded run of inserts and erases, and a plane map whose key frames come and go against one
 // built afresh from the key frames it still holds; the nearest plane within a gate against a
-// search over every plane.
+// search over every plane, and the k nearest against a sorted list of all.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -164,6 +164,38 @@ TEST(VoxelPlaneMap, NearestWithinTheGateIsTheClosestMeanOfAll) {
   // Both outcomes are exercised.
   EXPECT_GT(found, 200);
   EXPECT_GT(none, 200);
+}
+
+TEST(VoxelPlaneMap, NearestKAreTheClosestMeansInOrderAndStartWithNearest) {
+  std::mt19937_64 rng(6);
+  VoxelPlaneMap map;
+  map.Insert(Scene(Eigen::Vector3d::Zero(), &rng));
+  ASSERT_GT(map.NumPlanes(), 50u);
+  std::uniform_real_distribution<double> u(-14.0, 14.0);
+  int short_lists = 0;
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Vector3d q(u(rng), u(rng), 0.3 * u(rng));
+    const double gate_sq = (i % 2 == 0) ? 1.0 : 9.0;
+    std::vector<double> all;
+    for (const PlaneTarget& t : map.targets()) {
+      const double d2 = (t.mean - q).squaredNorm();
+      if (d2 <= gate_sq) all.push_back(d2);
+    }
+    std::sort(all.begin(), all.end());
+    const int k = 4;
+    int idx[k];
+    double d2[k];
+    const int n = map.NearestK(q, gate_sq, k, idx, d2);
+    ASSERT_EQ(n, std::min<int>(k, static_cast<int>(all.size()))) << "query " << i;
+    if (n < k) ++short_lists;
+    for (int j = 0; j < n; ++j) {
+      EXPECT_EQ(d2[j], all[static_cast<size_t>(j)]);
+      EXPECT_EQ((map.targets()[static_cast<size_t>(idx[j])].mean - q).squaredNorm(), d2[j]);
+    }
+    double d_one = -1.0;
+    ASSERT_EQ(map.Nearest(q, gate_sq, &d_one), n > 0 ? idx[0] : -1);
+  }
+  EXPECT_GT(short_lists, 100);  // fewer than k within the gate is exercised too
 }
 
 }  // namespace
