@@ -153,10 +153,12 @@ int main(int argc, char** argv) {
     const char* name;
     frontend::OdometryOptions opt;
   };
-  std::vector<Variant> variants(2);
+  std::vector<Variant> variants(3);
   variants[0].name = "fusemap, deskew on";
   variants[1].name = "fusemap, deskew off";
   variants[1].opt.deskew = false;
+  variants[2].name = "fusemap, re-deskew";  // deskewed again with each scan's own step
+  variants[2].opt.deskew_iterations = 1;
   for (const Variant& v : variants) {
     std::vector<double> rates, slowest, cpu_ms;
     double final_err = 0.0;

@@ -96,6 +96,10 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
     throw ConfigError("degeneracy_threshold",
                       "must be >= 0, got " + std::to_string(options.degeneracy_threshold));
   }
+  if (options.deskew_iterations < 0 || options.deskew_iterations > 3) {
+    throw ConfigError("deskew_iterations",
+                      "must be in [0, 3], got " + std::to_string(options.deskew_iterations));
+  }
   if (options.min_range < 0.0 || options.min_range >= options.max_range) {
     throw ConfigError("min_range",
                       "must be in [0, max_range), got " + std::to_string(options.min_range));

@@ -98,6 +98,22 @@ ScanWarning LidarOdometry::Register(const std::vector<Eigen::Vector3d>& source, 
   return Retry(source, ro, from_prior, first, rotation_first, step);
 }
 
+bool LidarOdometry::Refine(const std::vector<Eigen::Vector3d>& source, bool from_prior,
+                           OdometryStep* step) {
+  RegistrationOptions ro = options_.registration;
+  ro.max_correspondence_distance = step->threshold;
+  ro.degeneracy_threshold = options_.degeneracy_threshold;
+  // A refinement in the basin of the converged pose: the re-deskew moves points by centimetres.
+  ro.kernel_scale_start = std::min(step->threshold / 3.0, 2.0 * ro.kernel_scale_min);
+  const SE3 start = step->registration.T_target_source;
+  RegistrationResult r = RegisterPointToPlane(source, map_, start, ro, &step->T_pred);
+  if (Check(r, from_prior ? step->T_pred : start, options_, from_prior) != ScanWarning::kNone) {
+    return false;
+  }
+  step->registration = std::move(r);
+  return true;
+}
+
 std::vector<SE3> LidarOdometry::RetryStarts(bool from_prior, const SE3& T_pred) const {
   // Key-frame logs (scans chosen by motion, irregular in time) move by about the same step per
   // scan rather than at a constant velocity: the last step repeated is a hypothesis too.

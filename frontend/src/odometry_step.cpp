@@ -74,11 +74,11 @@ void FoldBlocks(std::vector<ValidBlock>* blocks, ValidBlock* all) {
 }
 }  // namespace
 
-SweepMotion LidarOdometry::Sweep(SampleSpan<ImuSample> imu, int64_t t_ns, float tmin,
-                                 float tmax) const {
+SweepMotion LidarOdometry::Sweep(SampleSpan<ImuSample> imu, int64_t t_ns, float tmin, float tmax,
+                                 const Eigen::Vector3d& v_l, const Eigen::Vector3d& omega_l) const {
   return options_.ReadsImu() && !imu.empty()
-             ? SweepMotion::FromImu(imu, t_ns, tmin, tmax, options_.T_b_l, v_l_, options_.gyro_bias)
-             : SweepMotion::ConstantVelocity(v_l_, omega_l_, tmin, tmax);
+             ? SweepMotion::FromImu(imu, t_ns, tmin, tmax, options_.T_b_l, v_l, options_.gyro_bias)
+             : SweepMotion::ConstantVelocity(v_l, omega_l, tmin, tmax);
 }
 
 void LidarOdometry::ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu,
@@ -123,9 +123,17 @@ void LidarOdometry::ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu
   ValidBlock all;
   FoldBlocks(&blocks, &all);
   SweepMotion motion;
-  if (deskew && all.kept > 0) motion = Sweep(imu, scan.t_ns, all.tmin, all.tmax);
+  if (deskew && all.kept > 0) motion = Sweep(imu, scan.t_ns, all.tmin, all.tmax, v_l_, omega_l_);
   sp->pts.resize(all.kept);
   sp->intensity.resize(all.kept);
+  // Kept for the re-deskews with the scan's own motion (deskew_iterations).
+  const bool keep_raw = !motion.IsIdentity() && options_.deskew_iterations > 0;
+  if (keep_raw) {
+    sp->raw.resize(all.kept);
+    sp->t.resize(all.kept);
+    sp->tmin = all.tmin;
+    sp->tmax = all.tmax;
+  }
   // Range and azimuth do not change, so the validity and the times above hold for the shifted
   // point as well.
   const ElevationShift shift(options_.elevation_offset_deg);
@@ -136,6 +144,10 @@ void LidarOdometry::ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu
       const LidarPoint& p = scan.points[i];
       Eigen::Vector3d x(p.x, p.y, p.z);
       if (shift.active()) shift.Apply(&x);
+      if (keep_raw) {
+        sp->raw[o] = x;
+        sp->t[o] = t_all[i];
+      }
       sp->pts[o] = motion.IsIdentity() ? x : motion.At(t_all[i]) * x;
       sp->intensity[o++] = std::isfinite(p.intensity) ? p.intensity : 0.f;
     }
@@ -189,8 +201,31 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, SampleSpan<ImuSample>
     }
     return Failed(failed, sp, T_prior_l, scan.t_ns, step);
   }
+  Redeskew(imu, dt, scan.t_ns, from_prior, &sp, &step);
   Accept(sp, dt, T_prior_l, scan.t_ns, &step);
   return step;
+}
+
+void LidarOdometry::Redeskew(SampleSpan<ImuSample> imu, double dt, int64_t t_ns, bool from_prior,
+                             ScanPoints* sp, OdometryStep* step) {
+  if (sp->raw.empty() || !(dt > 0.0)) return;
+  for (int k = 0; k < options_.deskew_iterations; ++k) {
+    // The rate of the step that ends at this scan, as registered: the motion across the sweep
+    // from the scan's own poses rather than the step before.
+    const SE3 motion = T_last_.Inverse() * step->registration.T_target_source;
+    const SweepMotion sweep =
+        Sweep(imu, t_ns, sp->tmin, sp->tmax, motion.p / dt, so3::LogQ(motion.q) / dt);
+    const size_t n = sp->raw.size();
+    tbb::parallel_for(size_t{0}, (n + kBlock - 1) / kBlock, [&](size_t b) {
+      for (size_t i = b * kBlock; i < std::min(n, (b + 1) * kBlock); ++i) {
+        sp->pts[i] = sweep.At(sp->t[i]) * sp->raw[i];
+      }
+    });
+    const std::vector<Eigen::Vector3d> source = Source(sp->pts, step);
+    if (static_cast<int>(source.size()) < options_.min_points) return;
+    step->num_source = source.size();
+    if (!Refine(source, from_prior, step)) return;
+  }
 }
 
 void LidarOdometry::Initialize(const ScanPoints& sp, const SE3* T_prior_l, int64_t t_ns,

@@ -129,6 +129,7 @@ frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, const Lid
   oo.prior_sigma_rotation_deg = prior.sigma_rotation_deg;
   oo.use_imu = c.use_imu_rotation && has_imu;
   oo.use_imu_for_deskew = c.use_imu_for_deskew && has_imu;
+  oo.deskew_iterations = c.deskew_iterations;
   oo.T_b_l = T_b_l;
   oo.keep_keyframe_points = false;  // the cloud store holds them, within its memory budget
   return oo;

@@ -127,6 +127,15 @@ struct OdometryOptions {
   bool use_imu_for_deskew = false;
   /// Whether Process reads the IMU samples it is given (the prediction or the deskew).
   bool ReadsImu() const { return use_imu || use_imu_for_deskew; }
+  /// Re-deskews of a registered scan with its own motion: the deskew above takes the rate of
+  /// the last step (or the gyro's rotation with the last step's velocity), so a sweep whose
+  /// rate changed is bent and that step's registration error becomes the next sweep's bend.
+  /// Each iteration deskews the scan's points again with the constant rate of the step just
+  /// registered (T_last^-1 T_registered over the scan interval; with the gyro, its rotation and
+  /// that step's velocity) and refines the registration from the converged pose; the key
+  /// frame keeps the last deskew. A refinement that is not accepted keeps the pose before it.
+  /// 0: the points as first deskewed (no extra registration). 0 .. 3.
+  int deskew_iterations = 0;
   SE3 T_b_l;
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
 };
@@ -243,6 +252,11 @@ class LidarOdometry {
   struct ScanPoints {
     std::vector<Eigen::Vector3d> pts;
     std::vector<float> intensity;
+    /// With deskew_iterations > 0 and the scan deskewed: the points before the deskew and
+    /// their times, and the sweep's time extremes (empty otherwise).
+    std::vector<Eigen::Vector3d> raw;
+    std::vector<float> t;
+    float tmin = 0.f, tmax = 0.f;
   };
   /// This scan's prediction (T_w_l0 for the first): constant velocity, the gyro's rotation when
   /// asked, the prior's motion since the last placed scan when given.
@@ -251,8 +265,17 @@ class LidarOdometry {
   /// options ask for it and the points have times (given or from the azimuth), except for the
   /// first scan, which defines the map.
   void ValidPoints(const LidarScan& scan, SampleSpan<ImuSample> imu, ScanPoints* sp) const;
-  /// The lidar's motion over the sweep [tmin, tmax] about t_ns: constant velocity, or the gyro.
-  SweepMotion Sweep(SampleSpan<ImuSample> imu, int64_t t_ns, float tmin, float tmax) const;
+  /// The lidar's motion over the sweep [tmin, tmax] about t_ns: constant velocity v_l,
+  /// omega_l, or the gyro's rotation with v_l.
+  SweepMotion Sweep(SampleSpan<ImuSample> imu, int64_t t_ns, float tmin, float tmax,
+                    const Eigen::Vector3d& v_l, const Eigen::Vector3d& omega_l) const;
+  /// deskew_iterations times: sp's points deskewed again with the rate of the step to the
+  /// registered pose (over dt), the registration refined from there (Refine).
+  void Redeskew(SampleSpan<ImuSample> imu, double dt, int64_t t_ns, bool from_prior, ScanPoints* sp,
+                OdometryStep* step);
+  /// The registration refined from its own result with `source` (a re-deskewed scan) at the
+  /// step's gate; replaces step->registration when it is accepted (true).
+  bool Refine(const std::vector<Eigen::Vector3d>& source, bool from_prior, OdometryStep* step);
   /// The first usable scan: the map's voxel from its size (adapt_to_scan), the first segment.
   void Initialize(const ScanPoints& sp, const SE3* T_prior_l, int64_t t_ns, OdometryStep* step);
   /// A scan not registered: skipped, or (after max_failures_before_reset) a new segment.
