@@ -110,6 +110,23 @@ TEST(KittiOdometry, Drive0048WithImuDeskewOnly) {
   EXPECT_LT(e.final_error, 1.10 * e_cv.final_error);
 }
 
+// The re-deskew with each scan's own step (deskew_iterations, no IMU): on the real drive it ends
+// no farther from the ground truth than the deskew with the last step's rate, within 10 %.
+TEST(KittiOdometry, Drive0048WithRedeskew) {
+  FUSEMAP_REQUIRE_DATA(kDrive);
+  OdometryOptions opt;
+  opt.deskew_iterations = 1;
+  const DriveErrors e = RunDrive(opt, false);
+  const DriveErrors e_cv = RunDrive(OdometryOptions{}, false);
+  std::printf(
+      "0048 deskewed again with each scan's step: final error %.3f m = %.3f %% (last step's "
+      "rate %.3f m)\n",
+      e.final_error, 100.0 * e.final_error / e.distance, e_cv.final_error);
+  EXPECT_EQ(e.skipped, 0);
+  EXPECT_LT(e.final_error, 0.015 * e.distance);
+  EXPECT_LT(e.final_error, 1.10 * e_cv.final_error);
+}
+
 // The azimuth time model, checked with the data: deskewed with the clockwise model (HDL-64E,
 // stamp facing forward) the drive ends closer to the ground truth than not deskewed or deskewed
 // with the opposite spin. (Per-frame relative errors cannot decide it: the OXTS poses of the
