@@ -116,7 +116,7 @@ ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
   std::set<FactorType> types;
   for (const Factor* f : active) types.insert(f->type);
   for (const FactorType t : types) {
-    const CalibrationStep step = StepFor(t);
+    const CalibrationStep step = StepFor({t});
     FactorTypeConsistency& c = report.by_type[FactorTypeName(t)];
     c.gated_chi2 = step.chi2;
     c.gated_redundancy = step.redundancy;
@@ -188,17 +188,21 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
 // cannot tell the scale; the gate keeps the outliers out instead. It is the 99.9 % quantile of
 // chi^2(m) times the type's median chi^2 over the median of chi^2(m): it follows the scale the
 // residuals show, so a scale far off does not make every factor an outlier.
-KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(FactorType type) {
+// With several types, each keeps its own gate and the figures are summed over them.
+KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorType>& types) {
   std::vector<const Factor*> active;
-  std::vector<double> chi2, dim;  // per factor of `type`, -1 for the others
-  std::vector<double> ratios;     // chi2 / median of chi^2(m) of the factors of `type`
+  std::vector<double> chi2, dim;  // per factor of `types`, -1 for the others
+  std::vector<int> type_of;       // index into `types`, -1 for the others
+  std::vector<std::vector<double>> ratios(types.size());  // chi2 / median of chi^2(m), per type
   std::vector<double> r;
   for (const Factor& f : factors_) {
     if (!f.in_problem) continue;
     active.push_back(&f);
     chi2.push_back(-1.0);
     dim.push_back(0.0);
-    if (f.type != type) continue;
+    const auto it = std::find(types.begin(), types.end(), f.type);
+    type_of.push_back(it == types.end() ? -1 : static_cast<int>(it - types.begin()));
+    if (type_of.back() < 0) continue;
     r.assign(static_cast<size_t>(f.cost->num_residuals()), 0.0);
     if (!f.cost->Evaluate(f.blocks.data(), r.data(), nullptr)) {
       throw NumericError(FactorName(f) + ": residual could not be evaluated");
@@ -207,16 +211,24 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(FactorType type) {
     for (const double v : r) s += v * v;
     chi2.back() = s;
     dim.back() = static_cast<double>(r.size());
-    ratios.push_back(s / Chi2Quantile(dim.back(), 0.0));
+    ratios[static_cast<size_t>(type_of.back())].push_back(s / Chi2Quantile(dim.back(), 0.0));
   }
   CalibrationStep step;
-  if (ratios.empty()) return step;
-  std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
-  const double spread = ratios[ratios.size() / 2];
+  std::vector<double> spread(types.size(), 0.0);
+  bool any = false;
+  for (size_t t = 0; t < types.size(); ++t) {
+    std::vector<double>& q = ratios[t];
+    if (q.empty()) continue;
+    any = true;
+    std::nth_element(q.begin(), q.begin() + q.size() / 2, q.end());
+    spread[t] = q[q.size() / 2];
+  }
+  if (!any) return step;
   std::vector<std::string> group(active.size());
   for (size_t i = 0; i < active.size(); ++i) {
     if (chi2[i] < 0.0) continue;
-    if (spread > 0.0 && chi2[i] > spread * Chi2Quantile(dim[i], 3.09)) {
+    const double gate = spread[static_cast<size_t>(type_of[i])];
+    if (gate > 0.0 && chi2[i] > gate * Chi2Quantile(dim[i], 3.09)) {
       ++step.outliers;
       continue;
     }
@@ -244,19 +256,34 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
         CovarianceCalibrationRound round;
         std::map<FactorType, double> next;
         bool moved = false;
+        std::vector<FactorType> alone_too_little;  // lidar or loop below the redundancy floor
+        const auto apply = [&](const std::vector<FactorType>& group, const std::string& name,
+                               const CalibrationStep& step) {
+          const double ratio = step.chi2 / step.redundancy;
+          round.chi2_per_redundancy[name] = ratio;
+          if (!std::isfinite(ratio)) return;
+          const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
+          for (const FactorType t : group) next[t] = CovarianceScale(t) * change;
+          moved = moved || MovedBy(1.0, change, tolerance);
+        };
         for (const FactorType t : types) {
-          const CalibrationStep step = StepFor(t);
+          const CalibrationStep step = StepFor({t});
           const std::string name = FactorTypeName(t);
           round.outliers[name] = step.outliers;
           if (step.redundancy < min_redundancy || step.redundancy < min_fraction * step.dof) {
+            if (t == FactorType::kLidar || t == FactorType::kLoop) alone_too_little.push_back(t);
             continue;
           }
-          const double ratio = step.chi2 / step.redundancy;
-          round.chi2_per_redundancy[name] = ratio;
-          if (!std::isfinite(ratio)) continue;
-          const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
-          next[t] = CovarianceScale(t) * change;
-          moved = moved || MovedBy(1.0, change, tolerance);
+          apply({t}, name, step);
+        }
+        // Lidar odometry and loops share one registration covariance (the configured scale
+        // times the inverse information). With loops as their only redundancy neither can be
+        // told apart from the other, but the loops' misclosures do tell the scale of the two
+        // together. Left at the configured one, a path whose loops close far tighter than
+        // stated claims slack at low frequency, which an absolute factor (GNSS) then fills.
+        if (alone_too_little.size() == 2) {
+          const CalibrationStep joint = StepFor(alone_too_little);
+          if (joint.redundancy >= min_redundancy) apply(alone_too_little, kJointLidarLoop, joint);
         }
         if (moved) {
           for (const auto& [t, scale] : next) SetCovarianceScale(t, scale);

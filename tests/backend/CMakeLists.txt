@@ -13,3 +13,5 @@ fusemap_test(test_gnss_error_state SOURCES gnss_error_state_test.cpp gnss_noise_
   DEPS fusemap::factors fusemap::backend)
 fusemap_test(test_wheel_noise_split SOURCES wheel_noise_split_test.cpp
   DEPS fusemap::factors fusemap::backend)
+fusemap_test(test_lidar_loop_joint_scale SOURCES lidar_loop_joint_scale_test.cpp
+  DEPS fusemap::backend fusemap::simulated_drive fusemap::eval)

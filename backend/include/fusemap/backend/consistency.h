@@ -60,7 +60,9 @@ struct ConsistencyReport {
 
 /// One round of CalibrateCovarianceScales, per calibrated type: chi^2 / redundancy of its
 /// factors within the gate at the start of the round, how many were outside it, and the
-/// covariance scale after the round.
+/// covariance scale after the round. Lidar odometry and loops estimated together (neither with
+/// the redundancy to be estimated alone) are listed under kJointLidarLoop in chi2_per_redundancy.
+inline constexpr char kJointLidarLoop[] = "lidar+loop";
 struct CovarianceCalibrationRound {
   std::map<std::string, double> chi2_per_redundancy;
   std::map<std::string, int> outliers;

@@ -159,7 +159,9 @@ class KeyFrameGraph {
   /// outliers) keep a redundancy of at least min_redundancy and min_fraction of their
   /// dimension gets scale *= chi^2 / redundancy over them, and the whole graph is solved again
   /// (SolveKind::kBatch, appended to reports()). A type with less redundancy is left alone:
-  /// its scale trades off against the others' (lidar odometry with loops only). Stops after
+  /// its scale trades off against the others' (lidar odometry with loops only); when both
+  /// lidar odometry and loops are left so, the two get one common step from their summed
+  /// figures (each type's own gate) if those keep min_redundancy. Stops after
   /// max_rounds or when no scale moved by more than `tolerance` (relative). Returns the rounds.
   std::vector<CovarianceCalibrationRound> CalibrateCovarianceScales(
       const std::vector<FactorType>& types, int max_rounds, double tolerance = 0.02,
@@ -222,7 +224,7 @@ class KeyFrameGraph {
     double redundancy = 0.0;
     int outliers = 0;
   };
-  CalibrationStep StepFor(FactorType type);
+  CalibrationStep StepFor(const std::vector<FactorType>& types);
   void CheckFinite(const Factor& f) const;
   /// AddGnss / AddGnssWithError: the fix, with or without the error block.
   int AddGnssFix(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov, bool with_error);
