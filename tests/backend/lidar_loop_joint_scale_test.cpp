@@ -5,6 +5,7 @@
 // loops alone; with the common scale they do not.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <iostream>
 
 #include "fusemap/backend/keyframe_graph.h"
@@ -14,9 +15,10 @@
 namespace fusemap {
 namespace {
 
-// Stated lidar and loop covariance over the one the noise is drawn with: the simulated KITTI 00
-// route's registration covariance (noise.lidar_covariance_scale 10) reads 0.03-0.05 of its loop
-// misclosures without the IMU.
+// Stated lidar and loop covariance over the one the noise is drawn with: on the simulated KITTI
+// 00 route with the gyro deskew, the registration covariance (noise.lidar_covariance_scale 10)
+// states about 20 times what its loop misclosures show without the IMU (chi^2 / redundancy
+// 0.048 and 0.053).
 constexpr double kOverstated = 25.0;
 
 SimulatedDriveOptions Drive(uint32_t seed) {
