@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <utility>
 
 #include "fusemap/backend/absorbed_dimensions.h"
+#include "fusemap/backend/calibration_gate.h"
 #include "fusemap/backend/calibration_rounds.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/backend/wheel_noise_split.h"
@@ -35,12 +37,6 @@ constexpr double kRegularize = 1e-10;  // of the largest diagonal entry of J_f^T
 double Redundancy(int dof, double absorbed) {
   const double r = dof - absorbed;
   return std::abs(r) <= 1e-9 * dof ? 0.0 : r;
-}
-
-/// Quantile of chi^2(m) at the standard normal quantile z (Wilson-Hilferty).
-double Chi2Quantile(double m, double z) {
-  const double a = 2.0 / (9.0 * m);
-  return m * std::pow(1.0 - a + z * std::sqrt(a), 3);
 }
 
 }  // namespace
@@ -182,59 +178,45 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
   return fusemap::AbsorbedDimensions(J, rows_of, held, options);
 }
 
-// One variance-component step for `type`: chi^2 (no robust loss) over the factors within the
-// gate, over the redundancy of those factors without the loss's weights. A robust loss caps
-// each factor's robust chi^2 whatever its scale (Cauchy: log(1 + s)), so the robust figures
-// cannot tell the scale; the gate keeps the outliers out instead. It is the 99.9 % quantile of
-// chi^2(m) times the type's median chi^2 over the median of chi^2(m): it follows the scale the
-// residuals show, so a scale far off does not make every factor an outlier.
-// With several types, each keeps its own gate and the figures are summed over them.
+// One variance-component step for `types`: chi^2 (no robust loss) over the factors within the
+// gate (calibration_gate.h), over the redundancy of those factors without the loss's weights. A
+// robust loss caps each factor's robust chi^2 whatever its scale (Cauchy: log(1 + s)), so the
+// robust figures cannot tell the scale; the gate keeps the outliers out instead. With several
+// types, each keeps its own gate and the figures are summed over them.
 KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorType>& types) {
   std::vector<const Factor*> active;
-  std::vector<double> chi2, dim;  // per factor of `types`, -1 for the others
-  std::vector<int> type_of;       // index into `types`, -1 for the others
-  std::vector<std::vector<double>> ratios(types.size());  // chi2 / median of chi^2(m), per type
-  std::vector<double> r;
+  std::vector<std::pair<int, int>> slot;  // per active factor: (type, residual), -1 for others
+  std::vector<std::vector<Eigen::VectorXd>> residuals(types.size());  // per type
   for (const Factor& f : factors_) {
     if (!f.in_problem) continue;
     active.push_back(&f);
-    chi2.push_back(-1.0);
-    dim.push_back(0.0);
+    slot.emplace_back(-1, -1);
     const auto it = std::find(types.begin(), types.end(), f.type);
-    type_of.push_back(it == types.end() ? -1 : static_cast<int>(it - types.begin()));
-    if (type_of.back() < 0) continue;
-    r.assign(static_cast<size_t>(f.cost->num_residuals()), 0.0);
+    if (it == types.end()) continue;
+    Eigen::VectorXd r = Eigen::VectorXd::Zero(f.cost->num_residuals());
     if (!f.cost->Evaluate(f.blocks.data(), r.data(), nullptr)) {
       throw NumericError(FactorName(f) + ": residual could not be evaluated");
     }
-    double s = 0.0;
-    for (const double v : r) s += v * v;
-    chi2.back() = s;
-    dim.back() = static_cast<double>(r.size());
-    ratios[static_cast<size_t>(type_of.back())].push_back(s / Chi2Quantile(dim.back(), 0.0));
+    std::vector<Eigen::VectorXd>& of_type = residuals[static_cast<size_t>(it - types.begin())];
+    slot.back() = {static_cast<int>(it - types.begin()), static_cast<int>(of_type.size())};
+    of_type.push_back(std::move(r));
   }
+  std::vector<std::vector<char>> within(types.size());
+  for (size_t t = 0; t < types.size(); ++t)
+    within[t] = calibration_gate::Within(residuals[t], config_.gate_effective_dimension);
   CalibrationStep step;
-  std::vector<double> spread(types.size(), 0.0);
-  bool any = false;
-  for (size_t t = 0; t < types.size(); ++t) {
-    std::vector<double>& q = ratios[t];
-    if (q.empty()) continue;
-    any = true;
-    std::nth_element(q.begin(), q.begin() + q.size() / 2, q.end());
-    spread[t] = q[q.size() / 2];
-  }
-  if (!any) return step;
   std::vector<std::string> group(active.size());
   for (size_t i = 0; i < active.size(); ++i) {
-    if (chi2[i] < 0.0) continue;
-    const double gate = spread[static_cast<size_t>(type_of[i])];
-    if (gate > 0.0 && chi2[i] > gate * Chi2Quantile(dim[i], 3.09)) {
+    const auto [t, k] = slot[i];
+    if (t < 0) continue;
+    if (!within[static_cast<size_t>(t)][static_cast<size_t>(k)]) {
       ++step.outliers;
       continue;
     }
+    const Eigen::VectorXd& r = residuals[static_cast<size_t>(t)][static_cast<size_t>(k)];
     group[i] = "in";
-    step.chi2 += chi2[i];
-    step.dof += static_cast<int>(dim[i]);
+    step.chi2 += r.squaredNorm();
+    step.dof += static_cast<int>(r.size());
   }
   if (step.dof == 0) return step;
   int parameters = 0;

@@ -75,6 +75,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.gyro_scale_sigma", c.noise.imu.gyro_scale_sigma, 0.0, kMaxScaleSigma);
   v("noise.lidar_covariance_scale", c.noise.lidar_covariance_scale, kTiny, 1e12);
   v("noise.calibrate_lidar", c.noise.calibrate_lidar);
+  v("noise.gate_effective_dimension", c.noise.gate_effective_dimension);
   v("noise.calibrate_imu_wheel", c.noise.calibrate_imu_wheel);
   v("noise.calibration_rounds", c.noise.calibration_rounds, 1, 20);
   v("noise.calibration_min_factors", c.noise.calibration_min_factors, 1, 1000000);

@@ -98,6 +98,7 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
                        : c.gnss.loss == "cauchy" ? RobustLoss::kCauchy
                                                  : RobustLoss::kNone;
         gc.gnss_loss_scale = c.gnss.loss_scale;
+        gc.gate_effective_dimension = c.noise.gate_effective_dimension;
         gc.loop_loss = c.loop.loss == "gnc"     ? RobustLoss::kGnc
                        : c.loop.loss == "huber" ? RobustLoss::kHuber
                        : c.loop.loss == "none"  ? RobustLoss::kNone

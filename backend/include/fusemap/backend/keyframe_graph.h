@@ -74,6 +74,9 @@ struct KeyFrameGraphConfig {
   double gnss_loss_scale = 1.0;                     ///< in units of the whitened residual
   SE3 T_b_l;                                        ///< lidar in body
   Eigen::Vector3d p_b_a = Eigen::Vector3d::Zero();  ///< GNSS antenna in body [m]
+  /// The covariance calibration's gate drawn for each type's effective dimension instead of its
+  /// row count (calibration_gate.h).
+  bool gate_effective_dimension = false;
   /// Throws ConfigError naming the field when a value is out of range.
   void Validate() const;
 };

@@ -93,6 +93,9 @@ struct NoiseConfig {
   bool calibrate_lidar = true;
   /// With calibrate_lidar, the IMU and wheel covariance scales too, by the same rounds and guards.
   bool calibrate_imu_wheel = true;
+  /// The calibration's gate drawn for each type's effective dimension (Satterthwaite) instead of
+  /// its row count (KeyFrameGraphConfig::gate_effective_dimension).
+  bool gate_effective_dimension = false;
   int calibration_rounds = 5;
   /// A factor type with fewer factors than this keeps its configured covariance (noted).
   int calibration_min_factors = 20;
