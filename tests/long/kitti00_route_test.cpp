@@ -87,8 +87,9 @@ TEST(Kitti00Route, AccuracyTargets) {
   // The ablation: each sensor added along the chain no worse than the variant without it, with
   // < without x (1 + 10 %), and lidar + loops + IMU the best row without GNSS or within 10 % of
   // it (GNSS adds what no relative sensor has: with the fixes' noise split estimated per run,
-  // "all" is 15 % below lidar + loops + IMU). Measured 1.145 / 0.101 / 0.094 / 0.091 / 0.093 /
-  // 0.080 m (lidar / + loops / + IMU / + IMU + encoder / + GNSS / all).
+  // "all" is 15 % below lidar + loops + IMU). Measured 1.145 / 0.097 / 0.094 / 0.091 / 0.098 /
+  // 0.080 m (lidar / + loops / + IMU / + IMU + encoder / + GNSS / all; GNSS after loops 1 %
+  // worse, with lidar and loops on one common scale).
   constexpr double kTol = 0.10;
   double best_without_gnss = 1e9;
   for (const AblationRow& a : all.ablation) {
