@@ -61,6 +61,11 @@ LidarOdometry::LidarOdometry(const OdometryOptions& options, const SE3& T_w_l0)
         return mo;
       }()) {
   gate_range_ = options.max_range;
+  gyro_bias_ = options.gyro_bias;
+  if (options.gyro_bias_window < 1) {
+    throw ConfigError("gyro_bias_window",
+                      "must be >= 1, got " + std::to_string(options.gyro_bias_window));
+  }
   RequirePositive("source_voxel", options.source_voxel);
   RequirePositive("keyframe_voxel", options.keyframe_voxel);
   RequirePositive("keyframe_distance", options.keyframe_distance);
@@ -195,6 +200,21 @@ void LidarOdometry::AddKeyFrame(const std::vector<Eigen::Vector3d>& points_l,
     map_keyframes_.pop_front();
   }
   map_.Update();
+}
+
+void LidarOdometry::UpdateGyroBias(SampleSpan<ImuSample> imu, double dt, const SE3& T_registered) {
+  if (!options_.estimate_gyro_bias || !options_.ReadsImu() || imu.empty() || !(dt > 0.0)) return;
+  // The gyro's rotation of the lidar over the step, with the bias in use. With the bias b and
+  // the estimate b', it is the true one times Exp((b - b') dt) in the lidar frame, so the
+  // difference to the registered rotation, Log(R_gyro^T R_registered), is -(b - b') dt.
+  const SweepMotion gyro = SweepMotion::FromImu(imu, last_t_ns_, 0.0, dt, options_.T_b_l,
+                                                Eigen::Vector3d::Zero(), gyro_bias_);
+  const Eigen::Quaterniond q_registered = (T_last_.Inverse() * T_registered).q;
+  const Eigen::Vector3d d_l = so3::LogQ(gyro.At(dt).q.conjugate() * q_registered);
+  if (!d_l.allFinite() || d_l.norm() > M_PI / 180.0) return;
+  const Eigen::Vector3d left_b = options_.T_b_l.q * (-d_l / dt);  // b - b' in the body frame
+  gyro_bias_steps_ = std::min(gyro_bias_steps_ + 1, options_.gyro_bias_window);
+  gyro_bias_ += left_b / static_cast<double>(gyro_bias_steps_);
 }
 
 }  // namespace fusemap::frontend

@@ -38,7 +38,7 @@ SE3 LidarOdometry::Predict(double dt, SampleSpan<ImuSample> imu, const SE3* T_pr
   SE3 T_delta(so3::ExpQ(omega_l_ * dt), v_l_ * dt);
   if (options_.use_imu && !imu.empty() && dt > 0.0) {
     const SweepMotion between = SweepMotion::FromImu(imu, last_t_ns_, 0.0, dt, options_.T_b_l,
-                                                     Eigen::Vector3d::Zero(), options_.gyro_bias);
+                                                     Eigen::Vector3d::Zero(), gyro_bias_);
     T_delta.q = between.At(dt).q;
   }
   if (T_prior_l != nullptr && prior_last_) T_delta = prior_last_->Inverse() * *T_prior_l;
@@ -77,7 +77,7 @@ void FoldBlocks(std::vector<ValidBlock>* blocks, ValidBlock* all) {
 SweepMotion LidarOdometry::Sweep(SampleSpan<ImuSample> imu, int64_t t_ns, float tmin, float tmax,
                                  const Eigen::Vector3d& v_l, const Eigen::Vector3d& omega_l) const {
   return options_.ReadsImu() && !imu.empty()
-             ? SweepMotion::FromImu(imu, t_ns, tmin, tmax, options_.T_b_l, v_l, options_.gyro_bias)
+             ? SweepMotion::FromImu(imu, t_ns, tmin, tmax, options_.T_b_l, v_l, gyro_bias_)
              : SweepMotion::ConstantVelocity(v_l, omega_l, tmin, tmax);
 }
 
@@ -202,6 +202,7 @@ OdometryStep LidarOdometry::Process(const LidarScan& scan, SampleSpan<ImuSample>
     return Failed(failed, sp, T_prior_l, scan.t_ns, step);
   }
   Redeskew(imu, dt, scan.t_ns, from_prior, &sp, &step);
+  if (!step.retried) UpdateGyroBias(imu, dt, step.registration.T_target_source);
   Accept(sp, dt, T_prior_l, scan.t_ns, &step);
   return step;
 }

@@ -38,6 +38,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("odometry.use_imu_rotation", c.odometry.use_imu_rotation);
   v("odometry.use_imu_for_deskew", c.odometry.use_imu_for_deskew);
   v("odometry.deskew_iterations", c.odometry.deskew_iterations, 0, 3);
+  v("odometry.estimate_gyro_bias", c.odometry.estimate_gyro_bias);
   v("odometry.min_range_m", c.odometry.min_range_m, 0.0, 1000.0);
   v("odometry.max_range_m", c.odometry.max_range_m, kTiny, 1000.0);
   v("odometry.map_voxel_m", c.odometry.map_voxel_m, 0.01, 100.0);

@@ -130,6 +130,7 @@ frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, const Lid
   oo.use_imu = c.use_imu_rotation && has_imu;
   oo.use_imu_for_deskew = c.use_imu_for_deskew && has_imu;
   oo.deskew_iterations = c.deskew_iterations;
+  oo.estimate_gyro_bias = c.estimate_gyro_bias;
   oo.T_b_l = T_b_l;
   oo.keep_keyframe_points = false;  // the cloud store holds them, within its memory budget
   return oo;

@@ -22,9 +22,12 @@ struct DriveErrors {
   double mean_rel_rot_deg_per_m = 0.0;
   double mean_fitness = 0.0;  // registration RMS point-to-plane distance [m]
   int skipped = 0;
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();  // the front end's at the end [rad/s]
 };
 
-DriveErrors RunDrive(OdometryOptions opt, bool verbose) {
+// gyro_offset is added to every gyro sample (a bias the OXTS does not have).
+DriveErrors RunDrive(OdometryOptions opt, bool verbose,
+                     const Eigen::Vector3d& gyro_offset = Eigen::Vector3d::Zero()) {
   const SensorLog log = ReadKittiRaw((test::DataDir() / kDrive).string());
   opt.T_b_l = log.extrinsics.T_b_l;
   EXPECT_EQ(log.scans.size(), 22u);
@@ -39,6 +42,7 @@ DriveErrors RunDrive(OdometryOptions opt, bool verbose) {
     for (const ImuSample& m : log.imu) {
       if (m.t_ns >= log.scans[i].t_ns - 200'000'000 && m.t_ns <= log.scans[i].t_ns + 100'000'000) {
         imu.push_back(m);
+        imu.back().gyro += gyro_offset;
       }
     }
     const OdometryStep s = odo.Process(log.LoadScan(i), imu);
@@ -67,6 +71,7 @@ DriveErrors RunDrive(OdometryOptions opt, bool verbose) {
       std::printf("frame %2zu: step %.3f m, rel err %.3f %% %.5f deg/m\n", i, len, tp, rd);
   }
   e.final_error = (est.back().p - gt.back().p).norm();
+  e.gyro_bias = odo.gyro_bias();
   return e;
 }
 
@@ -125,6 +130,34 @@ TEST(KittiOdometry, Drive0048WithRedeskew) {
   EXPECT_EQ(e.skipped, 0);
   EXPECT_LT(e.final_error, 0.015 * e.distance);
   EXPECT_LT(e.final_error, 1.10 * e_cv.final_error);
+}
+
+// The gyro's bias estimated by the front end (estimate_gyro_bias): with 0.02 rad/s (1.1 deg/s)
+// added to the OXTS gyro about its x and vertical axes, the estimate moves by the added bias
+// within 10 % of it against the same run without it (measured 0.0200 of 0.0200 on both axes),
+// and the drive ends no farther than without the offset, within 10 % (0.246 m both). The final
+// error of these 22 scans does not tell a bent deskew from a straight one: with the offset and
+// no estimate it ends 0.240 m off, with 0.1 rad/s 0.217 m, so it is not compared.
+TEST(KittiOdometry, Drive0048GyroBiasEstimatedFromTheScans) {
+  FUSEMAP_REQUIRE_DATA(kDrive);
+  OdometryOptions opt;
+  opt.use_imu_for_deskew = true;
+  opt.estimate_gyro_bias = true;
+  const Eigen::Vector3d offset(0.02, 0.0, 0.02);
+  const DriveErrors clean = RunDrive(opt, false);
+  const DriveErrors biased = RunDrive(opt, false, offset);
+  OdometryOptions fixed = opt;
+  fixed.estimate_gyro_bias = false;
+  const DriveErrors unestimated = RunDrive(fixed, false, offset);
+  const Eigen::Vector3d moved = biased.gyro_bias - clean.gyro_bias;
+  std::printf(
+      "0048, gyro offset (%.3f %.3f %.3f) rad/s: estimate moved by (%.4f %.4f %.4f); final "
+      "error %.3f m (without the offset %.3f m, the offset not estimated %.3f m)\n",
+      offset.x(), offset.y(), offset.z(), moved.x(), moved.y(), moved.z(), biased.final_error,
+      clean.final_error, unestimated.final_error);
+  EXPECT_LT((moved - offset).norm(), 0.10 * offset.norm());
+  EXPECT_EQ(biased.skipped, 0);
+  EXPECT_LT(biased.final_error, 1.10 * clean.final_error);
 }
 
 // The azimuth time model, checked with the data: deskewed with the clockwise model (HDL-64E,

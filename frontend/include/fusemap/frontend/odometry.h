@@ -137,7 +137,17 @@ struct OdometryOptions {
   /// 0: the points as first deskewed (no extra registration). 0 .. 3.
   int deskew_iterations = 0;
   SE3 T_b_l;
+  /// The gyro bias subtracted wherever the gyro is read (body frame) [rad/s]; with
+  /// estimate_gyro_bias, the start of the estimate.
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
+  /// With the gyro read (ReadsImu), its bias estimated as the scans go: after each tracked scan,
+  /// the rotation the gyro integrates over the step against the one the registration found,
+  /// per second, in the body frame, is the bias left in the gyro; the estimate moves by that over
+  /// the number of such steps so far, at most gyro_bias_window (a running mean over the last
+  /// window's steps, about 10 s at 10 Hz for 100). A step whose two rotations differ by more
+  /// than 1 deg (a failed registration, a jump) is not used.
+  bool estimate_gyro_bias = false;
+  int gyro_bias_window = 100;
 };
 
 enum class ScanStatus {
@@ -246,6 +256,8 @@ class LidarOdometry {
   const OdometryWarnings& warnings() const { return warnings_; }
   const VoxelPlaneMap& local_map() const { return map_; }
   const OdometryOptions& options() const { return options_; }
+  /// The gyro bias the front end subtracts now (estimate_gyro_bias: its estimate) [rad/s].
+  const Eigen::Vector3d& gyro_bias() const { return gyro_bias_; }
 
  private:
   /// A scan's valid points (finite, within range), deskewed, and their intensities.
@@ -276,6 +288,9 @@ class LidarOdometry {
   /// The registration refined from its own result with `source` (a re-deskewed scan) at the
   /// step's gate; replaces step->registration when it is accepted (true).
   bool Refine(const std::vector<Eigen::Vector3d>& source, bool from_prior, OdometryStep* step);
+  /// estimate_gyro_bias: one step's update from the gyro's rotation over [last_t_ns_, +dt] and
+  /// the registered motion from T_last_.
+  void UpdateGyroBias(SampleSpan<ImuSample> imu, double dt, const SE3& T_registered);
   /// The first usable scan: the map's voxel from its size (adapt_to_scan), the first segment.
   void Initialize(const ScanPoints& sp, const SE3* T_prior_l, int64_t t_ns, OdometryStep* step);
   /// A scan not registered: skipped, or (after max_failures_before_reset) a new segment.
@@ -336,6 +351,8 @@ class LidarOdometry {
   Eigen::Vector3d v_l_ = Eigen::Vector3d::Zero();      ///< lidar velocity in its own frame [m/s]
   Eigen::Vector3d omega_l_ = Eigen::Vector3d::Zero();  ///< [rad/s]
   bool has_velocity_ = false;
+  Eigen::Vector3d gyro_bias_ = Eigen::Vector3d::Zero();  ///< in use (options_.gyro_bias at first)
+  int gyro_bias_steps_ = 0;                              ///< steps in the estimate so far
   SE3 last_step_;                    ///< motion of the last tracked scan from the scan before
   std::deque<double> recent_steps_;  ///< translation of the last five tracked scans [m]
   double deviation_sq_sum_ = 0.0;

@@ -38,6 +38,9 @@ struct OdometryConfig {
   /// Re-deskews of each registered scan with its own step's rate, each refining the
   /// registration (frontend::OdometryOptions::deskew_iterations); 0 .. 3, 0 off.
   int deskew_iterations = 0;
+  /// With the gyro read by the front end, its bias estimated from the registered rotations
+  /// (frontend::OdometryOptions::estimate_gyro_bias).
+  bool estimate_gyro_bias = false;
   double min_range_m = 3.0;
   double max_range_m = 100.0;
   double map_voxel_m = 1.0;
