@@ -143,9 +143,10 @@ struct OdometryOptions {
   /// With the gyro read (ReadsImu), its bias estimated as the scans go: after each tracked scan,
   /// the rotation the gyro integrates over the step against the one the registration found,
   /// per second, in the body frame, is the bias left in the gyro; the estimate moves by that over
-  /// the number of such steps so far, at most gyro_bias_window (a running mean over the last
-  /// window's steps, about 10 s at 10 Hz for 100). A step whose two rotations differ by more
-  /// than 1 deg (a failed registration, a jump) is not used.
+  /// the number of such steps so far, at most gyro_bias_window: the mean of the steps so far,
+  /// then an average that weighs each new step by 1 / gyro_bias_window (about the last window's
+  /// steps, 10 s at 10 Hz for 100). A step whose two rotations differ by more than 1 deg (a
+  /// failed registration, a jump) is not used.
   bool estimate_gyro_bias = false;
   int gyro_bias_window = 100;
 };
