@@ -9,6 +9,7 @@
 #include <random>
 #include <string>
 
+#include "fusemap/backend/calibration_gate.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
@@ -17,11 +18,8 @@
 namespace fusemap {
 namespace {
 
-/// Quantile of chi^2(k) by Wilson-Hilferty (a fraction of a percent for k >= 50).
-double Chi2Quantile(double k, double z) {
-  const double a = 2.0 / (9.0 * k);
-  return k * std::pow(1.0 - a + z * std::sqrt(a), 3);
-}
+// Quantile of chi^2(k) by Wilson-Hilferty (a fraction of a percent for k >= 50).
+using calibration_gate::Chi2Quantile;
 
 SE3 Perturbed(const SE3& T, const Vector6d& e) {
   return SE3(T.q * so3::ExpQ(e.tail<3>()), T.p + T.q * e.head<3>());

@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "fusemap/backend/calibration_gate.h"
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/core/so3.h"
 #include "fusemap/testing/simulated_drive.h"
@@ -12,11 +13,8 @@
 namespace fusemap {
 namespace {
 
-/// Quantile of chi^2(k) by Wilson-Hilferty (accurate to a fraction of a percent for k >= 50).
-double Chi2Quantile(double k, double z) {
-  const double a = 2.0 / (9.0 * k);
-  return k * std::pow(1.0 - a + z * std::sqrt(a), 3);
-}
+// Quantile of chi^2(k) by Wilson-Hilferty (a fraction of a percent for k >= 50).
+using calibration_gate::Chi2Quantile;
 
 TEST(KeyFrameGraphNees, FinalPosesAreConsistentWithTheirCovariances) {
   constexpr int kRuns = 24;
