@@ -96,40 +96,34 @@ TEST(KittiOdometry, Drive0048WithImuRotation) {
   EXPECT_LT(e.final_error, 0.015 * e.distance);
 }
 
-// The gyro for the deskew alone (the prediction constant velocity): on the real drive it keeps
-// the accuracy of the runs above, and it ends no farther from the ground truth than the
-// constant-velocity deskew it replaces, within 10 % (the sync data's OXTS is 10 Hz, so each sweep
-// sees one or two gyro packets).
-TEST(KittiOdometry, Drive0048WithImuDeskewOnly) {
-  FUSEMAP_REQUIRE_DATA(kDrive);
-  OdometryOptions opt;
-  opt.use_imu_for_deskew = true;
+// A deskew variant `opt` on the real drive: no scan skipped, the final error within 1.5 % of the
+// distance, and no farther from the ground truth than the constant-velocity deskew (the default
+// options) within 10 %.
+void ExpectDeskewNoFartherThanConstantVelocity(const OdometryOptions& opt, const char* what) {
   const DriveErrors e = RunDrive(opt, false);
   const DriveErrors e_cv = RunDrive(OdometryOptions{}, false);
-  std::printf(
-      "0048 with the gyro for the deskew: final error %.3f m = %.3f %% (constant "
-      "velocity %.3f m)\n",
-      e.final_error, 100.0 * e.final_error / e.distance, e_cv.final_error);
+  std::printf("0048 %s: final error %.3f m = %.3f %% (constant velocity %.3f m)\n", what,
+              e.final_error, 100.0 * e.final_error / e.distance, e_cv.final_error);
   EXPECT_EQ(e.skipped, 0);
   EXPECT_LT(e.final_error, 0.015 * e.distance);
   EXPECT_LT(e.final_error, 1.10 * e_cv.final_error);
 }
 
-// The re-deskew with each scan's own step (deskew_iterations, no IMU): on the real drive it ends
-// no farther from the ground truth than the deskew with the last step's rate, within 10 %.
+// The gyro for the deskew alone (the prediction constant velocity) keeps the accuracy of the runs
+// above (the sync data's OXTS is 10 Hz, so each sweep sees one or two gyro packets).
+TEST(KittiOdometry, Drive0048WithImuDeskewOnly) {
+  FUSEMAP_REQUIRE_DATA(kDrive);
+  OdometryOptions opt;
+  opt.use_imu_for_deskew = true;
+  ExpectDeskewNoFartherThanConstantVelocity(opt, "with the gyro for the deskew");
+}
+
+// The re-deskew with each scan's own step (deskew_iterations, no IMU).
 TEST(KittiOdometry, Drive0048WithRedeskew) {
   FUSEMAP_REQUIRE_DATA(kDrive);
   OdometryOptions opt;
   opt.deskew_iterations = 1;
-  const DriveErrors e = RunDrive(opt, false);
-  const DriveErrors e_cv = RunDrive(OdometryOptions{}, false);
-  std::printf(
-      "0048 deskewed again with each scan's step: final error %.3f m = %.3f %% (last step's "
-      "rate %.3f m)\n",
-      e.final_error, 100.0 * e.final_error / e.distance, e_cv.final_error);
-  EXPECT_EQ(e.skipped, 0);
-  EXPECT_LT(e.final_error, 0.015 * e.distance);
-  EXPECT_LT(e.final_error, 1.10 * e_cv.final_error);
+  ExpectDeskewNoFartherThanConstantVelocity(opt, "deskewed again with each scan's step");
 }
 
 // The gyro's bias estimated by the front end (estimate_gyro_bias): with 0.02 rad/s (1.1 deg/s)
