@@ -13,6 +13,7 @@
 #include "fusemap/core/error.h"
 #include "fusemap/factors/gnss_bias_factor.h"
 #include "fusemap/factors/gnss_factor.h"
+#include "fusemap/factors/lidar_jitter_factor.h"
 #include "pose_graph_gnc.h"
 #include "scaled_covariance_cost.h"
 
@@ -36,6 +37,8 @@ const char* FactorTypeName(FactorType type) {
       return "odometry";
     case FactorType::kGnssError:
       return "gnss_error";
+    case FactorType::kLidarJitter:
+      return "lidar_jitter";
   }
   return "unknown";
 }
@@ -51,6 +54,7 @@ bool FactorSwitches::Enabled(FactorType type) const {
     case FactorType::kPrior:
       return prior;
     case FactorType::kLidar:
+    case FactorType::kLidarJitter:
       return lidar;
     case FactorType::kGnss:
     case FactorType::kGnssError:
@@ -154,22 +158,26 @@ KeyFrameGraph::Factor& KeyFrameGraph::AddFactor(FactorType type,
   for (size_t n = 0; n < blocks.size(); ++n) {
     const BlockRef& b = blocks[n];
     CheckIndex(b.keyframe, FactorTypeName(type));
-    const int expected = b.kind == Block::kPose        ? 7
-                         : b.kind == Block::kSpeedBias ? 9
-                         : b.kind == Block::kGnssError ? 3
-                                                       : 1;
+    const int expected = b.kind == Block::kPose          ? 7
+                         : b.kind == Block::kSpeedBias   ? 9
+                         : b.kind == Block::kGnssError   ? 3
+                         : b.kind == Block::kLidarJitter ? 6
+                                                         : 1;
     if (sizes[n] != expected) {
       throw Error(std::string("KeyFrameGraph: ") + FactorTypeName(type) + " factor block " +
                   std::to_string(n) + " has size " + std::to_string(sizes[n]) + ", expected " +
                   std::to_string(expected));
     }
     StateBlocks& s = states_[b.keyframe];
-    f.blocks.push_back(b.kind == Block::kPose        ? s.pose
-                       : b.kind == Block::kSpeedBias ? s.speed_bias
-                       : b.kind == Block::kGnssError ? s.gnss_error
-                                                     : &wheel_scale_);
+    f.blocks.push_back(b.kind == Block::kPose          ? s.pose
+                       : b.kind == Block::kSpeedBias   ? s.speed_bias
+                       : b.kind == Block::kGnssError   ? s.gnss_error
+                       : b.kind == Block::kLidarJitter ? s.lidar_jitter
+                                                       : &wheel_scale_);
     f.is_speed_bias.push_back(b.kind == Block::kSpeedBias);
-    f.is_gnss_error.push_back(b.kind == Block::kGnssError);
+    f.vector_size.push_back(b.kind == Block::kGnssError     ? 3
+                            : b.kind == Block::kLidarJitter ? 6
+                                                            : 0);
     if (b.kind != Block::kScale && (f.keyframes.empty() || f.keyframes.back() != b.keyframe)) {
       f.keyframes.push_back(b.keyframe);
     }
@@ -202,6 +210,28 @@ int KeyFrameGraph::AddLidarOdometry(int i, int j, const SE3& T_li_lj,
       RelativePoseMeasurement::FromLidar(T_li_lj, covariance_l, config_.T_b_l);
   AddFactor(FactorType::kLidar, {{i, Block::kPose}, {j, Block::kPose}},
             WithCovarianceScale(FactorType::kLidar, std::make_unique<RelativePoseFactor>(m)));
+  return NumFactors() - 1;
+}
+
+int KeyFrameGraph::AddLidarOdometryWithJitter(int i, int j, const SE3& T_li_lj,
+                                              const Matrix6d& cov_step_l) {
+  const RelativePoseMeasurement m =
+      RelativePoseMeasurement::FromLidar(T_li_lj, cov_step_l, config_.T_b_l);
+  AddFactor(
+      FactorType::kLidar,
+      {{i, Block::kPose}, {i, Block::kLidarJitter}, {j, Block::kPose}, {j, Block::kLidarJitter}},
+      WithCovarianceScale(FactorType::kLidar, std::make_unique<LidarJitterStepFactor>(m)));
+  return NumFactors() - 1;
+}
+
+int KeyFrameGraph::AddLidarJitterPrior(int k, const Matrix6d& cov_jitter_l) {
+  // The jitter is a right perturbation of the body pose: the front end's lidar pose T_w_b T_b_l
+  // perturbed by e_l is T_w_b perturbed by AdjointDecoupled(T_b_l) e_l (as FromLidar carries the
+  // steps' covariances).
+  const Matrix6d Ad = AdjointDecoupled(config_.T_b_l);
+  AddFactor(FactorType::kLidarJitter, {{k, Block::kLidarJitter}},
+            WithCovarianceScale(FactorType::kLidarJitter, std::make_unique<LidarJitterPriorFactor>(
+                                                              Ad * cov_jitter_l * Ad.transpose())));
   return NumFactors() - 1;
 }
 

@@ -36,7 +36,7 @@ KeyFrameGraph::Window KeyFrameGraph::SelectWindow(SolveKind kind, int window_key
       for (int k : f.keyframes) {
         if (k >= w.k0) continue;
         StateBlocks& s = states_[static_cast<size_t>(k)];
-        for (double* b : {s.pose, s.speed_bias, s.gnss_error}) {
+        for (double* b : {s.pose, s.speed_bias, s.gnss_error, s.lidar_jitter}) {
           if (seen.insert(b).second) w.held.push_back(b);
         }
       }
@@ -65,8 +65,8 @@ void KeyFrameGraph::OfferNewFactors() {
       if (problem_->HasParameterBlock(b)) continue;
       if (b == &wheel_scale_) {
         problem_->AddParameterBlock(b, 1);
-      } else if (f.is_gnss_error[n]) {
-        problem_->AddParameterBlock(b, 3);
+      } else if (f.vector_size[n] > 0) {
+        problem_->AddParameterBlock(b, f.vector_size[n]);
       } else if (f.is_speed_bias[n]) {
         problem_->AddParameterBlock(b, 9);
         if (!config_.use.imu) problem_->SetParameterBlockConstant(b);
@@ -216,7 +216,8 @@ void KeyFrameGraph::SolveWithCeres(const Window& w, SolveReport& report) {
   }
   std::vector<double*> made_constant;
   for (size_t k = 0; k < static_cast<size_t>(w.k0); ++k) {
-    for (double* b : {states_[k].pose, states_[k].speed_bias, states_[k].gnss_error}) {
+    for (double* b :
+         {states_[k].pose, states_[k].speed_bias, states_[k].gnss_error, states_[k].lidar_jitter}) {
       if (problem_->HasParameterBlock(b) && !problem_->IsParameterBlockConstant(b)) {
         problem_->SetParameterBlockConstant(b);
         made_constant.push_back(b);
@@ -261,8 +262,8 @@ void KeyFrameGraph::SolveWithSparseLm(SolveKind kind, const Window& w, SolveRepo
       if (inserted) {
         if (b == &wheel_scale_) {
           it->second = lm.AddParameterBlock(b, 1);
-        } else if (f.is_gnss_error[n]) {
-          it->second = lm.AddParameterBlock(b, 3);
+        } else if (f.vector_size[n] > 0) {
+          it->second = lm.AddParameterBlock(b, f.vector_size[n]);
           if (w.held_set.count(b)) lm.SetParameterBlockConstant(it->second);
         } else if (f.is_speed_bias[n]) {
           it->second = lm.AddParameterBlock(b, 9);

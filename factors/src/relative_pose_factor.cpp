@@ -38,13 +38,9 @@ Vector6d RelativePoseFactor::Error(const SE3& T_w_i, const SE3& T_w_j) const {
   return LogDecoupled(T_i_j_.Inverse() * T_w_i.Inverse() * T_w_j);
 }
 
-bool RelativePoseFactor::Evaluate(double const* const* parameters, double* residuals,
-                                  double** jacobians) const {
-  const Eigen::Map<const Vector3d> p_i(parameters[0]);
-  const Eigen::Map<const Quaterniond> q_i(parameters[0] + 3);
-  const Eigen::Map<const Vector3d> p_j(parameters[1]);
-  const Eigen::Map<const Quaterniond> q_j(parameters[1] + 3);
-
+Vector6d RelativePoseFactor::Linearize(const Quaterniond& q_i, const Vector3d& p_i,
+                                       const Quaterniond& q_j, const Vector3d& p_j,
+                                       Matrix6d* d_r_d_i, Matrix6d* d_r_d_j) const {
   // E = Z^-1 T_i^-1 T_j = (R_Z^T R_i^T R_j, R_Z^T (R_i^T (p_j - p_i) - p_Z)).
   const Matrix3d Ri_T = q_i.toRotationMatrix().transpose();
   const Vector3d dp_i = Ri_T * (p_j - p_i);
@@ -52,27 +48,40 @@ bool RelativePoseFactor::Evaluate(double const* const* parameters, double* resid
   Vector6d r;
   r.head<3>() = R_z_T_ * (dp_i - T_i_j_.p);
   r.tail<3>() = so3::LogQ(q_e);
-  Eigen::Map<Vector6d>{residuals} = sqrt_info_ * r;
-  if (!jacobians) return true;
+  if (!d_r_d_i && !d_r_d_j) return r;
 
   const Matrix3d Jr_inv = so3::RightJacobianInverse(r.tail<3>());
-  if (jacobians[0]) {
+  if (d_r_d_i) {
     // d r_p/d dp_i = -R_Z^T R_i^T, d r_p/d dtheta_i = R_Z^T [R_i^T (p_j - p_i)]x,
     // d r_theta/d dtheta_i = -J_r^-1(r_theta) R_j^T R_i.
-    Matrix6d d_r_d_pose_i = Matrix6d::Zero();
-    d_r_d_pose_i.topLeftCorner<3, 3>() = -R_z_T_ * Ri_T;
-    d_r_d_pose_i.topRightCorner<3, 3>() = R_z_T_ * so3::Hat(dp_i);
-    d_r_d_pose_i.bottomRightCorner<3, 3>() =
+    d_r_d_i->setZero();
+    d_r_d_i->topLeftCorner<3, 3>() = -R_z_T_ * Ri_T;
+    d_r_d_i->topRightCorner<3, 3>() = R_z_T_ * so3::Hat(dp_i);
+    d_r_d_i->bottomRightCorner<3, 3>() =
         -Jr_inv * q_j.toRotationMatrix().transpose() * Ri_T.transpose();
-    AmbientFromTangent<6>(sqrt_info_ * d_r_d_pose_i, parameters[0], jacobians[0]);
   }
-  if (jacobians[1]) {
+  if (d_r_d_j) {
     // d r_p/d dp_j = R_Z^T R_i^T, d r_theta/d dtheta_j = J_r^-1(r_theta).
-    Matrix6d d_r_d_pose_j = Matrix6d::Zero();
-    d_r_d_pose_j.topLeftCorner<3, 3>() = R_z_T_ * Ri_T;
-    d_r_d_pose_j.bottomRightCorner<3, 3>() = Jr_inv;
-    AmbientFromTangent<6>(sqrt_info_ * d_r_d_pose_j, parameters[1], jacobians[1]);
+    d_r_d_j->setZero();
+    d_r_d_j->topLeftCorner<3, 3>() = R_z_T_ * Ri_T;
+    d_r_d_j->bottomRightCorner<3, 3>() = Jr_inv;
   }
+  return r;
+}
+
+bool RelativePoseFactor::Evaluate(double const* const* parameters, double* residuals,
+                                  double** jacobians) const {
+  const Eigen::Map<const Vector3d> p_i(parameters[0]);
+  const Eigen::Map<const Quaterniond> q_i(parameters[0] + 3);
+  const Eigen::Map<const Vector3d> p_j(parameters[1]);
+  const Eigen::Map<const Quaterniond> q_j(parameters[1] + 3);
+  Matrix6d d_r_d_i, d_r_d_j;
+  const bool want_i = jacobians && jacobians[0], want_j = jacobians && jacobians[1];
+  const Vector6d r =
+      Linearize(q_i, p_i, q_j, p_j, want_i ? &d_r_d_i : nullptr, want_j ? &d_r_d_j : nullptr);
+  Eigen::Map<Vector6d>{residuals} = sqrt_info_ * r;
+  if (want_i) AmbientFromTangent<6>(sqrt_info_ * d_r_d_i, parameters[0], jacobians[0]);
+  if (want_j) AmbientFromTangent<6>(sqrt_info_ * d_r_d_j, parameters[1], jacobians[1]);
   return true;
 }
 

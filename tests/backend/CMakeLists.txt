@@ -16,3 +16,4 @@ fusemap_test(test_wheel_noise_split SOURCES wheel_noise_split_test.cpp
 fusemap_test(test_lidar_loop_joint_scale SOURCES lidar_loop_joint_scale_test.cpp
   DEPS fusemap::backend fusemap::simulated_drive fusemap::eval)
 fusemap_test(test_calibration_gate SOURCES calibration_gate_test.cpp DEPS fusemap::backend)
+fusemap_test(test_lidar_jitter SOURCES lidar_jitter_test.cpp DEPS fusemap::backend)

@@ -8,6 +8,7 @@
 #include "fusemap/core/so3.h"
 #include "fusemap/factors/g2o_se3_factor.h"
 #include "fusemap/factors/gnss_factor.h"
+#include "fusemap/factors/lidar_jitter_factor.h"
 #include "fusemap/factors/prior_factor.h"
 #include "fusemap/factors/relative_pose_factor.h"
 #include "fusemap/factors/sqrt_information.h"
@@ -70,6 +71,67 @@ TEST(RelativePoseFactor, LidarCovarianceCarriedByTheAdjoint) {
   const SE3 X_b = T_b_l * X_l * T_b_l.Inverse(), X_b_err = T_b_l * X_l_err * T_b_l.Inverse();
   const Vector6d e_b = LogDecoupled(X_b.Inverse() * X_b_err);
   EXPECT_LT((e_b - AdjointDecoupled(T_b_l) * e_l).norm(), 1e-10);
+}
+
+Vector6d RandomJitter(std::mt19937& rng, double trans, double rot) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Vector6d e;
+  e << trans * u(rng), trans * u(rng), trans * u(rng), rot * u(rng), rot * u(rng), rot * u(rng);
+  return e;
+}
+
+TEST(LidarJitterStepFactor, JacobiansMatchCentralDifferences) {
+  // Jitters far larger than a front end's (up to 0.5 m and 0.8 rad) so that every term of the
+  // chain through B = T (+) e is exercised.
+  std::mt19937 rng(21);
+  for (int trial = 0; trial < 20; ++trial) {
+    const SE3 Ti = RandomPose(rng), Tj = RandomPose(rng), Z = RandomPose(rng, 2.0, 2.5);
+    const LidarJitterStepFactor f(RelativePoseMeasurement{Z, RandomSpd<6>(rng)});
+    double xi[7], xj[7];
+    PoseToArray(Ti, xi);
+    PoseToArray(Tj, xj);
+    Vector6d ei = RandomJitter(rng, 0.5, 0.8), ej = RandomJitter(rng, 0.5, 0.8);
+    EXPECT_LT(
+        test::MaxJacobianError(f, {{xi, true}, {ei.data(), false}, {xj, true}, {ej.data(), false}}),
+        kTol)
+        << "trial " << trial;
+  }
+}
+
+TEST(LidarJitterStepFactor, ZeroJitterIsTheRelativePoseFactorAndJitterMovesTheEnds) {
+  std::mt19937 rng(22);
+  const SE3 Ti = RandomPose(rng), Tj = RandomPose(rng), Z = RandomPose(rng, 2.0, 1.0);
+  const Matrix6d cov = RandomSpd<6>(rng);
+  const RelativePoseFactor plain(RelativePoseMeasurement{Z, cov});
+  const LidarJitterStepFactor jittered(RelativePoseMeasurement{Z, cov});
+  double xi[7], xj[7];
+  PoseToArray(Ti, xi);
+  PoseToArray(Tj, xj);
+  Vector6d zero = Vector6d::Zero();
+  const Eigen::VectorXd r_plain = test::EvaluateResidual(plain, {xi, xj});
+  EXPECT_LT((test::EvaluateResidual(jittered, {xi, zero.data(), xj, zero.data()}) - r_plain).norm(),
+            1e-12);
+  // A jitter e at both ends is the plain factor between T_i (+) e and T_j (+) e.
+  const Vector6d e = RandomJitter(rng, 0.3, 0.4);
+  const JitteredPose bi(Ti, e), bj(Tj, e);
+  double bxi[7], bxj[7];
+  PoseToArray(bi.B, bxi);
+  PoseToArray(bj.B, bxj);
+  Vector6d ee = e;
+  EXPECT_LT((test::EvaluateResidual(jittered, {xi, ee.data(), xj, ee.data()}) -
+             test::EvaluateResidual(plain, {bxi, bxj}))
+                .norm(),
+            1e-12);
+}
+
+TEST(LidarJitterPriorFactor, JacobianMatchesCentralDifferences) {
+  std::mt19937 rng(23);
+  const LidarJitterPriorFactor f(RandomSpd<6>(rng));
+  Vector6d e = RandomJitter(rng, 0.1, 0.1);
+  EXPECT_LT(test::MaxJacobianError(f, {{e.data(), false}}), kTol);
+  Matrix6d bad = Matrix6d::Identity();
+  bad(2, 2) = -1.0;
+  EXPECT_THROW(LidarJitterPriorFactor{bad}, NumericError);
 }
 
 TEST(G2oSe3Factor, JacobiansMatchCentralDifferences) {

@@ -5,8 +5,21 @@
 namespace fusemap {
 
 /// kGnssError: the prior and the links of the GNSS error state (gnss_bias_factor.h), switched with
-/// the fixes (kGnss) but reported and scaled apart from them.
-enum class FactorType { kPrior, kLidar, kGnss, kImu, kLoop, kWheel, kOdometry, kGnssError };
+/// the fixes (kGnss) but reported and scaled apart from them. kLidarJitter: the priors of the
+/// front end's per-key-frame error (lidar_jitter_factor.h), switched with the lidar odometry
+/// (kLidar) but reported and scaled apart from its steps.
+enum class FactorType {
+  kPrior,
+  kLidar,
+  kGnss,
+  kImu,
+  kLoop,
+  kWheel,
+  kOdometry,
+  kGnssError,
+  kLidarJitter
+};
+constexpr int kNumFactorTypes = 9;
 const char* FactorTypeName(FactorType type);
 
 struct FactorSwitches {

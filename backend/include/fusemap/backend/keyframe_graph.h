@@ -104,6 +104,13 @@ class KeyFrameGraph {
                const Matrix9d& speed_bias_covariance);
   /// Lidar odometry T_li_lj measured in the lidar frame, covariance in [dp, dtheta] of that frame.
   int AddLidarOdometry(int i, int j, const SE3& T_li_lj, const Matrix6d& covariance_l);
+  // ---- lidar odometry with the front end's error of each key frame in the state
+  // ---- (lidar_jitter_factor.h): a 6-vector per key frame, the step measuring between the two
+  // ---- jittered poses with the step's (drift) share of the covariance only.
+  /// The step T_li_lj with its drift covariance in the lidar frame (as AddLidarOdometry's).
+  int AddLidarOdometryWithJitter(int i, int j, const SE3& T_li_lj, const Matrix6d& cov_step_l);
+  /// The prior of the front end's error at key frame k, covariance in the lidar frame.
+  int AddLidarJitterPrior(int k, const Matrix6d& cov_jitter_l);
   /// GNSS antenna position in the local ENU (= world) frame with the fix covariance [m^2], with
   /// the configured robust loss (gnss_loss).
   int AddGnss(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov_enu);
@@ -185,6 +192,7 @@ class KeyFrameGraph {
     double pose[7];
     double speed_bias[9];
     double gnss_error[3] = {0.0, 0.0, 0.0};
+    double lidar_jitter[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
   };
   struct Factor {
     FactorType type;
@@ -193,7 +201,8 @@ class KeyFrameGraph {
     std::unique_ptr<ceres::CostFunction> cost;
     std::unique_ptr<ceres::LossFunction> loss;
     std::vector<bool> is_speed_bias;  // per block
-    std::vector<bool> is_gnss_error;  // per block
+    /// Per block: the size of a plain vector block (GNSS error 3, lidar jitter 6), 0 otherwise.
+    std::vector<int> vector_size;
     /// Pre-integrated factors (IMU, wheel): re-integrates at the current bias (and scale) when
     /// it moved too far from the linearization point; true when it did.
     Relinearize relinearize;
@@ -203,7 +212,7 @@ class KeyFrameGraph {
   };
 
   void CheckIndex(int k, const char* what) const;
-  enum class Block { kPose, kSpeedBias, kScale, kGnssError };
+  enum class Block { kPose, kSpeedBias, kScale, kGnssError, kLidarJitter };
   struct BlockRef {
     int keyframe;
     Block kind;
@@ -262,8 +271,8 @@ class KeyFrameGraph {
   PoseManifold manifold_;
   std::unique_ptr<ceres::Problem> problem_;
   double wheel_scale_ = 1.0;
-  std::array<double, 8> covariance_scales_{1.0, 1.0, 1.0, 1.0,
-                                           1.0, 1.0, 1.0, 1.0};  // by FactorType
+  std::array<double, kNumFactorTypes> covariance_scales_{1.0, 1.0, 1.0, 1.0, 1.0,
+                                                         1.0, 1.0, 1.0, 1.0};  // by FactorType
   int keyframes_at_last_solve_ = 0;
   bool gauge_held_ = false;
   std::vector<SolveReport> reports_;

@@ -39,6 +39,13 @@ class RelativePoseFactor final : public ceres::SizedCostFunction<6, 7, 7> {
   /// The unweighted residual Log6(Z^-1 T_i^-1 T_j).
   Vector6d Error(const SE3& T_w_i, const SE3& T_w_j) const;
 
+  /// The unweighted residual and, where asked for (non-null), its Jacobians with respect to the
+  /// right tangent perturbations [dp, dtheta] of T_i and T_j (what Evaluate weighs and carries to
+  /// the ambient space).
+  Vector6d Linearize(const Eigen::Quaterniond& q_i, const Eigen::Vector3d& p_i,
+                     const Eigen::Quaterniond& q_j, const Eigen::Vector3d& p_j, Matrix6d* d_r_d_i,
+                     Matrix6d* d_r_d_j) const;
+
   const SE3& measurement() const { return T_i_j_; }
   const Matrix6d& sqrt_information() const { return sqrt_info_; }
 
