@@ -21,6 +21,43 @@ std::vector<SensorEvent> SensorLog::Events() const {
   return ev;
 }
 
+namespace {
+
+// The loader of a log whose scan stamps were shifted: it loads from the stamps the reader gave
+// (a reader may look its scans up by them) and shifts what it returns.
+class ShiftedScanLoader final : public ScanLoader {
+ public:
+  ShiftedScanLoader(std::shared_ptr<const ScanLoader> inner, int64_t offset_ns)
+      : inner_(std::move(inner)), offset_ns_(offset_ns) {}
+  LidarScan Load(const ScanInfo& info) const override {
+    ScanInfo original = info;
+    original.t_ns += offset_ns_;
+    original.t_start_ns += offset_ns_;
+    original.t_end_ns += offset_ns_;
+    LidarScan scan = inner_->Load(original);
+    scan.t_ns -= offset_ns_;
+    scan.t_start_ns -= offset_ns_;
+    scan.t_end_ns -= offset_ns_;
+    return scan;
+  }
+
+ private:
+  std::shared_ptr<const ScanLoader> inner_;
+  int64_t offset_ns_;
+};
+
+}  // namespace
+
+void ShiftLidarClock(SensorLog* log, int64_t offset_ns) {
+  if (offset_ns == 0) return;
+  for (ScanInfo& s : log->scans) {
+    s.t_ns -= offset_ns;
+    s.t_start_ns -= offset_ns;
+    s.t_end_ns -= offset_ns;
+  }
+  if (log->loader) log->loader = std::make_shared<ShiftedScanLoader>(log->loader, offset_ns);
+}
+
 LidarScan SensorLog::LoadScan(size_t i) const {
   if (i >= scans.size()) {
     throw Error("scan index " + std::to_string(i) + " out of range (log has " +

@@ -34,6 +34,9 @@ void VisitFields(Config& c, Visitor& v) {
   v("extrinsics.rpy_b_l_deg", c.extrinsics.rpy_b_l_deg, -360.0, 360.0);
   v("lidar.elevation_offset_deg", c.lidar.elevation_offset_deg, -2.0, 2.0);
   v("lidar.estimate_elevation_offset", c.lidar.estimate_elevation_offset);
+  v("lidar.time_offset_s", c.lidar.time_offset_s, -0.1, 0.1);
+  v("lidar.estimate_time_offset", c.lidar.estimate_time_offset);
+  v("lidar.time_offset_scans", c.lidar.time_offset_scans, 50, 100000);
   v("odometry.deskew", c.odometry.deskew);
   v("odometry.use_imu_rotation", c.odometry.use_imu_rotation);
   v("odometry.use_imu_for_deskew", c.odometry.use_imu_for_deskew);
@@ -77,6 +80,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.lidar_covariance_scale", c.noise.lidar_covariance_scale, kTiny, 1e12);
   v("noise.calibrate_lidar", c.noise.calibrate_lidar);
   v("noise.gate_effective_dimension", c.noise.gate_effective_dimension);
+  v("noise.lidar_jitter_share", c.noise.lidar_jitter_share, 0.0, 0.99);
   v("noise.calibrate_imu_wheel", c.noise.calibrate_imu_wheel);
   v("noise.calibration_rounds", c.noise.calibration_rounds, 1, 20);
   v("noise.calibration_min_factors", c.noise.calibration_min_factors, 1, 1000000);
@@ -273,6 +277,11 @@ void PipelineConfig::Validate() const {
                       "must be 0 with lidar.estimate_elevation_offset (the estimate replaces it), "
                       "got " +
                           Str(lidar.elevation_offset_deg));
+  }
+  if (lidar.estimate_time_offset && lidar.time_offset_s != 0.0) {
+    throw ConfigError("lidar.time_offset_s",
+                      "must be 0 with lidar.estimate_time_offset (the estimate replaces it), got " +
+                          Str(lidar.time_offset_s));
   }
   if (odometry.min_threshold_m > odometry.initial_threshold_m) {
     throw ConfigError("odometry.min_threshold_m", "must not exceed odometry.initial_threshold_m (" +

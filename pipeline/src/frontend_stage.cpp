@@ -95,8 +95,8 @@ bool ScanFaultReason(const std::string& reason) {
   return true;
 }
 
-// odometry_factor: the graph takes the prior's odometry factor, which alone places a key frame
-// placed by the prior (place_by_prior needs it).
+}  // namespace
+
 frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, const LidarConfig& lidar,
                                               DatasetKind kind, bool has_imu, const SE3& T_b_l,
                                               const OdometryPriorConfig& prior,
@@ -135,8 +135,6 @@ frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, const Lid
   oo.keep_keyframe_points = false;  // the cloud store holds them, within its memory budget
   return oo;
 }
-
-}  // namespace
 
 FrontEnd::FrontEnd(const PipelineConfig& config, const SensorLog& log, DatasetKind kind,
                    const LidarRunInputs& inputs, const SE3& T_w_b0, const std::string& out_dir,

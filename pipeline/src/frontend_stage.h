@@ -28,6 +28,14 @@ namespace fusemap::pipeline {
 
 class ScanReader;
 
+/// The lidar odometry's options from the run's configuration. odometry_factor: the graph takes
+/// the prior's odometry factor, which alone places a key frame placed by the prior
+/// (place_by_prior needs it).
+frontend::OdometryOptions OdometryOptionsFrom(const OdometryConfig& c, const LidarConfig& lidar,
+                                              DatasetKind kind, bool has_imu, const SE3& T_b_l,
+                                              const OdometryPriorConfig& prior,
+                                              bool odometry_factor);
+
 class FrontEnd {
  public:
   /// The odometry starts at the body pose T_w_b0; clouds beyond map.cloud_memory_mib spill to

@@ -218,7 +218,7 @@ void GraphSession::AddKeyFrame(const KeyFrameInput& kf) {
     if (!(kf.placed_by_prior && use_.odometry && kf.prior_T_w_l && last_prior_T_w_l_)) {
       const Matrix6d cov =
           CovarianceFromInformation(kf.information, c.noise.lidar_covariance_scale);
-      graph_.AddLidarOdometry(k - 1, k, kf.T_prev_this, cov);
+      AddLidarStep(k, kf.T_prev_this, cov);
       const RelativePoseMeasurement m =
           RelativePoseMeasurement::FromLidar(kf.T_prev_this, cov, ctx_.T_b_l);
       g2o_.edges.push_back({k - 1, k, m.T_i_j, ToG2oInformation(m.covariance.inverse()), 0});

@@ -145,6 +145,9 @@ class GraphSession {
   /// noise.calibrate_lidar: the lidar odometry and loop covariance scales from the residuals of
   /// the final solve, each round solved again; the solves join solves_.
   void CalibrateCovariances();
+  /// The lidar odometry step into key frame k with its configured covariance: one factor, or
+  /// with noise.lidar_jitter_share its drift share and the key frames' error priors.
+  void AddLidarStep(int k, const SE3& T_prev_this, const Matrix6d& cov);
   /// The key-frame estimates from the graph, k = from on.
   void PullEstimates(int from);
   void AddGnss(int k, const KeyFrameInput& kf);
@@ -218,6 +221,8 @@ class GraphSession {
   int imu_factors_ = 0;
   int wheel_factors_ = 0;
   int odometry_factors_ = 0;
+  int jitter_priors_ = 0;        ///< noise.lidar_jitter_share: key frames with an error prior
+  int jitter_priors_upto_ = -1;  ///< the newest of them
   std::optional<SE3> last_prior_T_w_l_;  ///< of the previous key frame
   int standstill_factors_ = 0;
   double time_s_ = 0.0;

@@ -8,6 +8,24 @@
 
 namespace fusemap::pipeline {
 
+void GraphSession::AddLidarStep(int k, const SE3& T_prev_this, const Matrix6d& cov) {
+  const double f = ctx_.config->noise.lidar_jitter_share;
+  if (f <= 0.0) {
+    graph_.AddLidarOdometry(k - 1, k, T_prev_this, cov);
+    return;
+  }
+  graph_.AddLidarOdometryWithJitter(k - 1, k, T_prev_this, (1.0 - f) * cov);
+  // Each key frame's error gets its prior with the first step that reaches it.
+  const Matrix6d cov_jitter = 0.5 * f * cov;
+  if (jitter_priors_upto_ < k - 1) {
+    graph_.AddLidarJitterPrior(k - 1, cov_jitter);
+    ++jitter_priors_;
+  }
+  graph_.AddLidarJitterPrior(k, cov_jitter);
+  ++jitter_priors_;
+  jitter_priors_upto_ = k;
+}
+
 double GraphSession::LidarCovarianceScale(FactorType type) const {
   return ctx_.config->noise.lidar_covariance_scale * graph_.CovarianceScale(type);
 }
@@ -28,6 +46,7 @@ void GraphSession::CalibrateCovariances() {
         " factors, below noise.calibration_min_factors (" + std::to_string(min_factors) + ")");
   };
   offer(use_.lidar, graph_.NumKeyFrames() - 1, FactorType::kLidar);
+  offer(use_.lidar, jitter_priors_, FactorType::kLidarJitter);
   offer(use_.loop, loops_, FactorType::kLoop);
   // An external odometry's stated noise (odometry_prior sigmas) is a guess like the lidar's.
   offer(use_.odometry, odometry_factors_, FactorType::kOdometry);

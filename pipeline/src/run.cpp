@@ -23,6 +23,7 @@
 #include "output_stage.h"
 #include "report_json.h"
 #include "run_setup.h"
+#include "time_offset_stage.h"
 
 namespace fusemap::pipeline {
 
@@ -51,6 +52,12 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
     return RunWithoutLidar(config, bag, std::move(log), std::move(result), out_dir, options,
                            t_start);
   }
+  // The lidar's stamps on the IMU clock before anything reads them.
+  ApplyLidarTimeOffset(
+      config,
+      OdometryOptionsFrom(config.odometry, config.lidar, kind, false, LidarExtrinsic(config, log),
+                          config.odometry_prior, false),
+      &log, &result.notes);
   // Set-up: --odometry and --reference read before any output exists, then the staging folder.
   const LidarRunInputs in = ReadLidarRunInputs(config, log, options, &result);
   const std::filesystem::path partial = PrepareOutput(out_dir);

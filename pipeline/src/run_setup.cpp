@@ -140,17 +140,19 @@ void SetUpGnss(const PipelineConfig& config, const SensorLog& log, SessionContex
   notes->push_back(text);
 }
 
+SE3 LidarExtrinsic(const PipelineConfig& config, const SensorLog& log) {
+  if (!config.extrinsics.override_T_b_l) return log.extrinsics.T_b_l;
+  const Eigen::Vector3d r = config.extrinsics.rpy_b_l_deg * kDegToRad;
+  const Eigen::Quaterniond q = Eigen::AngleAxisd(r.z(), Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(r.y(), Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(r.x(), Eigen::Vector3d::UnitX());
+  return SE3(q, config.extrinsics.t_b_l);
+}
+
 LidarRunInputs ReadLidarRunInputs(const PipelineConfig& config, const SensorLog& log,
                                   const RunOptions& options, RunResult* result) {
   LidarRunInputs in;
-  in.T_b_l = log.extrinsics.T_b_l;
-  if (config.extrinsics.override_T_b_l) {
-    const Eigen::Vector3d r = config.extrinsics.rpy_b_l_deg * kDegToRad;
-    const Eigen::Quaterniond q = Eigen::AngleAxisd(r.z(), Eigen::Vector3d::UnitZ()) *
-                                 Eigen::AngleAxisd(r.y(), Eigen::Vector3d::UnitY()) *
-                                 Eigen::AngleAxisd(r.x(), Eigen::Vector3d::UnitX());
-    in.T_b_l = SE3(q, config.extrinsics.t_b_l);
-  }
+  in.T_b_l = LidarExtrinsic(config, log);
   if (!options.odometry_path.empty()) in.prior = ReadOdometryPrior(options.odometry_path, log);
   if (!options.reference_path.empty()) {
     in.reference = ReadReferencePoses(options.reference_path, log, in.T_b_l, &in.reference_format);

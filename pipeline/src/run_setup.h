@@ -45,6 +45,10 @@ struct LidarRunInputs {
   }
 };
 
+/// The lidar's extrinsic T_b_l: the log's, or extrinsics.rpy_b_l_deg / t_b_l with
+/// extrinsics.override_T_b_l.
+SE3 LidarExtrinsic(const PipelineConfig& config, const SensorLog& log);
+
 /// Reads the lidar run's inputs; sets result->reference_path and result->evaluated_against.
 LidarRunInputs ReadLidarRunInputs(const PipelineConfig& config, const SensorLog& log,
                                   const RunOptions& options, RunResult* result);

@@ -28,3 +28,4 @@ fusemap_test(test_io_files SOURCES pcd_ply_test.cpp trajectory_io_test.cpp euroc
   DEPS fusemap::io)
 # g2o pose-graph files, and the projection of information matrices that are not positive definite.
 fusemap_test(test_io_g2o SOURCES g2o_test.cpp information_projection_test.cpp DEPS fusemap::io)
+fusemap_test(test_io_sensor_log SOURCES sensor_log_test.cpp DEPS fusemap::io)

@@ -120,4 +120,9 @@ struct SensorLog {
   LidarScan LoadScan(size_t i) const;
 };
 
+/// Puts the lidar's stamps on the other sensors' clock: every scan's stamps (ScanInfo and the
+/// loaded LidarScan's t_ns, t_start_ns, t_end_ns) less `offset_ns`, the lidar's clock minus the
+/// IMU's. The points' times within a sweep stay as they are.
+void ShiftLidarClock(SensorLog* log, int64_t offset_ns);
+
 }  // namespace fusemap

@@ -81,6 +81,14 @@ struct LidarConfig {
   /// by more than 3 noise) and used as elevation_offset_deg, which must then be 0; the run's
   /// notes give the figures.
   bool estimate_elevation_offset = false;
+  /// The lidar's stamps minus the IMU's clock [s]: every scan stamp less this before the run
+  /// (ShiftLidarClock); 0: the stamps as the log has them.
+  double time_offset_s = 0.0;
+  /// Before the run, the offset estimated from the first time_offset_scans scans' registered
+  /// rotations against the gyro (frontend::EstimateTimeOffset) and used as time_offset_s, which
+  /// must then be 0; kept at 0 when not significant; the run's notes give the figures.
+  bool estimate_time_offset = false;
+  int time_offset_scans = 600;
 };
 
 /// Which factor types enter the graph (all on by default).
@@ -99,6 +107,11 @@ struct NoiseConfig {
   /// The calibration's gate drawn for each type's effective dimension (Satterthwaite) instead of
   /// its row count (KeyFrameGraphConfig::gate_effective_dimension).
   bool gate_effective_dimension = false;
+  /// The share f of each lidar odometry step's covariance C (registration x lidar_covariance_scale)
+  /// that is the front end's own error of each key frame, white from key frame to key frame
+  /// (lidar_jitter_factor.h): the steps keep (1 - f) C, each key frame's error gets a prior of
+  /// f C / 2, so that a single step's total stays C. 0: the steps alone, with C.
+  double lidar_jitter_share = 0.0;
   int calibration_rounds = 5;
   /// A factor type with fewer factors than this keeps its configured covariance (noted).
   int calibration_min_factors = 20;
