@@ -285,9 +285,10 @@ void PrintPair(size_t k, const Pair& p, const Outcome& fm, const Outcome& ndt) {
   const SE3 E0 = p.reference.Inverse() * p.init;
   std::fprintf(stderr,
                "  pair %zu: motion %.2f m, start off by %.3f m %.3f deg | fusemap %.3f m %.3f deg "
-               "%.1f ms cpu | NDT %.3f m %.3f deg %.1f ms cpu\n",
+               "%.1f ms cpu %.1f ms wall | NDT %.3f m %.3f deg %.1f ms cpu\n",
                k, p.reference.p.norm(), E0.p.norm(), so3::LogQ(E0.q).norm() * 180.0 / M_PI,
-               fm.err_m, fm.err_deg, 1e3 * fm.cpu_s, ndt.err_m, ndt.err_deg, 1e3 * ndt.cpu_s);
+               fm.err_m, fm.err_deg, 1e3 * fm.cpu_s, 1e3 * fm.wall_s, ndt.err_m, ndt.err_deg,
+               1e3 * ndt.cpu_s);
 }
 
 // The rotation error about the lidar's x and y axes (roll, pitch) apart from z (yaw), medians,
