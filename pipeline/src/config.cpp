@@ -278,11 +278,6 @@ void PipelineConfig::Validate() const {
                       "got " +
                           Str(lidar.elevation_offset_deg));
   }
-  if (lidar.estimate_time_offset && lidar.time_offset_s != 0.0) {
-    throw ConfigError("lidar.time_offset_s",
-                      "must be 0 with lidar.estimate_time_offset (the estimate replaces it), got " +
-                          Str(lidar.time_offset_s));
-  }
   if (odometry.min_threshold_m > odometry.initial_threshold_m) {
     throw ConfigError("odometry.min_threshold_m", "must not exceed odometry.initial_threshold_m (" +
                                                       Str(odometry.initial_threshold_m) + ")");

@@ -6,24 +6,37 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/pipeline/scan_check.h"
+#include "sensor_slices.h"
 
 namespace fusemap::pipeline {
 
 frontend::TimeOffsetEstimate EstimateTimeOffsetFromLog(const SensorLog& log, size_t n_scans,
                                                        frontend::OdometryOptions odometry) {
+  // The gyro deskews the sweeps: a deskew with the last step's rate (constant velocity) bends
+  // a sweep whose rate changed by that change, so its registered rotation lags the true one, and
+  // the lag reads as a clock offset (14.7 ms on the simulated KITTI 00 route, whose lidar is on
+  // the IMU clock). The gyro's rate over a sweep moves by the rate's change times the offset, a
+  // second-order error in the sweep's bend. The prediction stays the constant-velocity one.
   odometry.use_imu = false;
-  odometry.use_imu_for_deskew = false;
-  odometry.estimate_gyro_bias = false;
+  odometry.use_imu_for_deskew = odometry.deskew;
+  odometry.estimate_gyro_bias = true;
+  odometry.deskew_iterations = 0;
   odometry.place_by_prior = false;
   odometry.keep_keyframe_points = false;
   frontend::LidarOdometry lo(odometry, SE3());
   const SE3 T_l_b = odometry.T_b_l.Inverse();
   std::vector<frontend::StampedAttitude> attitudes;
   const size_t n = std::min(n_scans, log.scans.size());
+  int64_t prev_ns = log.scans.empty() ? 0 : log.scans.front().t_ns;
   for (size_t i = 0; i < n; ++i) {
     const LidarScan scan = log.LoadScan(i);
     if (CheckScan(scan) != ScanFault::kNone) continue;
-    const frontend::OdometryStep step = lo.Process(scan);
+    // As the run's front end reads it: from the previous scan to the end of this sweep.
+    const SampleSpan<ImuSample> imu =
+        SamplesWithin(log.imu, std::min(prev_ns, scan.t_start_ns) - SecToNs(0.02),
+                      std::max(scan.t_end_ns, scan.t_ns) + SecToNs(0.02));
+    prev_ns = scan.t_ns;
+    const frontend::OdometryStep step = lo.Process(scan, imu);
     if (step.status != frontend::ScanStatus::kTracked &&
         step.status != frontend::ScanStatus::kInitialized) {
       continue;
@@ -41,7 +54,7 @@ frontend::TimeOffsetEstimate EstimateTimeOffsetFromLog(const SensorLog& log, siz
 void ApplyLidarTimeOffset(const PipelineConfig& config, const frontend::OdometryOptions& odometry,
                           SensorLog* log, std::vector<std::string>* notes) {
   double offset_s = config.lidar.time_offset_s;
-  if (config.lidar.estimate_time_offset) {
+  if (config.lidar.estimate_time_offset && offset_s == 0.0) {
     if (log->imu.size() < 2) {
       notes->push_back("lidar time offset not estimated: the log has no IMU");
       return;

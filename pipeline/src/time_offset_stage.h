@@ -14,13 +14,14 @@
 namespace fusemap::pipeline {
 
 /// The first n_scans scans of `log` that pass the run's scan check registered by a lidar
-/// odometry with `odometry`'s options without the IMU (its deskew and prediction would read the
-/// clock being estimated), measured by frontend::EstimateTimeOffset against log.imu.
+/// odometry with `odometry`'s options, the sweeps deskewed with the gyro (its bias estimated by
+/// the odometry) and the constant-velocity prediction, measured by frontend::EstimateTimeOffset
+/// against log.imu.
 frontend::TimeOffsetEstimate EstimateTimeOffsetFromLog(const SensorLog& log, size_t n_scans,
                                                        frontend::OdometryOptions odometry);
 
-/// lidar.time_offset_s, or with lidar.estimate_time_offset the estimate (when the log has an IMU
-/// and scans), applied to the log's scan stamps (ShiftLidarClock), with a note.
+/// lidar.time_offset_s when not 0, else with lidar.estimate_time_offset the estimate (when the
+/// log has an IMU), applied to the log's scan stamps (ShiftLidarClock), with a note.
 void ApplyLidarTimeOffset(const PipelineConfig& config, const frontend::OdometryOptions& odometry,
                           SensorLog* log, std::vector<std::string>* notes);
 

@@ -90,11 +90,10 @@ TEST(PipelineConfig, LidarElevationOffsetIsChecked) {
 
 TEST(PipelineConfig, LidarTimeOffsetAndJitterShareAreChecked) {
   EXPECT_DOUBLE_EQ(ParsePipelineConfig("").lidar.time_offset_s, 0.0);
+  EXPECT_TRUE(ParsePipelineConfig("").lidar.estimate_time_offset);
   EXPECT_DOUBLE_EQ(ParsePipelineConfig("lidar:\n  time_offset_s: -0.004\n").lidar.time_offset_s,
                    -0.004);
   EXPECT_EQ(FieldOf("lidar:\n  time_offset_s: 0.5\n"), "lidar.time_offset_s");
-  EXPECT_EQ(FieldOf("lidar:\n  time_offset_s: 0.004\n  estimate_time_offset: true\n"),
-            "lidar.time_offset_s");
   EXPECT_EQ(FieldOf("lidar:\n  time_offset_scans: 10\n"), "lidar.time_offset_scans");
   EXPECT_DOUBLE_EQ(ParsePipelineConfig("").noise.lidar_jitter_share, 0.0);
   EXPECT_EQ(FieldOf("noise:\n  lidar_jitter_share: 1\n"), "noise.lidar_jitter_share");

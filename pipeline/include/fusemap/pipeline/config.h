@@ -84,10 +84,11 @@ struct LidarConfig {
   /// The lidar's stamps minus the IMU's clock [s]: every scan stamp less this before the run
   /// (ShiftLidarClock); 0: the stamps as the log has them.
   double time_offset_s = 0.0;
-  /// Before the run, the offset estimated from the first time_offset_scans scans' registered
-  /// rotations against the gyro (frontend::EstimateTimeOffset) and used as time_offset_s, which
-  /// must then be 0; kept at 0 when not significant; the run's notes give the figures.
-  bool estimate_time_offset = false;
+  /// Before the run, when time_offset_s is 0 (a configured offset is used as given), the offset
+  /// estimated from the first time_offset_scans scans' registered rotations against the gyro
+  /// (frontend::EstimateTimeOffset) and used; kept at 0 when not significant; the run's notes
+  /// give the figures.
+  bool estimate_time_offset = true;
   int time_offset_scans = 600;
 };
 
