@@ -105,6 +105,35 @@ TEST(PipelineRun, SimulatedDriveAllFactors) {
       r.odometry_error.ape_rmse_se3);
 }
 
+// A lidar whose stamps run 8 ms ahead of the IMU: the run finds the offset from the first
+// scans (lidar.estimate_time_offset, on by default) and its key frames meet the truth better
+// than a run that takes the stamps as they are.
+TEST(PipelineRun, LidarTimeOffsetIsEstimatedAndHelps) {
+  sim::SimConfig sc = sim::test::ShortDrive(9, 300.0);
+  sc.city.stationary_start_s = 1.0;
+  sc.lidar.time_offset_s = 0.008;
+  const std::string drive =
+      sim::WriteKittiRaw(sim::SimulateDrive(sc), TempDir("offset_sim").string()).drive_dir;
+  const RunResult with = RunPipeline(PipelineConfig{}, drive, TempDir("offset_on").string());
+  PipelineConfig off;
+  off.lidar.estimate_time_offset = false;
+  const RunResult without = RunPipeline(off, drive, TempDir("offset_off").string());
+  std::string note;
+  for (const std::string& n : with.notes) {
+    if (n.find("lidar time offset estimated") != std::string::npos) note = n;
+  }
+  ASSERT_FALSE(note.empty());
+  EXPECT_NE(note.find("used as lidar.time_offset_s"), std::string::npos) << note;
+  const double ms = std::stod(note.substr(note.find("gyro: ") + 6));
+  EXPECT_NEAR(ms, 8.0, 2.0) << note;
+  ASSERT_TRUE(with.keyframes_error.available && without.keyframes_error.available);
+  std::printf("8 ms offset: %s\nkey frames APE %.4f m estimated, %.4f m not (SE3-aligned)\n",
+              note.c_str(), with.keyframes_error.ape_rmse_se3,
+              without.keyframes_error.ape_rmse_se3);
+  // With the estimate at least 20 % closer to the truth.
+  EXPECT_LT(with.keyframes_error.ape_rmse_se3, 0.8 * without.keyframes_error.ape_rmse_se3);
+}
+
 TEST(PipelineRun, SimulatedDriveLidarOnly) {
   PipelineConfig c;
   c.factors.imu = c.factors.gnss = c.factors.wheel = false;
