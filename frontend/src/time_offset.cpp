@@ -183,6 +183,7 @@ TimeOffsetEstimate EstimateTimeOffset(const std::vector<StampedAttitude>& attitu
   e.outliers = static_cast<int>(steps.size() - kept.size());
   e.steps = static_cast<int>(kept.size());
   const Eigen::Matrix4d JtJ = Solve(kept, imu, t_abs, o, &x);
+  e.solved = true;
   const Eigen::VectorXd rk = Residuals(kept, imu, t_abs, x);
   const double dof = static_cast<double>(rk.size()) - 4.0;
   const double s2 = rk.squaredNorm() / std::max(1.0, dof);

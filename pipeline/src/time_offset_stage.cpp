@@ -61,6 +61,13 @@ void ApplyLidarTimeOffset(const PipelineConfig& config, const frontend::Odometry
     }
     const size_t n = static_cast<size_t>(config.lidar.time_offset_scans);
     const frontend::TimeOffsetEstimate e = EstimateTimeOffsetFromLog(*log, n, odometry);
+    if (!e.solved) {
+      notes->push_back("lidar time offset not estimated from the first " +
+                       std::to_string(std::min(n, log->scans.size())) + " scans (" +
+                       std::to_string(e.steps) + " registered steps): " + e.reason +
+                       "; the stamps as the log has them");
+      return;
+    }
     char text[480];
     std::snprintf(text, sizeof(text),
                   "lidar time offset estimated from the first %zu scans' rotations against the "

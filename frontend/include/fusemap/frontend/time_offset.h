@@ -56,6 +56,8 @@ struct TimeOffsetEstimate {
   /// alone gives: near 1 when the rate does not change, and the offset is then not determined.
   double excitation = 0.0;
   bool significant = false;
+  /// The least squares ran (enough steps covered by the IMU); the figures above are its.
+  bool solved = false;
   /// Why not significant, one phrase ("" when significant).
   const char* reason = "";
 };
