@@ -59,7 +59,9 @@ void ApplyLidarTimeOffset(const PipelineConfig& config, const frontend::Odometry
       notes->push_back("lidar time offset not estimated: the log has no IMU");
       return;
     }
-    const size_t n = static_cast<size_t>(config.lidar.time_offset_scans);
+    // Never beyond the scans the run itself reads (input.max_scans).
+    size_t n = static_cast<size_t>(config.lidar.time_offset_scans);
+    if (config.input.max_scans > 0) n = std::min(n, static_cast<size_t>(config.input.max_scans));
     const frontend::TimeOffsetEstimate e = EstimateTimeOffsetFromLog(*log, n, odometry);
     if (!e.solved) {
       notes->push_back("lidar time offset not estimated from the first " +
