@@ -131,6 +131,30 @@ double ExcitationOverNoise(SampleSpan<ImuSample> raw, const std::vector<ImuSampl
   return noise_var > 0.0 ? std::sqrt(change / noise_var) : INFINITY;
 }
 
+// The standard error of the offset from the residuals rk of the kept steps at the solution:
+// s^2 (J^T J)^-1, inflated for the lag-one correlation of consecutive steps' residuals; sets
+// e->residual_rad and e->residual_correlation.
+double OffsetSigma(const std::vector<Step>& kept, const Eigen::VectorXd& rk,
+                   const Eigen::Matrix4d& JtJ, TimeOffsetEstimate* e) {
+  const double dof = static_cast<double>(rk.size()) - 4.0;
+  const double s2 = rk.squaredNorm() / std::max(1.0, dof);
+  // Neighbouring steps share a scan, so their residuals are correlated (a registration error of
+  // one scan enters both): the variance of the estimate grows by (1 + rho) / (1 - rho) for a
+  // lag-one correlation rho of the residuals (of steps that follow each other).
+  double num = 0.0;
+  for (size_t i = 1; i < kept.size(); ++i) {
+    if (kept[i].t0_s != kept[i - 1].t1_s) continue;
+    num += rk.segment<3>(3 * static_cast<Eigen::Index>(i))
+               .dot(rk.segment<3>(3 * static_cast<Eigen::Index>(i - 1)));
+  }
+  const double den = rk.squaredNorm();
+  const double rho = std::clamp(den > 0.0 ? num / den : 0.0, 0.0, 0.9);
+  e->residual_correlation = rho;
+  e->residual_rad = std::sqrt(rk.squaredNorm() / static_cast<double>(rk.size()));
+  const Eigen::Matrix4d cov = s2 * (1.0 + rho) / (1.0 - rho) * JtJ.inverse();
+  return std::sqrt(std::max(0.0, cov(0, 0)));
+}
+
 }  // namespace
 
 TimeOffsetEstimate EstimateTimeOffset(const std::vector<StampedAttitude>& attitudes,
@@ -155,7 +179,6 @@ TimeOffsetEstimate EstimateTimeOffset(const std::vector<StampedAttitude>& attitu
     if (t1 - t0 > o.max_step_s || t0 < imu_t0 || t1 > imu_t1) continue;
     steps.push_back({t0, t1, attitudes[i - 1].q_w_b.conjugate() * attitudes[i].q_w_b});
   }
-  const int64_t t_abs = base;  // the steps' times are relative to it, in double seconds
   Vector4d x = Vector4d::Zero();
   if (static_cast<int>(steps.size()) < o.min_steps) {
     e.steps = static_cast<int>(steps.size());
@@ -164,10 +187,10 @@ TimeOffsetEstimate EstimateTimeOffset(const std::vector<StampedAttitude>& attitu
   }
   const std::vector<ImuSample> smooth_samples = SmoothedGyro(imu_raw);
   const SampleSpan<ImuSample> imu(smooth_samples);
-  e.excitation = ExcitationOverNoise(imu_raw, smooth_samples, steps, t_abs);
-  Solve(steps, imu, t_abs, o, &x);
+  e.excitation = ExcitationOverNoise(imu_raw, smooth_samples, steps, base);
+  Solve(steps, imu, base, o, &x);
   // Leave out the steps far off the rest (failed registrations), then solve again.
-  const Eigen::VectorXd r = Residuals(steps, imu, t_abs, x);
+  const Eigen::VectorXd r = Residuals(steps, imu, base, x);
   std::vector<double> norms(steps.size());
   for (size_t i = 0; i < steps.size(); ++i) {
     norms[i] = r.segment<3>(3 * static_cast<Eigen::Index>(i)).norm();
@@ -182,28 +205,11 @@ TimeOffsetEstimate EstimateTimeOffset(const std::vector<StampedAttitude>& attitu
   }
   e.outliers = static_cast<int>(steps.size() - kept.size());
   e.steps = static_cast<int>(kept.size());
-  const Eigen::Matrix4d JtJ = Solve(kept, imu, t_abs, o, &x);
+  const Eigen::Matrix4d JtJ = Solve(kept, imu, base, o, &x);
   e.solved = true;
-  const Eigen::VectorXd rk = Residuals(kept, imu, t_abs, x);
-  const double dof = static_cast<double>(rk.size()) - 4.0;
-  const double s2 = rk.squaredNorm() / std::max(1.0, dof);
-  // Neighbouring steps share a scan, so their residuals are correlated (a registration error of
-  // one scan enters both): the variance of the estimate grows by (1 + rho) / (1 - rho) for a
-  // lag-one correlation rho of the residuals (of steps that follow each other).
-  double num = 0.0, den = 0.0;
-  for (size_t i = 1; i < kept.size(); ++i) {
-    if (kept[i].t0_s != kept[i - 1].t1_s) continue;
-    num += rk.segment<3>(3 * static_cast<Eigen::Index>(i))
-               .dot(rk.segment<3>(3 * static_cast<Eigen::Index>(i - 1)));
-  }
-  den = rk.squaredNorm();
-  const double rho = std::clamp(den > 0.0 ? num / den : 0.0, 0.0, 0.9);
-  e.residual_correlation = rho;
-  const Eigen::Matrix4d cov = s2 * (1.0 + rho) / (1.0 - rho) * JtJ.inverse();
+  e.sigma_s = OffsetSigma(kept, Residuals(kept, imu, base, x), JtJ, &e);
   e.raw_offset_s = x[0];
   e.gyro_bias = x.tail<3>();
-  e.sigma_s = std::sqrt(std::max(0.0, cov(0, 0)));
-  e.residual_rad = std::sqrt(rk.squaredNorm() / static_cast<double>(rk.size()));
   if (e.excitation < o.min_excitation) {
     e.reason = "the rate hardly changes across the steps (no turns that start and end)";
   } else if (!std::isfinite(e.sigma_s) || e.sigma_s > o.max_sigma_s) {
