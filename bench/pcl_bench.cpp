@@ -13,7 +13,7 @@
 //
 //   pcl_bench [data_dir] [--ouster-every N] [--no-gicp] [--repeats R] [--previous]
 //             [--gates G1,G2,..] [--kernel-start M] [--stop RAD M] [--fine V G]
-//             [--fusemap-only] [--detail]
+//             [--coarse-points N] [--fusemap-only] [--detail]
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -101,12 +101,15 @@ Cloud::Ptr Downsample(const Cloud::Ptr& in, double leaf) {
 // step is below 1e-4 rad and 1 mm, a twentieth of the errors measured here. `--previous`: the
 // schedule before (four solves, gates 2, 1, 0.5, 0.2 m, each annealing from gate / 3, stopping
 // at 1e-5 rad and 0.1 mm). `--fine V G`: then one more solve on a V-metre plane map at gate G,
-// the kernel at its finest from the start, stopping at 1e-4 rad and 1 mm.
+// the kernel at its finest from the start, stopping at 1e-4 rad and 1 mm. After a step of 1 cm or
+// 1 mrad or more the next one is taken on about 2000 of the source points
+// (RegistrationOptions::coarse_points; `--coarse-points N`, 0: all points in every step).
 struct Schedule {
   std::vector<double> gates{2.0};
   double kernel_start = 0.1;
   double stop_rotation = 1e-4, stop_translation = 1e-3;
   double fine_voxel = 0.0, fine_gate = 0.5;
+  int coarse_points = 2000;
 };
 Schedule g_schedule;
 bool g_detail = false;  // per pair: fusemap's pose (all digits), map, downsampling, solves
@@ -128,6 +131,7 @@ SE3 FusemapRegister(const Pair& p) {
   ro.kernel_scale_start = g_schedule.kernel_start;
   ro.convergence_rotation = g_schedule.stop_rotation;
   ro.convergence_translation = g_schedule.stop_translation;
+  ro.coarse_points = g_schedule.coarse_points;
   SE3 T = p.init;
   std::string solves;
   for (const double gate : g_schedule.gates) {
@@ -411,8 +415,10 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[a], "--stop") && a + 2 < argc) {
       g_schedule.stop_rotation = std::atof(argv[++a]);
       g_schedule.stop_translation = std::atof(argv[++a]);
+    } else if (!std::strcmp(argv[a], "--coarse-points") && a + 1 < argc) {
+      g_schedule.coarse_points = std::max(0, std::atoi(argv[++a]));
     } else if (!std::strcmp(argv[a], "--previous")) {
-      g_schedule = Schedule{{2.0, 1.0, 0.5, 0.2}, 0.0, 1e-5, 1e-4};
+      g_schedule = Schedule{{2.0, 1.0, 0.5, 0.2}, 0.0, 1e-5, 1e-4, 0.0, 0.5, 0};
     } else if (!std::strcmp(argv[a], "--repeats") && a + 1 < argc) {
       g_repeats = std::max(1, std::atoi(argv[++a]));
     } else if (!std::strcmp(argv[a], "--fusemap-only")) {

@@ -112,15 +112,16 @@ class MatchCache {
 // the right perturbation (dp in the source frame, dtheta): [R^T n ; s x R^T n].
 Accum Linearize(const std::vector<Eigen::Vector3d>& source, const VoxelPlaneMap& target,
                 const SE3& T, double gate, double kernel, double point_noise, double tight,
-                MatchCache* matches) {
+                MatchCache* matches, size_t stride = 1) {
   const Eigen::Matrix3d R = T.R();
   const double k2 = kernel * kernel;
   const double s2 = point_noise * point_noise;
   // Deterministic reduction: a fixed split tree, so sums do not depend on thread scheduling.
   return tbb::parallel_deterministic_reduce(
-      tbb::blocked_range<size_t>(0, source.size(), 256), Accum{},
+      tbb::blocked_range<size_t>(0, (source.size() + stride - 1) / stride, 256), Accum{},
       [&](const tbb::blocked_range<size_t>& range, Accum acc) {
-        for (size_t i = range.begin(); i < range.end(); ++i) {
+        for (size_t i = range.begin() * stride; i < range.end() * stride && i < source.size();
+             i += stride) {
           const Eigen::Vector3d q = R * source[i] + T.p;
           const int t = matches->Nearest(i, q, target);
           if (t < 0) continue;
@@ -233,10 +234,12 @@ SE3 Iterate(const std::vector<Eigen::Vector3d>& source, const VoxelPlaneMap& tar
             MatchCache* matches, RegistrationResult* res) {
   const bool degeneracy_on = options.degeneracy_threshold > 0.0;
   SE3 T = T_init;
+  size_t stride = 1;
   for (int it = 0; it < options.max_iterations; ++it) {
     const Accum a = Linearize(source, target, T, sched->gate, sched->kernel, options.point_noise,
-                              sched->tight, matches);
+                              sched->tight, matches, stride);
     res->iterations = it + 1;
+    res->linearized_points += static_cast<long long>((source.size() + stride - 1) / stride);
     if (a.n < 6) break;
     Vector6d dx;
     const Degeneracy d = degeneracy_on
@@ -259,10 +262,15 @@ SE3 Iterate(const std::vector<Eigen::Vector3d>& source, const VoxelPlaneMap& tar
     const bool coarse_settled = dx.tail<3>().norm() < 1e-3 && dx.head<3>().norm() < 1e-2;
     if (sched->kernel > sched->kernel_min && (settled || coarse_settled)) {
       sched->kernel = std::max(sched->kernel_min, 0.5 * sched->kernel);
-    } else if (settled) {
+    } else if (settled && stride == 1) {
       res->converged = true;
       break;
     }
+    // While the steps are large, about coarse_points of the points give the same direction at
+    // a fraction of the cost; the steps that settle it use every point.
+    stride = coarse_settled || options.coarse_points <= 0
+                 ? 1
+                 : std::max<size_t>(1, source.size() / static_cast<size_t>(options.coarse_points));
   }
   return T;
 }

@@ -67,5 +67,41 @@ TEST(Registration, RealHdlPairMatchesReference) {
   EXPECT_GT(res.information.determinant(), 0.0);
 }
 
+// The coarse steps on a subset of the points (RegistrationOptions::coarse_points) end where the
+// solve on all points ends, for less work: the HDL pair from identity (0.5 m apart), one solve at
+// a 2 m gate with the kernel from 0.1 m, as pcl_bench runs it.
+TEST(Registration, CoarseStepsOnFewerPointsEndWhereAllPointsDo) {
+  FUSEMAP_REQUIRE_DATA("lidar/scan_pair_hdl/relative.txt");
+  const auto dir = test::DataDir() / "lidar/scan_pair_hdl";
+  VoxelPlaneMapOptions mo;
+  mo.voxel_size = 1.0;
+  VoxelPlaneMap map(mo);
+  map.Insert(Xyz(ReadPcd((dir / "251370668.pcd").string()), 3.0));
+  const auto source = VoxelDownsample(Xyz(ReadPcd((dir / "251371071.pcd").string()), 3.0), 0.5);
+  ASSERT_GT(source.size(), 2000U);
+  RegistrationOptions ro;
+  ro.max_correspondence_distance = 2.0;
+  ro.kernel_scale_start = 0.1;
+  ro.convergence_rotation = 1e-4;
+  ro.convergence_translation = 1e-3;
+  const RegistrationResult all = RegisterPointToPlane(source, map, SE3::Identity(), ro);
+  ro.coarse_points = 500;
+  const RegistrationResult coarse = RegisterPointToPlane(source, map, SE3::Identity(), ro);
+  ASSERT_TRUE(all.usable);
+  ASSERT_TRUE(coarse.usable);
+  const SE3 E = all.T_target_source.Inverse() * coarse.T_target_source;
+  std::cout << "coarse steps: " << coarse.linearized_points << " of " << all.linearized_points
+            << " point linearizations, " << coarse.iterations << " against " << all.iterations
+            << " iterations, poses " << E.p.norm() * 1000 << " mm and "
+            << so3::LogQ(E.q).norm() * 180.0 / M_PI << " deg apart\n";
+  // The convergence steps are 1 mm and 1e-4 rad: the two ends agree to that.
+  EXPECT_LT(E.p.norm(), 1e-3);
+  EXPECT_LT(so3::LogQ(E.q).norm(), 1e-4);
+  EXPECT_LT(coarse.linearized_points, 0.7 * static_cast<double>(all.linearized_points));
+  // Off, every iteration takes every point.
+  EXPECT_EQ(all.linearized_points,
+            static_cast<long long>(all.iterations) * static_cast<long long>(source.size()));
+}
+
 }  // namespace
 }  // namespace fusemap::frontend

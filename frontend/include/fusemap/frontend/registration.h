@@ -43,6 +43,10 @@ struct RegistrationOptions {
   /// prediction whose rotation is off, where a full solve would trade the rotation error for a
   /// slide along a weakly constrained direction.
   bool rotation_only = false;
+  /// After a step of at least 1 cm or 1 mrad, the next linearization uses about this many of the
+  /// source points (every n / coarse_points-th); steps below that, and the convergence, use them
+  /// all. 0: always all.
+  int coarse_points = 0;
 };
 
 /// The outcome of one registration, as a value.
@@ -60,6 +64,8 @@ struct RegistrationResult {
   double overlap = 0.0;  ///< inliers / source points
   int num_inliers = 0;
   int iterations = 0;
+  /// Source points linearized over all iterations (the solve's work; see coarse_points).
+  long long linearized_points = 0;
   bool converged = false;
   /// Smallest eigenvalue of the (unscaled) Hessian relative to its largest: near 0 means a
   /// direction the geometry does not constrain (corridor, open field).
