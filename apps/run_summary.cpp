@@ -1,7 +1,9 @@
 #include "run_summary.h"
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <string>
 
 namespace fusemap::app {
@@ -95,6 +97,22 @@ void PrintConsistency(std::FILE* out, const pipeline::RunResult& r) {
   for (const std::string& line : FormatConsistency(r.consistency)) {
     std::fprintf(out, "  %s\n", line.c_str());
   }
+  if (r.calibration.empty()) return;
+  // noise.calibrate_lidar_axes: the lidar scale per body axis, each given the axes before it.
+  const std::map<std::string, double>& s = r.calibration.back().scales;
+  std::string axes;
+  bool calibrated = false;  // all 1: the lidar type was left or got the joint lidar-loop scale
+  for (const char* a : {"dx", "dy", "dz", "rx", "ry", "rz"}) {
+    const auto it = s.find(std::string("lidar:") + a);
+    if (it == s.end()) return;
+    calibrated = calibrated || it->second != 1.0;
+    char buf[48];
+    std::snprintf(buf, sizeof buf, " %s %.3g", a, it->second);
+    axes += buf;
+  }
+  if (!calibrated) return;
+  std::fprintf(out, "  lidar per axis (body frame, each axis beyond the ones before it):%s\n",
+               axes.c_str());
 }
 
 void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {

@@ -3,6 +3,7 @@
 // odometry, loop, IMU and wheel factors and their estimation from the residuals (variance
 // components).
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <set>
 #include <utility>
@@ -30,6 +31,8 @@ void CheckScalable(FactorType type) {
 constexpr int kProbes = 32;            // Hutchinson probes for types above kExactRows rows
 constexpr double kMaxStep = 100.0;     // a calibration round changes a scale by at most this
 constexpr double kRegularize = 1e-10;  // of the largest diagonal entry of J_f^T J_f
+// The rows of a lidar odometry factor's whitened residual: body-frame translation and rotation.
+constexpr const char* kLidarAxisNames[6] = {"dx", "dy", "dz", "rx", "ry", "rz"};
 
 /// dof - absorbed, with what is within the rounding of the trace (1e-9 per dimension) of 0 taken
 /// as 0: a prior that only holds the gauge absorbs all of its dimension, and a remainder of
@@ -43,8 +46,19 @@ double Redundancy(int dof, double absorbed) {
 
 std::unique_ptr<ceres::CostFunction> KeyFrameGraph::WithCovarianceScale(
     FactorType type, std::unique_ptr<ceres::CostFunction> cost) {
-  return std::make_unique<ScaledCovarianceCost>(std::move(cost),
-                                                &covariance_scales_[static_cast<size_t>(type)]);
+  const double* axes = type == FactorType::kLidar ? lidar_axis_scales_.data() : nullptr;
+  return std::make_unique<ScaledCovarianceCost>(
+      std::move(cost), &covariance_scales_[static_cast<size_t>(type)], axes);
+}
+
+void KeyFrameGraph::SetLidarAxisScales(const std::array<double, 6>& scales) {
+  for (size_t i = 0; i < scales.size(); ++i) {
+    if (!(scales[i] > 0.0) || !std::isfinite(scales[i])) {
+      throw ConfigError("lidar_axis_scales[" + std::to_string(i) + "]",
+                        "must be finite and > 0, got " + std::to_string(scales[i]));
+    }
+  }
+  lidar_axis_scales_ = scales;
 }
 
 void KeyFrameGraph::SetCovarianceScale(FactorType type, double scale) {
@@ -153,9 +167,12 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
   int row = 0;
   for (size_t i = 0; i < factors.size(); ++i) {
     eo.residual_blocks.push_back(factors[i]->residual_id);
-    std::vector<int>* rows = group[i].empty() ? nullptr : &rows_of[group[i]];
+    const std::string& g = group[i];
+    const bool by_row = !g.empty() && g.back() == '#';
+    std::vector<int>* rows = g.empty() || by_row ? nullptr : &rows_of[g];
     for (int n = 0; n < factors[i]->cost->num_residuals(); ++n, ++row) {
       if (rows) rows->push_back(row);
+      if (by_row) rows_of[g + std::to_string(n)].push_back(row);
     }
   }
   if (eo.parameter_blocks.empty()) {
@@ -183,7 +200,8 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
 // robust loss caps each factor's robust chi^2 whatever its scale (Cauchy: log(1 + s)), so the
 // robust figures cannot tell the scale; the gate keeps the outliers out instead. With several
 // types, each keeps its own gate and the figures are summed over them.
-KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorType>& types) {
+KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorType>& types,
+                                                      std::array<CalibrationStep, 6>* axes) {
   std::vector<const Factor*> active;
   std::vector<std::pair<int, int>> slot;  // per active factor: (type, residual), -1 for others
   std::vector<std::vector<Eigen::VectorXd>> residuals(types.size());  // per type
@@ -206,6 +224,7 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorTy
     within[t] = calibration_gate::Within(residuals[t], config_.gate_effective_dimension);
   CalibrationStep step;
   std::vector<std::string> group(active.size());
+  if (axes != nullptr) *axes = {};
   for (size_t i = 0; i < active.size(); ++i) {
     const auto [t, k] = slot[i];
     if (t < 0) continue;
@@ -214,14 +233,27 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorTy
       continue;
     }
     const Eigen::VectorXd& r = residuals[static_cast<size_t>(t)][static_cast<size_t>(k)];
-    group[i] = "in";
+    const bool by_axis = axes != nullptr && active[i]->type == FactorType::kLidar;
+    group[i] = by_axis ? "in#" : "in";
     step.chi2 += r.squaredNorm();
     step.dof += static_cast<int>(r.size());
+    for (int n = 0; by_axis && n < static_cast<int>(r.size()) && n < 6; ++n) {
+      (*axes)[static_cast<size_t>(n)].chi2 += r[n] * r[n];
+      ++(*axes)[static_cast<size_t>(n)].dof;
+    }
   }
   if (step.dof == 0) return step;
   int parameters = 0;
-  step.redundancy =
-      Redundancy(step.dof, AbsorbedDimensions(active, group, false, &parameters)["in"]);
+  std::map<std::string, double> absorbed = AbsorbedDimensions(active, group, false, &parameters);
+  double total = absorbed["in"];
+  for (int n = 0; axes != nullptr && n < 6; ++n) {
+    CalibrationStep& a = (*axes)[static_cast<size_t>(n)];
+    const double an = absorbed["in#" + std::to_string(n)];
+    a.redundancy = Redundancy(a.dof, an);
+    a.outliers = step.outliers;
+    total += an;
+  }
+  step.redundancy = Redundancy(step.dof, total);
   return step;
 }
 
@@ -239,6 +271,7 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
         std::map<FactorType, double> next;
         bool moved = false;
         std::vector<FactorType> alone_too_little;  // lidar or loop below the redundancy floor
+        std::array<double, 6> next_axes = lidar_axis_scales_;
         const auto apply = [&](const std::vector<FactorType>& group, const std::string& name,
                                const CalibrationStep& step) {
           const double ratio = step.chi2 / step.redundancy;
@@ -248,15 +281,38 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
           for (const FactorType t : group) next[t] = CovarianceScale(t) * change;
           moved = moved || MovedBy(1.0, change, tolerance);
         };
+        const auto enough = [&](const CalibrationStep& step) {
+          return step.redundancy >= min_redundancy && step.redundancy >= min_fraction * step.dof;
+        };
         for (const FactorType t : types) {
-          const CalibrationStep step = StepFor({t});
+          const bool by_axis = t == FactorType::kLidar && config_.calibrate_lidar_axes;
+          std::array<CalibrationStep, 6> axes;
+          const CalibrationStep step = StepFor({t}, by_axis ? &axes : nullptr);
           const std::string name = FactorTypeName(t);
           round.outliers[name] = step.outliers;
-          if (step.redundancy < min_redundancy || step.redundancy < min_fraction * step.dof) {
+          if (!enough(step)) {
             if (t == FactorType::kLidar || t == FactorType::kLoop) alone_too_little.push_back(t);
             continue;
           }
-          apply({t}, name, step);
+          if (!by_axis) {
+            apply({t}, name, step);
+            continue;
+          }
+          round.chi2_per_redundancy[name] = step.chi2 / step.redundancy;
+          std::array<double, 6> scales = lidar_axis_scales_;
+          for (size_t n = 0; n < axes.size(); ++n) {
+            const std::string axis = name + ":" + kLidarAxisNames[n];
+            const double ratio = axes[n].chi2 / axes[n].redundancy;
+            // The type as a whole passed the floors; an axis needs only enough rows left to tell
+            // its scale (a quarter of them would keep an axis stated far too tight from ever
+            // being corrected: the tighter it is told, the more of its rows the states absorb).
+            if (!(axes[n].redundancy >= min_redundancy) || !std::isfinite(ratio)) continue;
+            round.chi2_per_redundancy[axis] = ratio;
+            const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
+            scales[n] *= change;
+            moved = moved || MovedBy(1.0, change, tolerance);
+          }
+          next_axes = scales;
         }
         // Lidar odometry and loops share one registration covariance (the configured scale
         // times the inverse information). With loops as their only redundancy neither can be
@@ -269,8 +325,15 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
         }
         if (moved) {
           for (const auto& [t, scale] : next) SetCovarianceScale(t, scale);
+          SetLidarAxisScales(next_axes);
         }
         for (const FactorType t : types) round.scales[FactorTypeName(t)] = CovarianceScale(t);
+        if (config_.calibrate_lidar_axes) {
+          for (size_t n = 0; n < lidar_axis_scales_.size(); ++n) {
+            round.scales[std::string(FactorTypeName(FactorType::kLidar)) + ":" +
+                         kLidarAxisNames[n]] = lidar_axis_scales_[n];
+          }
+        }
         rounds.push_back(round);
         return moved ? RoundOutcome::kApplied : RoundOutcome::kSettled;
       },

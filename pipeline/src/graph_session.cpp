@@ -99,6 +99,7 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
                                                  : RobustLoss::kNone;
         gc.gnss_loss_scale = c.gnss.loss_scale;
         gc.gate_effective_dimension = c.noise.gate_effective_dimension;
+        gc.calibrate_lidar_axes = c.noise.calibrate_lidar_axes;
         gc.loop_loss = c.loop.loss == "gnc"     ? RobustLoss::kGnc
                        : c.loop.loss == "huber" ? RobustLoss::kHuber
                        : c.loop.loss == "none"  ? RobustLoss::kNone

@@ -1,5 +1,7 @@
 #include "report_json.h"
 
+#include <array>
+
 #include "evaluation_stage.h"
 #include "fusemap/eval/map_sharpness.h"
 
@@ -74,6 +76,10 @@ nlohmann::json ConsistencyJson(const RunResult& result, const GraphSession& main
                            {"lidar_scale_used", main.LidarCovarianceScale(FactorType::kLidar)},
                            {"loop_scale_used", main.LidarCovarianceScale(FactorType::kLoop)},
                            {"rounds", rounds}};
+  // Per body axis on top of lidar_scale_used (noise.calibrate_lidar_axes; all 1 when off).
+  const std::array<double, 6>& axes = main.graph().LidarAxisScales();
+  j["lidar_covariance"]["axis_scales_used"] = {{"dx", axes[0]}, {"dy", axes[1]}, {"dz", axes[2]},
+                                               {"rx", axes[3]}, {"ry", axes[4]}, {"rz", axes[5]}};
   if (main.gnss_noise().attempted) j["gnss_noise"] = ToJson(main.gnss_noise());
   return j;
 }

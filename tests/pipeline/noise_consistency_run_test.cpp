@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "../support/temp_dir.h"
@@ -64,6 +65,12 @@ TEST(NoiseConsistencyRun, ReportCarriesChi2PerFactorTypeAndTheScalesUsed) {
   EXPECT_FALSE(j.at("lidar_covariance").at("calibrated").get<bool>());
   EXPECT_DOUBLE_EQ(j.at("lidar_covariance").at("lidar_scale_used").get<double>(),
                    c.noise.lidar_covariance_scale);
+  // Not calibrated: every axis scale of the lidar odometry is 1.
+  const nlohmann::json& axes = j.at("lidar_covariance").at("axis_scales_used");
+  EXPECT_EQ(axes.size(), 6u);
+  for (const char* a : {"dx", "dy", "dz", "rx", "ry", "rz"}) {
+    EXPECT_DOUBLE_EQ(axes.at(a).get<double>(), 1.0) << a;
+  }
   EXPECT_EQ(r.consistency.by_type.at("imu").factors, r.imu_factors);
   // The log's fixes with their error state: the fixes are one type, the error state's prior and
   // links another; this 12 s run has too few fixes to estimate their noise split and keeps it.
@@ -93,9 +100,19 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
   o.ablation = true;
   const RunResult r = RunPipeline(c, LoopDrive(), TempDir("calibrated").string(), {}, o);
   ASSERT_FALSE(r.calibration.empty());
-  // The main run (every factor) calibrated its lidar scale: it moved, and its gated chi^2 /
-  // redundancy ended within the 2 % tolerance of 1 or the rounds ran out.
-  EXPECT_NE(r.consistency.by_type.at("lidar").covariance_scale, 1.0);
+  // The main run (every factor) calibrated its lidar covariance per axis
+  // (noise.calibrate_lidar_axes): the axis scales moved and the overall one stayed.
+  const std::map<std::string, double>& last = r.calibration.back().scales;
+  bool moved = false;
+  std::printf("lidar axis scales:");
+  for (const char* a : {"dx", "dy", "dz", "rx", "ry", "rz"}) {
+    const double s = last.at(std::string("lidar:") + a);
+    std::printf(" %s %.3g", a, s);
+    moved = moved || s != 1.0;
+  }
+  std::printf("\n");
+  EXPECT_TRUE(moved);
+  EXPECT_DOUBLE_EQ(r.consistency.by_type.at("lidar").covariance_scale, 1.0);
   // The encoder noise is the density the simulated drive states, and its scale was estimated too.
   bool stated = false;
   for (const std::string& n : r.notes) stated = stated || n.find("oxts/noise.txt") != n.npos;
@@ -127,9 +144,9 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
                                             : 0.0,
         a.loops);
   }
-  // Measured 0.0070 / 0.0129 (loops), 0.0070 / 0.0070 (IMU), 0.0068 / 0.0070 (encoder, its
-  // density as the drive states it), 0.0071 / 0.0070 (GNSS: +1 %, the closest), 0.0068 /
-  // 0.0068 m (all).
+  // Measured 0.0070 / 0.0129 (loops), 0.0069 / 0.0070 (IMU), 0.0075 / 0.0069 (encoder, its
+  // density as the drive states it: +8.7 %, the closest; with one lidar scale it was 0.0068 /
+  // 0.0070), 0.0070 / 0.0070 (GNSS), 0.0075 / 0.0075 m (all).
   test::ExpectEachAddedSensorNoWorse(r, /*tol=*/0.10);
 }
 

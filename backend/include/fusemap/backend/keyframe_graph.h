@@ -77,6 +77,9 @@ struct KeyFrameGraphConfig {
   /// The covariance calibration's gate drawn for each type's effective dimension instead of its
   /// row count (calibration_gate.h).
   bool gate_effective_dimension = false;
+  /// CalibrateCovarianceScales estimates the lidar odometry's covariance per axis instead of one
+  /// scale for it (LidarAxisScales; docs/math.md, "The lidar covariance per axis").
+  bool calibrate_lidar_axes = false;
   /// Throws ConfigError naming the field when a value is out of range.
   void Validate() const;
 };
@@ -163,6 +166,13 @@ class KeyFrameGraph {
   /// by `scale` relative to the ones they were added with (finite, > 0; ConfigError otherwise).
   void SetCovarianceScale(FactorType type, double scale);
   double CovarianceScale(FactorType type) const;
+  /// The lidar odometry factors' covariance per axis, on top of CovarianceScale(kLidar): with the
+  /// covariance written P = M D M^T (M unit lower triangular over the body-frame tangent
+  /// [dx, dy, dz, rx, ry, rz], D diagonal), D_i is scaled by scales[i], the variance axis i
+  /// adds to what the axes before it explain; M, the registration's correlations, is kept.
+  /// Finite and > 0 (ConfigError otherwise). All 1 unless set or calibrated.
+  void SetLidarAxisScales(const std::array<double, 6>& scales);
+  const std::array<double, 6>& LidarAxisScales() const { return lidar_axis_scales_; }
   /// Variance-component estimation: per round, each of `types` (SetCovarianceScale's) whose factors
   /// within the gate (chi^2 without the robust loss below the 99.9 % quantile of chi^2 of their
   /// dimension, times the type's median chi^2 over chi^2's median; the others count as
@@ -171,7 +181,11 @@ class KeyFrameGraph {
   /// (SolveKind::kBatch, appended to reports()). A type with less redundancy is left alone:
   /// its scale trades off against the others' (lidar odometry with loops only); when both
   /// lidar odometry and loops are left so, the two get one common step from their summed
-  /// figures (each type's own gate) if those keep min_redundancy. Stops after
+  /// figures (each type's own gate) if those keep min_redundancy. With
+  /// config().calibrate_lidar_axes the lidar odometry's step is taken per axis instead (each
+  /// axis's rows of the whitened residual, SetLidarAxisScales) once the type passes the floors,
+  /// an axis with less than min_redundancy left as it is, and CovarianceScale(kLidar) stays.
+  /// Stops after
   /// max_rounds or when no scale moved by more than `tolerance` (relative). Returns the rounds.
   std::vector<CovarianceCalibrationRound> CalibrateCovarianceScales(
       const std::vector<FactorType>& types, int max_rounds, double tolerance = 0.02,
@@ -227,6 +241,8 @@ class KeyFrameGraph {
   /// tr(J_g H^-1 J_g^T) for each group g of `factors` (group[i] names factors[i]'s group; ""
   /// for none) over every variable block of the problem, with or without the robust losses'
   /// weights; *parameters is the tangent dimension of those blocks.
+  /// A group named with a trailing '#' is split by row: row n of each of its factors goes to
+  /// the group named with n appended ("in#" -> "in#0", "in#1", ...).
   std::map<std::string, double> AbsorbedDimensions(const std::vector<const Factor*>& factors,
                                                    const std::vector<std::string>& group,
                                                    bool apply_loss, int* parameters);
@@ -236,7 +252,10 @@ class KeyFrameGraph {
     double redundancy = 0.0;
     int outliers = 0;
   };
-  CalibrationStep StepFor(const std::vector<FactorType>& types);
+  /// With `axes`, the lidar odometry factors' rows are also summed per axis (row i of each
+  /// whitened residual) into (*axes)[i]; the whole step is then their sum.
+  CalibrationStep StepFor(const std::vector<FactorType>& types,
+                          std::array<CalibrationStep, 6>* axes = nullptr);
   void CheckFinite(const Factor& f) const;
   /// AddGnss / AddGnssWithError: the fix, with or without the error block.
   int AddGnssFix(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov, bool with_error);
@@ -273,6 +292,7 @@ class KeyFrameGraph {
   double wheel_scale_ = 1.0;
   std::array<double, kNumFactorTypes> covariance_scales_{1.0, 1.0, 1.0, 1.0, 1.0,
                                                          1.0, 1.0, 1.0, 1.0};  // by FactorType
+  std::array<double, 6> lidar_axis_scales_{1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
   int keyframes_at_last_solve_ = 0;
   bool gauge_held_ = false;
   std::vector<SolveReport> reports_;

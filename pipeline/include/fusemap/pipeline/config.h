@@ -108,6 +108,10 @@ struct NoiseConfig {
   /// The calibration's gate drawn for each type's effective dimension (Satterthwaite) instead of
   /// its row count (KeyFrameGraphConfig::gate_effective_dimension).
   bool gate_effective_dimension = false;
+  /// With calibrate_lidar, the lidar odometry's covariance calibrated per body axis (the variance
+  /// each of dx, dy, dz, rx, ry, rz adds to the ones before it) instead of by one scale
+  /// (KeyFrameGraphConfig::calibrate_lidar_axes).
+  bool calibrate_lidar_axes = true;
   /// The share f of each lidar odometry step's covariance C (registration x lidar_covariance_scale)
   /// that is the front end's own error of each key frame, white from key frame to key frame
   /// (lidar_jitter_factor.h): the steps keep (1 - f) C, each key frame's error gets a prior of
