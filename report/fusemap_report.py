@@ -729,6 +729,12 @@ def consistency_section(report):
                       esc(lc.get("loop_scale_used"), 4),
                       "calibrated from the residuals in %d round(s)" % len(lc.get("rounds", []))
                       if lc.get("calibrated") is True else "not calibrated"))
+        axes = lc.get("axis_scales_used")
+        names = ("dx", "dy", "dz", "rx", "ry", "rz")
+        if isinstance(axes, dict) and any(axes.get(a, 1.0) != 1.0 for a in names):
+            out.append("<p>Lidar odometry per body axis, on top of that scale (each axis's "
+                       "variance beyond what the axes before it explain): %s.</p>"
+                       % ", ".join("%s %s" % (a, esc(axes.get(a), 3)) for a in names))
     gn = c.get("gnss_noise")
     if isinstance(gn, dict):
         conf = gn.get("configured") if isinstance(gn.get("configured"), dict) else {}
