@@ -6,6 +6,8 @@
 #include <map>
 #include <string>
 
+#include "fusemap/backend/keyframe_graph.h"
+
 namespace fusemap::app {
 namespace {
 
@@ -102,7 +104,7 @@ void PrintConsistency(std::FILE* out, const pipeline::RunResult& r) {
   const std::map<std::string, double>& s = r.calibration.back().scales;
   std::string axes;
   bool calibrated = false;  // all 1: the lidar type was left or got the joint lidar-loop scale
-  for (const char* a : {"dx", "dy", "dz", "rx", "ry", "rz"}) {
+  for (const char* a : kLidarAxisNames) {
     const auto it = s.find(std::string("lidar:") + a);
     if (it == s.end()) return;
     calibrated = calibrated || it->second != 1.0;

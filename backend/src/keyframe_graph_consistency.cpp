@@ -31,8 +31,6 @@ void CheckScalable(FactorType type) {
 constexpr int kProbes = 32;            // Hutchinson probes for types above kExactRows rows
 constexpr double kMaxStep = 100.0;     // a calibration round changes a scale by at most this
 constexpr double kRegularize = 1e-10;  // of the largest diagonal entry of J_f^T J_f
-// The rows of a lidar odometry factor's whitened residual: body-frame translation and rotation.
-constexpr const char* kLidarAxisNames[6] = {"dx", "dy", "dz", "rx", "ry", "rz"};
 
 /// dof - absorbed, with what is within the rounding of the trace (1e-9 per dimension) of 0 taken
 /// as 0: a prior that only holds the gauge absorbs all of its dimension, and a remainder of
@@ -250,7 +248,6 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorTy
     CalibrationStep& a = (*axes)[static_cast<size_t>(n)];
     const double an = absorbed["in#" + std::to_string(n)];
     a.redundancy = Redundancy(a.dof, an);
-    a.outliers = step.outliers;
     total += an;
   }
   step.redundancy = Redundancy(step.dof, total);

@@ -78,8 +78,8 @@ nlohmann::json ConsistencyJson(const RunResult& result, const GraphSession& main
                            {"rounds", rounds}};
   // Per body axis on top of lidar_scale_used (noise.calibrate_lidar_axes; all 1 when off).
   const std::array<double, 6>& axes = main.graph().LidarAxisScales();
-  j["lidar_covariance"]["axis_scales_used"] = {{"dx", axes[0]}, {"dy", axes[1]}, {"dz", axes[2]},
-                                               {"rx", axes[3]}, {"ry", axes[4]}, {"rz", axes[5]}};
+  nlohmann::json& used = j["lidar_covariance"]["axis_scales_used"];
+  for (size_t n = 0; n < axes.size(); ++n) used[kLidarAxisNames[n]] = axes[n];
   if (main.gnss_noise().attempted) j["gnss_noise"] = ToJson(main.gnss_noise());
   return j;
 }

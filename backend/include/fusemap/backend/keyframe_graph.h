@@ -89,6 +89,10 @@ struct KeyFrameGraphConfig {
 /// not grow with the drive.
 enum class SolveKind { kIncremental, kBatch, kWindow };
 
+/// The rows of a lidar odometry factor's residual, body-frame translation then rotation: the
+/// axes of KeyFrameGraph::LidarAxisScales, named so in the calibration rounds ("lidar:dx", ...).
+inline constexpr std::array<const char*, 6> kLidarAxisNames = {"dx", "dy", "dz", "rx", "ry", "rz"};
+
 class KeyFrameGraph {
  public:
   explicit KeyFrameGraph(KeyFrameGraphConfig config);
