@@ -13,15 +13,17 @@
 //
 //   pcl_bench [data_dir] [--ouster-every N] [--no-gicp] [--repeats R] [--previous]
 //             [--gates G1,G2,..] [--kernel-start M] [--stop RAD M] [--fine V G]
-//             [--coarse-points N] [--fusemap-only] [--detail]
+//             [--fine-ratio R] [--coarse-points N] [--threads N] [--fusemap-only] [--detail]
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/ndt.h>
+#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -101,14 +103,20 @@ Cloud::Ptr Downsample(const Cloud::Ptr& in, double leaf) {
 // step is below 1e-4 rad and 1 mm, a twentieth of the errors measured here. `--previous`: the
 // schedule before (four solves, gates 2, 1, 0.5, 0.2 m, each annealing from gate / 3, stopping
 // at 1e-5 rad and 0.1 mm). `--fine V G`: then one more solve on a V-metre plane map at gate G,
-// the kernel at its finest from the start, stopping at 1e-4 rad and 1 mm. After a step of 1 cm or
+// the kernel at its finest from the start, stopping at 1e-4 rad and 1 mm, when the target has at
+// least `--fine-ratio R` (1.5) times as many fine voxels as 1 m voxels with enough points to be
+// fitted (KITTI and HDL 2.2 to 2.3, the sparse Ouster key frames 0.6 to 1.15: there a fine map
+// holds no more planes than the 1 m one, and its few would pull the solve off). V must
+// divide 1 m; both maps come from one pass over the target (the 1 m voxels' moments summed from
+// the fine ones, VoxelPlaneMap::Coarsen). After a step of 1 cm or
 // 1 mrad or more the next one is taken on about 2000 of the source points
 // (RegistrationOptions::coarse_points; `--coarse-points N`, 0: all points in every step).
 struct Schedule {
   std::vector<double> gates{2.0};
   double kernel_start = 0.1;
   double stop_rotation = 1e-4, stop_translation = 1e-3;
-  double fine_voxel = 0.0, fine_gate = 0.5;
+  double fine_voxel = 0.0, fine_gate = 0.5, fine_ratio = 1.5;
+  int fine_factor = 0;  // 1 m / fine_voxel
   int coarse_points = 2000;
 };
 Schedule g_schedule;
@@ -118,12 +126,44 @@ double WallNow() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
+// Voxels holding enough points to be fitted.
+size_t FullVoxels(const frontend::VoxelContribution& c, int min_points) {
+  size_t k = 0;
+  for (const auto& cell : c.cells) k += cell.second.n >= min_points ? 1 : 0;
+  return k;
+}
+
 SE3 FusemapRegister(const Pair& p) {
   const double t0 = WallNow();
   frontend::VoxelPlaneMapOptions mo;
   mo.voxel_size = 1.0;
   frontend::VoxelPlaneMap map(mo);
-  map.Insert(p.target);
+  std::optional<frontend::VoxelPlaneMap> fine;
+  std::string skipped;
+  if (g_schedule.fine_voxel > 0.0) {
+    frontend::VoxelPlaneMapOptions fo = mo;
+    fo.voxel_size = g_schedule.fine_voxel;
+    fine.emplace(fo);
+    const frontend::VoxelContribution c = fine->Accumulate(p.target);
+    const frontend::VoxelContribution coarse =
+        frontend::VoxelPlaneMap::Coarsen(c, fo.voxel_size, g_schedule.fine_factor);
+    map.Add(coarse);
+    map.Update();
+    const double ratio =
+        static_cast<double>(FullVoxels(c, fo.min_points)) /
+        static_cast<double>(std::max<size_t>(1, FullVoxels(coarse, mo.min_points)));
+    if (ratio >= g_schedule.fine_ratio) {
+      fine->Add(c);
+      fine->Update();
+    } else {
+      fine.reset();
+      char buf[64];
+      std::snprintf(buf, sizeof(buf), " | fine skipped, voxel ratio %.2f", ratio);
+      skipped = buf;
+    }
+  } else {
+    map.Insert(p.target);
+  }
   const double t1 = WallNow();
   const Points source = frontend::VoxelDownsample(p.source, kSourceVoxel);
   const double t2 = WallNow();
@@ -144,27 +184,26 @@ SE3 FusemapRegister(const Pair& p) {
                   1e3 * (WallNow() - ts));
     solves += buf;
   }
-  if (g_schedule.fine_voxel > 0.0) {  // its map's time is in the method's, not in "map" below
-    mo.voxel_size = g_schedule.fine_voxel;
-    frontend::VoxelPlaneMap fine(mo);
-    fine.Insert(p.target);
+  solves += skipped;
+  if (fine) {
     ro.max_correspondence_distance = g_schedule.fine_gate;
     ro.kernel_scale_start = ro.kernel_scale_min;
     ro.convergence_rotation = 1e-4;
     ro.convergence_translation = 1e-3;
-    const frontend::RegistrationResult r = frontend::RegisterPointToPlane(source, fine, T, ro);
+    const frontend::RegistrationResult r = frontend::RegisterPointToPlane(source, *fine, T, ro);
     T = r.T_target_source;
     char buf[96];
-    std::snprintf(buf, sizeof(buf), " | fine %zu planes, %.1f m: %d it", fine.NumPlanes(),
+    std::snprintf(buf, sizeof(buf), " | fine %zu planes, %.1f m: %d it", fine->NumPlanes(),
                   g_schedule.fine_gate, r.iterations);
     solves += buf;
   }
   if (g_detail) {
     std::fprintf(stderr, "  pose %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", T.p.x(), T.p.y(),
                  T.p.z(), T.q.x(), T.q.y(), T.q.z(), T.q.w());
-    std::fprintf(stderr, "  map %zu points, %zu planes, %.1f ms | source %zu -> %zu, %.1f ms |%s\n",
-                 p.target.size(), map.NumPlanes(), 1e3 * (t1 - t0), p.source.size(), source.size(),
-                 1e3 * (t2 - t1), solves.c_str());
+    std::fprintf(stderr,
+                 "  map%s %zu points, %zu planes, %.1f ms | source %zu -> %zu, %.1f ms |%s\n",
+                 fine ? "s (both)" : "", p.target.size(), map.NumPlanes(), 1e3 * (t1 - t0),
+                 p.source.size(), source.size(), 1e3 * (t2 - t1), solves.c_str());
   }
   return T;
 }
@@ -400,6 +439,7 @@ int main(int argc, char** argv) {
   std::string data = FUSEMAP_DATA_DIR;
   int ouster_every = 1;
   bool gicp = true;
+  int threads = 0;
   for (int a = 1; a < argc; ++a) {
     if (!std::strcmp(argv[a], "--ouster-every") && a + 1 < argc) {
       ouster_every = std::max(1, std::atoi(argv[++a]));
@@ -412,6 +452,10 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[a], "--fine") && a + 2 < argc) {
       g_schedule.fine_voxel = std::atof(argv[++a]);
       g_schedule.fine_gate = std::atof(argv[++a]);
+    } else if (!std::strcmp(argv[a], "--fine-ratio") && a + 1 < argc) {
+      g_schedule.fine_ratio = std::atof(argv[++a]);
+    } else if (!std::strcmp(argv[a], "--threads") && a + 1 < argc) {
+      threads = std::max(1, std::atoi(argv[++a]));
     } else if (!std::strcmp(argv[a], "--stop") && a + 2 < argc) {
       g_schedule.stop_rotation = std::atof(argv[++a]);
       g_schedule.stop_translation = std::atof(argv[++a]);
@@ -431,6 +475,18 @@ int main(int argc, char** argv) {
       data = argv[a];
     }
   }
+  if (g_schedule.fine_voxel > 0.0) {
+    g_schedule.fine_factor = static_cast<int>(std::lround(1.0 / g_schedule.fine_voxel));
+    if (g_schedule.fine_factor < 1 ||
+        std::abs(g_schedule.fine_factor * g_schedule.fine_voxel - 1.0) > 1e-9) {
+      std::printf("pcl_bench: --fine %g: the fine voxel must divide 1 m (0.5, 0.25, ...)\n",
+                  g_schedule.fine_voxel);
+      return 2;
+    }
+  }
+  // --threads 1: fusemap's sums on one core, so its CPU time holds no second thread's waiting.
+  std::optional<tbb::global_control> limit;
+  if (threads > 0) limit.emplace(tbb::global_control::max_allowed_parallelism, threads);
   try {
     Report("KITTI", KittiPairs(data), gicp);
     Report("HDL", HdlPairs(data), gicp);

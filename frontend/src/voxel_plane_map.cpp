@@ -110,6 +110,33 @@ VoxelContribution VoxelPlaneMap::AccumulateMoved(const std::vector<Eigen::Vector
   return c;
 }
 
+VoxelContribution VoxelPlaneMap::Coarsen(const VoxelContribution& fine, double fine_size,
+                                         int factor) {
+  if (!(fine_size > 0.0)) {
+    throw ConfigError("fine_size", "must be > 0, got " + std::to_string(fine_size));
+  }
+  if (factor < 1) throw ConfigError("factor", "must be >= 1, got " + std::to_string(factor));
+  auto floor_div = [factor](int a) { return a >= 0 ? a / factor : -((-a + factor - 1) / factor); };
+  FlatKeyIndex index(fine.cells.size() + 16);
+  VoxelContribution c;
+  c.cells.reserve(fine.cells.size() / 2 + 16);
+  bool inserted = false;
+  for (const auto& [key, m] : fine.cells) {
+    const Eigen::Vector3i f = UnpackVoxel(key);
+    const Eigen::Vector3i k(floor_div(f.x()), floor_div(f.y()), floor_div(f.z()));
+    const uint32_t slot = index.FindOrInsert(PackVoxel(k.x(), k.y(), k.z()), &inserted);
+    if (inserted) c.cells.emplace_back(PackVoxel(k.x(), k.y(), k.z()), VoxelMoments{});
+    // The fine moments are about the fine voxel's corner; d moves them to the coarse one's.
+    const Eigen::Vector3d d = (f - factor * k).cast<double>() * fine_size;
+    VoxelMoments& t = c.cells[slot].second;
+    t.n += m.n;
+    t.sum_sq += m.sum_sq + d * m.sum.transpose() + m.sum * d.transpose() +
+                static_cast<double>(m.n) * d * d.transpose();
+    t.sum += m.sum + static_cast<double>(m.n) * d;
+  }
+  return c;
+}
+
 void VoxelPlaneMap::Add(const VoxelContribution& c) {
   for (const auto& [key, m] : c.cells) {
     uint32_t slot = slots_.Find(key);

@@ -1,7 +1,8 @@
 // The voxel maps' storage: the growable key index against std::unordered_map through a long
 // seeded run of inserts and erases, and a plane map whose key frames come and go against one
 // built afresh from the key frames it still holds; the nearest plane within a gate against a
-// search over every plane, and the k nearest against a sorted list of all.
+// search over every plane, and the k nearest against a sorted list of all; moments summed from
+// fine voxels into coarse ones against the coarse voxels accumulated directly.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,6 +12,7 @@
 #include <tuple>
 #include <unordered_map>
 
+#include "fusemap/core/error.h"
 #include "fusemap/frontend/voxel.h"
 #include "fusemap/frontend/voxel_plane_map.h"
 
@@ -130,6 +132,48 @@ TEST(VoxelPlaneMap, SlidingKeyFramesMatchAFreshMap) {
       EXPECT_NEAR(d_s, d_f, 1e-9);
     }
   }
+}
+
+TEST(VoxelPlaneMap, CoarsenedMomentsAreTheCoarseVoxelsOwn) {
+  std::mt19937_64 rng(5);
+  // Around the origin, so that negative voxel coordinates are summed into their parents too.
+  const std::vector<Eigen::Vector3d> pts = Scene(Eigen::Vector3d(-3.7, 2.2, -0.4), &rng);
+  VoxelPlaneMapOptions fine_options, coarse_options;
+  fine_options.voxel_size = 0.5;
+  coarse_options.voxel_size = 1.0;
+  const VoxelContribution fine = VoxelPlaneMap(fine_options).Accumulate(pts);
+  const VoxelContribution direct = VoxelPlaneMap(coarse_options).Accumulate(pts);
+  const VoxelContribution coarsened = VoxelPlaneMap::Coarsen(fine, 0.5, 2);
+  ASSERT_EQ(coarsened.cells.size(), direct.cells.size());
+  ASSERT_GT(direct.cells.size(), 300u);
+  std::unordered_map<uint64_t, VoxelMoments> by_key;
+  for (const auto& [key, m] : direct.cells) by_key[key] = m;
+  for (const auto& [key, m] : coarsened.cells) {
+    const auto it = by_key.find(key);
+    ASSERT_NE(it, by_key.end()) << "voxel " << UnpackVoxel(key).transpose();
+    EXPECT_EQ(m.n, it->second.n);
+    // The same sums in another order, moved by exact multiples of the fine size: rounding only.
+    EXPECT_LT((m.sum - it->second.sum).norm(), 1e-10 * m.n);
+    EXPECT_LT((m.sum_sq - it->second.sum_sq).norm(), 1e-10 * m.n);
+  }
+  // So the two maps fit the same planes.
+  VoxelPlaneMap a(coarse_options), b(coarse_options);
+  a.Add(coarsened);
+  a.Update();
+  b.Add(direct);
+  b.Update();
+  const auto ta = SortedTargets(a), tb = SortedTargets(b);
+  ASSERT_EQ(ta.size(), tb.size());
+  for (size_t i = 0; i < ta.size(); ++i) {
+    EXPECT_NEAR(std::get<0>(ta[i]), std::get<0>(tb[i]), 1e-9);
+    EXPECT_EQ(std::get<3>(ta[i]), std::get<3>(tb[i]));
+  }
+  // A factor of one is the contribution itself; bad arguments are refused.
+  const VoxelContribution same = VoxelPlaneMap::Coarsen(fine, 0.5, 1);
+  ASSERT_EQ(same.cells.size(), fine.cells.size());
+  EXPECT_EQ(same.cells[7].second.n, fine.cells[7].second.n);
+  EXPECT_THROW(VoxelPlaneMap::Coarsen(fine, 0.5, 0), ConfigError);
+  EXPECT_THROW(VoxelPlaneMap::Coarsen(fine, 0.0, 2), ConfigError);
 }
 
 TEST(VoxelPlaneMap, NearestWithinTheGateIsTheClosestMeanOfAll) {

@@ -55,6 +55,11 @@ class VoxelPlaneMap {
   /// (no map-frame copy of the cloud is made); the sums are the same bits as for the moved cloud.
   VoxelContribution Accumulate(const std::vector<Eigen::Vector3d>& points, const SE3& T_w_p) const;
   void Add(const VoxelContribution& c);
+  /// The moments of `fine` (a contribution to a map of voxel_size `fine_size`) summed into
+  /// voxels `factor` times as large: each coarse voxel is the union of factor^3 fine ones (for a
+  /// power-of-two factor, the voxels a direct Accumulate at factor * fine_size gives). One pass
+  /// over the points then feeds a map at each of two resolutions.
+  static VoxelContribution Coarsen(const VoxelContribution& fine, double fine_size, int factor);
   /// Subtracts a contribution previously added (voxels left empty are dropped).
   void Remove(const VoxelContribution& c);
   /// Re-fits the planes of the voxels changed since the last call and rebuilds the search index.
