@@ -37,11 +37,10 @@ void SplitColumns(const RowMajorSparse& J, const std::vector<bool>& held, ColMaj
   Jh->setFromTriplets(th.begin(), th.end());
 }
 
-/// |row of Q|^2 for every row of J, Q an orthonormal basis of the columns of
-/// M = (I - J_f H_ff^-1 J_f^T) J_h: the diagonal of P_M.
-Eigen::VectorXd HeldLeverages(const ColMajorSparse& Jf, const ColMajorSparse& Jh,
-                              const Eigen::SimplicialLDLT<ColMajorSparse>* ldlt,
-                              double rank_tolerance) {
+/// Q, an orthonormal basis of the columns of M = (I - J_f H_ff^-1 J_f^T) J_h (P_M = Q Q^T).
+Eigen::MatrixXd HeldBasis(const ColMajorSparse& Jf, const ColMajorSparse& Jh,
+                          const Eigen::SimplicialLDLT<ColMajorSparse>* ldlt,
+                          double rank_tolerance) {
   Eigen::MatrixXd M = Eigen::MatrixXd(Jh);
   if (ldlt != nullptr) {
     // M is the residual of the least-squares fit of J_h by J_f. The normal equations alone
@@ -57,8 +56,7 @@ Eigen::VectorXd HeldLeverages(const ColMajorSparse& Jf, const ColMajorSparse& Jh
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(M);
   qr.setThreshold(rank_tolerance);
   const Eigen::Index rank = qr.rank();
-  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(M.rows(), rank);
-  return Q.rowwise().squaredNorm();
+  return qr.householderQ() * Eigen::MatrixXd::Identity(M.rows(), rank);
 }
 
 /// H_ff = J_f^T J_f factored as it is, or, when a pivot is at or below `regularize` times the
@@ -90,6 +88,19 @@ std::unique_ptr<Eigen::SimplicialLDLT<ColMajorSparse>> FactorFree(const ColMajor
 std::map<std::string, double> AbsorbedDimensions(
     const RowMajorSparse& J, const std::map<std::string, std::vector<int>>& rows_of,
     const std::vector<bool>& held, const AbsorbedOptions& options) {
+  std::map<std::string, std::vector<RowCombination>> combinations_of;
+  for (const auto& [name, rows] : rows_of) {
+    std::vector<RowCombination>& c = combinations_of[name];
+    c.reserve(rows.size());
+    for (const int r : rows) c.push_back({{r, 1.0}});
+  }
+  return AbsorbedDimensions(J, combinations_of, held, options);
+}
+
+std::map<std::string, double> AbsorbedDimensions(
+    const RowMajorSparse& J,
+    const std::map<std::string, std::vector<RowCombination>>& combinations_of,
+    const std::vector<bool>& held, const AbsorbedOptions& options) {
   if (static_cast<Eigen::Index>(held.size()) != J.cols()) {
     throw Error("AbsorbedDimensions: held has " + std::to_string(held.size()) + " entries for " +
                 std::to_string(J.cols()) + " columns");
@@ -98,27 +109,38 @@ std::map<std::string, double> AbsorbedDimensions(
   SplitColumns(J, held, &Jf, &Jh);
   std::unique_ptr<Eigen::SimplicialLDLT<ColMajorSparse>> ldlt;
   if (Jf.cols() > 0) ldlt = FactorFree(Jf, options.regularize);
-  Eigen::VectorXd held_leverage = Eigen::VectorXd::Zero(J.rows());
-  if (Jh.cols() > 0) held_leverage = HeldLeverages(Jf, Jh, ldlt.get(), options.rank_tolerance);
+  Eigen::MatrixXd held_basis = Eigen::MatrixXd::Zero(J.rows(), 0);
+  if (Jh.cols() > 0) held_basis = HeldBasis(Jf, Jh, ldlt.get(), options.rank_tolerance);
+  const Eigen::VectorXd held_leverage = held_basis.rowwise().squaredNorm();  // diag(P_M)
   const RowMajorSparse Jfr = Jf;
   std::map<std::string, double> absorbed;
-  for (const auto& [name, rows] : rows_of) {
+  for (const auto& [name, combinations] : combinations_of) {
     double a = 0.0;
-    for (const int r : rows) a += held_leverage(r);
-    if (ldlt && !rows.empty()) {
-      const bool exact = static_cast<int>(rows.size()) <= options.exact_rows;
-      const int cols = exact ? static_cast<int>(rows.size()) : options.probes;
-      std::mt19937 rng(static_cast<std::mt19937::result_type>(rows.size()));
+    for (const RowCombination& c : combinations) {
+      if (c.size() == 1 && c[0].second == 1.0) {
+        a += held_leverage(c[0].first);
+        continue;
+      }
+      Eigen::RowVectorXd q = Eigen::RowVectorXd::Zero(held_basis.cols());
+      for (const auto& [r, w] : c) q += w * held_basis.row(r);
+      a += q.squaredNorm();
+    }
+    if (ldlt && !combinations.empty()) {
+      const bool exact = static_cast<int>(combinations.size()) <= options.exact_rows;
+      const int cols = exact ? static_cast<int>(combinations.size()) : options.probes;
+      std::mt19937 rng(static_cast<std::mt19937::result_type>(combinations.size()));
       Eigen::MatrixXd U = Eigen::MatrixXd::Zero(Jf.cols(), cols);
-      for (size_t n = 0; n < rows.size(); ++n) {
+      for (size_t n = 0; n < combinations.size(); ++n) {
         Eigen::RowVectorXd z = Eigen::RowVectorXd::Zero(cols);
         if (exact) {
           z(static_cast<Eigen::Index>(n)) = 1.0;
         } else {
           for (int k = 0; k < cols; ++k) z(k) = (rng() & 1u) ? 1.0 : -1.0;
         }
-        for (RowMajorSparse::InnerIterator it(Jfr, rows[n]); it; ++it) {
-          U.row(it.col()) += it.value() * z;
+        for (const auto& [r, w] : combinations[n]) {
+          for (RowMajorSparse::InnerIterator it(Jfr, r); it; ++it) {
+            U.row(it.col()) += (w * it.value()) * z;
+          }
         }
       }
       const Eigen::MatrixXd X = ldlt->solve(U);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cstdio>
 #include <random>
 
 #include "fusemap/backend/keyframe_graph.h"
@@ -79,6 +80,51 @@ TEST(AbsorbedDimensions, LoosePriorMatchesDenseSvdAndIgnoresRounding) {
     EXPECT_NEAR(computed.at(name), a, 1e-9) << name;
     EXPECT_NEAR(again.at(name), computed.at(name), 1e-9) << name;
   }
+}
+
+// Combinations of rows: for each edge's 3 rows a weight W = B B^T, and the figure tr(B^T A B)
+// (A the edge's block of the hat matrix) against the dense SVD, exact (few combinations) and
+// by the Hutchinson estimate (more than exact_rows of them); single rows with weight 1 are the
+// plain groups' figures to the bit.
+TEST(AbsorbedDimensions, RowCombinationsMatchTheWeightedTraceOfTheHatMatrix) {
+  const LinearGraph graph(0.0);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::map<std::string, std::vector<RowCombination>> combinations;
+  double expected = 0.0;
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(graph.J, Eigen::ComputeThinU);
+  const Eigen::MatrixXd hat = svd.matrixU() * svd.matrixU().transpose();
+  const std::vector<int>& steps = graph.rows_of.at("step");
+  for (size_t e = 0; e + 2 < steps.size(); e += 3) {
+    Eigen::Matrix3d B;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) B(a, b) = u(rng);
+    }
+    const int r0 = steps[e];
+    expected += (B.transpose() * hat.block<3, 3>(r0, r0) * B).trace();
+    for (int c = 0; c < 3; ++c) {
+      RowCombination comb;
+      for (int n = 0; n < 3; ++n) comb.emplace_back(r0 + n, B(n, c));
+      combinations["weighted"].push_back(comb);
+    }
+  }
+  for (const auto& [name, rows] : graph.rows_of) {
+    for (const int r : rows) combinations[name].push_back({{r, 1.0}});
+  }
+  std::vector<bool> held(static_cast<size_t>(graph.J.cols()), false);
+  for (int c = 0; c < 3; ++c) held[static_cast<size_t>(c)] = true;
+  const RowMajorSparse J = graph.J.sparseView();
+  const auto exact = AbsorbedDimensions(J, combinations, held);
+  EXPECT_NEAR(exact.at("weighted"), expected, 1e-9 * expected);
+  const auto plain = graph.Computed();
+  for (const auto& [name, a] : plain) EXPECT_EQ(exact.at(name), a) << name;
+  // 33 combinations above exact_rows 8: 32 seeded sign probes (measured 1.9 % off; 5 %).
+  AbsorbedOptions few;
+  few.exact_rows = 8;
+  const auto estimated = AbsorbedDimensions(J, combinations, held, few);
+  std::printf("weighted trace %.6f exact, %.6f computed, %.6f by 32 probes\n", expected,
+              exact.at("weighted"), estimated.at("weighted"));
+  EXPECT_NEAR(estimated.at("weighted"), expected, 0.05 * expected);
 }
 
 /// Two equal, noise-free measurements of every step (lidar odometry, external odometry) and a

@@ -44,4 +44,18 @@ std::map<std::string, double> AbsorbedDimensions(
     const RowMajorSparse& J, const std::map<std::string, std::vector<int>>& rows_of,
     const std::vector<bool>& held, const AbsorbedOptions& options = {});
 
+/// A combination sum_i c_i J_{r_i} of J's rows, as (r_i, c_i).
+using RowCombination = std::vector<std::pair<int, double>>;
+
+/// The same for groups of row combinations: a_g = sum over the group's combinations c of
+/// c^T J H^-1 J^T c. With the columns of B as combinations of one factor's rows this is
+/// tr(B^T A B), A that factor's block of the hat matrix: for B B^T = W, the part of the factor's
+/// dimension a weight W over its rows gives to the parameters (a noise source's part of a
+/// whitened covariance, wheel_noise_split.h). A group of single rows with coefficient 1 is a
+/// group of the overload above, with the same figure.
+std::map<std::string, double> AbsorbedDimensions(
+    const RowMajorSparse& J,
+    const std::map<std::string, std::vector<RowCombination>>& combinations_of,
+    const std::vector<bool>& held, const AbsorbedOptions& options = {});
+
 }  // namespace fusemap
