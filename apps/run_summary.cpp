@@ -1,5 +1,6 @@
 #include "run_summary.h"
 
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -65,6 +66,25 @@ void PrintInputSources(std::FILE* out, const pipeline::RunResult& r) {
                                     : "none (input.reference_inputs false)");
 }
 
+// `label` and the scales of `type`'s named parts when the calibration moved any (all 1: the type
+// was left alone or got a common scale).
+template <size_t N>
+void PrintScales(std::FILE* out, const std::map<std::string, double>& scales,
+                 const std::string& type, const std::array<const char*, N>& names,
+                 const char* label) {
+  std::string line;
+  bool calibrated = false;
+  for (const char* a : names) {
+    const auto it = scales.find(type + ":" + a);
+    if (it == scales.end()) return;
+    calibrated = calibrated || it->second != 1.0;
+    char buf[48];
+    std::snprintf(buf, sizeof buf, " %s %.3g", a, it->second);
+    line += buf;
+  }
+  if (calibrated) std::fprintf(out, "  %s%s\n", label, line.c_str());
+}
+
 }  // namespace
 
 void PrintProgressBar(const pipeline::Progress& p) {
@@ -102,19 +122,11 @@ void PrintConsistency(std::FILE* out, const pipeline::RunResult& r) {
   if (r.calibration.empty()) return;
   // noise.calibrate_lidar_axes: the lidar scale per body axis, each given the axes before it.
   const std::map<std::string, double>& s = r.calibration.back().scales;
-  std::string axes;
-  bool calibrated = false;  // all 1: the lidar type was left or got the joint lidar-loop scale
-  for (const char* a : kLidarAxisNames) {
-    const auto it = s.find(std::string("lidar:") + a);
-    if (it == s.end()) return;
-    calibrated = calibrated || it->second != 1.0;
-    char buf[48];
-    std::snprintf(buf, sizeof buf, " %s %.3g", a, it->second);
-    axes += buf;
-  }
-  if (!calibrated) return;
-  std::fprintf(out, "  lidar per axis (body frame, each axis beyond the ones before it):%s\n",
-               axes.c_str());
+  PrintScales(out, s, "lidar", kLidarAxisNames,
+              "lidar per axis (body frame, each axis beyond the ones before it):");
+  // noise.calibrate_wheel_noise: the encoder's densities' variances against the configured.
+  PrintScales(out, s, "wheel", kWheelNoiseParts,
+              "encoder noise (variance against the configured density):");
 }
 
 void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {

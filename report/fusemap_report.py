@@ -735,6 +735,12 @@ def consistency_section(report):
             out.append("<p>Lidar odometry per body axis, on top of that scale (each axis's "
                        "variance beyond what the axes before it explain): %s.</p>"
                        % ", ".join("%s %s" % (a, esc(axes.get(a), 3)) for a in names))
+    wheel = c.get("wheel_noise_scales_used")
+    parts = ("forward", "lateral", "vertical")
+    if isinstance(wheel, dict) and any(wheel.get(p, 1.0) != 1.0 for p in parts):
+        out.append("<p>Encoder noise calibrated per density (each variance against the "
+                   "configured one; the gyro's part as configured): %s.</p>"
+                   % ", ".join("%s %s" % (p, esc(wheel.get(p), 3)) for p in parts))
     gn = c.get("gnss_noise")
     if isinstance(gn, dict):
         conf = gn.get("configured") if isinstance(gn.get("configured"), dict) else {}

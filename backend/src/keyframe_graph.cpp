@@ -14,6 +14,7 @@
 #include "fusemap/factors/gnss_bias_factor.h"
 #include "fusemap/factors/gnss_factor.h"
 #include "fusemap/factors/lidar_jitter_factor.h"
+#include "fusemap/factors/odometer_factor.h"
 #include "pose_graph_gnc.h"
 #include "scaled_covariance_cost.h"
 
@@ -323,6 +324,11 @@ int KeyFrameGraph::AddWheelFactor(int i, int j, std::unique_ptr<ceres::CostFunct
   if (!factor) throw Error("KeyFrameGraph: null wheel factor");
   std::vector<BlockRef> blocks = {{i, Block::kPose}, {i, Block::kSpeedBias}, {j, Block::kPose}};
   if (factor->parameter_block_sizes().size() == 4) blocks.push_back({i, Block::kScale});
+  // A factor added after the encoder's densities were calibrated gets them too.
+  auto* odometer = dynamic_cast<OdometerFactor*>(factor.get());
+  if (odometer != nullptr && wheel_noise_scales_ != std::array<double, 3>{1.0, 1.0, 1.0}) {
+    odometer->SetEncoderNoiseScales(wheel_noise_scales_);
+  }
   AddFactor(FactorType::kWheel, blocks, WithCovarianceScale(FactorType::kWheel, std::move(factor)))
       .relinearize = std::move(relinearize);
   return NumFactors() - 1;

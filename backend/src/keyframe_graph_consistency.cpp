@@ -2,6 +2,7 @@
 // the estimated states leave of its residual dimension), the covariance scales of the lidar
 // odometry, loop, IMU and wheel factors and their estimation from the residuals (variance
 // components).
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -14,6 +15,7 @@
 #include "fusemap/backend/keyframe_graph.h"
 #include "fusemap/backend/wheel_noise_split.h"
 #include "fusemap/core/error.h"
+#include "fusemap/factors/odometer_factor.h"
 #include "scaled_covariance_cost.h"
 
 namespace fusemap {
@@ -57,6 +59,23 @@ void KeyFrameGraph::SetLidarAxisScales(const std::array<double, 6>& scales) {
     }
   }
   lidar_axis_scales_ = scales;
+}
+
+void KeyFrameGraph::SetWheelNoiseScales(const std::array<double, 3>& scales) {
+  for (size_t i = 0; i < scales.size(); ++i) {
+    if (!(scales[i] > 0.0) || !std::isfinite(scales[i])) {
+      throw ConfigError(std::string("wheel_noise_scales.") + kWheelNoiseParts[i],
+                        "must be finite and > 0, got " + std::to_string(scales[i]));
+    }
+  }
+  for (Factor& f : factors_) {
+    if (f.type != FactorType::kWheel) continue;
+    auto* scaled = dynamic_cast<ScaledCovarianceCost*>(f.cost.get());
+    auto* odometer =
+        scaled != nullptr ? dynamic_cast<OdometerFactor*>(&scaled->mutable_inner()) : nullptr;
+    if (odometer != nullptr) odometer->SetEncoderNoiseScales(scales);
+  }
+  wheel_noise_scales_ = scales;
 }
 
 void KeyFrameGraph::SetCovarianceScale(FactorType type, double scale) {
@@ -140,7 +159,7 @@ ConsistencyReport KeyFrameGraph::Consistency(bool redundancy) {
 // J^T J nearly singular.
 std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
     const std::vector<const Factor*>& factors, const std::vector<std::string>& group,
-    bool apply_loss, int* parameters) {
+    bool apply_loss, int* parameters, const std::vector<WeightedRows>* weighted) {
   // The columns in the order the factors first use the blocks: Problem::GetParameterBlocks
   // follows the blocks' addresses, which differ from run to run, and with them the
   // factorization's rounding.
@@ -161,16 +180,28 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
       held.insert(held.end(), static_cast<size_t>(size), prior_blocks.count(b) > 0);
     }
   }
-  std::map<std::string, std::vector<int>> rows_of;  // group -> its rows of J
+  std::map<std::string, std::vector<RowCombination>> rows_of;  // group -> its rows of J
   int row = 0;
   for (size_t i = 0; i < factors.size(); ++i) {
     eo.residual_blocks.push_back(factors[i]->residual_id);
     const std::string& g = group[i];
     const bool by_row = !g.empty() && g.back() == '#';
-    std::vector<int>* rows = g.empty() || by_row ? nullptr : &rows_of[g];
+    std::vector<RowCombination>* rows = g.empty() || by_row ? nullptr : &rows_of[g];
+    const int first = row;
     for (int n = 0; n < factors[i]->cost->num_residuals(); ++n, ++row) {
-      if (rows) rows->push_back(row);
-      if (by_row) rows_of[g + std::to_string(n)].push_back(row);
+      if (rows) rows->push_back({{row, 1.0}});
+      if (by_row) rows_of[g + std::to_string(n)].push_back({{row, 1.0}});
+    }
+    if (weighted == nullptr) continue;
+    for (const auto& [name, B] : (*weighted)[i]) {
+      std::vector<RowCombination>& of = rows_of[name];
+      for (Eigen::Index c = 0; c < B.cols(); ++c) {
+        RowCombination combination;
+        for (Eigen::Index n = 0; n < B.rows(); ++n) {
+          if (B(n, c) != 0.0) combination.emplace_back(first + static_cast<int>(n), B(n, c));
+        }
+        of.push_back(std::move(combination));
+      }
     }
   }
   if (eo.parameter_blocks.empty()) {
@@ -199,7 +230,8 @@ std::map<std::string, double> KeyFrameGraph::AbsorbedDimensions(
 // robust figures cannot tell the scale; the gate keeps the outliers out instead. With several
 // types, each keeps its own gate and the figures are summed over them.
 KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorType>& types,
-                                                      std::array<CalibrationStep, 6>* axes) {
+                                                      std::array<CalibrationStep, 6>* axes,
+                                                      std::array<CalibrationStep, 3>* parts) {
   std::vector<const Factor*> active;
   std::vector<std::pair<int, int>> slot;  // per active factor: (type, residual), -1 for others
   std::vector<std::vector<Eigen::VectorXd>> residuals(types.size());  // per type
@@ -222,7 +254,9 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorTy
     within[t] = calibration_gate::Within(residuals[t], config_.gate_effective_dimension);
   CalibrationStep step;
   std::vector<std::string> group(active.size());
+  std::vector<WeightedRows> weighted(parts != nullptr ? active.size() : 0);
   if (axes != nullptr) *axes = {};
+  if (parts != nullptr) *parts = {};
   for (size_t i = 0; i < active.size(); ++i) {
     const auto [t, k] = slot[i];
     if (t < 0) continue;
@@ -239,10 +273,14 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorTy
       (*axes)[static_cast<size_t>(n)].chi2 += r[n] * r[n];
       ++(*axes)[static_cast<size_t>(n)].dof;
     }
+    if (parts != nullptr && active[i]->type == FactorType::kWheel) {
+      AddWheelParts(*active[i], parts, &weighted[i]);
+    }
   }
   if (step.dof == 0) return step;
   int parameters = 0;
-  std::map<std::string, double> absorbed = AbsorbedDimensions(active, group, false, &parameters);
+  std::map<std::string, double> absorbed =
+      AbsorbedDimensions(active, group, false, &parameters, parts != nullptr ? &weighted : nullptr);
   double total = absorbed["in"];
   for (int n = 0; axes != nullptr && n < 6; ++n) {
     CalibrationStep& a = (*axes)[static_cast<size_t>(n)];
@@ -251,7 +289,39 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorTy
     total += an;
   }
   step.redundancy = Redundancy(step.dof, total);
+  // Each part's redundancy: its share of the dimension, tr(L P_k L^T), less what the states
+  // absorb of it.
+  for (size_t n = 0; parts != nullptr && n < parts->size(); ++n) {
+    (*parts)[n].redundancy -= absorbed[std::string("part:") + kWheelNoiseParts[n]];
+  }
   return step;
+}
+
+// A wheel factor's chi^2 and dimension split by encoder density (wheel_noise_split.h) added to
+// *parts (the share's trace in `redundancy`, until StepFor takes the absorbed part off), and its
+// rows' weights for each part, B with B B^T = L P_k L^T, for the part's absorbed dimension.
+void KeyFrameGraph::AddWheelParts(const Factor& f, std::array<CalibrationStep, 3>* parts,
+                                  WeightedRows* weighted) const {
+  const auto* scaled = dynamic_cast<const ScaledCovarianceCost*>(f.cost.get());
+  const auto* odometer =
+      scaled != nullptr ? dynamic_cast<const OdometerFactor*>(&scaled->inner()) : nullptr;
+  if (odometer == nullptr) return;  // a standstill factor: the type's figures only
+  const std::map<std::string, WheelNoisePart> split =
+      WheelNoiseSplit(*odometer, f.blocks.data(), covariance_scales_[static_cast<size_t>(f.type)]);
+  for (size_t n = 0; n < kWheelNoiseParts.size(); ++n) {
+    const WheelNoisePart& part = split.at(kWheelNoiseParts[n]);
+    CalibrationStep& p = (*parts)[n];
+    p.chi2 += part.chi2;
+    p.redundancy += part.share;
+    p.dof += static_cast<int>(std::lround(part.share));  // the share, rounded: for reading only
+    // The symmetric square root, with the rounding's negative eigenvalues (the parts are
+    // differences of covariances) taken as 0.
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(
+        0.5 * (part.whitened + part.whitened.transpose()));
+    const Eigen::VectorXd root = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+    weighted->emplace_back(std::string("part:") + kWheelNoiseParts[n],
+                           es.eigenvectors() * root.asDiagonal());
+  }
 }
 
 std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales(
@@ -269,6 +339,7 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
         bool moved = false;
         std::vector<FactorType> alone_too_little;  // lidar or loop below the redundancy floor
         std::array<double, 6> next_axes = lidar_axis_scales_;
+        std::array<double, 3> next_wheel = wheel_noise_scales_;
         const auto apply = [&](const std::vector<FactorType>& group, const std::string& name,
                                const CalibrationStep& step) {
           const double ratio = step.chi2 / step.redundancy;
@@ -283,12 +354,28 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
         };
         for (const FactorType t : types) {
           const bool by_axis = t == FactorType::kLidar && config_.calibrate_lidar_axes;
+          const bool by_part = t == FactorType::kWheel && config_.calibrate_wheel_noise;
           std::array<CalibrationStep, 6> axes;
-          const CalibrationStep step = StepFor({t}, by_axis ? &axes : nullptr);
+          std::array<CalibrationStep, 3> parts;
+          const CalibrationStep step =
+              StepFor({t}, by_axis ? &axes : nullptr, by_part ? &parts : nullptr);
           const std::string name = FactorTypeName(t);
           round.outliers[name] = step.outliers;
           if (!enough(step)) {
             if (t == FactorType::kLidar || t == FactorType::kLoop) alone_too_little.push_back(t);
+            continue;
+          }
+          if (by_part) {
+            // Each density on its own, as the lidar axes below; the gyro's stays (the IMU's).
+            round.chi2_per_redundancy[name] = step.chi2 / step.redundancy;
+            for (size_t n = 0; n < parts.size(); ++n) {
+              const double ratio = parts[n].chi2 / parts[n].redundancy;
+              if (!(parts[n].redundancy >= min_redundancy) || !std::isfinite(ratio)) continue;
+              round.chi2_per_redundancy[name + ":" + kWheelNoiseParts[n]] = ratio;
+              const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
+              next_wheel[n] *= change;
+              moved = moved || MovedBy(1.0, change, tolerance);
+            }
             continue;
           }
           if (!by_axis) {
@@ -323,12 +410,21 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
         if (moved) {
           for (const auto& [t, scale] : next) SetCovarianceScale(t, scale);
           SetLidarAxisScales(next_axes);
+          if (next_wheel != wheel_noise_scales_) SetWheelNoiseScales(next_wheel);
         }
         for (const FactorType t : types) round.scales[FactorTypeName(t)] = CovarianceScale(t);
         if (config_.calibrate_lidar_axes) {
           for (size_t n = 0; n < lidar_axis_scales_.size(); ++n) {
             round.scales[std::string(FactorTypeName(FactorType::kLidar)) + ":" +
                          kLidarAxisNames[n]] = lidar_axis_scales_[n];
+          }
+        }
+        const bool wheel_calibrated =
+            std::find(types.begin(), types.end(), FactorType::kWheel) != types.end();
+        if (config_.calibrate_wheel_noise && wheel_calibrated) {
+          for (size_t n = 0; n < wheel_noise_scales_.size(); ++n) {
+            round.scales[std::string(FactorTypeName(FactorType::kWheel)) + ":" +
+                         kWheelNoiseParts[n]] = wheel_noise_scales_[n];
           }
         }
         rounds.push_back(round);

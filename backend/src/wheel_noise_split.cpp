@@ -51,6 +51,8 @@ std::map<std::string, WheelNoisePart> WheelNoiseSplit(const OdometerFactor& fact
     WheelNoisePart& s = split[name];
     s.chi2 = w.dot(Pk * w) / scale;
     s.share = llt.solve(Pk).trace();
+    const Eigen::MatrixXd& L = factor.sqrt_information();
+    s.whitened = L * Pk * L.transpose();
   }
   return split;
 }

@@ -1,6 +1,8 @@
 #include "fusemap/factors/odometer_factor.h"
 
 #include <Eigen/Cholesky>
+#include <cmath>
+#include <string>
 
 #include "fusemap/core/error.h"
 #include "fusemap/core/so3.h"
@@ -16,6 +18,7 @@ OdometerFactor::OdometerFactor(std::shared_ptr<OdometerPreintegration> preintegr
                                bool estimate_scale)
     : pre_(std::move(preintegration)), mode_(mode), estimate_scale_(estimate_scale) {
   if (!pre_) throw Error("OdometerFactor: null pre-integration");
+  made_with_ = pre_->noise();
   set_num_residuals(mode_ == Mode::kFull ? 6 : 3);
   mutable_parameter_block_sizes()->assign({7, 9, 7});
   if (estimate_scale_) mutable_parameter_block_sizes()->push_back(1);
@@ -41,6 +44,23 @@ bool OdometerFactor::RelinearizeIfNeeded(const double* speed_bias_i, const doubl
   if (!pre_->ReintegrateIfNeeded(bg, s)) return false;
   UpdateSqrtInformation();
   return true;
+}
+
+void OdometerFactor::SetEncoderNoiseScales(const std::array<double, 3>& scales) {
+  for (size_t i = 0; i < scales.size(); ++i) {
+    if (!(scales[i] > 0.0) || !std::isfinite(scales[i])) {
+      throw ConfigError("encoder_noise_scales[" + std::to_string(i) + "]",
+                        "must be finite and > 0, got " + std::to_string(scales[i]));
+    }
+  }
+  OdometerNoise noise = made_with_;
+  noise.speed *= std::sqrt(scales[0]);
+  noise.lateral *= std::sqrt(scales[1]);
+  noise.vertical *= std::sqrt(scales[2]);
+  // A pre-integration of its own: the one given may be shared.
+  pre_ = std::make_shared<OdometerPreintegration>(OdometerPreintegration::FromSamples(
+      pre_->samples(), noise, pre_->T_b_o(), pre_->lin_bg(), pre_->lin_scale()));
+  UpdateSqrtInformation();
 }
 
 bool OdometerFactor::Evaluate(double const* const* parameters, double* residuals,

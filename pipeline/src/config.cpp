@@ -81,6 +81,7 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.calibrate_lidar", c.noise.calibrate_lidar);
   v("noise.gate_effective_dimension", c.noise.gate_effective_dimension);
   v("noise.calibrate_lidar_axes", c.noise.calibrate_lidar_axes);
+  v("noise.calibrate_wheel_noise", c.noise.calibrate_wheel_noise);
   v("noise.lidar_jitter_share", c.noise.lidar_jitter_share, 0.0, 0.99);
   v("noise.calibrate_imu_wheel", c.noise.calibrate_imu_wheel);
   v("noise.calibration_rounds", c.noise.calibration_rounds, 1, 20);

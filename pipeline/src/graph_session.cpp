@@ -100,6 +100,7 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
         gc.gnss_loss_scale = c.gnss.loss_scale;
         gc.gate_effective_dimension = c.noise.gate_effective_dimension;
         gc.calibrate_lidar_axes = c.noise.calibrate_lidar_axes;
+        gc.calibrate_wheel_noise = c.noise.calibrate_wheel_noise;
         gc.loop_loss = c.loop.loss == "gnc"     ? RobustLoss::kGnc
                        : c.loop.loss == "huber" ? RobustLoss::kHuber
                        : c.loop.loss == "none"  ? RobustLoss::kNone

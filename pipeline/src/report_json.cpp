@@ -80,6 +80,11 @@ nlohmann::json ConsistencyJson(const RunResult& result, const GraphSession& main
   const std::array<double, 6>& axes = main.graph().LidarAxisScales();
   nlohmann::json& used = j["lidar_covariance"]["axis_scales_used"];
   for (size_t n = 0; n < axes.size(); ++n) used[kLidarAxisNames[n]] = axes[n];
+  // The encoder's densities' variances as scales of the configured ones, on top of the wheel
+  // type's scale (noise.calibrate_wheel_noise; all 1 when off).
+  const std::array<double, 3>& wheel = main.graph().WheelNoiseScales();
+  nlohmann::json& wheel_used = j["wheel_noise_scales_used"];
+  for (size_t n = 0; n < wheel.size(); ++n) wheel_used[kWheelNoiseParts[n]] = wheel[n];
   if (main.gnss_noise().attempted) j["gnss_noise"] = ToJson(main.gnss_noise());
   return j;
 }

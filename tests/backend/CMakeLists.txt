@@ -2,7 +2,7 @@ fusemap_test(test_backend_factors SOURCES factor_jacobian_test.cpp DEPS fusemap:
 fusemap_test(test_pose_graph_solver SOURCES pose_graph_solver_test.cpp DEPS fusemap::backend fusemap::io)
 fusemap_test(test_pose_graph_outlier SOURCES pose_graph_outlier_test.cpp DEPS fusemap::backend)
 fusemap_test(test_keyframe_graph SOURCES keyframe_graph_test.cpp nees_test.cpp consistency_test.cpp
-  lidar_axis_scale_test.cpp
+  lidar_axis_scale_test.cpp wheel_noise_scale_test.cpp
   DEPS fusemap::backend fusemap::simulated_drive)
 fusemap_test(test_absorbed_dimensions SOURCES absorbed_dimensions_test.cpp DEPS fusemap::backend)
 fusemap_test(test_sparse_lm SOURCES sparse_lm_test.cpp DEPS fusemap::backend)

@@ -80,6 +80,10 @@ struct KeyFrameGraphConfig {
   /// CalibrateCovarianceScales estimates the lidar odometry's covariance per axis instead of one
   /// scale for it (LidarAxisScales; docs/math.md, "The lidar covariance per axis").
   bool calibrate_lidar_axes = false;
+  /// CalibrateCovarianceScales estimates the encoder's three noise densities of the wheel
+  /// factors (OdometerFactor) each on its own instead of by the wheel type's one scale
+  /// (WheelNoiseScales; docs/math.md, "The encoder's densities, each calibrated").
+  bool calibrate_wheel_noise = false;
   /// Throws ConfigError naming the field when a value is out of range.
   void Validate() const;
 };
@@ -92,6 +96,9 @@ enum class SolveKind { kIncremental, kBatch, kWindow };
 /// The rows of a lidar odometry factor's residual, body-frame translation then rotation: the
 /// axes of KeyFrameGraph::LidarAxisScales, named so in the calibration rounds ("lidar:dx", ...).
 inline constexpr std::array<const char*, 6> kLidarAxisNames = {"dx", "dy", "dz", "rx", "ry", "rz"};
+/// The encoder's noise densities (OdometerNoise speed, lateral, vertical), as WheelNoiseSplit
+/// names them: the parts of KeyFrameGraph::WheelNoiseScales ("wheel:forward", ...).
+inline constexpr std::array<const char*, 3> kWheelNoiseParts = {"forward", "lateral", "vertical"};
 
 class KeyFrameGraph {
  public:
@@ -177,6 +184,13 @@ class KeyFrameGraph {
   /// Finite and > 0 (ConfigError otherwise). All 1 unless set or calibrated.
   void SetLidarAxisScales(const std::array<double, 6>& scales);
   const std::array<double, 6>& LidarAxisScales() const { return lidar_axis_scales_; }
+  /// The variances of the encoder's densities (forward speed, lateral, vertical) of every wheel
+  /// factor that is an OdometerFactor, as scales of the ones it was made with, on top of
+  /// CovarianceScale(kWheel): the factors are re-integrated with them
+  /// (OdometerFactor::SetEncoderNoiseScales), so the gyro's part of their covariance stays.
+  /// Finite and > 0 (ConfigError otherwise). All 1 unless set or calibrated.
+  void SetWheelNoiseScales(const std::array<double, 3>& scales);
+  const std::array<double, 3>& WheelNoiseScales() const { return wheel_noise_scales_; }
   /// Variance-component estimation: per round, each of `types` (SetCovarianceScale's) whose factors
   /// within the gate (chi^2 without the robust loss below the 99.9 % quantile of chi^2 of their
   /// dimension, times the type's median chi^2 over chi^2's median; the others count as
@@ -189,6 +203,9 @@ class KeyFrameGraph {
   /// config().calibrate_lidar_axes the lidar odometry's step is taken per axis instead (each
   /// axis's rows of the whitened residual, SetLidarAxisScales) once the type passes the floors,
   /// an axis with less than min_redundancy left as it is, and CovarianceScale(kLidar) stays.
+  /// With config().calibrate_wheel_noise the wheel step is taken per encoder density in the
+  /// same way (each density's part of the chi^2 over its part of the redundancy,
+  /// SetWheelNoiseScales), and CovarianceScale(kWheel) stays.
   /// Stops after
   /// max_rounds or when no scale moved by more than `tolerance` (relative). Returns the rounds.
   std::vector<CovarianceCalibrationRound> CalibrateCovarianceScales(
@@ -247,9 +264,13 @@ class KeyFrameGraph {
   /// weights; *parameters is the tangent dimension of those blocks.
   /// A group named with a trailing '#' is split by row: row n of each of its factors goes to
   /// the group named with n appended ("in#" -> "in#0", "in#1", ...).
-  std::map<std::string, double> AbsorbedDimensions(const std::vector<const Factor*>& factors,
-                                                   const std::vector<std::string>& group,
-                                                   bool apply_loss, int* parameters);
+  /// `weighted` (optional, one entry per factor): further groups of combinations of that
+  /// factor's rows, (group name, B), each column of B one combination (tr(B^T A B), A the
+  /// factor's block of the hat matrix).
+  using WeightedRows = std::vector<std::pair<std::string, Eigen::MatrixXd>>;
+  std::map<std::string, double> AbsorbedDimensions(
+      const std::vector<const Factor*>& factors, const std::vector<std::string>& group,
+      bool apply_loss, int* parameters, const std::vector<WeightedRows>* weighted = nullptr);
   struct CalibrationStep {
     double chi2 = 0.0;
     int dof = 0;
@@ -258,8 +279,13 @@ class KeyFrameGraph {
   };
   /// With `axes`, the lidar odometry factors' rows are also summed per axis (row i of each
   /// whitened residual) into (*axes)[i]; the whole step is then their sum.
+  /// With `parts`, the wheel factors' chi^2 and redundancy are also split by encoder density
+  /// (wheel_noise_split.h) into (*parts)[i], kWheelNoiseParts' order.
   CalibrationStep StepFor(const std::vector<FactorType>& types,
-                          std::array<CalibrationStep, 6>* axes = nullptr);
+                          std::array<CalibrationStep, 6>* axes = nullptr,
+                          std::array<CalibrationStep, 3>* parts = nullptr);
+  void AddWheelParts(const Factor& f, std::array<CalibrationStep, 3>* parts,
+                     WeightedRows* weighted) const;
   void CheckFinite(const Factor& f) const;
   /// AddGnss / AddGnssWithError: the fix, with or without the error block.
   int AddGnssFix(int k, const Eigen::Vector3d& p_n, const Eigen::Matrix3d& cov, bool with_error);
@@ -297,6 +323,7 @@ class KeyFrameGraph {
   std::array<double, kNumFactorTypes> covariance_scales_{1.0, 1.0, 1.0, 1.0, 1.0,
                                                          1.0, 1.0, 1.0, 1.0};  // by FactorType
   std::array<double, 6> lidar_axis_scales_{1.0, 1.0, 1.0, 1.0, 1.0, 1.0};
+  std::array<double, 3> wheel_noise_scales_{1.0, 1.0, 1.0};
   int keyframes_at_last_solve_ = 0;
   bool gauge_held_ = false;
   std::vector<SolveReport> reports_;

@@ -8,6 +8,7 @@
 // each). A part far above its share is the density that is stated too small.
 #pragma once
 
+#include <Eigen/Core>
 #include <map>
 #include <string>
 
@@ -18,6 +19,9 @@ namespace fusemap {
 struct WheelNoisePart {
   double chi2 = 0.0;   ///< the part's share of the factor's chi^2 (no robust loss)
   double share = 0.0;  ///< its share of the residual dimension, tr(P^-1 P_k)
+  /// L P_k L^T (L^T L = P^-1): the part in the whitened residual's coordinates (the parts add
+  /// up to the identity; share is its trace).
+  Eigen::MatrixXd whitened;
 };
 
 /// The split of one factor at `parameters` (its blocks), whitened by `scale` times its

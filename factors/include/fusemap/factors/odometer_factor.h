@@ -22,6 +22,7 @@
 #include <ceres/cost_function.h>
 
 #include <Eigen/Core>
+#include <array>
 #include <memory>
 
 #include "fusemap/preintegration/odometer_preintegration.h"
@@ -43,6 +44,11 @@ class OdometerFactor final : public ceres::CostFunction {
   /// Re-integrates at bg of speed_bias_i (and the scale, when estimated, else the current one)
   /// when bg moved past the threshold; then refreshes the weight. Call between solves.
   bool RelinearizeIfNeeded(const double* speed_bias_i, const double* scale = nullptr);
+  /// Re-integrates at the current linearisation point with the encoder's three densities
+  /// (forward speed, lateral, vertical) scaled from the ones the factor was made with: each
+  /// variance times scales[i] (finite, > 0; ConfigError otherwise). The gyro's densities stay:
+  /// they are the IMU's too. Refreshes the weight.
+  void SetEncoderNoiseScales(const std::array<double, 3>& scales);
 
   Mode mode() const { return mode_; }
   bool estimate_scale() const { return estimate_scale_; }
@@ -53,6 +59,7 @@ class OdometerFactor final : public ceres::CostFunction {
   void UpdateSqrtInformation();
 
   std::shared_ptr<OdometerPreintegration> pre_;
+  OdometerNoise made_with_;  ///< the densities before SetEncoderNoiseScales
   Mode mode_;
   bool estimate_scale_;
   Eigen::MatrixXd sqrt_info_;  ///< 6x6 or 3x3, lower triangular, L^T L = P^-1

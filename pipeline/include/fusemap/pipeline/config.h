@@ -112,6 +112,10 @@ struct NoiseConfig {
   /// each of dx, dy, dz, rx, ry, rz adds to the ones before it) instead of by one scale
   /// (KeyFrameGraphConfig::calibrate_lidar_axes).
   bool calibrate_lidar_axes = true;
+  /// With calibrate_lidar and calibrate_imu_wheel, the encoder's three densities (forward speed,
+  /// lateral, vertical) calibrated each on its own instead of the wheel factors' one scale
+  /// (KeyFrameGraphConfig::calibrate_wheel_noise).
+  bool calibrate_wheel_noise = true;
   /// The share f of each lidar odometry step's covariance C (registration x lidar_covariance_scale)
   /// that is the front end's own error of each key frame, white from key frame to key frame
   /// (lidar_jitter_factor.h): the steps keep (1 - f) C, each key frame's error gets a prior of
