@@ -103,6 +103,12 @@ void KeyFrameGraphConfig::Validate() const {
     throw ConfigError("gnss.loss_scale",
                       "must be finite and > 0, got " + std::to_string(gnss_loss_scale));
   }
+  if (wheel_loss != RobustLoss::kNone && wheel_loss != RobustLoss::kHuber)
+    throw ConfigError("noise.wheel_loss", "Huber or none");
+  if (!(wheel_loss_scale > 0.0) || !std::isfinite(wheel_loss_scale)) {
+    throw ConfigError("noise.wheel_loss_scale",
+                      "must be finite and > 0, got " + std::to_string(wheel_loss_scale));
+  }
   if (!p_b_a.allFinite()) throw ConfigError("extrinsics.p_b_a", "must be finite");
   if (!T_b_l.p.allFinite() || !T_b_l.q.coeffs().allFinite())
     throw ConfigError("extrinsics.T_b_l", "must be finite");
@@ -329,7 +335,8 @@ int KeyFrameGraph::AddWheelFactor(int i, int j, std::unique_ptr<ceres::CostFunct
   if (odometer != nullptr && wheel_noise_scales_ != std::array<double, 3>{1.0, 1.0, 1.0}) {
     odometer->SetEncoderNoiseScales(wheel_noise_scales_);
   }
-  AddFactor(FactorType::kWheel, blocks, WithCovarianceScale(FactorType::kWheel, std::move(factor)))
+  AddFactor(FactorType::kWheel, blocks, WithCovarianceScale(FactorType::kWheel, std::move(factor)),
+            MakeLoss(config_.wheel_loss, config_.wheel_loss_scale))
       .relinearize = std::move(relinearize);
   return NumFactors() - 1;
 }

@@ -82,6 +82,8 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.gate_effective_dimension", c.noise.gate_effective_dimension);
   v("noise.calibrate_lidar_axes", c.noise.calibrate_lidar_axes);
   v("noise.calibrate_wheel_noise", c.noise.calibrate_wheel_noise);
+  v("noise.wheel_loss", c.noise.wheel_loss);
+  v("noise.wheel_loss_scale", c.noise.wheel_loss_scale, kTiny, 1e6);
   v("noise.lidar_jitter_share", c.noise.lidar_jitter_share, 0.0, 0.99);
   v("noise.calibrate_imu_wheel", c.noise.calibrate_imu_wheel);
   v("noise.calibration_rounds", c.noise.calibration_rounds, 1, 20);
@@ -263,6 +265,10 @@ void PipelineConfig::Validate() const {
   if (loop.loss != "cauchy" && loop.loss != "gnc" && loop.loss != "huber" && loop.loss != "none") {
     throw ConfigError("loop.loss", "expected \"cauchy\", \"gnc\", \"huber\" or \"none\", got \"" +
                                        loop.loss + "\"");
+  }
+  if (noise.wheel_loss != "huber" && noise.wheel_loss != "none") {
+    throw ConfigError("noise.wheel_loss",
+                      "expected \"huber\" or \"none\", got \"" + noise.wheel_loss + "\"");
   }
   if (gnss.loss != "huber" && gnss.loss != "cauchy" && gnss.loss != "none") {
     throw ConfigError("gnss.loss",

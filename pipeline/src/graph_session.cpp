@@ -98,6 +98,8 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
                        : c.gnss.loss == "cauchy" ? RobustLoss::kCauchy
                                                  : RobustLoss::kNone;
         gc.gnss_loss_scale = c.gnss.loss_scale;
+        gc.wheel_loss = c.noise.wheel_loss == "huber" ? RobustLoss::kHuber : RobustLoss::kNone;
+        gc.wheel_loss_scale = c.noise.wheel_loss_scale;
         gc.gate_effective_dimension = c.noise.gate_effective_dimension;
         gc.calibrate_lidar_axes = c.noise.calibrate_lidar_axes;
         gc.calibrate_wheel_noise = c.noise.calibrate_wheel_noise;

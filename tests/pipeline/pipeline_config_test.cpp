@@ -72,6 +72,9 @@ TEST(PipelineConfig, ErrorsNameTheField) {
   EXPECT_EQ(FieldOf("noise:\n  acc_scale_sigma: 0.001\n  gyro_scale_sigma: 0.1\n"), "<no error>");
   EXPECT_EQ(FieldOf("odometry:\n  min_range_m: 50\n  max_range_m: 40\n"), "odometry.max_range_m");
   EXPECT_EQ(FieldOf("loop:\n  loss: median\n"), "loop.loss");
+  EXPECT_EQ(FieldOf("noise:\n  wheel_loss: cauchy\n"), "noise.wheel_loss");
+  EXPECT_EQ(FieldOf("noise:\n  wheel_loss_scale: 0\n"), "noise.wheel_loss_scale");
+  EXPECT_EQ(FieldOf("noise:\n  wheel_loss: none\n"), "<no error>");
   EXPECT_EQ(FieldOf("- a\n- b\n"), "<yaml>");
   EXPECT_EQ(FieldOf("odometry: [1\n"), "<yaml>");
 }

@@ -72,6 +72,8 @@ struct KeyFrameGraphConfig {
   double loop_loss_scale = 1.0;                     ///< in units of the whitened residual
   RobustLoss gnss_loss = RobustLoss::kNone;         ///< on every GNSS factor
   double gnss_loss_scale = 1.0;                     ///< in units of the whitened residual
+  RobustLoss wheel_loss = RobustLoss::kNone;        ///< on every wheel factor (Huber or none)
+  double wheel_loss_scale = 4.0;                    ///< in units of the whitened residual
   SE3 T_b_l;                                        ///< lidar in body
   Eigen::Vector3d p_b_a = Eigen::Vector3d::Zero();  ///< GNSS antenna in body [m]
   /// The covariance calibration's gate drawn for each type's effective dimension instead of its

@@ -116,6 +116,12 @@ struct NoiseConfig {
   /// lateral, vertical) calibrated each on its own instead of the wheel factors' one scale
   /// (KeyFrameGraphConfig::calibrate_wheel_noise).
   bool calibrate_wheel_noise = true;
+  /// Robust loss on every wheel factor, "huber" or "none", and its scale in units of the
+  /// whitened residual (4: about the square root of chi-square's 99.9 % quantile with 3 degrees
+  /// of freedom, the calibration's gate): a slip the encoder's white densities do not describe
+  /// weighs linearly beyond it.
+  std::string wheel_loss = "huber";
+  double wheel_loss_scale = 4.0;
   /// The share f of each lidar odometry step's covariance C (registration x lidar_covariance_scale)
   /// that is the front end's own error of each key frame, white from key frame to key frame
   /// (lidar_jitter_factor.h): the steps keep (1 - f) C, each key frame's error gets a prior of
