@@ -2,7 +2,8 @@
 // calibrate_wheel_noise): a drive whose encoder is told the wrong density on each of them (the
 // forward speed too tight, the sideways constraint far too loose), with lidar steps of stated
 // noise beside it, gets each density's scale back, and its steps nearer the truth than with one
-// scale for the whole covariance.
+// scale for the whole covariance; with slips added, the Huber loss on the wheel factors keeps
+// them from pulling the steps sideways.
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -32,7 +33,10 @@ struct Drive {
   std::vector<SE3> truth;
   std::unique_ptr<KeyFrameGraph> graph;
 
-  Drive(uint32_t seed, bool by_part) {
+  /// `jolts`: every 40th key frame's interval the vehicle also slides sideways at 1 m/s for
+  /// 0.2 s (a slip no white density describes); `huber`: the wheel factors with a Huber loss at
+  /// 4 (noise.wheel_loss).
+  Drive(uint32_t seed, bool by_part, bool jolts = false, bool huber = false) {
     std::mt19937 rng(seed);
     std::normal_distribution<double> n(0.0, 1.0);
     // The vehicle: 5 m/s forward with a slowly swinging yaw rate. Its true velocity also has a
@@ -48,7 +52,8 @@ struct Drive {
     for (int s = 0; s <= kFrames * kSamples; ++s) {
       const double t = s * kDt;
       const double rate = 0.2 * std::sin(0.06 * t);
-      const Eigen::Vector3d v(5.0, sigma(1) * n(rng), sigma(2) * n(rng));
+      Eigen::Vector3d v(5.0, sigma(1) * n(rng), sigma(2) * n(rng));
+      if (jolts && s % (40 * kSamples) >= 10 && s % (40 * kSamples) < 30) v.y() += 1.0;
       if (s > 0) {
         const double rate_prev = samples.back().gyro.z();
         const double mid = yaw + 0.25 * (rate_prev + rate) * kDt;
@@ -65,6 +70,7 @@ struct Drive {
     KeyFrameGraphConfig c;
     c.use.imu = false;  // the speed-bias blocks stay at 0: the gyro is exact here
     c.calibrate_wheel_noise = by_part;
+    if (huber) c.wheel_loss = RobustLoss::kHuber;
     graph = std::make_unique<KeyFrameGraph>(c);
     for (int k = 0; k < kFrames; ++k) {
       NavState st;
@@ -144,6 +150,25 @@ TEST(WheelNoiseScales, CalibrationRecoversEachDensityAndBeatsOneScale) {
     one_error += eo.norm();
   }
   EXPECT_LT(parts_error, one_error);
+}
+
+// A slip of 0.2 m sideways every 40 key frames: with the Huber loss (noise.wheel_loss) the
+// steps end nearer the truth sideways than without it and the same on the other axes, each
+// density calibrated in both.
+TEST(WheelNoiseScales, AHuberLossKeepsSlipsFromPullingTheSteps) {
+  for (uint32_t seed : {51u, 52u}) {
+    Drive huber(seed, true, /*jolts=*/true, /*huber=*/true), plain(seed, true, true, false);
+    huber.graph->CalibrateCovarianceScales({FactorType::kWheel}, 20);
+    plain.graph->CalibrateCovarianceScales({FactorType::kWheel}, 20);
+    const Eigen::Vector3d eh = huber.StepRmse(), ep = plain.StepRmse();
+    std::cout << "seed " << seed << ": step RMSE per axis [m] " << eh.transpose()
+              << " with the loss, " << ep.transpose() << " without\n";
+    // Sideways, where the slips are: measured 0.58 and 0.63 of the error without the loss.
+    EXPECT_LT(eh.y(), 0.75 * ep.y()) << "seed " << seed;
+    // Forward and vertical the slips do not touch: the same within 2 %.
+    EXPECT_LT(eh.x(), 1.02 * ep.x()) << "seed " << seed;
+    EXPECT_LT(eh.z(), 1.02 * ep.z()) << "seed " << seed;
+  }
 }
 
 TEST(WheelNoiseScales, OffLeavesThemAtOneAndSetByHandTheyReweight) {
