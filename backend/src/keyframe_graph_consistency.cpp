@@ -372,6 +372,7 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
               const double ratio = parts[n].chi2 / parts[n].redundancy;
               if (!(parts[n].redundancy >= min_redundancy) || !std::isfinite(ratio)) continue;
               round.chi2_per_redundancy[name + ":" + kWheelNoiseParts[n]] = ratio;
+              if (config_.wheel_noise_stated[n]) continue;  // the sensor's figure stands
               const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
               next_wheel[n] *= change;
               moved = moved || MovedBy(1.0, change, tolerance);

@@ -103,6 +103,13 @@ GraphSession::GraphSession(const SessionContext& context, const FactorSwitches& 
         gc.gate_effective_dimension = c.noise.gate_effective_dimension;
         gc.calibrate_lidar_axes = c.noise.calibrate_lidar_axes;
         gc.calibrate_wheel_noise = c.noise.calibrate_wheel_noise;
+        // A density the log states is the sensor's figure and stays (a simulated drive states
+        // the forward speed's); the vehicle constraint's are estimated.
+        const StatedNoise& stated = context.log->stated_noise;
+        const bool from_log = c.noise.from_log;
+        gc.wheel_noise_stated = {from_log && stated.wheel_speed > 0.0,
+                                 from_log && stated.wheel_lateral > 0.0,
+                                 from_log && stated.wheel_vertical > 0.0};
         gc.loop_loss = c.loop.loss == "gnc"     ? RobustLoss::kGnc
                        : c.loop.loss == "huber" ? RobustLoss::kHuber
                        : c.loop.loss == "none"  ? RobustLoss::kNone

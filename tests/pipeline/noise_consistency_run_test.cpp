@@ -119,8 +119,9 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
   std::printf("\n");
   EXPECT_TRUE(moved);
   EXPECT_DOUBLE_EQ(r.consistency.by_type.at("lidar").covariance_scale, 1.0);
-  // The encoder noise is the density the simulated drive states, and its three densities were
-  // estimated too (noise.calibrate_wheel_noise), each on its own, the type's scale staying.
+  // The encoder's forward noise is the density the simulated drive states and stays; its
+  // lateral and vertical densities, which the drive does not state, were estimated
+  // (noise.calibrate_wheel_noise), each on its own, the type's scale staying.
   bool stated = false;
   for (const std::string& n : r.notes) stated = stated || n.find("oxts/noise.txt") != n.npos;
   EXPECT_TRUE(stated);
@@ -130,18 +131,21 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
   for (const char* p : {"forward", "lateral", "vertical"}) {
     const double s = last.at(std::string("wheel:") + p);
     std::printf(" %s %.3g", p, s);
+    if (std::string(p) == "forward") {
+      EXPECT_DOUBLE_EQ(s, 1.0);
+    }
     wheel_moved = wheel_moved || s != 1.0;
   }
   std::printf("\n");
   EXPECT_TRUE(wheel_moved);
   // chi^2 / redundancy of the factors within each type's gate (the figure the calibration
   // drives to 1) after the final solve: within 0.5-2 for the calibrated types and the IMU,
-  // which keeps its configured densities (measured 1.034 lidar, 1.006 IMU, 0.891 wheel). Left
+  // which keeps its configured densities (measured 1.034 lidar, 1.006 IMU, 0.845 wheel). Left
   // out: the prior (its sigmas are loose bounds on a start pose taken from the ground truth,
   // not a noise), the GNSS fixes (13.5 within the gate: this drive's 68 fixes are below
   // gnss.calibration_min_fixes, so the configured split, 99 % slow, stands) and the 7 loops,
   // below noise.calibration_min_factors, which keep the configured covariance: their figure
-  // follows how close the rest brings the trajectory (1.257 with one encoder scale, 0.165 with
+  // follows how close the rest brings the trajectory (1.257 with one encoder scale, 0.163 with
   // the encoder's densities calibrated, 4 within the gate), and is reported, not bounded.
   for (const char* type : {"lidar", "loop", "imu", "wheel"}) {
     const FactorTypeConsistency& t = r.consistency.by_type.at(type);
@@ -165,8 +169,9 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
         a.loops);
   }
   // Measured 0.0070 / 0.0129 (loops), 0.0066 / 0.0070 (IMU), 0.0055 / 0.0066 (encoder, its
-  // densities calibrated; with one encoder scale it was 0.0075 / 0.0069, +8.7 %), 0.0070 /
-  // 0.0070 (GNSS, the closest), 0.0055 / 0.0055 m (all).
+  // lateral and vertical densities calibrated, the forward one as the drive states it; with one
+  // encoder scale it was 0.0075 / 0.0069, +8.7 %), 0.0070 / 0.0070 (GNSS, the closest), 0.0054 /
+  // 0.0055 m (all).
   test::ExpectEachAddedSensorNoWorse(r, /*tol=*/0.10);
 }
 

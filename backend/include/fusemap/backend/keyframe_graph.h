@@ -86,6 +86,9 @@ struct KeyFrameGraphConfig {
   /// factors (OdometerFactor) each on its own instead of by the wheel type's one scale
   /// (WheelNoiseScales; docs/math.md, "The encoder's densities, each calibrated").
   bool calibrate_wheel_noise = false;
+  /// With calibrate_wheel_noise, the densities the log states (forward, lateral, vertical) are
+  /// kept at their stated values; only the others are estimated.
+  std::array<bool, 3> wheel_noise_stated = {false, false, false};
   /// Throws ConfigError naming the field when a value is out of range.
   void Validate() const;
 };
