@@ -61,6 +61,21 @@ void KeyFrameGraph::SetLidarAxisScales(const std::array<double, 6>& scales) {
   lidar_axis_scales_ = scales;
 }
 
+namespace {
+
+// The encoder + gyro factor behind a wheel factor's covariance scale, or null (a standstill
+// factor, a cost of a test's own).
+OdometerFactor* OdometerOf(ceres::CostFunction& cost) {
+  auto* scaled = dynamic_cast<ScaledCovarianceCost*>(&cost);
+  return scaled != nullptr ? dynamic_cast<OdometerFactor*>(&scaled->mutable_inner()) : nullptr;
+}
+const OdometerFactor* OdometerOf(const ceres::CostFunction& cost) {
+  const auto* scaled = dynamic_cast<const ScaledCovarianceCost*>(&cost);
+  return scaled != nullptr ? dynamic_cast<const OdometerFactor*>(&scaled->inner()) : nullptr;
+}
+
+}  // namespace
+
 void KeyFrameGraph::SetWheelNoiseScales(const std::array<double, 3>& scales) {
   for (size_t i = 0; i < scales.size(); ++i) {
     if (!(scales[i] > 0.0) || !std::isfinite(scales[i])) {
@@ -70,10 +85,7 @@ void KeyFrameGraph::SetWheelNoiseScales(const std::array<double, 3>& scales) {
   }
   for (Factor& f : factors_) {
     if (f.type != FactorType::kWheel) continue;
-    auto* scaled = dynamic_cast<ScaledCovarianceCost*>(f.cost.get());
-    auto* odometer =
-        scaled != nullptr ? dynamic_cast<OdometerFactor*>(&scaled->mutable_inner()) : nullptr;
-    if (odometer != nullptr) odometer->SetEncoderNoiseScales(scales);
+    if (OdometerFactor* odometer = OdometerOf(*f.cost)) odometer->SetEncoderNoiseScales(scales);
   }
   wheel_noise_scales_ = scales;
 }
@@ -96,9 +108,7 @@ namespace {
 /// A wheel factor's chi^2 per noise source (wheel_noise_split.h); other factors add nothing.
 void AddNoiseParts(const ceres::CostFunction& cost, double const* const* blocks, double scale,
                    FactorTypeConsistency* c) {
-  const auto* scaled = dynamic_cast<const ScaledCovarianceCost*>(&cost);
-  if (scaled == nullptr) return;
-  const auto* odometer = dynamic_cast<const OdometerFactor*>(&scaled->inner());
+  const OdometerFactor* odometer = OdometerOf(cost);
   if (odometer == nullptr) return;
   for (const auto& [name, part] : WheelNoiseSplit(*odometer, blocks, scale)) {
     c->noise_parts[name].first += part.chi2;
@@ -302,9 +312,7 @@ KeyFrameGraph::CalibrationStep KeyFrameGraph::StepFor(const std::vector<FactorTy
 // rows' weights for each part, B with B B^T = L P_k L^T, for the part's absorbed dimension.
 void KeyFrameGraph::AddWheelParts(const Factor& f, std::array<CalibrationStep, 3>* parts,
                                   WeightedRows* weighted) const {
-  const auto* scaled = dynamic_cast<const ScaledCovarianceCost*>(f.cost.get());
-  const auto* odometer =
-      scaled != nullptr ? dynamic_cast<const OdometerFactor*>(&scaled->inner()) : nullptr;
+  const OdometerFactor* odometer = OdometerOf(*f.cost);
   if (odometer == nullptr) return;  // a standstill factor: the type's figures only
   const std::map<std::string, WheelNoisePart> split =
       WheelNoiseSplit(*odometer, f.blocks.data(), covariance_scales_[static_cast<size_t>(f.type)]);
@@ -313,7 +321,6 @@ void KeyFrameGraph::AddWheelParts(const Factor& f, std::array<CalibrationStep, 3
     CalibrationStep& p = (*parts)[n];
     p.chi2 += part.chi2;
     p.redundancy += part.share;
-    p.dof += static_cast<int>(std::lround(part.share));  // the share, rounded: for reading only
     // The symmetric square root, with the rounding's negative eigenvalues (the parts are
     // differences of covariances) taken as 0.
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(

@@ -1,6 +1,7 @@
 // The session's covariance scales: the lidar and loop ones as used, and the calibration of the
 // lidar, loop, IMU and wheel scales from the residuals after the final solve
 // (KeyFrameGraph::CalibrateCovarianceScales).
+#include <array>
 #include <string>
 #include <vector>
 
@@ -55,9 +56,8 @@ void GraphSession::CalibrateCovariances() {
     // A wheel noise the log states in full (a bag's twist covariance) is kept: one scale would
     // override it. A simulated drive states the forward term only; the vehicle constraint's
     // lateral and vertical terms are what the scale estimates there.
-    const StatedNoise& s = ctx_.log->stated_noise;
-    const bool stated = ctx_.config->noise.from_log && s.wheel_speed > 0.0 &&
-                        s.wheel_lateral > 0.0 && s.wheel_vertical > 0.0;
+    const std::array<bool, 3>& each = graph_.config().wheel_noise_stated;
+    const bool stated = each[0] && each[1] && each[2];
     if (stated && use_.wheel) {
       notes_.push_back("wheel covariance not calibrated: the log states its noise in full");
     } else {
