@@ -59,6 +59,8 @@ void VisitFields(Config& c, V& v) {
   auto& file = c.trajectory.from_file;
   v("trajectory.knot_s", c.trajectory.knot_s, In(0.02, 5.0));
   v("trajectory.smoothing", c.trajectory.smoothing, In(0.0, 1e6));
+  v("trajectory.heading_from_motion", c.trajectory.heading_from_motion);
+  v("trajectory.path_smoothing", c.trajectory.path_smoothing, In(0.0, 1e6));
   v("trajectory.file", file.file);
   v("trajectory.format", file.format);
   v("trajectory.times", file.times);

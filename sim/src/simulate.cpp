@@ -78,6 +78,10 @@ void BuildRouteAndWorld(const SimConfig& config, SimResult* res) {
     res->world = std::make_shared<World>(std::move(city.world));
   } else {
     samples = ReadTrajectoryFile(config.trajectory.from_file, res->T_b_l);
+    if (config.trajectory.heading_from_motion) {  // before the world: it is placed by the poses
+      samples =
+          HeadingFromMotion(samples, config.trajectory.knot_s, config.trajectory.path_smoothing);
+    }
     for (size_t i = 1; i < samples.size(); ++i) {
       res->route_length_m += (samples[i].p - samples[i - 1].p).norm();
     }

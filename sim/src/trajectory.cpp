@@ -61,6 +61,35 @@ Trajectory Trajectory::Fit(const std::vector<MotionSample>& samples, double knot
   return traj;
 }
 
+std::vector<MotionSample> HeadingFromMotion(const std::vector<MotionSample>& samples, double knot_s,
+                                            double path_smoothing, double full_speed_mps) {
+  if (!(full_speed_mps > 0.0)) {
+    throw Error("heading from motion: full_speed_mps must be > 0, got " +
+                std::to_string(full_speed_mps));
+  }
+  const Trajectory path = Trajectory::Fit(samples, knot_s, path_smoothing);  // checks them
+  const double v_lo = 0.2 * full_speed_mps;
+  std::vector<MotionSample> out = samples;
+  for (MotionSample& s : out) {
+    const BodyState on_path = path.Eval(s.t);
+    s.p = on_path.p;
+    const Eigen::Vector3d& v = on_path.v;
+    const double v_xy = std::hypot(v.x(), v.y());
+    if (v_xy <= v_lo) continue;
+    // The body's forward axis along the velocity, or against it when the sample faces away.
+    const double heading = std::atan2(v.y(), v.x());
+    const double turn = std::remainder(heading - s.yaw, 2.0 * M_PI);  // in [-pi, pi]
+    const bool backwards = std::abs(turn) > 0.5 * M_PI;
+    const double yaw_turn = backwards ? std::remainder(turn + M_PI, 2.0 * M_PI) : turn;
+    const double pitch = std::atan2(backwards ? v.z() : -v.z(), v_xy);
+    const double u = std::min(1.0, (v_xy - v_lo) / (full_speed_mps - v_lo));
+    const double w = u * u * (3.0 - 2.0 * u);  // smooth step, C1 in the speed
+    s.yaw += w * yaw_turn;
+    s.pitch += w * (pitch - s.pitch);
+  }
+  return out;
+}
+
 BodyState Trajectory::Eval(double t) const {
   const SplineValue sx = x_.Eval(t), sy = y_.Eval(t), sz = z_.Eval(t);
   const SplineValue sr = roll_.Eval(t), sp = pitch_.Eval(t), sw = yaw_.Eval(t);

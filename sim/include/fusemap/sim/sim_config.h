@@ -44,6 +44,13 @@ struct FileTrajectoryConfig {
 struct TrajectoryConfig {
   double knot_s = 0.2;      ///< B-spline knot spacing [s]
   double smoothing = 1e-3;  ///< second-difference penalty of the fit
+  /// Yaw and pitch from the direction of travel (HeadingFromMotion): a car that does not slip,
+  /// for given poses whose heading jitters against their path (KITTI odometry's do, about 2 deg
+  /// rms). Given trajectories only: the city drive's heading is its path's already.
+  bool heading_from_motion = false;
+  /// With heading_from_motion: the second-difference penalty of the path the heading is taken
+  /// from, whose positions replace the given ones (jittery positions give a jittery heading).
+  double path_smoothing = 10.0;
   FileTrajectoryConfig from_file;
 };
 

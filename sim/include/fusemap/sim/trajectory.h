@@ -34,6 +34,19 @@ Eigen::Quaterniond QuatFromRpy(double roll, double pitch, double yaw);
 /// ZYX Euler angles (roll, pitch, yaw) of a rotation, yaw in (-pi, pi].
 Eigen::Vector3d RpyFromQuat(const Eigen::Quaterniond& q);
 
+/// The samples with yaw and pitch turned to the direction of travel, as for a car whose wheels
+/// do not slip. The positions are fitted as Trajectory::Fit fits them (`knot_s`, second-
+/// difference penalty `path_smoothing`) and replaced by that path's; its velocity at each sample
+/// gives the heading (yaw) and the climb (pitch). Roll and the times are kept. Driving backwards
+/// (the velocity more than 90 deg from the sample's yaw) turns the body against the velocity.
+/// Below `full_speed_mps` the turn is blended towards the sample's own angles (a smooth step from
+/// none at a fifth of it, where the velocity's direction means little, to all of it), so a
+/// standstill keeps its pose. Yaw stays unwrapped. Fitting the result with a light smoothing
+/// keeps the path and its heading together. Throws Error as Fit does, and on
+/// full_speed_mps <= 0.
+std::vector<MotionSample> HeadingFromMotion(const std::vector<MotionSample>& samples, double knot_s,
+                                            double path_smoothing, double full_speed_mps = 2.0);
+
 class Trajectory {
  public:
   Trajectory() = default;
