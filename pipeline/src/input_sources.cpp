@@ -44,6 +44,21 @@ std::string GnssSourceText(const SessionContext& ctx, bool used) {
   return "off: no usable fixes (see the notes)";
 }
 
+// The lidar odometry and how its sweeps were deskewed: the ablation's lidar row is that front
+// end's, so a gyro read there is named.
+std::string LidarSource(const SessionContext& ctx) {
+  const OdometryConfig& o = ctx.config->odometry;
+  std::string text = "scan-to-map registration of the log's lidar scans (lidar odometry)";
+  const bool gyro = ctx.has_imu && (o.use_imu_rotation || o.use_imu_for_deskew);
+  if (gyro && o.use_imu_rotation) text += ", predicted with the gyro's rotation";
+  if (o.deskew) {
+    text += gyro ? ", sweeps with point times deskewed with the gyro's rotation"
+                 : ", sweeps with point times deskewed at constant velocity";
+  }
+  if (gyro && o.estimate_gyro_bias) text += " (its bias estimated from the scans)";
+  return text;
+}
+
 }  // namespace
 
 void NameInputSources(const SessionContext& ctx, const GraphSession& main,
@@ -52,7 +67,7 @@ void NameInputSources(const SessionContext& ctx, const GraphSession& main,
   const StreamSources& streams = ctx.log->stream_sources;
   const char* off = "off";
   std::map<std::string, std::string>& f = result->factor_sources;
-  f["lidar"] = u.lidar ? "scan-to-map registration of the log's lidar scans (lidar odometry)" : off;
+  f["lidar"] = u.lidar ? LidarSource(ctx) : off;
   f["loop"] = u.loop ? "registration of revisited key-frame clouds (candidates by radius and "
                        "Scan Context)"
                      : off;

@@ -75,6 +75,14 @@ TEST(Kitti00Route, AccuracyTargets) {
         type.c_str(), t.robust_chi2_per_redundancy(), t.gated_chi2_per_redundancy(), t.outside_gate,
         t.factors, t.covariance_scale);
   }
+  // A consistent noise model: chi^2 / redundancy of every factor type of "all" after its final
+  // solve within 0.8-1.25 (measured lidar 1.12, IMU 1.10, wheel 1.06, GNSS 1.00). The loops are
+  // left out: their Cauchy loss weighs their tail down (0.37 robust, 1.05 within the gate).
+  for (const char* type : {"lidar", "imu", "wheel", "gnss"}) {
+    const double x = all.consistency.by_type.at(type).robust_chi2_per_redundancy();
+    EXPECT_GT(x, 0.8) << type;
+    EXPECT_LT(x, 1.25) << type;
+  }
   EXPECT_GT(imu.imu_factors, 1000);
   EXPECT_GT(all.gnss_factors, 300);
   EXPECT_EQ(lidar.imu_factors, 0);
@@ -86,10 +94,9 @@ TEST(Kitti00Route, AccuracyTargets) {
 
   // The ablation: each sensor added along the chain no worse than the variant without it, with
   // < without x (1 + 10 %), and lidar + loops + IMU the best row without GNSS or within 10 % of
-  // it (GNSS adds what no relative sensor has: with the fixes' noise split estimated per run,
-  // "all" is 15 % below lidar + loops + IMU). Measured 1.145 / 0.097 / 0.094 / 0.091 / 0.098 /
-  // 0.080 m (lidar / + loops / + IMU / + IMU + encoder / + GNSS / all; GNSS after loops 1 %
-  // worse, with lidar and loops on one common scale).
+  // it. Measured 0.0710 / 0.0164 / 0.0115 / 0.0106 / 0.0168 / 0.0105 m (lidar / + loops / + IMU
+  // / + IMU + encoder / + GNSS / all; the route's heading along its path, the gyro's deskew with
+  // its bias estimated): GNSS after loops 2.4 % worse, + IMU 8.5 % above + IMU + encoder.
   constexpr double kTol = 0.10;
   double best_without_gnss = 1e9;
   for (const AblationRow& a : all.ablation) {

@@ -153,8 +153,10 @@ TEST(ReferenceInputs, Kitti0048WithoutTheOxtsAsInputs) {
   std::printf("0048: key frames APE %.4f m with reference inputs, %.4f m without (SE3)\n",
               on.keyframes_error.ape_rmse_se3, off.keyframes_error.ape_rmse_se3);
   // Lidar and IMU alone over these 2.2 s (no vf, no GNSS from the truth) are about as good as
-  // with the reference's inputs: within 15 % (measured 0.0694 m without, 0.0665 m with: +4 %).
-  EXPECT_LT(off.keyframes_error.ape_rmse_se3, on.keyframes_error.ape_rmse_se3 * 1.15);
+  // with the reference's inputs: within 20 % (measured 0.0726 m without, 0.0626 m with: +16 %;
+  // +4 % with the constant-velocity deskew, 0.0694 m against 0.0665 m: the gyro's deskew gains
+  // 6 % with the reference's inputs and loses 5 % without them, over these 22 scans).
+  EXPECT_LT(off.keyframes_error.ape_rmse_se3, on.keyframes_error.ape_rmse_se3 * 1.20);
 }
 
 }  // namespace

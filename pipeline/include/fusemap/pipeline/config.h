@@ -33,14 +33,14 @@ struct ExtrinsicsConfig {
 
 struct OdometryConfig {
   bool deskew = true;
-  bool use_imu_rotation = false;    ///< gyro rotation for prediction and deskew
-  bool use_imu_for_deskew = false;  ///< gyro rotation for the deskew only
+  bool use_imu_rotation = false;   ///< gyro rotation for prediction and deskew
+  bool use_imu_for_deskew = true;  ///< gyro rotation for the deskew only (with an IMU)
   /// Re-deskews of each registered scan with its own step's rate, each refining the
   /// registration (frontend::OdometryOptions::deskew_iterations); 0 .. 3, 0 off.
   int deskew_iterations = 0;
   /// With the gyro read by the front end, its bias estimated from the registered rotations
   /// (frontend::OdometryOptions::estimate_gyro_bias).
-  bool estimate_gyro_bias = false;
+  bool estimate_gyro_bias = true;
   double min_range_m = 3.0;
   double max_range_m = 100.0;
   double map_voxel_m = 1.0;
