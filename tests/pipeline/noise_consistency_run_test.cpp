@@ -186,7 +186,7 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
 
   // The default front end, the gyro's deskew with its bias estimated from the scans: every row
   // better than the same row deskewed at constant velocity (measured 0.0041 / 0.0023 / 0.0028 /
-  // 0.0036 / 0.0024 / 0.0036 m against the rows above, each at least 34 % lower).
+  // 0.0036 / 0.0024 / 0.0036 m against the rows above, each at least 33 % lower).
   const RunResult g =
       RunPipeline(PipelineConfig{}, LoopDrive(), TempDir("calibrated_gyro").string(), {}, o);
   std::printf("with the gyro's deskew (the default):\n");
