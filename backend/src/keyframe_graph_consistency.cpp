@@ -356,6 +356,25 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
           for (const FactorType t : group) next[t] = CovarianceScale(t) * change;
           moved = moved || MovedBy(1.0, change, tolerance);
         };
+        // A type that passed the floors, split into parts (the lidar's body axes, the encoder's
+        // densities), each scaled on its own by its chi^2 over its redundancy. A part needs only
+        // enough rows left to tell its scale (a quarter of them would keep a part stated far too
+        // tight from ever being corrected: the tighter it is told, the more of its rows the
+        // states absorb). A part in `kept` is reported and keeps its scale.
+        const auto apply_parts = [&](const std::string& name, const CalibrationStep& step,
+                                     const auto& parts, const auto& part_names, const auto& kept,
+                                     auto* scales) {
+          round.chi2_per_redundancy[name] = step.chi2 / step.redundancy;
+          for (size_t n = 0; n < parts.size(); ++n) {
+            const double ratio = parts[n].chi2 / parts[n].redundancy;
+            if (!(parts[n].redundancy >= min_redundancy) || !std::isfinite(ratio)) continue;
+            round.chi2_per_redundancy[name + ":" + part_names[n]] = ratio;
+            if (kept[n]) continue;
+            const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
+            (*scales)[n] *= change;
+            moved = moved || MovedBy(1.0, change, tolerance);
+          }
+        };
         const auto enough = [&](const CalibrationStep& step) {
           return step.redundancy >= min_redundancy && step.redundancy >= min_fraction * step.dof;
         };
@@ -372,39 +391,15 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
             if (t == FactorType::kLidar || t == FactorType::kLoop) alone_too_little.push_back(t);
             continue;
           }
-          if (by_part) {
-            // Each density on its own, as the lidar axes below; the gyro's stays (the IMU's).
-            round.chi2_per_redundancy[name] = step.chi2 / step.redundancy;
-            for (size_t n = 0; n < parts.size(); ++n) {
-              const double ratio = parts[n].chi2 / parts[n].redundancy;
-              if (!(parts[n].redundancy >= min_redundancy) || !std::isfinite(ratio)) continue;
-              round.chi2_per_redundancy[name + ":" + kWheelNoiseParts[n]] = ratio;
-              if (config_.wheel_noise_stated[n]) continue;  // the sensor's figure stands
-              const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
-              next_wheel[n] *= change;
-              moved = moved || MovedBy(1.0, change, tolerance);
-            }
-            continue;
-          }
-          if (!by_axis) {
+          if (by_axis) {
+            apply_parts(name, step, axes, kLidarAxisNames, std::array<bool, 6>{}, &next_axes);
+          } else if (by_part) {
+            // The gyro's part stays (it is the IMU's); a density the log states stays too.
+            apply_parts(name, step, parts, kWheelNoiseParts, config_.wheel_noise_stated,
+                        &next_wheel);
+          } else {
             apply({t}, name, step);
-            continue;
           }
-          round.chi2_per_redundancy[name] = step.chi2 / step.redundancy;
-          std::array<double, 6> scales = lidar_axis_scales_;
-          for (size_t n = 0; n < axes.size(); ++n) {
-            const std::string axis = name + ":" + kLidarAxisNames[n];
-            const double ratio = axes[n].chi2 / axes[n].redundancy;
-            // The type as a whole passed the floors; an axis needs only enough rows left to tell
-            // its scale (a quarter of them would keep an axis stated far too tight from ever
-            // being corrected: the tighter it is told, the more of its rows the states absorb).
-            if (!(axes[n].redundancy >= min_redundancy) || !std::isfinite(ratio)) continue;
-            round.chi2_per_redundancy[axis] = ratio;
-            const double change = std::clamp(ratio, 1.0 / kMaxStep, kMaxStep);
-            scales[n] *= change;
-            moved = moved || MovedBy(1.0, change, tolerance);
-          }
-          next_axes = scales;
         }
         // Lidar odometry and loops share one registration covariance (the configured scale
         // times the inverse information). With loops as their only redundancy neither can be
@@ -421,19 +416,18 @@ std::vector<CovarianceCalibrationRound> KeyFrameGraph::CalibrateCovarianceScales
           if (next_wheel != wheel_noise_scales_) SetWheelNoiseScales(next_wheel);
         }
         for (const FactorType t : types) round.scales[FactorTypeName(t)] = CovarianceScale(t);
-        if (config_.calibrate_lidar_axes) {
-          for (size_t n = 0; n < lidar_axis_scales_.size(); ++n) {
-            round.scales[std::string(FactorTypeName(FactorType::kLidar)) + ":" +
-                         kLidarAxisNames[n]] = lidar_axis_scales_[n];
+        const auto record_parts = [&](FactorType t, const auto& part_names, const auto& scales) {
+          for (size_t n = 0; n < scales.size(); ++n) {
+            round.scales[std::string(FactorTypeName(t)) + ":" + part_names[n]] = scales[n];
           }
+        };
+        if (config_.calibrate_lidar_axes) {
+          record_parts(FactorType::kLidar, kLidarAxisNames, lidar_axis_scales_);
         }
         const bool wheel_calibrated =
             std::find(types.begin(), types.end(), FactorType::kWheel) != types.end();
         if (config_.calibrate_wheel_noise && wheel_calibrated) {
-          for (size_t n = 0; n < wheel_noise_scales_.size(); ++n) {
-            round.scales[std::string(FactorTypeName(FactorType::kWheel)) + ":" +
-                         kWheelNoiseParts[n]] = wheel_noise_scales_[n];
-          }
+          record_parts(FactorType::kWheel, kWheelNoiseParts, wheel_noise_scales_);
         }
         rounds.push_back(round);
         return moved ? RoundOutcome::kApplied : RoundOutcome::kSettled;
