@@ -1,6 +1,7 @@
 #include "run_summary.h"
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -129,6 +130,24 @@ void PrintConsistency(std::FILE* out, const pipeline::RunResult& r) {
               "encoder noise (variance against the configured density):");
 }
 
+// The odometry's span errors at the key frames: rms over the shortest, a middle and the
+// longest span, and the share of a step's error that is the key frames' own.
+void PrintErrorGrowth(std::FILE* out, const eval::ErrorGrowth& g) {
+  static const char* kAxes[6] = {"dx", "dy", "dz", "rx", "ry", "rz"};
+  const size_t mid = g.spans.size() / 2, last = g.spans.size() - 1;
+  std::fprintf(out,
+               "%-22s its error over %d / %d / %d key frames, rms [mm, mdeg] (own share of a "
+               "step):\n%-22s",
+               "", g.spans[0], g.spans[mid], g.spans[last], "");
+  for (int a = 0; a < 6; ++a) {
+    const eval::AxisErrorGrowth& x = g.axes[a];
+    const double k = a < 3 ? 1e3 : 1e3 * 180.0 / M_PI;
+    std::fprintf(out, "%s %s %.2f / %.2f / %.2f (%.2f)", a == 0 ? "" : ",", kAxes[a], k * x.rms[0],
+                 k * x.rms[mid], k * x.rms[last], x.own_share);
+  }
+  std::fprintf(out, "\n");
+}
+
 void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
   std::fprintf(out,
                "%s: %zu scans (%d skipped), %d key frames, %d loops, %d GNSS, %d IMU, %d wheel "
@@ -187,6 +206,7 @@ void PrintRunSummary(std::FILE* out, const pipeline::RunResult& r) {
                  fixes.value("unused_fixes", nlohmann::json()));
   }
   line("lidar odometry:", r.odometry_error);
+  if (r.odometry_error_growth_available) PrintErrorGrowth(out, r.odometry_error_growth);
   if (r.reference_checked) {
     const eval::ReferenceCheck& c = r.reference_check;
     std::fprintf(out,

@@ -85,6 +85,8 @@ void VisitFields(Config& c, Visitor& v) {
   v("noise.wheel_loss", c.noise.wheel_loss);
   v("noise.wheel_loss_scale", c.noise.wheel_loss_scale, kTiny, 1e6);
   v("noise.lidar_jitter_share", c.noise.lidar_jitter_share, 0.0, 0.99);
+  v("noise.lidar_jitter_share_xyz", c.noise.lidar_jitter_share_xyz, 0.0, 0.99);
+  v("noise.lidar_jitter_share_rxyz", c.noise.lidar_jitter_share_rxyz, 0.0, 0.99);
   v("noise.calibrate_imu_wheel", c.noise.calibrate_imu_wheel);
   v("noise.calibration_rounds", c.noise.calibration_rounds, 1, 20);
   v("noise.calibration_min_factors", c.noise.calibration_min_factors, 1, 1000000);
@@ -249,10 +251,38 @@ struct Writer {
 
 }  // namespace
 
+Eigen::Matrix<double, 6, 1> NoiseConfig::LidarJitterShares() const {
+  Eigen::Matrix<double, 6, 1> f;
+  f << lidar_jitter_share_xyz, lidar_jitter_share_rxyz;
+  if (f.isZero()) f.setConstant(lidar_jitter_share);
+  return f;
+}
+
 void PipelineConfig::Validate() const {
   Checker c;
   VisitFields(*this, c);
   noise.imu.Validate("noise");
+  const bool per_axis =
+      !noise.lidar_jitter_share_xyz.isZero() || !noise.lidar_jitter_share_rxyz.isZero();
+  if (per_axis && noise.lidar_jitter_share != 0.0) {
+    throw ConfigError("noise.lidar_jitter_share",
+                      "must be 0 when noise.lidar_jitter_share_xyz or _rxyz give the shares per "
+                      "axis, got " +
+                          Str(noise.lidar_jitter_share));
+  }
+  if (per_axis) {
+    for (const char* key : {"noise.lidar_jitter_share_xyz", "noise.lidar_jitter_share_rxyz"}) {
+      const Eigen::Vector3d& f = std::string(key) == "noise.lidar_jitter_share_xyz"
+                                     ? noise.lidar_jitter_share_xyz
+                                     : noise.lidar_jitter_share_rxyz;
+      if (f.minCoeff() < 0.01) {
+        throw ConfigError(key,
+                          "each share must be 0.01 .. 0.99 when the shares are given per "
+                          "axis (a key frame's error needs a prior on every axis), got " +
+                              Str(f.minCoeff()));
+      }
+    }
+  }
   if (gnss.source != "auto" && gnss.source != "log" && gnss.source != "truth") {
     throw ConfigError("gnss.source",
                       "expected \"auto\", \"log\" or \"truth\", got \"" + gnss.source + "\"");

@@ -6,6 +6,7 @@
 
 #include "fusemap/core/conventions.h"
 #include "fusemap/core/error.h"
+#include "fusemap/eval/error_growth.h"
 #include "fusemap/eval/evaluate.h"
 #include "fusemap/io/trajectory_io.h"
 #include "motion_run.h"
@@ -18,6 +19,38 @@ namespace {
 
 nlohmann::json ToJson(const FixDistance& d) {
   return {{"fixes", d.fixes}, {"rms_m", d.rms_m}, {"mean_m", d.mean_m}, {"max_m", d.max_m}};
+}
+
+// The odometry's poses at the key frames' stamps against the truth there, both carried to the
+// lidar (T_w_l = T_w_b T_b_l, the frame of noise.lidar_jitter_share's axes): how its error
+// grows with the span (eval/error_growth.h).
+void EvaluateErrorGrowth(const std::vector<StampedPose>& truth,
+                         const std::vector<StampedPose>& kf_traj,
+                         const std::vector<StampedPose>& odom_traj, const SE3& T_b_l,
+                         RunResult* result) {
+  const auto lidar = [&](int64_t t_ns, const SE3& T_w_b) {
+    const SE3 T_w_l = T_w_b * T_b_l;
+    return StampedPose{t_ns, T_w_l.q, T_w_l.p};
+  };
+  if (truth.empty() || odom_traj.empty()) return;
+  std::vector<StampedPose> ref, est;
+  size_t o = 0;
+  for (const StampedPose& kf : kf_traj) {
+    while (o < odom_traj.size() && odom_traj[o].t_ns < kf.t_ns) ++o;
+    if (o == odom_traj.size()) break;
+    SE3 T;
+    if (odom_traj[o].t_ns != kf.t_ns || !PoseAt(truth, kf.t_ns, &T)) continue;
+    ref.push_back(lidar(kf.t_ns, T));
+    est.push_back(lidar(kf.t_ns, SE3(odom_traj[o].q, odom_traj[o].p)));
+  }
+  try {
+    result->odometry_error_growth =
+        eval::ComputeErrorGrowth(TrajectoryFromStampedPoses(ref, result->evaluated_against),
+                                 TrajectoryFromStampedPoses(est, "odometry"));
+    result->odometry_error_growth_available = true;
+  } catch (const NumericError& ex) {
+    result->notes.push_back("odometry error growth not evaluated: " + std::string(ex.what()));
+  }
 }
 
 }  // namespace
@@ -76,11 +109,12 @@ Evaluated Evaluate(const std::vector<StampedPose>& gt, const std::vector<Stamped
 
 void EvaluateRun(const SensorLog& log, const std::vector<StampedPose>& truth,
                  bool external_reference, const std::vector<StampedPose>& kf_traj,
-                 const std::vector<StampedPose>& odom_traj, const std::filesystem::path& partial,
-                 RunResult* result) {
+                 const std::vector<StampedPose>& odom_traj, const SE3& T_b_l,
+                 const std::filesystem::path& partial, RunResult* result) {
   const Evaluated kf_eval = Evaluate(truth, kf_traj, &result->notes, "keyframes");
   result->keyframes_error = kf_eval.errors;
   result->odometry_error = Evaluate(truth, odom_traj, &result->notes, "odometry").errors;
+  EvaluateErrorGrowth(truth, kf_traj, odom_traj, T_b_l, result);
   const ReferenceOutcome ref_check = CheckLogReference(log, &result->notes);
   result->reference_checked = ref_check.checked;
   result->reference_window_s = ref_check.window_s;

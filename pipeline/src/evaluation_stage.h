@@ -32,8 +32,8 @@ Evaluated Evaluate(const std::vector<StampedPose>& gt, const std::vector<Stamped
 /// the key frames (ground_truth.tum or reference.tum) and errors/keyframes.csv.
 void EvaluateRun(const SensorLog& log, const std::vector<StampedPose>& truth,
                  bool external_reference, const std::vector<StampedPose>& kf_traj,
-                 const std::vector<StampedPose>& odom_traj, const std::filesystem::path& partial,
-                 RunResult* result);
+                 const std::vector<StampedPose>& odom_traj, const SE3& T_b_l,
+                 const std::filesystem::path& partial, RunResult* result);
 
 /// The horizontal distance of the key frames to the log's own fixes: to the used ones, and to
 /// those after gnss.use_until_s, which the graph did not see. Null unless the fixes are the log's.

@@ -10,14 +10,19 @@
 namespace fusemap::pipeline {
 
 void GraphSession::AddLidarStep(int k, const SE3& T_prev_this, const Matrix6d& cov) {
-  const double f = ctx_.config->noise.lidar_jitter_share;
-  if (f <= 0.0) {
+  const Eigen::Matrix<double, 6, 1> f = ctx_.config->noise.LidarJitterShares();
+  if (f.isZero()) {
     graph_.AddLidarOdometry(k - 1, k, T_prev_this, cov);
     return;
   }
-  graph_.AddLidarOdometryWithJitter(k - 1, k, T_prev_this, (1.0 - f) * cov);
+  // Per axis of the lidar frame: the step keeps D_s C D_s, each key frame's error D_j C D_j / 2
+  // (one share for all axes: (1 - f) C and f C / 2).
+  const Eigen::Matrix<double, 6, 1> d_step = (1.0 - f.array()).sqrt().matrix();
+  const Eigen::Matrix<double, 6, 1> d_own = f.array().sqrt().matrix();
+  graph_.AddLidarOdometryWithJitter(k - 1, k, T_prev_this,
+                                    d_step.asDiagonal() * cov * d_step.asDiagonal());
   // Each key frame's error gets its prior with the first step that reaches it.
-  const Matrix6d cov_jitter = 0.5 * f * cov;
+  const Matrix6d cov_jitter = 0.5 * (d_own.asDiagonal() * cov * d_own.asDiagonal());
   if (jitter_priors_upto_ < k - 1) {
     graph_.AddLidarJitterPrior(k - 1, cov_jitter);
     ++jitter_priors_;

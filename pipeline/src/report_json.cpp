@@ -44,6 +44,23 @@ nlohmann::json ReferenceCheckJson(const RunResult& result) {
             {"allowed_vertical_m", c.worst.allowed_v_m}}}};
 }
 
+// Per body axis the span errors' rms and the fit of their mean square (eval/error_growth.h).
+nlohmann::json ErrorGrowthJson(const eval::ErrorGrowth& g) {
+  static const char* kAxes[6] = {"dx", "dy", "dz", "rx", "ry", "rz"};
+  nlohmann::json j = {{"spans_keyframes", g.spans},
+                      {"span_errors", g.pairs},
+                      {"frame", "lidar frame of each span's last key frame, the reference's"},
+                      {"units", "m (dx dy dz), rad (rx ry rz)"}};
+  for (int a = 0; a < 6; ++a) {
+    const eval::AxisErrorGrowth& x = g.axes[a];
+    j["axes"][kAxes[a]] = {{"rms", x.rms},
+                           {"own", x.own},
+                           {"accumulating", x.accumulating},
+                           {"own_share", x.own_share}};
+  }
+  return j;
+}
+
 nlohmann::json AblationJson(const std::vector<AblationRow>& ablation) {
   nlohmann::json rows = nlohmann::json::array();
   for (const AblationRow& r : ablation) {
@@ -100,6 +117,9 @@ void AddEvaluation(const RunResult& result, nlohmann::json* j) {
   (*j)["evaluation"] = {{"against", result.evaluated_against},
                         {"keyframes_optimized", ToJson(result.keyframes_error)},
                         {"odometry", ToJson(result.odometry_error)}};
+  if (result.odometry_error_growth_available) {
+    (*j)["evaluation"]["odometry_error_growth"] = ErrorGrowthJson(result.odometry_error_growth);
+  }
   if (!result.reference_checked) return;
   (*j)["evaluation"]["keyframes_optimized_vs_smoothed_reference"] =
       ToJson(result.keyframes_error_smoothed);

@@ -98,7 +98,8 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   result.output_time_s = Seconds(t_outputs);
   const auto t_evaluation = Clock::now();
   const std::vector<StampedPose>& truth = in.Truth(log);
-  EvaluateRun(log, truth, !in.reference.empty(), kf_traj, front.odometry(), partial, &result);
+  EvaluateRun(log, truth, !in.reference.empty(), kf_traj, front.odometry(), in.T_b_l, partial,
+              &result);
   result.evaluation_time_s = Seconds(t_evaluation);
   if (options.ablation) result.ablation = RunAblation(ctx, main, kf_traj, replay, truth, partial);
   result.time_s = Seconds(t_start);

@@ -199,5 +199,67 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
   }
 }
 
+// The default front end's lidar error on these drives is mostly each key frame's own
+// (report.json's odometry_error_growth): stated per axis with noise.lidar_jitter_share_xyz and
+// _rxyz, the IMU helps where white steps let it hurt. The shares are the ones measured on
+// another drive of the same kind (seed 6, rounded: dx 0.94, dy 0.83, dz 0.04, rx 0.93, ry 0.99,
+// rz 0.86), not on this one.
+TEST(NoiseConsistencyRun, LidarErrorStatedPerAxisLetsTheImuHelp) {
+  RunOptions o;
+  o.ablation = true;
+  const RunResult white =
+      RunPipeline(PipelineConfig{}, LoopDrive(), TempDir("white").string(), {}, o);
+  // This drive's own figures: forward and the rotations mostly the key frames' own, height
+  // accumulating (measured 0.94, 0.00, 0.96 / 0.95 / 0.75).
+  ASSERT_TRUE(white.odometry_error_growth_available);
+  const eval::ErrorGrowth& g = white.odometry_error_growth;
+  std::printf("own share dx %.2f dy %.2f dz %.2f rx %.2f ry %.2f rz %.2f\n", g.axes[0].own_share,
+              g.axes[1].own_share, g.axes[2].own_share, g.axes[3].own_share, g.axes[4].own_share,
+              g.axes[5].own_share);
+  EXPECT_GT(g.axes[0].own_share, 0.8);
+  EXPECT_LT(g.axes[2].own_share, 0.3);
+  for (int a = 3; a < 6; ++a) EXPECT_GT(g.axes[a].own_share, 0.6) << "axis " << a;
+
+  PipelineConfig c;
+  c.noise.lidar_jitter_share_xyz = Eigen::Vector3d(0.94, 0.83, 0.04);
+  c.noise.lidar_jitter_share_rxyz = Eigen::Vector3d(0.93, 0.99, 0.86);
+  const RunResult own = RunPipeline(c, LoopDrive(), TempDir("per_axis").string(), {}, o);
+  std::printf("white steps:\n");
+  PrintAblation(white);
+  std::printf("the key frames' own error per axis:\n");
+  PrintAblation(own);
+  const auto ape = [](const RunResult& r, const char* slug) {
+    return test::AblationRowOf(r, slug).keyframes_error.ape_rmse_se3;
+  };
+  // White steps: loops 0.0023, + IMU 0.0028 m (+22 %). Stated per axis: 0.0022 and 0.0018 m,
+  // the IMU now 18 % better than loops alone and 36 % better than with white steps.
+  EXPECT_GT(ape(white, "imu"), ape(white, "loops"));
+  EXPECT_LT(ape(own, "imu"), 0.9 * ape(own, "loops"));
+  EXPECT_LT(ape(own, "imu"), 0.8 * ape(white, "imu"));
+  // The encoder: 0.0036 m with white steps; 0.0022 m per axis, back to loops alone (the
+  // simulated city drive's own sideways slip, correlated along its turns, is stated white by the
+  // calibrated encoder: README, "Noise model consistency").
+  EXPECT_LT(ape(own, "imu_encoder"), 1.1 * ape(own, "loops"));
+  EXPECT_LT(ape(own, "imu_encoder"), 0.8 * ape(white, "imu_encoder"));
+  EXPECT_LT(ape(own, "all"), 1.1 * ape(own, "loops"));
+}
+
+// One share for every axis and the same share given per axis build the same graph.
+TEST(NoiseConsistencyRun, OneJitterShareAndTheSameSharePerAxisAgree) {
+  PipelineConfig one;
+  one.input.max_scans = 200;
+  one.noise.lidar_jitter_share = 0.9;
+  PipelineConfig each = one;
+  each.noise.lidar_jitter_share = 0.0;
+  each.noise.lidar_jitter_share_xyz = Eigen::Vector3d::Constant(0.9);
+  each.noise.lidar_jitter_share_rxyz = Eigen::Vector3d::Constant(0.9);
+  const RunResult a = RunPipeline(one, LoopDrive(), TempDir("one_share").string());
+  const RunResult b = RunPipeline(each, LoopDrive(), TempDir("each_share").string());
+  ASSERT_TRUE(a.keyframes_error.available);
+  EXPECT_GT(a.consistency.by_type.at("lidar_jitter").factors, 0);
+  EXPECT_NEAR(a.keyframes_error.ape_rmse_se3, b.keyframes_error.ape_rmse_se3, 1e-12);
+  EXPECT_NEAR(a.keyframes_error.rpe_rmse, b.keyframes_error.rpe_rmse, 1e-12);
+}
+
 }  // namespace
 }  // namespace fusemap::pipeline

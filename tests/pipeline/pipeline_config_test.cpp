@@ -101,6 +101,22 @@ TEST(PipelineConfig, LidarTimeOffsetAndJitterShareAreChecked) {
   EXPECT_DOUBLE_EQ(ParsePipelineConfig("").noise.lidar_jitter_share, 0.0);
   EXPECT_EQ(FieldOf("noise:\n  lidar_jitter_share: 1\n"), "noise.lidar_jitter_share");
   EXPECT_EQ(FieldOf("noise:\n  lidar_jitter_share: -0.1\n"), "noise.lidar_jitter_share");
+  // Per axis: all six used as given, none below 0.01, and not beside the one share.
+  const PipelineConfig per_axis = ParsePipelineConfig(
+      "noise:\n  lidar_jitter_share_xyz: [0.9, 0.5, 0.01]\n  lidar_jitter_share_rxyz: [0.9, 0.8, "
+      "0.7]\n");
+  Eigen::Matrix<double, 6, 1> f;
+  f << 0.9, 0.5, 0.01, 0.9, 0.8, 0.7;
+  EXPECT_EQ(per_axis.noise.LidarJitterShares(), f);
+  EXPECT_EQ(ParsePipelineConfig("noise:\n  lidar_jitter_share: 0.3\n").noise.LidarJitterShares(),
+            (Eigen::Matrix<double, 6, 1>::Constant(0.3)));
+  EXPECT_EQ(FieldOf("noise:\n  lidar_jitter_share_xyz: [0.9, 0.5, 0]\n"),
+            "noise.lidar_jitter_share_xyz");
+  EXPECT_EQ(FieldOf("noise:\n  lidar_jitter_share_rxyz: [0.9, 0.5, 1.0]\n"),
+            "noise.lidar_jitter_share_rxyz[2]");
+  EXPECT_EQ(FieldOf("noise:\n  lidar_jitter_share: 0.5\n  lidar_jitter_share_xyz: [0.9, 0.5, "
+                    "0.5]\n  lidar_jitter_share_rxyz: [0.9, 0.5, 0.5]\n"),
+            "noise.lidar_jitter_share");
 }
 
 TEST(PipelineConfig, ErrorMessageShowsTheValue) {

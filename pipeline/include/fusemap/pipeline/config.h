@@ -127,6 +127,15 @@ struct NoiseConfig {
   /// (lidar_jitter_factor.h): the steps keep (1 - f) C, each key frame's error gets a prior of
   /// f C / 2, so that a single step's total stays C. 0: the steps alone, with C.
   double lidar_jitter_share = 0.0;
+  /// The same share per axis of the lidar frame, translation (x, y, z) and rotation (x, y, z):
+  /// used when any of the six is not 0 (each then 0.01 .. 0.99, and lidar_jitter_share 0); the
+  /// step keeps D_s C D_s, D_s = diag(sqrt(1 - f)), each key frame's error D_j C D_j / 2,
+  /// D_j = diag(sqrt(f)). report.json's evaluation.odometry_error_growth measures them on a
+  /// drive with a reference.
+  Eigen::Vector3d lidar_jitter_share_xyz = Eigen::Vector3d::Zero();
+  Eigen::Vector3d lidar_jitter_share_rxyz = Eigen::Vector3d::Zero();
+  /// The six shares in use, [x y z rx ry rz], or all 0 when the lidar steps are white.
+  Eigen::Matrix<double, 6, 1> LidarJitterShares() const;
   int calibration_rounds = 5;
   /// A factor type with fewer factors than this keeps its configured covariance (noted).
   int calibration_min_factors = 20;

@@ -22,6 +22,7 @@
 #include "fusemap/backend/consistency.h"
 #include "fusemap/backend/factor_switches.h"
 #include "fusemap/backend/solve_report.h"
+#include "fusemap/eval/error_growth.h"
 #include "fusemap/eval/reference_check.h"
 #include "fusemap/pipeline/config.h"
 
@@ -123,6 +124,12 @@ struct RunResult {
   std::string reference_path;        ///< RunOptions::reference_path when it was used
   TrajectoryErrors keyframes_error;  ///< optimized key frames
   TrajectoryErrors odometry_error;   ///< lidar odometry, every scan
+  /// The odometry's span errors at the key frames against the truth (or reference), per axis of
+  /// the lidar frame, with the share of a step's error that is each key frame's own
+  /// (eval/error_growth.h): what noise.lidar_jitter_share_xyz and _rxyz state. False when there
+  /// are too few key frames within the reference (the notes say so) or no reference.
+  bool odometry_error_growth_available = false;
+  eval::ErrorGrowth odometry_error_growth;
   /// The reference checked against its own velocities (KITTI's OXTS; eval/reference_check.h),
   /// and the key frames scored against the velocity-consistent (smoothed) reference.
   bool reference_checked = false;
