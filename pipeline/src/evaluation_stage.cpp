@@ -49,7 +49,7 @@ void EvaluateErrorGrowth(const std::vector<StampedPose>& truth,
                                  TrajectoryFromStampedPoses(est, "odometry"));
     result->odometry_error_growth_available = true;
   } catch (const NumericError& ex) {
-    result->notes.push_back("odometry error growth not evaluated: " + std::string(ex.what()));
+    result->notes.push_back("odometry " + std::string(ex.what()) + "; not evaluated");
   }
 }
 
