@@ -699,6 +699,31 @@ figcaption{font-size:12px;color:#555}
 """
 
 
+def error_growth_html(report):
+    """The lidar odometry's span error per axis (report.json evaluation.odometry_error_growth):
+    what noise.lidar_jitter_share_xyz / _rxyz state."""
+    ev = report.get("evaluation")
+    g = ev.get("odometry_error_growth") if isinstance(ev, dict) else None
+    if not isinstance(g, dict) or not isinstance(g.get("axes"), dict):
+        return []
+    spans = g.get("spans_keyframes") if isinstance(g.get("spans_keyframes"), list) else []
+    rows = []
+    for name in ("dx", "dy", "dz", "rx", "ry", "rz"):
+        a = g["axes"].get(name)
+        if not isinstance(a, dict) or not isinstance(a.get("rms"), list):
+            continue
+        k = 1e3 if name.startswith("d") else 1e3 * 180.0 / math.pi
+        rows.append([name] + [esc(num(v) * k, 2) for v in a["rms"]] +
+                    [esc(a.get("own_share"), 2)])
+    if not rows:
+        return []
+    return ["<p>Lidar odometry error over spans of key frames, per axis of the lidar frame (rms, "
+            "mm and mdeg, against the %s), and the share of a step's error that is the key "
+            "frames' own (<code>noise.lidar_jitter_share_xyz</code> / <code>_rxyz</code>):</p>"
+            % html.escape(str(report.get("evaluation", {}).get("against", "reference"))),
+            table(["axis"] + ["span %s" % fmt(n) for n in spans] + ["own share"], rows)]
+
+
 def consistency_section(report):
     """The noise-model table: chi^2 per factor type after the final solve (report.json
     "consistency"), and the lidar and loop covariance scales used."""
@@ -741,6 +766,7 @@ def consistency_section(report):
         out.append("<p>Encoder noise calibrated per density (each variance against the "
                    "configured one; the gyro's part as configured): %s.</p>"
                    % ", ".join("%s %s" % (p, esc(wheel.get(p), 3)) for p in parts))
+    out += error_growth_html(report)
     gn = c.get("gnss_noise")
     if isinstance(gn, dict):
         conf = gn.get("configured") if isinstance(gn.get("configured"), dict) else {}

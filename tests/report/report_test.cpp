@@ -277,6 +277,9 @@ TEST(Report, DemoPrintsTheTableAndItsReportRenders) {
   EXPECT_NE(html.find("+ IMU + encoder"), std::string::npos);
   EXPECT_NE(html.find("Noise-model consistency"), std::string::npos);
   EXPECT_NE(r.out.find("noise-model consistency after the final solve"), std::string::npos);
+  // The lidar odometry's error growth per axis against the drive's ground truth.
+  EXPECT_NE(html.find("Lidar odometry error over spans of key frames"), std::string::npos);
+  EXPECT_NE(r.out.find("own share of a step"), std::string::npos);
   ExpectImagesExist(run, Images(html));
   ExpectRendersInChromium(run / "report.html", scratch);
   if (!HasFailure()) fs::remove_all(scratch);
