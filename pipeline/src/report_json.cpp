@@ -44,7 +44,8 @@ nlohmann::json ReferenceCheckJson(const RunResult& result) {
             {"allowed_vertical_m", c.worst.allowed_v_m}}}};
 }
 
-// Per body axis the span errors' rms and the fit of their mean square (eval/error_growth.h).
+// Per axis of the lidar frame the span errors' rms and the fit of their mean square
+// (eval/error_growth.h).
 nlohmann::json ErrorGrowthJson(const eval::ErrorGrowth& g) {
   static const char* kAxes[6] = {"dx", "dy", "dz", "rx", "ry", "rz"};
   nlohmann::json j = {{"spans_keyframes", g.spans},

@@ -41,6 +41,16 @@ const std::string& LoopDrive() {
   return drive;
 }
 
+// The drive mapped with the default configuration and its ablation, once for the tests below.
+const RunResult& DefaultAblation() {
+  static const RunResult r = [] {
+    RunOptions o;
+    o.ablation = true;
+    return RunPipeline(PipelineConfig{}, LoopDrive(), TempDir("default_ablation").string(), {}, o);
+  }();
+  return r;
+}
+
 TEST(NoiseConsistencyRun, ReportCarriesChi2PerFactorTypeAndTheScalesUsed) {
   PipelineConfig c;
   c.input.max_scans = 120;
@@ -187,8 +197,7 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
   // The default front end, the gyro's deskew with its bias estimated from the scans: every row
   // better than the same row deskewed at constant velocity (measured 0.0041 / 0.0023 / 0.0028 /
   // 0.0036 / 0.0024 / 0.0036 m against the rows above, each at least 33 % lower).
-  const RunResult g =
-      RunPipeline(PipelineConfig{}, LoopDrive(), TempDir("calibrated_gyro").string(), {}, o);
+  const RunResult& g = DefaultAblation();
   std::printf("with the gyro's deskew (the default):\n");
   PrintAblation(g);
   ASSERT_EQ(g.ablation.size(), r.ablation.size());
@@ -207,8 +216,7 @@ TEST(NoiseConsistencyRun, CalibratedAblationAddsNoSensorThatMakesItWorse) {
 TEST(NoiseConsistencyRun, LidarErrorStatedPerAxisLetsTheImuHelp) {
   RunOptions o;
   o.ablation = true;
-  const RunResult white =
-      RunPipeline(PipelineConfig{}, LoopDrive(), TempDir("white").string(), {}, o);
+  const RunResult& white = DefaultAblation();
   // This drive's own figures: forward and the rotations mostly the key frames' own, height
   // accumulating (measured 0.94, 0.00, 0.96 / 0.95 / 0.75).
   ASSERT_TRUE(white.odometry_error_growth_available);
