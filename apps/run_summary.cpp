@@ -133,7 +133,6 @@ void PrintConsistency(std::FILE* out, const pipeline::RunResult& r) {
 // The odometry's span errors at the key frames: rms over the shortest, a middle and the
 // longest span, and the share of a step's error that is the key frames' own.
 void PrintErrorGrowth(std::FILE* out, const eval::ErrorGrowth& g) {
-  static const char* kAxes[6] = {"dx", "dy", "dz", "rx", "ry", "rz"};
   const size_t mid = g.spans.size() / 2, last = g.spans.size() - 1;
   std::fprintf(out,
                "%-22s its error over %d / %d / %d key frames, rms [mm, mdeg] (own share of a "
@@ -142,8 +141,8 @@ void PrintErrorGrowth(std::FILE* out, const eval::ErrorGrowth& g) {
   for (int a = 0; a < 6; ++a) {
     const eval::AxisErrorGrowth& x = g.axes[a];
     const double k = a < 3 ? 1e3 : 1e3 * 180.0 / M_PI;
-    std::fprintf(out, "%s %s %.2f / %.2f / %.2f (%.2f)", a == 0 ? "" : ",", kAxes[a], k * x.rms[0],
-                 k * x.rms[mid], k * x.rms[last], x.own_share);
+    std::fprintf(out, "%s %s %.2f / %.2f / %.2f (%.2f)", a == 0 ? "" : ",", kLidarAxisNames[a],
+                 k * x.rms[0], k * x.rms[mid], k * x.rms[last], x.own_share);
   }
   std::fprintf(out, "\n");
 }

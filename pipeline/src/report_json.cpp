@@ -47,17 +47,16 @@ nlohmann::json ReferenceCheckJson(const RunResult& result) {
 // Per axis of the lidar frame the span errors' rms and the fit of their mean square
 // (eval/error_growth.h).
 nlohmann::json ErrorGrowthJson(const eval::ErrorGrowth& g) {
-  static const char* kAxes[6] = {"dx", "dy", "dz", "rx", "ry", "rz"};
   nlohmann::json j = {{"spans_keyframes", g.spans},
                       {"span_errors", g.pairs},
                       {"frame", "lidar frame of each span's last key frame, the reference's"},
                       {"units", "m (dx dy dz), rad (rx ry rz)"}};
   for (int a = 0; a < 6; ++a) {
     const eval::AxisErrorGrowth& x = g.axes[a];
-    j["axes"][kAxes[a]] = {{"rms", x.rms},
-                           {"own", x.own},
-                           {"accumulating", x.accumulating},
-                           {"own_share", x.own_share}};
+    j["axes"][kLidarAxisNames[a]] = {{"rms", x.rms},
+                                     {"own", x.own},
+                                     {"accumulating", x.accumulating},
+                                     {"own_share", x.own_share}};
   }
   return j;
 }
