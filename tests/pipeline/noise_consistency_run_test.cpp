@@ -227,6 +227,24 @@ TEST(NoiseConsistencyRun, LidarErrorStatedPerAxisLetsTheImuHelp) {
   EXPECT_GT(g.axes[0].own_share, 0.8);
   EXPECT_LT(g.axes[2].own_share, 0.3);
   for (int a = 3; a < 6; ++a) EXPECT_GT(g.axes[a].own_share, 0.6) << "axis " << a;
+  // The figures are the lidar frame's, the frame the shares are configured in: the same drive
+  // with the lidar turned 90 deg about its vertical axis has its forward share on y and the
+  // sideways one on x (measured 0.80 / 0.93 / 0.20 against 0.94 / 0.76 / 0.00).
+  {
+    sim::SimConfig turned = sim::test::ShortDrive(5, 450.0);
+    turned.city.stationary_start_s = 1.0;
+    turned.lidar.rpy_b_l_deg.z() = 90.0;
+    const std::string drive =
+        sim::WriteKittiRaw(sim::SimulateDrive(turned), TempDir("turned_drive").string()).drive_dir;
+    const RunResult t = RunPipeline(PipelineConfig{}, drive, TempDir("turned").string());
+    ASSERT_TRUE(t.odometry_error_growth_available);
+    const eval::ErrorGrowth& h = t.odometry_error_growth;
+    std::printf("turned lidar: own share dx %.2f dy %.2f dz %.2f\n", h.axes[0].own_share,
+                h.axes[1].own_share, h.axes[2].own_share);
+    EXPECT_NEAR(h.axes[1].own_share, g.axes[0].own_share, 0.1);
+    EXPECT_NEAR(h.axes[0].own_share, g.axes[1].own_share, 0.1);
+    EXPECT_LT(h.axes[2].own_share, 0.3);
+  }
 
   PipelineConfig c;
   c.noise.lidar_jitter_share_xyz = Eigen::Vector3d(0.94, 0.83, 0.04);
