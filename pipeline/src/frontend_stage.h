@@ -59,6 +59,8 @@ class FrontEnd {
   std::function<frontend::SharedCloud(int k)> CloudSource();
   /// The odometry's body pose T_w_b of every scan it placed (odometry.tum).
   const std::vector<StampedPose>& odometry() const { return odom_traj_; }
+  /// The lidar odometry's options as the run resolved them (the log's IMU, its kind).
+  const frontend::OdometryOptions& options() const { return options_; }
   const std::vector<double>& seconds() const { return scan_s_; }                ///< per scan
   const std::vector<int>& keyframes_so_far() const { return scan_keyframes_; }  ///< per scan
   const std::vector<size_t>& keyframe_scans() const { return keyframe_scan_; }  ///< per key frame

@@ -44,16 +44,17 @@ std::string GnssSourceText(const SessionContext& ctx, bool used) {
   return "off: no usable fixes (see the notes)";
 }
 
-// The lidar odometry and how its sweeps were deskewed: the ablation's lidar row is that front
-// end's, so a gyro read there is named.
-std::string LidarSource(const SessionContext& ctx) {
-  const OdometryConfig& o = ctx.config->odometry;
+// The lidar odometry and how its sweeps were deskewed, from the options the front end ran
+// with: the ablation's lidar row is that front end's, so a gyro read there is named.
+std::string LidarSource(const frontend::OdometryOptions& o) {
   std::string text = "scan-to-map registration of the log's lidar scans (lidar odometry)";
-  const bool gyro = ctx.has_imu && (o.use_imu_rotation || o.use_imu_for_deskew);
-  if (gyro && o.use_imu_rotation) text += ", predicted with the gyro's rotation";
+  const bool gyro = o.ReadsImu();
+  if (o.use_imu) text += ", predicted with the gyro's rotation";
   if (o.deskew) {
     text += gyro ? ", sweeps with point times deskewed with the gyro's rotation"
                  : ", sweeps with point times deskewed at constant velocity";
+  } else {
+    text += ", sweeps taken as already motion-compensated (not deskewed)";
   }
   if (gyro && o.estimate_gyro_bias) text += " (its bias estimated from the scans)";
   return text;
@@ -62,12 +63,13 @@ std::string LidarSource(const SessionContext& ctx) {
 }  // namespace
 
 void NameInputSources(const SessionContext& ctx, const GraphSession& main,
-                      const StartPoseSource& start, RunResult* result) {
+                      const StartPoseSource& start, const frontend::OdometryOptions* lidar,
+                      RunResult* result) {
   const FactorSwitches& u = main.use();
   const StreamSources& streams = ctx.log->stream_sources;
   const char* off = "off";
   std::map<std::string, std::string>& f = result->factor_sources;
-  f["lidar"] = u.lidar ? LidarSource(ctx) : off;
+  f["lidar"] = u.lidar && lidar != nullptr ? LidarSource(*lidar) : off;
   f["loop"] = u.loop ? "registration of revisited key-frame clouds (candidates by radius and "
                        "Scan Context)"
                      : off;

@@ -5,6 +5,7 @@
 
 #include <string>
 
+#include "fusemap/frontend/odometry.h"
 #include "fusemap/pipeline/run.h"
 #include "graph_session.h"
 
@@ -18,8 +19,9 @@ struct StartPoseSource {
 
 /// Fills result->reference_inputs, factor_sources and reference_derived from the sessions'
 /// context (its log's stream sources, the GNSS source), the main session's factors and start
-/// velocity, and the start pose.
+/// velocity, the start pose and the lidar odometry's options (null without a lidar front end).
 void NameInputSources(const SessionContext& ctx, const GraphSession& main,
-                      const StartPoseSource& start, RunResult* result);
+                      const StartPoseSource& start, const frontend::OdometryOptions* lidar,
+                      RunResult* result);
 
 }  // namespace fusemap::pipeline

@@ -94,7 +94,7 @@ MotionFrames StartFrames(const PipelineConfig& config, const SensorLog& log,
 
 void CollectSession(const SessionContext& ctx, const GraphSession& main,
                     const StartPoseSource& start, RunResult* result) {
-  NameInputSources(ctx, main, start, result);
+  NameInputSources(ctx, main, start, nullptr, result);  // no lidar front end
   for (const std::string& n : main.notes()) result->notes.push_back(n);
   result->keyframes = main.graph().NumKeyFrames();
   result->gnss_factors = main.gnss_factors();

@@ -85,7 +85,7 @@ RunResult RunPipeline(const PipelineConfig& config_in, const std::string& datase
   front.NoteSkips(&result);
   if (main.graph().NumKeyFrames() < 2) throw front.NothingToMap(main.graph().NumKeyFrames());
   FinishBackEnd(&main, &result);
-  NameInputSources(ctx, main, {start.source, start.from_reference}, &result);
+  NameInputSources(ctx, main, {start.source, start.from_reference}, &front.options(), &result);
   front.Summarize(&result);
 
   // Results -> outputs, evaluation, ablation, report.json.

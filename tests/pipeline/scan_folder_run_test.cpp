@@ -216,6 +216,9 @@ TEST(ScanFolderRun, OdometryInKittiAndTumFormGiveTheSameRunAndBeatNone) {
       RunPipeline(c, dir, Dir("tum").string(), {}, Options(f.dir / "odom.tum", f.oxts()));
   EXPECT_EQ(r0.dataset_kind, "scan_folder");
   EXPECT_EQ(r0.odometry_factors, 0);
+  // The lidar's source names what the front end did: a scan folder is not deskewed.
+  EXPECT_NE(r0.factor_sources.at("lidar").find("not deskewed"), std::string::npos)
+      << r0.factor_sources.at("lidar");
   EXPECT_EQ(rk.odometry_factors, rk.keyframes - 1);
   ASSERT_TRUE(r0.keyframes_error.available && rk.keyframes_error.available &&
               rt.keyframes_error.available);
