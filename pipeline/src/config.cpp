@@ -271,10 +271,10 @@ void PipelineConfig::Validate() const {
                           Str(noise.lidar_jitter_share));
   }
   if (per_axis) {
-    for (const char* key : {"noise.lidar_jitter_share_xyz", "noise.lidar_jitter_share_rxyz"}) {
-      const Eigen::Vector3d& f = std::string(key) == "noise.lidar_jitter_share_xyz"
-                                     ? noise.lidar_jitter_share_xyz
-                                     : noise.lidar_jitter_share_rxyz;
+    const std::pair<const char*, const Eigen::Vector3d&> shares[] = {
+        {"noise.lidar_jitter_share_xyz", noise.lidar_jitter_share_xyz},
+        {"noise.lidar_jitter_share_rxyz", noise.lidar_jitter_share_rxyz}};
+    for (const auto& [key, f] : shares) {
       if (f.minCoeff() < 0.01) {
         throw ConfigError(key,
                           "each share must be 0.01 .. 0.99 when the shares are given per "

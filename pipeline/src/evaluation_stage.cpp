@@ -21,27 +21,25 @@ nlohmann::json ToJson(const FixDistance& d) {
   return {{"fixes", d.fixes}, {"rms_m", d.rms_m}, {"mean_m", d.mean_m}, {"max_m", d.max_m}};
 }
 
-// The odometry's poses at the key frames' stamps against the truth there, both carried to the
-// lidar (T_w_l = T_w_b T_b_l, the frame of noise.lidar_jitter_share's axes): how its error
-// grows with the span (eval/error_growth.h).
-void EvaluateErrorGrowth(const std::vector<StampedPose>& truth,
-                         const std::vector<StampedPose>& kf_traj,
+// The odometry's poses at the key frames' stamps against the truth there (gt_at_kf), both
+// carried to the lidar (T_w_l = T_w_b T_b_l, the frame of the jitter shares' axes): how its
+// error grows with the span (eval/error_growth.h).
+void EvaluateErrorGrowth(const std::vector<StampedPose>& gt_at_kf,
                          const std::vector<StampedPose>& odom_traj, const SE3& T_b_l,
                          RunResult* result) {
-  const auto lidar = [&](int64_t t_ns, const SE3& T_w_b) {
-    const SE3 T_w_l = T_w_b * T_b_l;
-    return StampedPose{t_ns, T_w_l.q, T_w_l.p};
+  const auto lidar = [&](const StampedPose& T_w_b) {
+    const SE3 T_w_l = SE3(T_w_b.q, T_w_b.p) * T_b_l;
+    return StampedPose{T_w_b.t_ns, T_w_l.q, T_w_l.p};
   };
-  if (truth.empty() || odom_traj.empty()) return;
+  if (gt_at_kf.empty() || odom_traj.empty()) return;
   std::vector<StampedPose> ref, est;
   size_t o = 0;
-  for (const StampedPose& kf : kf_traj) {
-    while (o < odom_traj.size() && odom_traj[o].t_ns < kf.t_ns) ++o;
+  for (const StampedPose& g : gt_at_kf) {
+    while (o < odom_traj.size() && odom_traj[o].t_ns < g.t_ns) ++o;
     if (o == odom_traj.size()) break;
-    SE3 T;
-    if (odom_traj[o].t_ns != kf.t_ns || !PoseAt(truth, kf.t_ns, &T)) continue;
-    ref.push_back(lidar(kf.t_ns, T));
-    est.push_back(lidar(kf.t_ns, SE3(odom_traj[o].q, odom_traj[o].p)));
+    if (odom_traj[o].t_ns != g.t_ns) continue;
+    ref.push_back(lidar(g));
+    est.push_back(lidar(odom_traj[o]));
   }
   try {
     result->odometry_error_growth =
@@ -114,7 +112,6 @@ void EvaluateRun(const SensorLog& log, const std::vector<StampedPose>& truth,
   const Evaluated kf_eval = Evaluate(truth, kf_traj, &result->notes, "keyframes");
   result->keyframes_error = kf_eval.errors;
   result->odometry_error = Evaluate(truth, odom_traj, &result->notes, "odometry").errors;
-  EvaluateErrorGrowth(truth, kf_traj, odom_traj, T_b_l, result);
   const ReferenceOutcome ref_check = CheckLogReference(log, &result->notes);
   result->reference_checked = ref_check.checked;
   result->reference_window_s = ref_check.window_s;
@@ -130,6 +127,7 @@ void EvaluateRun(const SensorLog& log, const std::vector<StampedPose>& truth,
       SE3 T;
       if (PoseAt(truth, s.t_ns, &T)) gt_at_kf.push_back({s.t_ns, T.q, T.p});
     }
+    EvaluateErrorGrowth(gt_at_kf, odom_traj, T_b_l, result);
     const char* name = external_reference ? "reference.tum" : "ground_truth.tum";
     WriteTumTrajectory((partial / name).string(),
                        TrajectoryFromStampedPoses(gt_at_kf, result->evaluated_against));
