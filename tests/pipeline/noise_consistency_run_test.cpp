@@ -32,11 +32,16 @@ fs::path TempDir(const std::string& name) {
 }
 
 // ~450 m round two 60 m blocks (streets driven again: loops), the coarse test lidar.
+sim::SimConfig LoopDriveConfig() {
+  sim::SimConfig c = sim::test::ShortDrive(5, 450.0);
+  c.city.stationary_start_s = 1.0;
+  return c;
+}
+
 const std::string& LoopDrive() {
   static const std::string drive = [] {
-    sim::SimConfig c = sim::test::ShortDrive(5, 450.0);
-    c.city.stationary_start_s = 1.0;
-    return sim::WriteKittiRaw(sim::SimulateDrive(c), TempDir("drive").string()).drive_dir;
+    return sim::WriteKittiRaw(sim::SimulateDrive(LoopDriveConfig()), TempDir("drive").string())
+        .drive_dir;
   }();
   return drive;
 }
@@ -231,8 +236,7 @@ TEST(NoiseConsistencyRun, LidarErrorStatedPerAxisLetsTheImuHelp) {
   // with the lidar turned 90 deg about its vertical axis has its forward share on y and the
   // sideways one on x (measured 0.80 / 0.93 / 0.20 against 0.94 / 0.76 / 0.00).
   {
-    sim::SimConfig turned = sim::test::ShortDrive(5, 450.0);
-    turned.city.stationary_start_s = 1.0;
+    sim::SimConfig turned = LoopDriveConfig();
     turned.lidar.rpy_b_l_deg.z() = 90.0;
     const std::string drive =
         sim::WriteKittiRaw(sim::SimulateDrive(turned), TempDir("turned_drive").string()).drive_dir;
